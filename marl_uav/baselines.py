@@ -1,0 +1,130 @@
+"""Baseline policies of Yu et al.'s evaluation (SPEC section 5) and a small evaluator.
+
+- :class:`StraightLinePolicy` flies straight at the target at a fixed speed and stops on it
+  instead of overshooting: **P_Vmax** (V_max), **P_V_ME** (max-endurance speed) and **V_MR**
+  (max-range speed). It reads only each agent's observation, so it works for any N.
+- :class:`RandomPolicy` samples uniformly from the action box.
+
+``python -m marl_uav.baselines --policy vmax --episodes 3`` runs episodes and prints the SPEC
+section 4 metrics (mean and standard deviation over episodes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Callable, Mapping
+
+import numpy as np
+from numpy.typing import NDArray
+
+from marl_uav.config import EnvConfig, resolve_env_config
+from marl_uav.envs import UAVNetworkEnv
+from marl_uav.metrics import mean_std
+from marl_uav.physics import max_endurance_speed_mps, max_range_speed_mps
+
+Policy = Callable[[Mapping[str, NDArray[np.float32]]], dict[str, NDArray[np.float64]]]
+BASELINES = ("vmax", "vme", "vmr", "random")
+
+
+def baseline_speed_mps(name: str, config: EnvConfig) -> float:
+    """Cruise speed of the straight-line baseline ``name`` ('vmax', 'vme' or 'vmr')."""
+    if name == "vmax":
+        return config.max_speed_mps
+    if name == "vme":
+        return max_endurance_speed_mps(config.max_speed_mps, **config.rotor_kwargs())
+    if name == "vmr":
+        return max_range_speed_mps(config.max_speed_mps, **config.rotor_kwargs())
+    raise ValueError(f"unknown straight-line baseline {name!r}; choose from 'vmax', 'vme', 'vmr'")
+
+
+class StraightLinePolicy:
+    """Fly at ``speed_mps`` straight at the target; the last slot is shortened to land on it."""
+
+    def __init__(self, speed_mps: float, config: EnvConfig) -> None:
+        if not 0 < speed_mps <= config.max_speed_mps:
+            raise ValueError(f"speed_mps = {speed_mps}: must be in (0, {config.max_speed_mps}]")
+        self.speed_mps = speed_mps
+        self._config = config
+
+    def __call__(self, observations: Mapping[str, NDArray[np.float32]]) -> dict[str, NDArray[np.float64]]:
+        cfg = self._config
+        actions = {}
+        for agent, obs in observations.items():
+            dx = float(obs[0]) * cfg.area_width_m
+            dy = float(obs[1]) * cfg.area_height_m
+            speed = min(self.speed_mps, math.hypot(dx, dy) / cfg.slot_s)
+            actions[agent] = np.array([speed / cfg.max_speed_mps, math.atan2(dy, dx) / math.pi])
+        return actions
+
+
+class RandomPolicy:
+    """Uniform actions in the box, from its own seeded generator."""
+
+    def __init__(self, seed: int = 0) -> None:
+        self._rng = np.random.default_rng(seed)
+
+    def __call__(self, observations: Mapping[str, NDArray[np.float32]]) -> dict[str, NDArray[np.float64]]:
+        return {agent: self._rng.uniform([0.0, -1.0], [1.0, 1.0]) for agent in observations}
+
+
+def make_baseline(name: str, config: EnvConfig, seed: int = 0) -> Policy:
+    """The baseline policy called ``name`` (one of :data:`BASELINES`)."""
+    if name == "random":
+        return RandomPolicy(seed)
+    return StraightLinePolicy(baseline_speed_mps(name, config), config)
+
+
+def run_episode(env: UAVNetworkEnv, policy: Policy, seed: int) -> tuple[dict, float]:
+    """Run one episode; return its metrics summary and the team's scalar return."""
+    obs, _ = env.reset(seed=seed)
+    ret = 0.0
+    infos: dict = {}
+    weights = np.array(env.config.weights)
+    while env.agents:
+        obs, _, _, _, infos = env.step(policy(obs))
+        ret += float(sum(info["reward_vector"] @ weights for info in infos.values()))
+    summary = next(iter(infos.values()))["episode"]
+    return summary, ret
+
+
+def evaluate(env: UAVNetworkEnv, policy: Policy, episodes: int, seed: int = 0) -> dict:
+    """Mean and std over ``episodes`` episodes (seeds seed, seed+1, ...) of the team metrics,
+    the per-UAV metrics and the weighted team return."""
+    if episodes < 1:
+        raise ValueError(f"episodes = {episodes}: must be >= 1")
+    teams, per_uav, returns = [], {a: [] for a in env.possible_agents}, []
+    for k in range(episodes):
+        summary, ret = run_episode(env, policy, seed + k)
+        teams.append({**summary["team"], "return": ret})
+        for agent, metrics in summary["per_uav"].items():
+            per_uav[agent].append(metrics)
+    return {"team": mean_std(teams), "per_uav": {a: mean_std(m) for a, m in per_uav.items()}}
+
+
+def format_table(result: dict, title: str) -> str:
+    """A plain-text table of the team metrics (mean +- std)."""
+    lines = [title, f"{'metric':<26}{'mean':>14}{'std':>12}"]
+    for key, (mean, std) in result["team"].items():
+        lines.append(f"{key:<26}{mean:>14.3f}{std:>12.3f}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m marl_uav.baselines", description=__doc__.split("\n")[0])
+    parser.add_argument("--policy", choices=BASELINES, default="vmax")
+    parser.add_argument("--config", default=None, help="YAML config (default: paper defaults)")
+    parser.add_argument("--uavs", type=int, default=None, help="override num_uavs")
+    parser.add_argument("--episodes", type=int, default=1)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    overrides = {} if args.uavs is None else {"num_uavs": args.uavs}
+    config = resolve_env_config(args.config, **overrides)
+    env = UAVNetworkEnv(config)
+    result = evaluate(env, make_baseline(args.policy, config, args.seed), args.episodes, args.seed)
+    print(format_table(result, f"{args.policy} on {args.config or 'paper defaults'}, "
+                               f"N = {config.num_uavs}, {args.episodes} episode(s), seed {args.seed}"))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,315 @@
+"""Typed, validated configuration of the environment.
+
+Every physical and reward parameter of SPEC sections 1-3 is one field of the frozen dataclass
+:class:`EnvConfig`, with its unit in its name and a one-line description in its metadata. The
+defaults are the paper's values, so ``EnvConfig()`` is the paper's system.
+
+YAML files (``configs/*.yaml``) hold an ``env:`` mapping of these fields and may start from
+another file with ``extends: other.yaml`` (a path relative to the file). Loading validates once:
+an unknown key, a wrong type or an impossible value raises :class:`ConfigError`, which names the
+key, the value and the file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, Mapping
+
+import yaml
+
+Layout = Literal["fixed", "per_episode"]
+ArrivalCheck = Literal["endpoint", "segment"]
+Interference = Literal["none", "co_channel"]
+
+
+class ConfigError(ValueError):
+    """A configuration value that cannot be used; the message names key, value and source."""
+
+
+def _param(default: Any, unit: str, doc: str) -> Any:
+    return field(default=default, metadata={"unit": unit, "doc": doc})
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Parameters of the N-UAV network. Defaults are the thesis' (SPEC section 1)."""
+
+    # --- UAVs and mission -------------------------------------------------------------------
+    num_uavs: int = _param(1, "", "number of UAVs N (1 = the paper's system)")
+    area_width_m: float = _param(400.0, "m", "area width X")
+    area_height_m: float = _param(400.0, "m", "area height Y")
+    altitude_m: float = _param(10.0, "m", "flight altitude H of every UAV")
+    max_speed_mps: float = _param(20.0, "m/s", "maximum speed V_max")
+    slot_s: float = _param(1.0, "s", "decision slot dt")
+    mission_s: float = _param(600.0, "s", "mission length T; the episode is truncated once t >= T")
+    start_box_m: tuple[float, float] = _param(
+        (100.0, 300.0), "m", "UAVs start uniformly in [lo, hi) x [lo, hi)"
+    )
+    # --- devices ----------------------------------------------------------------------------
+    num_devices: int = _param(100, "", "number of IoT devices J")
+    device_margin_m: float = _param(10.0, "m", "devices lie uniformly in [m, X-m) x [m, Y-m)")
+    layout: Layout = _param(
+        "fixed", "", "'fixed': the same device map every episode (from layout_seed); "
+        "'per_episode': a new map from each reset's seed"
+    )
+    layout_seed: int = _param(0, "", "seed of the device map when layout is 'fixed'")
+    arrival_rates_pps: tuple[float, ...] = _param(
+        (4.0, 8.0, 15.0, 20.0), "packets/s", "Poisson rate classes lambda; each device draws one"
+    )
+    buffer_capacity_packets: float = _param(5000.0, "packets", "buffer capacity L_max")
+    initial_buffer_max_packets: int = _param(500, "packets", "L_j(0) is a uniform integer in [0, this)")
+    full_buffer_bits: float = _param(10e6, "bit", "data size Q of a full buffer")
+    mobile_devices: int = _param(30, "", "size of the fixed subset of devices that move (0 = static)")
+    mobility_interval_s: float = _param(10.0, "s", "mobile devices step every this many seconds")
+    mobility_step_x_m: float = _param(4.0, "m", "a step is uniform in [-sx, sx] along x")
+    mobility_step_y_m: float = _param(8.0, "m", "a step is uniform in [-sy, sy] along y")
+    # --- coverage ---------------------------------------------------------------------------
+    dc_radius_m: float = _param(10.0, "m", "horizontal radius D_dc of data collection")
+    eh_radius_m: float = _param(30.0, "m", "horizontal radius D_eh of energy transfer")
+    # --- radio (eqs 3.5-3.8, 3.12) ----------------------------------------------------------
+    bandwidth_hz: float = _param(1e6, "Hz", "uplink bandwidth W")
+    uplink_power_w: float = _param(1e-5, "W", "device transmit power P_u (-20 dBm)")
+    downlink_power_w: float = _param(10.0, "W", "UAV power-transfer transmit power P_d (40 dBm)")
+    noise_power_w: float = _param(1e-12, "W", "noise power sigma^2 at the UAV (-90 dBm)")
+    ref_gain: float = _param(1e-3, "", "channel power gain gamma0 at 1 m (-30 dB)")
+    path_loss_exponent: float = _param(2.3, "", "path-loss exponent alpha")
+    nlos_attenuation: float = _param(0.2, "", "extra NLoS attenuation mu, in [0, 1]")
+    los_a: float = _param(10.0, "", "LoS-probability constant a")
+    los_b: float = _param(0.6, "1/deg", "LoS-probability constant b")
+    # --- non-linear energy harvesting (eq 3.9) ----------------------------------------------
+    eh_max_power_w: float = _param(9.079e-6, "W", "maximum harvested DC power M")
+    eh_steepness_per_w: float = _param(47083.0, "1/W", "logistic steepness c")
+    eh_offset_w: float = _param(2.9e-6, "W", "logistic offset d")
+    # --- rotary-wing propulsion (eq 3.4, Zeng et al. 2019) ----------------------------------
+    blade_power_w: float = _param(79.86, "W", "blade profile power in hover P0")
+    induced_power_w: float = _param(88.63, "W", "induced power in hover Pi")
+    tip_speed_mps: float = _param(120.0, "m/s", "rotor blade tip speed U_tip")
+    induced_velocity_mps: float = _param(4.03, "m/s", "mean rotor induced velocity in hover v0")
+    fuselage_drag_ratio: float = _param(0.6, "", "fuselage drag ratio d0")
+    air_density_kgpm3: float = _param(1.225, "kg/m^3", "air density rho")
+    rotor_solidity: float = _param(0.05, "", "rotor solidity s")
+    rotor_area_m2: float = _param(0.503, "m^2", "rotor disc area A")
+    # --- reward (SPEC section 2) ------------------------------------------------------------
+    weights: tuple[float, float, float, float] = _param(
+        (100.0, 100.0, 5.0, 1.0), "", "[w_dc, w_eh, w_ec, w_aux] of the scalar reward w . r"
+    )
+    include_hover_energy: bool = _param(False, "", "charge hover energy in r_ec (metrics always count it)")
+    team_reward: bool = _param(False, "", "give every UAV the sum of all UAVs' reward vectors")
+    aux_distance_coef: float = _param(100.0, "", "r_aux -= coef (|dx/X| + |dy/Y|)")
+    aux_rejected_coef: float = _param(10.0, "", "r_aux -= coef N_f")
+    aux_overflow_coef: float = _param(5.0, "", "r_aux -= coef N_d")
+    aux_hover_bonus: float = _param(500.0, "", "r_aux += bonus on a step where a hover starts")
+    aux_collision_coef: float = _param(100.0, "", "r_aux -= coef per near collision (N > 1)")
+    # --- N UAVs (SPEC section 3) ------------------------------------------------------------
+    arrival_check: ArrivalCheck = _param(
+        "endpoint", "", "'endpoint': hover if the slot ends within D_dc (paper); "
+        "'segment': also if the slot's path passes within D_dc"
+    )
+    interference: Interference = _param(
+        "none", "", "'none': orthogonal uplinks; 'co_channel': SINR over concurrent uplinks"
+    )
+    safety_distance_m: float = _param(5.0, "m", "UAVs closer than this after a slot nearly collide")
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            object.__setattr__(self, f.name, _coerce(f.name, getattr(self, f.name), _HINTS[f.name]))
+        for name, ok, rule in self._rules():
+            if not ok:
+                raise ConfigError(f"{name} = {getattr(self, name)!r}: {rule}")
+
+    def _rules(self) -> list[tuple[str, bool, str]]:
+        positive = [
+            "area_width_m", "area_height_m", "altitude_m", "max_speed_mps", "slot_s", "mission_s",
+            "buffer_capacity_packets", "full_buffer_bits", "mobility_interval_s", "dc_radius_m",
+            "eh_radius_m", "bandwidth_hz", "uplink_power_w", "downlink_power_w", "noise_power_w",
+            "ref_gain", "path_loss_exponent", "los_a", "los_b", "eh_max_power_w",
+            "eh_steepness_per_w", "eh_offset_w", "blade_power_w", "induced_power_w",
+            "tip_speed_mps", "induced_velocity_mps", "fuselage_drag_ratio", "air_density_kgpm3",
+            "rotor_solidity", "rotor_area_m2",
+        ]
+        non_negative = [
+            "mobility_step_x_m", "mobility_step_y_m", "device_margin_m", "aux_distance_coef",
+            "aux_rejected_coef", "aux_overflow_coef", "aux_hover_bonus", "aux_collision_coef",
+            "safety_distance_m", "initial_buffer_max_packets", "mobile_devices",
+        ]
+        lo, hi = self.start_box_m
+        rules = [(n, getattr(self, n) > 0, "must be > 0") for n in positive]
+        rules += [(n, getattr(self, n) >= 0, "must be >= 0") for n in non_negative]
+        rules += [
+            ("num_uavs", self.num_uavs >= 1, "must be >= 1"),
+            ("num_devices", self.num_devices >= 1, "must be >= 1"),
+            ("num_uavs", self.num_uavs <= self.num_devices,
+             f"must be <= num_devices ({self.num_devices}): targets are exclusive"),
+            ("mobile_devices", self.mobile_devices <= self.num_devices,
+             f"must be <= num_devices ({self.num_devices})"),
+            ("arrival_rates_pps", len(self.arrival_rates_pps) >= 1
+             and all(r >= 0 for r in self.arrival_rates_pps), "must be one or more rates >= 0"),
+            ("initial_buffer_max_packets", self.initial_buffer_max_packets <= self.buffer_capacity_packets,
+             f"must be <= buffer_capacity_packets ({self.buffer_capacity_packets})"),
+            ("nlos_attenuation", 0.0 <= self.nlos_attenuation <= 1.0, "must be in [0, 1]"),
+            ("device_margin_m", 2 * self.device_margin_m < min(self.area_width_m, self.area_height_m),
+             "must leave room for devices: 2 * margin < min(area_width_m, area_height_m)"),
+            ("start_box_m", 0.0 <= lo < hi, "must be [lo, hi] with 0 <= lo < hi"),
+            ("start_box_m", hi <= min(self.area_width_m, self.area_height_m),
+             f"the start box does not fit in the {self.area_width_m} x {self.area_height_m} m area"),
+        ]
+        return rules
+
+    @property
+    def hover_power_w(self) -> float:
+        """P_hov = P(0) in W."""
+        return self.blade_power_w + self.induced_power_w
+
+    def channel_kwargs(self) -> dict[str, float]:
+        """Keyword arguments of :func:`marl_uav.physics.channel_gain`."""
+        return dict(
+            altitude_m=self.altitude_m, ref_gain=self.ref_gain, path_loss_exponent=self.path_loss_exponent,
+            nlos_attenuation=self.nlos_attenuation, los_a=self.los_a, los_b=self.los_b,
+        )
+
+    def rate_kwargs(self) -> dict[str, float]:
+        """Keyword arguments of :func:`marl_uav.physics.uplink_rate_bps`."""
+        return dict(bandwidth_hz=self.bandwidth_hz, tx_power_w=self.uplink_power_w, noise_power_w=self.noise_power_w)
+
+    def harvest_kwargs(self) -> dict[str, float]:
+        """Keyword arguments of :func:`marl_uav.physics.harvested_power_w`."""
+        return dict(max_power_w=self.eh_max_power_w, steepness_per_w=self.eh_steepness_per_w, offset_w=self.eh_offset_w)
+
+    def rotor_kwargs(self) -> dict[str, float]:
+        """Keyword arguments of :func:`marl_uav.physics.propulsion_power_w`."""
+        return dict(
+            blade_power_w=self.blade_power_w, induced_power_w=self.induced_power_w,
+            tip_speed_mps=self.tip_speed_mps, induced_velocity_mps=self.induced_velocity_mps,
+            fuselage_drag_ratio=self.fuselage_drag_ratio, air_density_kgpm3=self.air_density_kgpm3,
+            rotor_solidity=self.rotor_solidity, rotor_area_m2=self.rotor_area_m2,
+        )
+
+    def replace(self, **overrides: Any) -> EnvConfig:
+        """A copy with ``overrides`` applied and validated; unknown names are a ConfigError."""
+        unknown = sorted(set(overrides) - FIELD_NAMES)
+        if unknown:
+            raise ConfigError(f"unknown env field(s) {unknown}; known fields: {sorted(FIELD_NAMES)}")
+        return dataclasses.replace(self, **overrides)
+
+
+_HINTS = typing.get_type_hints(EnvConfig)
+FIELD_NAMES = frozenset(f.name for f in dataclasses.fields(EnvConfig))
+
+
+def _coerce(name: str, value: Any, hint: Any) -> Any:
+    """Check ``value`` against the field's type hint and return it in canonical form."""
+    origin = typing.get_origin(hint)
+    if origin is Literal:
+        choices = typing.get_args(hint)
+        if value not in choices:
+            raise ConfigError(f"{name} = {value!r}: must be one of {list(choices)}")
+        return value
+    if origin is tuple:
+        args = typing.get_args(hint)
+        if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{name} = {value!r}: must be a list of numbers")
+        if args[-1] is not Ellipsis and len(value) != len(args):
+            raise ConfigError(f"{name} = {value!r}: must be a list of exactly {len(args)} numbers")
+        return tuple(_coerce(name, v, float) for v in value)
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{name} = {value!r}: must be true or false")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{name} = {value!r}: must be an integer")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{name} = {value!r}: must be a number")
+        if not math.isfinite(value):
+            raise ConfigError(f"{name} = {value!r}: must be finite")
+        return float(value)
+    raise TypeError(f"no coercion for the type {hint!r} of {name}")  # pragma: no cover
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that also reads ``1e6`` as a float (YAML 1.1 wants ``1.0e+6``)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:\d[\d_]*)?\.?\d*(?:[eE][-+]?\d+)$|^[-+]?\d[\d_]*\.\d*$|^[-+]?\.\d+$"
+               r"|^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$"),
+    list("-+0123456789."),
+)
+
+_TOP_LEVEL_KEYS = {"extends", "env"}
+
+
+def _read_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """The ``env`` mapping of ``path``, with the files it ``extends`` merged underneath."""
+    path = path.resolve()
+    if path in seen:
+        raise ConfigError(f"{path}: 'extends' makes a cycle through {[str(p) for p in seen]}")
+    if not path.is_file():
+        raise ConfigError(f"config file not found: {path}")
+    with path.open() as fh:
+        try:
+            doc = yaml.load(fh, Loader=_Loader) or {}
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+    if not isinstance(doc, dict):
+        raise ConfigError(f"{path}: must hold a mapping with an 'env' section, not {type(doc).__name__}")
+    unknown = sorted(set(doc) - _TOP_LEVEL_KEYS)
+    if unknown:
+        raise ConfigError(f"{path}: unknown top-level key(s) {unknown}; expected {sorted(_TOP_LEVEL_KEYS)}")
+    env = doc.get("env") or {}
+    if not isinstance(env, dict):
+        raise ConfigError(f"{path}: 'env' must be a mapping of fields, not {env!r}")
+    bad = sorted(set(env) - FIELD_NAMES)
+    if bad:
+        raise ConfigError(f"{path}: unknown key(s) env.{', env.'.join(map(str, bad))}; see docs/config.md")
+    merged: dict[str, Any] = {}
+    if "extends" in doc:
+        base = doc["extends"]
+        if not isinstance(base, str):
+            raise ConfigError(f"{path}: extends = {base!r}: must be a file path")
+        merged.update(_read_yaml(path.parent / base, (*seen, path)))
+    merged.update(env)
+    return merged
+
+
+def env_config_from_dict(values: Mapping[str, Any], source: str = "<dict>") -> EnvConfig:
+    """Validate a mapping of field names into an :class:`EnvConfig`; errors name ``source``."""
+    unknown = sorted(set(values) - FIELD_NAMES)
+    if unknown:
+        raise ConfigError(f"{source}: unknown key(s) {unknown}; see docs/config.md")
+    try:
+        return EnvConfig(**values)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+def load_env_config(path: str | Path, **overrides: Any) -> EnvConfig:
+    """Read and validate the ``env`` section of a YAML file, then apply ``overrides``."""
+    path = Path(path)
+    values = _read_yaml(path)
+    values.update(overrides)
+    return env_config_from_dict(values, source=str(path))
+
+
+def resolve_env_config(config: EnvConfig | Mapping[str, Any] | str | Path | None, **overrides: Any) -> EnvConfig:
+    """An :class:`EnvConfig` from a config object, a mapping, a YAML path or None (paper defaults)."""
+    if config is None:
+        return env_config_from_dict(overrides, source="overrides") if overrides else EnvConfig()
+    if isinstance(config, EnvConfig):
+        try:
+            return config.replace(**overrides) if overrides else config
+        except ConfigError as exc:
+            raise ConfigError(f"overrides: {exc}") from None
+    if isinstance(config, (str, Path)):
+        return load_env_config(config, **overrides)
+    if isinstance(config, Mapping):
+        return env_config_from_dict({**config, **overrides})
+    raise TypeError(f"config must be an EnvConfig, a mapping, a path or None, not {type(config).__name__}")

@@ -1,0 +1,74 @@
+"""Episode metrics of SPEC section 4, accumulated per UAV while an episode runs.
+
+The env owns one :class:`EpisodeStats` per episode and adds to it as things happen; the summary
+is a plain dict of floats (``per_uav`` and ``team``), which is what ``infos[agent]["episode"]``
+holds on the last step and what the evaluation functions average.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+#: Counters and sums kept for each UAV; each is an array of shape (N,).
+PER_UAV_FIELDS = (
+    "served", "sum_rate", "rate_sum_bps", "data_bits", "flight_time_s", "hover_time_s",
+    "flight_energy_j", "hover_energy_j", "harvested_energy_uj", "charged_devices",
+    "rejected_moves", "near_collisions",
+)
+
+
+@dataclass
+class EpisodeStats:
+    """Running totals of one episode (per UAV, plus the device-side team totals)."""
+
+    num_uavs: int
+    per_uav: dict[str, NDArray[np.float64]] = field(init=False)
+    overflow: float = 0.0  # sum over steps of N_d, the devices with a full buffer
+    packets_lost: float = 0.0
+    mission_time_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        self.per_uav = {name: np.zeros(self.num_uavs) for name in PER_UAV_FIELDS}
+
+    def summary(self, agents: list[str]) -> dict[str, dict]:
+        """SPEC section 4 metrics: ``{"per_uav": {agent: {...}}, "team": {...}}``."""
+        per = {name: values.copy() for name, values in self.per_uav.items()}
+        per_uav = {agent: _derive({k: float(v[i]) for k, v in per.items()}, self.mission_time_s)
+                   for i, agent in enumerate(agents)}
+        team = _derive({k: float(v.sum()) for k, v in per.items()}, self.mission_time_s * self.num_uavs)
+        team["mission_time_s"] = self.mission_time_s
+        team["overflow"] = self.overflow
+        team["packets_lost"] = self.packets_lost
+        return {"per_uav": per_uav, "team": team}
+
+
+def _derive(t: dict[str, float], uav_time_s: float) -> dict[str, float]:
+    """Turn the raw totals of one UAV (or of all UAVs) into the reported metrics."""
+    served = t["served"]
+    flight_s = t["flight_time_s"]
+    return {
+        "served": served,
+        "sum_rate": t["sum_rate"],
+        "mean_hover_rate_mbps": t["rate_sum_bps"] / served / 1e6 if served else 0.0,
+        "data_collected_mbit": t["data_bits"] / 1e6,
+        "flight_time_s": flight_s,
+        "hover_time_s": t["hover_time_s"],
+        "flight_energy_j": t["flight_energy_j"],
+        "hover_energy_j": t["hover_energy_j"],
+        "mean_flight_power_w": t["flight_energy_j"] / flight_s if flight_s else 0.0,
+        "mean_power_w": (t["flight_energy_j"] + t["hover_energy_j"]) / uav_time_s if uav_time_s else 0.0,
+        "harvested_energy_uj": t["harvested_energy_uj"],
+        "harvested_per_hover_uj": t["harvested_energy_uj"] / served if served else 0.0,
+        "charged_devices": t["charged_devices"],
+        "rejected_moves": t["rejected_moves"],
+        "near_collisions": t["near_collisions"],
+    }
+
+
+def mean_std(episodes: list[dict[str, float]]) -> dict[str, tuple[float, float]]:
+    """Mean and standard deviation of each metric over a list of flat metric dicts."""
+    keys = episodes[0].keys()
+    return {k: (float(np.mean([e[k] for e in episodes])), float(np.std([e[k] for e in episodes]))) for k in keys}

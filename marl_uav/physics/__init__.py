@@ -1,0 +1,39 @@
+"""Physics of the UAV-assisted wireless-powered IoT network (thesis chapter 3).
+
+Pure, vectorised NumPy functions with the units in their names. They know nothing of
+reinforcement learning: the environment, the baselines and the learners all import them
+from here, so each equation lives in exactly one place.
+
+- :mod:`.channel`     air-to-ground channel gain and uplink rate (eqs 3.5-3.7, 3.12)
+- :mod:`.harvesting`  non-linear RF energy harvesting (eqs 3.8-3.9, 3.14)
+- :mod:`.propulsion`  rotary-wing propulsion power (eq 3.4, Zeng et al. 2019)
+- :mod:`.traffic`     Poisson data buffers with overflow and upload priority (eqs 3.1-3.3)
+- :mod:`.mobility`    random-walk of the mobile devices (section 3.4)
+"""
+
+from marl_uav.physics.channel import channel_gain, elevation_deg, los_probability, uplink_rate_bps
+from marl_uav.physics.harvesting import harvested_power_w
+from marl_uav.physics.mobility import random_walk_step_m
+from marl_uav.physics.propulsion import (
+    hover_power_w,
+    max_endurance_speed_mps,
+    max_range_speed_mps,
+    propulsion_power_w,
+)
+from marl_uav.physics.traffic import add_arrivals, data_bits, upload_priority
+
+__all__ = [
+    "add_arrivals",
+    "channel_gain",
+    "data_bits",
+    "elevation_deg",
+    "harvested_power_w",
+    "hover_power_w",
+    "los_probability",
+    "max_endurance_speed_mps",
+    "max_range_speed_mps",
+    "propulsion_power_w",
+    "random_walk_step_m",
+    "upload_priority",
+    "uplink_rate_bps",
+]

@@ -1,0 +1,54 @@
+"""Rotary-wing propulsion power (thesis eq 3.4, as corrected from Zeng et al. 2019).
+
+P(V) = P0 (1 + 3V^2/U_tip^2) + Pi (sqrt(1 + V^4/(4 v0^4)) - V^2/(2 v0^2))^(1/2) + 1/2 d0 rho s A V^3
+
+The thesis prints v0^2 for v0^4 and V^2 for V^3; Zeng et al.'s form is used. The three terms are
+blade profile, induced and parasite power. P(0) = P0 + Pi is the hover power.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def propulsion_power_w(
+    speed_mps: ArrayLike,
+    *,
+    blade_power_w: float,
+    induced_power_w: float,
+    tip_speed_mps: float,
+    induced_velocity_mps: float,
+    fuselage_drag_ratio: float,
+    air_density_kgpm3: float,
+    rotor_solidity: float,
+    rotor_area_m2: float,
+) -> NDArray[np.float64]:
+    """Propulsion power in W of level flight at ``speed_mps`` (eq 3.4)."""
+    v2 = np.square(np.asarray(speed_mps, dtype=np.float64))
+    v0_2 = induced_velocity_mps * induced_velocity_mps
+    blade = blade_power_w * (1.0 + 3.0 * v2 / (tip_speed_mps * tip_speed_mps))
+    induced = induced_power_w * np.sqrt(np.sqrt(1.0 + v2 * v2 / (4.0 * v0_2 * v0_2)) - v2 / (2.0 * v0_2))
+    parasite = 0.5 * fuselage_drag_ratio * air_density_kgpm3 * rotor_solidity * rotor_area_m2 * v2 * np.sqrt(v2)
+    return blade + induced + parasite
+
+
+def hover_power_w(*, blade_power_w: float, induced_power_w: float, **_unused: float) -> float:
+    """Hover power P_hov = P(0) = P0 + Pi in W."""
+    return blade_power_w + induced_power_w
+
+
+def _speed_grid(max_speed_mps: float) -> NDArray[np.float64]:
+    return np.linspace(0.0, max_speed_mps, 200_001)
+
+
+def max_endurance_speed_mps(max_speed_mps: float, **rotor: float) -> float:
+    """Speed in [0, max_speed_mps] that minimises power: the longest flight on a battery (V_ME)."""
+    v = _speed_grid(max_speed_mps)
+    return float(v[np.argmin(propulsion_power_w(v, **rotor))])
+
+
+def max_range_speed_mps(max_speed_mps: float, **rotor: float) -> float:
+    """Speed in (0, max_speed_mps] that minimises energy per metre P(V)/V: the longest range (V_MR)."""
+    v = _speed_grid(max_speed_mps)[1:]
+    return float(v[np.argmin(propulsion_power_w(v, **rotor) / v)])
