@@ -25,6 +25,7 @@ from marl_uav.physics import max_endurance_speed_mps, max_range_speed_mps
 
 Policy = Callable[[Mapping[str, NDArray[np.float32]]], dict[str, NDArray[np.float64]]]
 BASELINES = ("vmax", "vme", "vmr", "random")
+_STOP_SHORT_M = 1e-3
 
 
 def baseline_speed_mps(name: str, config: EnvConfig) -> float:
@@ -39,7 +40,7 @@ def baseline_speed_mps(name: str, config: EnvConfig) -> float:
 
 
 class StraightLinePolicy:
-    """Fly at ``speed_mps`` straight at the target; the last slot is shortened to land on it."""
+    """Fly at ``speed_mps`` straight at the target; the last slot is shortened to stop on it."""
 
     def __init__(self, speed_mps: float, config: EnvConfig) -> None:
         if not 0 < speed_mps <= config.max_speed_mps:
@@ -53,7 +54,9 @@ class StraightLinePolicy:
         for agent, obs in observations.items():
             dx = float(obs[0]) * cfg.area_width_m
             dy = float(obs[1]) * cfg.area_height_m
-            speed = min(self.speed_mps, math.hypot(dx, dy) / cfg.slot_s)
+            # Stop a hair short of the target: the float32 observation puts it only to within
+            # ~1e-5 m, and overshooting a target on the area's edge would be a rejected move.
+            speed = min(self.speed_mps, max(math.hypot(dx, dy) - _STOP_SHORT_M, 0.0) / cfg.slot_s)
             actions[agent] = np.array([speed / cfg.max_speed_mps, math.atan2(dy, dx) / math.pi])
         return actions
 

@@ -10,9 +10,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
 
-#: Counters and sums kept for each UAV; each is an array of shape (N,).
+#: Totals kept for each UAV, each a list of N floats (plain floats: they are updated one UAV at
+#: a time in the env's hot loop, where a list is several times cheaper than a numpy array).
 PER_UAV_FIELDS = (
     "served", "sum_rate", "rate_sum_bps", "data_bits", "flight_time_s", "hover_time_s",
     "flight_energy_j", "hover_energy_j", "harvested_energy_uj", "charged_devices",
@@ -22,23 +22,24 @@ PER_UAV_FIELDS = (
 
 @dataclass
 class EpisodeStats:
-    """Running totals of one episode (per UAV, plus the device-side team totals)."""
+    """Running totals of one episode: per UAV, plus the device-side team totals."""
 
     num_uavs: int
-    per_uav: dict[str, NDArray[np.float64]] = field(init=False)
+    per_uav: dict[str, list[float]] = field(init=False)
     overflow: float = 0.0  # sum over steps of N_d, the devices with a full buffer
-    packets_lost: float = 0.0
+    packets_lost: float = 0.0  # packets that arrived at a full buffer
     mission_time_s: float = 0.0
 
     def __post_init__(self) -> None:
-        self.per_uav = {name: np.zeros(self.num_uavs) for name in PER_UAV_FIELDS}
+        self.per_uav = {name: [0.0] * self.num_uavs for name in PER_UAV_FIELDS}
 
     def summary(self, agents: list[str]) -> dict[str, dict]:
         """SPEC section 4 metrics: ``{"per_uav": {agent: {...}}, "team": {...}}``."""
-        per = {name: values.copy() for name, values in self.per_uav.items()}
-        per_uav = {agent: _derive({k: float(v[i]) for k, v in per.items()}, self.mission_time_s)
-                   for i, agent in enumerate(agents)}
-        team = _derive({k: float(v.sum()) for k, v in per.items()}, self.mission_time_s * self.num_uavs)
+        per_uav = {
+            agent: _derive({k: v[i] for k, v in self.per_uav.items()}, self.mission_time_s)
+            for i, agent in enumerate(agents)
+        }
+        team = _derive({k: float(sum(v)) for k, v in self.per_uav.items()}, self.mission_time_s * self.num_uavs)
         team["mission_time_s"] = self.mission_time_s
         team["overflow"] = self.overflow
         team["packets_lost"] = self.packets_lost
@@ -46,7 +47,7 @@ class EpisodeStats:
 
 
 def _derive(t: dict[str, float], uav_time_s: float) -> dict[str, float]:
-    """Turn the raw totals of one UAV (or of all UAVs) into the reported metrics."""
+    """Turn the raw totals of one UAV (or of all UAVs together) into the reported metrics."""
     served = t["served"]
     flight_s = t["flight_time_s"]
     return {

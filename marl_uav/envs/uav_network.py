@@ -81,28 +81,41 @@ from pettingzoo import ParallelEnv
 from marl_uav.config import EnvConfig, resolve_env_config
 from marl_uav.metrics import EpisodeStats
 from marl_uav.physics import (
-    add_arrivals,
+    PowerCurve,
+    SlotArrivals,
+    buffer_packets,
     channel_gain,
     data_bits,
+    draw_steps_m,
     harvested_power_w,
-    propulsion_power_w,
-    random_walk_step_m,
+    lost_packets,
+    received_power_w,
     upload_priority,
     uplink_rate_bps,
+    walk_m,
 )
-from marl_uav.physics.harvesting import received_power_w
 
 #: N_f is divided by this in observations and the state (the paper's normaliser).
 REJECTED_MOVES_SCALE = 400.0
-#: Slots of Poisson arrivals drawn at once; only changes speed, never the distribution.
+#: Slots of Poisson arrivals, and moves of the mobile devices, drawn at once. Block sizes change
+#: the speed, not the distribution.
 _ARRIVAL_BLOCK = 256
-#: Tolerance of clock comparisons, in seconds.
+_MOVE_BLOCK = 16
+#: Tolerances of clock comparisons (s) and of the area's edge (m: a rounding error is no exit).
 _EPS_S = 1e-9
-_SCENARIO_OPTIONS = ("uav_positions_m", "device_positions_m", "buffers_packets", "arrival_rates_pps")
+_EPS_M = 1e-9
+_SCENARIO_SHAPES = {"uav_positions_m": "N2", "device_positions_m": "J2", "buffers_packets": "J", "arrival_rates_pps": "J"}
 
 
 class UAVNetworkEnv(ParallelEnv):
-    """N UAVs collecting data from and charging IoT devices; see the module docstring."""
+    """N UAVs collecting data from and charging IoT devices; the module docstring is the manual.
+
+    Implementation note: device-level state (positions, buffers, rates; J may be thousands)
+    lives in numpy arrays and is only touched by vectorised code. UAV-level state (N is a
+    handful) lives in plain Python lists, because each slot touches each UAV a few times and a
+    numpy call on a tiny array costs more than the arithmetic; every UAV x device interaction
+    (hovers, charging, interference, targeting) is vectorised over UAVs and devices.
+    """
 
     metadata = {"name": "uav_network_v0", "is_parallelizable": True, "render_modes": []}
 
@@ -124,39 +137,34 @@ class UAVNetworkEnv(ParallelEnv):
         self.agents: list[str] = []
         self._agent_set = frozenset(self.possible_agents)
 
-        self._scale_xy = np.array([cfg.area_width_m, cfg.area_height_m])
-        self._weights = np.array(cfg.weights)
-        self._power_w = partial(propulsion_power_w, **cfg.rotor_kwargs())
+        # Physics bound to this config.
+        self._power = PowerCurve(cfg.max_speed_mps, **cfg.rotor_kwargs())
         self._gain = partial(channel_gain, **cfg.channel_kwargs())
         self._rate_bps = partial(uplink_rate_bps, **cfg.rate_kwargs())
         self._harvest_w = partial(harvested_power_w, **cfg.harvest_kwargs())
         self._p_hov_w = cfg.hover_power_w
+        self._area_m = np.array([cfg.area_width_m, cfg.area_height_m])
         self._offdiag = ~np.eye(n, dtype=bool)
+        self._num_mobile = cfg.mobile_devices
 
         max_nf = math.ceil(cfg.mission_s / cfg.slot_s) / REJECTED_MOVES_SCALE
-        own_low = np.array([-1, -1, 0, 0, 0, 0], dtype=np.float32)
-        own_high = np.array([1, 1, 1, 1, max_nf, 1], dtype=np.float32)
-        obs_low = np.concatenate([own_low, -np.ones(2 * (n - 1), np.float32)])
-        obs_high = np.concatenate([own_high, np.ones(2 * (n - 1), np.float32)])
-        uav_low = np.zeros(6, np.float32)
-        uav_high = np.array([1, 1, 1, 1, 1, max_nf], dtype=np.float32)
-        self.state_space = spaces.Box(
-            np.concatenate([np.tile(uav_low, n), np.zeros(j + 2, np.float32)]),
-            np.concatenate([np.tile(uav_high, n), np.ones(j + 2, np.float32)]),
-            dtype=np.float32,
-        )
+        obs_low = np.array([-1, -1, 0, 0, 0, 0] + [-1] * (2 * (n - 1)), dtype=np.float32)
+        obs_high = np.array([1, 1, 1, 1, max_nf, 1] + [1] * (2 * (n - 1)), dtype=np.float32)
         self.observation_spaces = {a: spaces.Box(obs_low, obs_high, dtype=np.float32) for a in self.possible_agents}
         self.action_spaces = {
             a: spaces.Box(np.array([0, -1], np.float32), np.array([1, 1], np.float32), dtype=np.float32)
             for a in self.possible_agents
         }
-        self.reward_spaces = {
-            a: spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32) for a in self.possible_agents
-        }
-        self._act_low = np.array([0.0, -1.0])
-        self._act_high = np.array([1.0, 1.0])
+        self.reward_spaces = {a: spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32) for a in self.possible_agents}
+        self.state_space = spaces.Box(
+            np.zeros(6 * n + j + 2, np.float32),
+            np.array([1, 1, 1, 1, 1, max_nf] * n + [1] * (j + 2), np.float32),
+            dtype=np.float32,
+        )
 
         self._rng: np.random.Generator | None = None
+        self._slot_arrivals: SlotArrivals | None = None
+        self._slot_arrivals_rates = np.empty(0)
         self._fixed_layout = self._draw_layout(np.random.default_rng(cfg.layout_seed)) if cfg.layout == "fixed" else None
         self.stats = EpisodeStats(n)
 
@@ -173,38 +181,41 @@ class UAVNetworkEnv(ParallelEnv):
 
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
         cfg = self.config
+        n = cfg.num_uavs
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         elif self._rng is None:
             self._rng = np.random.default_rng()
         layout_rng, init_rng, self._traffic_rng, self._mobility_rng = self._rng.spawn(4)
-        positions, rates, mobile = self._fixed_layout or self._draw_layout(layout_rng)
+        positions, rates = self._fixed_layout or self._draw_layout(layout_rng)
         self._dev_xy = positions.copy()
         self._lam_pps = rates.copy()
-        self._mobile = mobile
-        self._buf = init_rng.integers(0, cfg.initial_buffer_max_packets, size=cfg.num_devices).astype(np.float64) \
-            if cfg.initial_buffer_max_packets > 0 else np.zeros(cfg.num_devices)
+        self._backlog = init_rng.integers(0, max(cfg.initial_buffer_max_packets, 1), size=cfg.num_devices).astype(np.float64)
         lo, hi = cfg.start_box_m
-        self._uav_xy = init_rng.uniform(lo, hi, size=(cfg.num_uavs, 2))
+        self._pos = init_rng.uniform(lo, hi, size=(n, 2)).tolist()
         if options:
             self._apply_scenario(options)
-        self._cap = cfg.buffer_capacity_packets
+        np.minimum(self._backlog, cfg.buffer_capacity_packets, out=self._backlog)
+        if self._slot_arrivals is None or not np.array_equal(self._slot_arrivals_rates, self._lam_pps):
+            self._slot_arrivals = SlotArrivals(self._lam_pps * cfg.slot_s)  # tables depend on the rates only
+            self._slot_arrivals_rates = self._lam_pps.copy()
         self._arrivals = np.empty((0, cfg.num_devices))
         self._arrival_row = 0
+        self._moves_m = np.empty((0, cfg.mobile_devices, 2))
+        self._move_row = 0
         self._t = 0.0
         self._next_move_s = cfg.mobility_interval_s
-        n = cfg.num_uavs
-        self._busy = np.zeros(n, dtype=bool)
-        self._hover_end_s = np.zeros(n)
-        self._n_rejected = np.zeros(n)
-        self._target = np.full(n, -1, dtype=np.int64)
-        self._assign_targets(np.arange(n))
-        self._n_full = int(np.count_nonzero(self._buf >= self._cap))
+        self._busy = [False] * n
+        self._hover_end_s = [0.0] * n
+        self._n_rejected = [0] * n
+        self._target = [-1] * n
+        self._assign_targets(list(range(n)))
+        self._n_full = int(np.count_nonzero(self._backlog >= cfg.buffer_capacity_packets))
         self.stats = EpisodeStats(n)
         self.agents = list(self.possible_agents)
-        obs = self._observe()
+        obs, vectors = self._observe([[0.0] * 4] * n)
         infos = {
-            a: {"reward_vector": np.zeros(4, np.float32), "target": int(self._target[i]), "busy": False, "hover": None}
+            a: {"reward_vector": vectors[i], "target": self._target[i], "busy": False, "hover": None}
             for i, a in enumerate(self.agents)
         }
         return obs, infos
@@ -214,106 +225,123 @@ class UAVNetworkEnv(ParallelEnv):
             raise ValueError("step() called after the episode ended (all agents truncated); call reset() first")
         cfg = self.config
         n = cfg.num_uavs
-        act = self._parse_actions(actions)
-        stats = self.stats.per_uav
         dt = cfg.slot_s
+        width, height = cfg.area_width_m, cfg.area_height_m
+        per_uav = self.stats.per_uav
+        busy = list(self._busy)  # who was hovering at the start of the slot
+        start = self._pos
+        pos = list(start)
+        n_rej = self._n_rejected
+        power = [0.0] * n
 
-        # 1. Free UAVs fly one slot; a move that leaves the area is rejected.
-        free = ~self._busy
-        speed = act[:, 0] * cfg.max_speed_mps
-        yaw = act[:, 1] * math.pi
-        start = self._uav_xy
-        end = start + (speed * dt)[:, None] * np.stack([np.cos(yaw), np.sin(yaw)], axis=1)
-        inside = (end[:, 0] >= 0) & (end[:, 0] <= cfg.area_width_m) & (end[:, 1] >= 0) & (end[:, 1] <= cfg.area_height_m)
-        moved = free & inside
-        rejected = free & ~inside
-        power = np.where(moved, self._power_w(speed), self._p_hov_w)
-        self._uav_xy = np.where(moved[:, None], end, start)
-        self._n_rejected = np.where(rejected, self._n_rejected + 1, np.where(moved, 0.0, self._n_rejected))
-        stats["flight_time_s"] += dt * free
-        stats["flight_energy_j"] += power * dt * free
-        stats["hover_time_s"] += dt * self._busy
-        stats["hover_energy_j"] += self._p_hov_w * dt * self._busy
-        stats["rejected_moves"] += rejected
+        # 1. Free UAVs fly one slot; a move that would leave the area is rejected and costs P_hov.
+        for i, (speed_frac, yaw_frac) in enumerate(self._parse_actions(actions)):
+            if busy[i]:
+                per_uav["hover_time_s"][i] += dt
+                per_uav["hover_energy_j"][i] += self._p_hov_w * dt
+                continue
+            x0, y0 = start[i]
+            step_m = speed_frac * cfg.max_speed_mps * dt
+            yaw = yaw_frac * math.pi
+            x, y = x0 + step_m * math.cos(yaw), y0 + step_m * math.sin(yaw)
+            if -_EPS_M <= x <= width + _EPS_M and -_EPS_M <= y <= height + _EPS_M:
+                pos[i] = [min(max(x, 0.0), width), min(max(y, 0.0), height)]
+                n_rej[i] = 0
+                power[i] = self._power.at_fraction(speed_frac)
+            else:
+                n_rej[i] += 1
+                power[i] = self._p_hov_w
+                per_uav["rejected_moves"][i] += 1
+            per_uav["flight_time_s"][i] += dt
+            per_uav["flight_energy_j"][i] += power[i] * dt
 
         # 2. The clock runs one slot: traffic and mobility.
         self._advance_clock(dt)
 
-        # 3. Arrival: a free UAV within D_dc of its target hovers (segment: on its path).
-        target_xy = self._dev_xy[self._target]
-        if cfg.arrival_check == "segment":
-            arrived, closest = self._segment_arrivals(start, self._uav_xy, target_xy)
-            arrived &= free
-            self._uav_xy = np.where(arrived[:, None], closest, self._uav_xy)
-        else:
-            gap = target_xy - self._uav_xy
-            arrived = free & (gap[:, 0] ** 2 + gap[:, 1] ** 2 <= cfg.dc_radius_m ** 2)
-        rel_target = (self._dev_xy[self._target] - self._uav_xy) / self._scale_xy
+        # 3. Arrival: a free UAV within D_dc of its target hovers (segment: anywhere on its path).
+        #    rows[i] is UAV i's reward vector [r_dc, r_eh, r_ec, r_aux], completed below.
+        radius2 = cfg.dc_radius_m ** 2
+        segment = cfg.arrival_check == "segment"
+        arrived = []
+        rows = []
+        for i in range(n):
+            if busy[i]:
+                rows.append([0.0, 0.0, 0.0, 0.0])
+                continue
+            (x, y), (tx, ty) = pos[i], self._target_pos[i]
+            if segment:
+                x0, y0 = start[i]
+                px, py = x - x0, y - y0
+                length2 = px * px + py * py
+                frac = min(max(((tx - x0) * px + (ty - y0) * py) / length2, 0.0), 1.0) if length2 > 0 else 0.0
+                cx, cy = x0 + frac * px, y0 + frac * py
+                if (tx - cx) ** 2 + (ty - cy) ** 2 <= radius2:
+                    pos[i] = [cx, cy]
+                    x, y = cx, cy
+            gx, gy = tx - x, ty - y
+            if gx * gx + gy * gy <= radius2:
+                arrived.append(i)
+            aux = -cfg.aux_distance_coef * (abs(gx) / width + abs(gy) / height) - cfg.aux_rejected_coef * n_rej[i]
+            rows.append([0.0, 0.0, -power[i], aux])
+        self._pos = pos
 
         # 4. Near collisions at the end of the slot.
         if n > 1:
-            diff = self._uav_xy[:, None, :] - self._uav_xy[None, :, :]
-            close = (diff[..., 0] ** 2 + diff[..., 1] ** 2 < cfg.safety_distance_m ** 2) & self._offdiag
-            collisions = close.sum(axis=1).astype(np.float64)
-            stats["near_collisions"] += collisions
-        else:
-            collisions = np.zeros(1)
+            xy = np.array(pos)
+            diff = xy[:, None, :] - xy[None, :, :]
+            close = ((diff * diff).sum(axis=2) < cfg.safety_distance_m ** 2) & self._offdiag
+            for i, count in enumerate(close.sum(axis=1).tolist()):
+                if count:
+                    per_uav["near_collisions"][i] += count
+                    rows[i][3] -= cfg.aux_collision_coef * count
 
         # 5. UAVs whose upload ended within the slot are free at its end; hovers start.
-        ended = self._busy & (self._hover_end_s <= self._t + _EPS_S)
-        self._busy &= ~ended
-        r_dc = np.zeros(n)
-        r_eh = np.zeros(n)
-        r_ec = -power * free
         hovers: list[dict | None] = [None] * n
-        if arrived.any():
-            self._start_hovers(np.flatnonzero(arrived), r_dc, r_eh, r_ec, hovers)
-        if ended.any():
-            self._assign_targets(np.flatnonzero(ended))
+        released = [i for i in range(n) if busy[i] and self._hover_end_s[i] <= self._t + _EPS_S] if any(busy) else []
+        for i in released:
+            self._busy[i] = False
+        if arrived:
+            self._start_hovers(arrived, rows, hovers)
+        if released:
+            self._assign_targets(released)
 
         # 6. Every UAV busy: jump to the earliest hover end, which frees that UAV at once.
-        if self._busy.all():
-            jump = float(self._hover_end_s.min()) - self._t
-            stats["hover_time_s"] += jump
-            stats["hover_energy_j"] += self._p_hov_w * jump
+        if all(self._busy):
+            jump = min(self._hover_end_s) - self._t
+            for i in range(n):
+                per_uav["hover_time_s"][i] += jump
+                per_uav["hover_energy_j"][i] += self._p_hov_w * jump
             self._advance_clock(jump)
-            done = self._hover_end_s <= self._t + _EPS_S
-            self._busy &= ~done
-            self._assign_targets(np.flatnonzero(done))
+            done = [i for i in range(n) if self._hover_end_s[i] <= self._t + _EPS_S]
+            for i in done:
+                self._busy[i] = False
+            self._assign_targets(done)
+        self.stats.overflow += self._n_full
 
-        # 7. Rewards.
-        self._n_full = n_full = int(np.count_nonzero(self._buf >= self._cap))
-        self.stats.overflow += n_full
-        r_aux = np.where(
-            free,
-            -cfg.aux_distance_coef * np.abs(rel_target).sum(axis=1)
-            - cfg.aux_rejected_coef * self._n_rejected
-            - cfg.aux_overflow_coef * n_full
-            + cfg.aux_hover_bonus * arrived,
-            0.0,
-        ) - cfg.aux_collision_coef * collisions
-        vec = np.stack([r_dc, r_eh, r_ec, r_aux], axis=1)
+        # 7. Rewards, observations, truncation and infos.
+        overflow_penalty = cfg.aux_overflow_coef * self._n_full
+        for i in range(n):
+            if not busy[i]:
+                rows[i][3] -= overflow_penalty
         if cfg.team_reward:
-            vec = np.broadcast_to(vec.sum(axis=0), vec.shape)
-        vec32 = vec.astype(np.float32)
+            rows = [[sum(col) for col in zip(*rows)]] * n
         agents = self.agents
+        obs, vectors = self._observe(rows)
         if self.vector_reward:
-            rewards = {a: vec32[i] for i, a in enumerate(agents)}
+            rewards = dict(zip(agents, vectors))
         else:
-            scalar = vec @ self._weights
-            rewards = {a: float(scalar[i]) for i, a in enumerate(agents)}
-
-        # 8. Observations, truncation, infos.
-        obs = self._observe()
-        over = self._t >= cfg.mission_s - _EPS_S
+            w_dc, w_eh, w_ec, w_aux = cfg.weights
+            rewards = {a: w_dc * r[0] + w_eh * r[1] + w_ec * r[2] + w_aux * r[3] for a, r in zip(agents, rows)}
         infos = {
-            a: {"reward_vector": vec32[i], "target": int(self._target[i]), "busy": bool(self._busy[i]), "hover": hovers[i]}
+            a: {"reward_vector": vectors[i], "target": self._target[i], "busy": self._busy[i], "hover": hovers[i]}
             for i, a in enumerate(agents)
         }
+        over = self._t >= cfg.mission_s - _EPS_S
         terminations = dict.fromkeys(agents, False)
         truncations = dict.fromkeys(agents, over)
         if over:
             self.stats.mission_time_s = self._t
+            self.stats.packets_lost += float(lost_packets(self._backlog, cfg.buffer_capacity_packets).sum())
             summary = self.stats.summary(self.possible_agents)
             for info in infos.values():
                 info["episode"] = summary
@@ -324,15 +352,20 @@ class UAVNetworkEnv(ParallelEnv):
         cfg = self.config
         per_uav = np.concatenate(
             [
-                self._uav_xy / self._scale_xy,
-                self._dev_xy[self._target] / self._scale_xy,
-                self._busy[:, None],
-                self._n_rejected[:, None] / REJECTED_MOVES_SCALE,
+                np.array(self._pos) / self._area_m,
+                np.array(self._target_pos) / self._area_m,
+                np.array(self._busy, dtype=np.float64)[:, None],
+                np.array(self._n_rejected, dtype=np.float64)[:, None] / REJECTED_MOVES_SCALE,
             ],
             axis=1,
         )
         return np.concatenate(
-            [per_uav.ravel(), [self._n_full / cfg.num_devices], self._buf / self._cap, [min(self._t / cfg.mission_s, 1.0)]]
+            [
+                per_uav.ravel(),
+                [self._n_full / cfg.num_devices],
+                buffer_packets(self._backlog, cfg.buffer_capacity_packets) / cfg.buffer_capacity_packets,
+                [min(self._t / cfg.mission_s, 1.0)],
+            ]
         ).astype(np.float32)
 
     def render(self) -> None:
@@ -350,7 +383,7 @@ class UAVNetworkEnv(ParallelEnv):
     @property
     def uav_positions_m(self) -> NDArray[np.float64]:
         """(N, 2) horizontal UAV positions."""
-        return self._uav_xy.copy()
+        return np.array(self._pos)
 
     @property
     def device_positions_m(self) -> NDArray[np.float64]:
@@ -360,7 +393,7 @@ class UAVNetworkEnv(ParallelEnv):
     @property
     def buffers_packets(self) -> NDArray[np.float64]:
         """(J,) buffer contents L_j."""
-        return self._buf.copy()
+        return buffer_packets(self._backlog, self.config.buffer_capacity_packets)
 
     @property
     def arrival_rates_pps(self) -> NDArray[np.float64]:
@@ -369,18 +402,23 @@ class UAVNetworkEnv(ParallelEnv):
 
     @property
     def mobile_devices(self) -> NDArray[np.int64]:
-        """Indices of the devices that move."""
-        return self._mobile.copy()
+        """Indices of the devices that move: the first ``mobile_devices`` of them (see _draw_layout)."""
+        return np.arange(self._num_mobile)
 
     @property
     def targets(self) -> NDArray[np.int64]:
         """(N,) target device of each UAV."""
-        return self._target.copy()
+        return np.array(self._target, dtype=np.int64)
 
     @property
     def busy(self) -> NDArray[np.bool_]:
         """(N,) whether each UAV is hovering (and will ignore its next action)."""
-        return self._busy.copy()
+        return np.array(self._busy, dtype=bool)
+
+    @property
+    def hover_end_s(self) -> NDArray[np.float64]:
+        """(N,) mission time at which each busy UAV's upload ends (stale for free UAVs)."""
+        return np.array(self._hover_end_s)
 
     # ------------------------------------------------------------------ internals
     def _check_agent(self, agent: str) -> str:
@@ -388,60 +426,66 @@ class UAVNetworkEnv(ParallelEnv):
             raise ValueError(f"unknown agent {agent!r}; agents are {self.possible_agents}")
         return agent
 
-    def _draw_layout(self, rng: np.random.Generator):
-        """Device positions, rate classes and the mobile subset (SPEC section 1)."""
+    def _draw_layout(self, rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Device positions and rate classes (SPEC section 1).
+
+        Devices are i.i.d., so the first ``mobile_devices`` of them are a uniformly random subset
+        in distribution; taking them as the mobile ones lets mobility work on a contiguous slice.
+        """
         cfg = self.config
         m = cfg.device_margin_m
         xy = rng.uniform([m, m], [cfg.area_width_m - m, cfg.area_height_m - m], size=(cfg.num_devices, 2))
         rates = rng.choice(np.array(cfg.arrival_rates_pps), size=cfg.num_devices)
-        mobile = np.sort(rng.choice(cfg.num_devices, size=cfg.mobile_devices, replace=False))
-        return xy, rates, mobile
+        return xy, rates
 
     def _apply_scenario(self, options: Mapping[str, Any]) -> None:
+        """Pin parts of the initial state from ``reset(options=...)``; see the module docstring."""
         cfg = self.config
-        unknown = sorted(set(options) - set(_SCENARIO_OPTIONS))
+        unknown = sorted(set(options) - set(_SCENARIO_SHAPES))
         if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown}; known: {list(_SCENARIO_OPTIONS)}")
-        shapes = {
-            "uav_positions_m": (cfg.num_uavs, 2),
-            "device_positions_m": (cfg.num_devices, 2),
-            "buffers_packets": (cfg.num_devices,),
-            "arrival_rates_pps": (cfg.num_devices,),
-        }
-        attrs = {"uav_positions_m": "_uav_xy", "device_positions_m": "_dev_xy",
-                 "buffers_packets": "_buf", "arrival_rates_pps": "_lam_pps"}
+            raise ValueError(f"unknown reset option(s) {unknown}; known: {list(_SCENARIO_SHAPES)}")
+        sizes = {"N": cfg.num_uavs, "J": cfg.num_devices, "2": 2}
         for key, value in options.items():
+            shape = tuple(sizes[c] for c in _SCENARIO_SHAPES[key])
             arr = np.array(value, dtype=np.float64)
-            if arr.shape != shapes[key] or not np.isfinite(arr).all():
-                raise ValueError(f"reset option {key}: expected finite values of shape {shapes[key]}, got {value!r}")
-            setattr(self, attrs[key], arr)
+            if arr.shape != shape or not np.isfinite(arr).all() or (arr < 0).any():
+                raise ValueError(f"reset option {key}: expected finite values >= 0 of shape {shape}, got {value!r}")
+            if key.endswith("positions_m") and (arr > self._area_m).any():
+                raise ValueError(f"reset option {key}: positions must lie in the area {self._area_m.tolist()} m")
+            if key == "uav_positions_m":
+                self._pos = arr.tolist()
+            elif key == "device_positions_m":
+                self._dev_xy = arr
+            elif key == "buffers_packets":
+                self._backlog = arr
+            else:
+                self._lam_pps = arr
 
-    def _parse_actions(self, actions: Mapping[str, Any]) -> NDArray[np.float64]:
+    def _parse_actions(self, actions: Mapping[str, Any]) -> list[tuple[float, float]]:
+        """Validate the joint action; return each agent's (speed, yaw) fractions clipped to the box."""
         if actions.keys() != self._agent_set:
             missing = sorted(self._agent_set - set(actions))
             unknown = sorted(set(actions) - self._agent_set)
             raise ValueError(f"actions must name every agent once: missing {missing}, unknown {unknown}")
-        try:
-            act = np.array([actions[a] for a in self.possible_agents], dtype=np.float64)
-        except (TypeError, ValueError):
-            act = None
-        if act is None or act.shape != (self.config.num_uavs, 2):
-            for a in self.possible_agents:
-                shape = np.shape(actions[a])
-                if shape != (2,):
-                    raise ValueError(f"action of {a} must have shape (2,), got {actions[a]!r} of shape {shape}")
-            raise ValueError(f"actions are not numeric: {actions!r}")
-        if not np.isfinite(act).all():
-            bad = self.possible_agents[int(np.flatnonzero(~np.isfinite(act).all(axis=1))[0])]
-            raise ValueError(f"action of {bad} is not finite: {actions[bad]!r}")
-        return np.clip(act, self._act_low, self._act_high, out=act)
+        parsed = []
+        for agent in self.possible_agents:
+            action = actions[agent]
+            try:
+                speed, yaw = (action if isinstance(action, np.ndarray) else np.asarray(action, dtype=np.float64)).tolist()
+                speed, yaw = float(speed), float(yaw)
+            except (TypeError, ValueError):
+                raise ValueError(f"action of {agent} must be 2 numbers of shape (2,), got {action!r}") from None
+            if not (math.isfinite(speed) and math.isfinite(yaw)):
+                raise ValueError(f"action of {agent} is not finite: {action!r}")
+            parsed.append((min(max(speed, 0.0), 1.0), min(max(yaw, -1.0), 1.0)))
+        return parsed
 
     def _advance_clock(self, duration_s: float) -> None:
         """Run the device side for ``duration_s``: Poisson arrivals with loss, then mobility."""
         cfg = self.config
         if duration_s == cfg.slot_s:
             if self._arrival_row == len(self._arrivals):
-                self._arrivals = self._traffic_rng.poisson(self._lam_pps * cfg.slot_s, size=(_ARRIVAL_BLOCK, cfg.num_devices)).astype(np.float64)
+                self._arrivals = self._slot_arrivals.draw(self._traffic_rng, _ARRIVAL_BLOCK)
                 self._arrival_row = 0
             arrivals = self._arrivals[self._arrival_row]
             self._arrival_row += 1
@@ -449,100 +493,103 @@ class UAVNetworkEnv(ParallelEnv):
             arrivals = self._traffic_rng.poisson(self._lam_pps * duration_s).astype(np.float64)
         else:
             return
-        self.stats.packets_lost += add_arrivals(self._buf, arrivals, self._cap)
+        np.add(self._backlog, arrivals, out=self._backlog)
+        self._n_full = int(np.count_nonzero(self._backlog >= cfg.buffer_capacity_packets))
         self._t += duration_s
-        while len(self._mobile) and self._next_move_s <= self._t + _EPS_S:
-            self._dev_xy[self._mobile] = random_walk_step_m(
-                self._dev_xy[self._mobile], self._mobility_rng, step_x_m=cfg.mobility_step_x_m,
-                step_y_m=cfg.mobility_step_y_m, width_m=cfg.area_width_m, height_m=cfg.area_height_m,
-            )
+        while self._next_move_s <= self._t + _EPS_S:
+            if self._num_mobile:
+                if self._move_row == len(self._moves_m):
+                    self._moves_m = draw_steps_m(
+                        self._mobility_rng, _MOVE_BLOCK, self._num_mobile,
+                        step_x_m=cfg.mobility_step_x_m, step_y_m=cfg.mobility_step_y_m,
+                    )
+                    self._move_row = 0
+                m = self._num_mobile
+                self._dev_xy[:m] = walk_m(self._dev_xy[:m], self._moves_m[self._move_row], self._area_m)
+                self._move_row += 1
+                self._target_pos = self._dev_xy[self._target].tolist()
             self._next_move_s += cfg.mobility_interval_s
 
-    def _segment_arrivals(self, start: NDArray, end: NDArray, target: NDArray) -> tuple[NDArray, NDArray]:
-        """Whether each path start->end passes within D_dc of the target, and its closest point."""
-        path = end - start
-        length2 = (path ** 2).sum(axis=1)
-        frac = np.where(length2 > 0, ((target - start) * path).sum(axis=1) / np.maximum(length2, 1e-300), 0.0)
-        closest = start + np.clip(frac, 0.0, 1.0)[:, None] * path
-        gap = target - closest
-        return (gap ** 2).sum(axis=1) <= self.config.dc_radius_m ** 2, closest
-
-    def _start_hovers(self, uavs: NDArray[np.int64], r_dc, r_eh, r_ec, hovers: list) -> None:
-        """Start the hovers of ``uavs`` at the current instant (fly-hover-communicate, SPEC section 1)."""
+    def _start_hovers(self, uavs: list[int], rows: list[list[float]], hovers: list) -> None:
+        """Start the hovers of ``uavs`` now: upload, charge, reward (fly-hover-communicate, SPEC section 1)."""
         cfg = self.config
-        stats = self.stats.per_uav
-        uav_xy = self._uav_xy[uavs]
-        targets = self._target[uavs]
+        uav_xy = np.array([self._pos[i] for i in uavs])
+        targets = np.array([self._target[i] for i in uavs])
         h2 = cfg.altitude_m ** 2
         if cfg.interference == "co_channel":
             # Uplinks in progress now: earlier hovers still uploading and the ones starting here.
-            uploading = np.flatnonzero(self._busy & (self._hover_end_s > self._t + _EPS_S))
-            sources = np.concatenate([self._target[uploading], targets])
+            uploading = [self._target[m] for m in range(cfg.num_uavs) if self._busy[m] and self._hover_end_s[m] > self._t + _EPS_S]
+            sources = np.array(uploading + targets.tolist())
             gap = self._dev_xy[sources][None, :, :] - uav_xy[:, None, :]
-            gains = self._gain(np.sqrt((gap ** 2).sum(axis=2) + h2))
-            own = gains[:, len(uploading):][np.arange(len(uavs)), np.arange(len(uavs))]
-            interference_w = cfg.uplink_power_w * gains.sum(axis=1) - cfg.uplink_power_w * own
-            rate = self._rate_bps(own, interference_w=interference_w)
+            gains = self._gain(np.sqrt((gap * gap).sum(axis=2) + h2))  # [k, m]: source m heard at UAV k
+            own = gains[np.arange(len(uavs)), len(uploading) + np.arange(len(uavs))]
+            rate = self._rate_bps(own, interference_w=cfg.uplink_power_w * (gains.sum(axis=1) - own))
         else:
             gap = self._dev_xy[targets] - uav_xy
-            own = self._gain(np.sqrt((gap ** 2).sum(axis=1) + h2))
-            rate = self._rate_bps(own)
-        bits = data_bits(self._buf[targets], self._cap, cfg.full_buffer_bits)
+            rate = self._rate_bps(self._gain(np.sqrt((gap * gap).sum(axis=1) + h2)))
+        backlog = self._backlog[targets]
+        bits = data_bits(buffer_packets(backlog, cfg.buffer_capacity_packets), cfg.buffer_capacity_packets, cfg.full_buffer_bits)
         duration = bits / rate
-        self._buf[targets] = 0.0
+        self.stats.packets_lost += float(lost_packets(backlog, cfg.buffer_capacity_packets).sum())
+        self._backlog[targets] = 0.0
+        self._n_full = int(np.count_nonzero(self._backlog >= cfg.buffer_capacity_packets))
 
         # Energy transfer to every other device within D_eh, for the hover's own duration.
         gap = self._dev_xy[None, :, :] - uav_xy[:, None, :]
-        d2 = (gap ** 2).sum(axis=2)
+        d2 = (gap * gap).sum(axis=2)
         charged = d2 <= cfg.eh_radius_m ** 2
         charged[np.arange(len(uavs)), targets] = False
-        rows, devs = np.nonzero(charged)
-        p_h_w = self._harvest_w(received_power_w(self._gain(np.sqrt(d2[rows, devs] + h2)), cfg.downlink_power_w))
-        n_eh = np.bincount(rows, minlength=len(uavs)).astype(np.float64)
-        sum_p_h_uw = np.bincount(rows, weights=p_h_w * 1e6, minlength=len(uavs))
+        hover_idx, devices = np.nonzero(charged)
+        p_h_uw = 1e6 * self._harvest_w(received_power_w(self._gain(np.sqrt(d2[hover_idx, devices] + h2)), cfg.downlink_power_w))
+        n_eh = np.bincount(hover_idx, minlength=len(uavs))
+        sum_p_h_uw = np.bincount(hover_idx, weights=p_h_uw, minlength=len(uavs))
 
-        r_dc[uavs] = rate / cfg.bandwidth_hz
-        r_eh[uavs] = n_eh + sum_p_h_uw
-        if cfg.include_hover_energy:
-            r_ec[uavs] -= self._p_hov_w * duration / cfg.slot_s
-        self._busy[uavs] = True
-        self._hover_end_s[uavs] = self._t + duration
-        stats["served"][uavs] += 1
-        stats["sum_rate"][uavs] += rate / cfg.bandwidth_hz
-        stats["rate_sum_bps"][uavs] += rate
-        stats["data_bits"][uavs] += bits
-        stats["harvested_energy_uj"][uavs] += sum_p_h_uw * duration
-        stats["charged_devices"][uavs] += n_eh
-        for k, i in enumerate(uavs):
-            hovers[i] = {"device": int(targets[k]), "rate_bps": float(rate[k]), "duration_s": float(duration[k])}
+        per_uav = self.stats.per_uav
+        for i, device, r, t_k, q, n_k, p_uw in zip(
+            uavs, targets.tolist(), rate.tolist(), duration.tolist(), bits.tolist(), n_eh.tolist(), sum_p_h_uw.tolist()
+        ):
+            self._busy[i] = True
+            self._hover_end_s[i] = self._t + t_k
+            rows[i][0] = r / cfg.bandwidth_hz
+            rows[i][1] = n_k + p_uw
+            if cfg.include_hover_energy:
+                rows[i][2] -= self._p_hov_w * t_k / cfg.slot_s
+            rows[i][3] += cfg.aux_hover_bonus
+            per_uav["served"][i] += 1
+            per_uav["sum_rate"][i] += r / cfg.bandwidth_hz
+            per_uav["rate_sum_bps"][i] += r
+            per_uav["data_bits"][i] += q
+            per_uav["harvested_energy_uj"][i] += p_uw * t_k
+            per_uav["charged_devices"][i] += n_k
+            hovers[i] = {"device": device, "rate_bps": r, "duration_s": t_k}
 
-    def _assign_targets(self, uavs: NDArray[np.int64]) -> None:
+    def _assign_targets(self, uavs: list[int]) -> None:
         """Give each UAV in ``uavs`` (in agent order) the untargeted device of highest priority."""
-        if len(uavs) == 0:
-            return
-        priority = upload_priority(self._buf, self._lam_pps, self._cap)
-        self._target[uavs] = -1
-        for i in uavs:
-            taken = self._target[self._target >= 0]
-            masked = priority.copy()
-            masked[taken] = -np.inf
-            self._target[i] = int(np.argmax(masked))
+        if uavs:
+            cap = self.config.buffer_capacity_packets
+            priority = upload_priority(buffer_packets(self._backlog, cap), self._lam_pps, cap)
+            for i in uavs:
+                self._target[i] = -1
+            priority[[t for t in self._target if t >= 0]] = -np.inf
+            for i in sorted(uavs):
+                self._target[i] = choice = int(np.argmax(priority))
+                priority[choice] = -np.inf
+        self._target_pos = self._dev_xy[self._target].tolist()
 
-    def _observe(self) -> dict[str, NDArray[np.float32]]:
+    def _observe(self, reward_rows: list[list[float]]) -> tuple[dict[str, NDArray[np.float32]], NDArray[np.float32]]:
+        """Each agent's observation, and ``reward_rows`` as float32, made in one array for speed."""
         cfg = self.config
         n = cfg.num_uavs
-        rel = (self._dev_xy[self._target] - self._uav_xy) / self._scale_xy
-        own = np.concatenate(
-            [
-                rel,
-                self._uav_xy / self._scale_xy,
-                self._n_rejected[:, None] / REJECTED_MOVES_SCALE,
-                np.full((n, 1), self._n_full / cfg.num_devices),
-            ],
-            axis=1,
-        )
+        sx, sy = 1.0 / cfg.area_width_m, 1.0 / cfg.area_height_m
+        nd = self._n_full / cfg.num_devices
+        own = [
+            [(tx - x) * sx, (ty - y) * sy, x * sx, y * sy, nf / REJECTED_MOVES_SCALE, nd, *r]
+            for (x, y), (tx, ty), nf, r in zip(self._pos, self._target_pos, self._n_rejected, reward_rows)
+        ]
+        packed = np.array(own, dtype=np.float32)
+        obs, vectors = packed[:, :6], packed[:, 6:]
         if n > 1:
-            others = (self._uav_xy[None, :, :] - self._uav_xy[:, None, :]) / self._scale_xy  # [i, j] = j - i
-            own = np.concatenate([own, others[self._offdiag].reshape(n, 2 * (n - 1))], axis=1)
-        obs = own.astype(np.float32)
-        return {a: obs[i] for i, a in enumerate(self.possible_agents)}
+            xy = np.array(self._pos)
+            others = (xy[None, :, :] - xy[:, None, :]) / self._area_m  # [i, j] = position of j relative to i
+            obs = np.concatenate([obs, others[self._offdiag].reshape(n, 2 * (n - 1))], axis=1, dtype=np.float32)
+        return dict(zip(self.possible_agents, obs)), vectors

@@ -12,28 +12,34 @@ from here, so each equation lives in exactly one place.
 """
 
 from marl_uav.physics.channel import channel_gain, elevation_deg, los_probability, uplink_rate_bps
-from marl_uav.physics.harvesting import harvested_power_w
-from marl_uav.physics.mobility import random_walk_step_m
+from marl_uav.physics.harvesting import harvested_power_w, received_power_w
+from marl_uav.physics.mobility import draw_steps_m, walk_m
 from marl_uav.physics.propulsion import (
+    PowerCurve,
     hover_power_w,
     max_endurance_speed_mps,
     max_range_speed_mps,
     propulsion_power_w,
 )
-from marl_uav.physics.traffic import add_arrivals, data_bits, upload_priority
+from marl_uav.physics.traffic import SlotArrivals, buffer_packets, data_bits, lost_packets, upload_priority
 
 __all__ = [
-    "add_arrivals",
+    "PowerCurve",
+    "SlotArrivals",
+    "buffer_packets",
+    "draw_steps_m",
     "channel_gain",
     "data_bits",
     "elevation_deg",
     "harvested_power_w",
     "hover_power_w",
     "los_probability",
+    "lost_packets",
     "max_endurance_speed_mps",
     "max_range_speed_mps",
     "propulsion_power_w",
-    "random_walk_step_m",
+    "received_power_w",
     "upload_priority",
     "uplink_rate_bps",
+    "walk_m",
 ]

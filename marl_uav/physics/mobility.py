@@ -2,6 +2,7 @@
 
 Every ``interval_s`` each mobile device takes a uniform step in [-sx, sx] x [-sy, sy] metres and is
 clipped to the area: the thesis' random-walk square cell with a continuum of target locations.
+Steps are drawn ahead in blocks (:func:`draw_steps_m`) and applied with :func:`walk_m`.
 """
 
 from __future__ import annotations
@@ -10,18 +11,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 
-def random_walk_step_m(
-    positions_m: NDArray[np.float64],
-    rng: np.random.Generator,
-    *,
-    step_x_m: float,
-    step_y_m: float,
-    width_m: float,
-    height_m: float,
+def draw_steps_m(
+    rng: np.random.Generator, num_moves: int, num_devices: int, *, step_x_m: float, step_y_m: float
 ) -> NDArray[np.float64]:
-    """New positions after one uniform step of each row of ``positions_m``, clipped to the area."""
-    step = rng.uniform(-1.0, 1.0, size=positions_m.shape) * np.array([step_x_m, step_y_m])
-    moved = positions_m + step
-    np.clip(moved[:, 0], 0.0, width_m, out=moved[:, 0])
-    np.clip(moved[:, 1], 0.0, height_m, out=moved[:, 1])
-    return moved
+    """Steps of shape (num_moves, num_devices, 2), uniform in [-sx, sx] x [-sy, sy]."""
+    return rng.uniform(-1.0, 1.0, size=(num_moves, num_devices, 2)) * np.array([step_x_m, step_y_m])
+
+
+def walk_m(positions_m: NDArray[np.float64], steps_m: NDArray[np.float64], area_m: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Positions after one step each, clipped to the area [0, X] x [0, Y] (``area_m`` = [X, Y])."""
+    return np.minimum(np.maximum(positions_m + steps_m, 0.0), area_m)

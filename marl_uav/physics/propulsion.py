@@ -33,6 +33,30 @@ def propulsion_power_w(
     return blade + induced + parasite
 
 
+class PowerCurve:
+    """P(V) of eq 3.4 tabulated on [0, max_speed_mps] for lookups in the env's hot path.
+
+    Linear interpolation on ``points`` uniform samples; with the default 20,001 samples over
+    20 m/s the error is below 1e-6 W, while a lookup costs a few float operations instead of the
+    formula's dozen.
+    """
+
+    def __init__(self, max_speed_mps: float, points: int = 20_001, **rotor: float) -> None:
+        self._intervals = points - 1
+        self._table_w = propulsion_power_w(np.linspace(0.0, max_speed_mps, points), **rotor).tolist()
+
+    def at_fraction(self, speed_fraction: float) -> float:
+        """Power in W at the speed ``speed_fraction * max_speed_mps``, fraction in [0, 1].
+
+        Plain-float arithmetic on purpose: the env calls this once per flying UAV per slot, where
+        a numpy call would cost ten times more than the lookup itself.
+        """
+        pos = speed_fraction * self._intervals
+        i = min(int(pos), self._intervals - 1)
+        lo = self._table_w[i]
+        return lo + (pos - i) * (self._table_w[i + 1] - lo)
+
+
 def hover_power_w(*, blade_power_w: float, induced_power_w: float, **_unused: float) -> float:
     """Hover power P_hov = P(0) = P0 + Pi in W."""
     return blade_power_w + induced_power_w

@@ -1,7 +1,8 @@
 """Device data buffers (thesis eqs 3.1-3.3).
 
 Each device accumulates Poisson(lambda_j dt) packets in a time dt; its buffer holds at most L_max
-packets and what does not fit is lost. A full buffer of L_max packets is Q bits of data.
+packets and what does not fit is lost. A full buffer of L_max packets is Q bits of data. The env
+keeps each device's unclipped *backlog* and reads the buffer as min(backlog, L_max).
 """
 
 from __future__ import annotations
@@ -10,14 +11,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 
-def add_arrivals(
-    buffer_packets: NDArray[np.float64], arrivals_packets: NDArray[np.float64], capacity_packets: float
-) -> float:
-    """Add ``arrivals_packets`` to the buffers in place, clip at capacity (eq 3.1); return packets lost."""
-    buffer_packets += arrivals_packets
-    lost = float(np.maximum(buffer_packets - capacity_packets, 0.0).sum())
-    np.minimum(buffer_packets, capacity_packets, out=buffer_packets)
-    return lost
+def buffer_packets(backlog_packets: NDArray[np.float64], capacity_packets: float) -> NDArray[np.float64]:
+    """Buffer content L_j = min(backlog, L_max) (eq 3.1).
+
+    The backlog is every packet generated since the last upload, unclipped. Clipping at L_max is
+    absorbing and arrivals are non-negative, so min(min(L + a1, C) + a2, C) = min(L + a1 + a2, C):
+    adding each slot's arrivals to the backlog and clipping when the buffer is read is exactly
+    eq 3.1 applied slot by slot, and it costs one array operation a slot instead of two.
+    """
+    return np.minimum(backlog_packets, capacity_packets)
+
+
+def lost_packets(backlog_packets: NDArray[np.float64], capacity_packets: float) -> NDArray[np.float64]:
+    """Packets that did not fit in the buffer since the last upload, max(backlog - L_max, 0)."""
+    return np.maximum(backlog_packets - capacity_packets, 0.0)
 
 
 def data_bits(buffer_packets: NDArray[np.float64], capacity_packets: float, full_buffer_bits: float) -> NDArray[np.float64]:
@@ -30,3 +37,45 @@ def upload_priority(
 ) -> NDArray[np.float64]:
     """Upload priority q_j = lambda_j L_j / L_max (eq 3.3): full, busy devices come first."""
     return arrival_rate_pps * buffer_packets / capacity_packets
+
+
+class SlotArrivals:
+    """Exact Poisson(lambda_j dt) sampler for every device at once, by inverse CDF with a guide table.
+
+    ``numpy``'s Poisson draw costs about 80 ns a value here, which made traffic the largest cost
+    of a slot. Inverting each device's CDF with a guide table (Chen and Asau 1974; Devroye 1986,
+    section III.2.4) costs a uniform draw, a table lookup and on average about one comparison.
+    The support is cut where the tail mass is below 1e-15, so the draws follow Poisson exactly
+    up to that mass.
+    """
+
+    def __init__(self, mean_packets: NDArray[np.float64]) -> None:
+        mean = np.asarray(mean_packets, dtype=np.float64)
+        top = float(mean.max(initial=0.0))
+        self._support = support = int(np.ceil(top + 12.0 * np.sqrt(top) + 40.0))
+        k = np.arange(support)
+        log_factorial = np.concatenate([[0.0], np.cumsum(np.log(np.arange(1, support)))])
+        with np.errstate(divide="ignore"):
+            log_mean = np.log(mean)[:, None]
+        log_pmf = np.where(k == 0, 0.0, k * np.where(np.isinf(log_mean), 0.0, log_mean)) - mean[:, None] - log_factorial
+        log_pmf[(mean == 0.0)[:, None] & (k > 0)] = -np.inf
+        cdf = np.cumsum(np.exp(log_pmf), axis=1)
+        cdf[:, -1] = np.inf  # every uniform in [0, 1) stops here at the latest
+        self._cdf = cdf.ravel()
+        self._base = np.arange(len(mean)) * support  # row j of the flat tables starts here
+        # guide[j, b] = flat index of the first k with cdf[j, k] > b / support: the search for a
+        # uniform u in [b / support, (b + 1) / support) starts there and moves up at most a few k.
+        rows = np.arange(len(mean))[:, None] * 2.0
+        flat = (np.minimum(cdf, 1.5) + rows).ravel()
+        self._guide = np.searchsorted(flat, (k[None, :] / support + rows).ravel(), side="right")
+
+    def draw(self, rng: np.random.Generator, num_slots: int) -> NDArray[np.float64]:
+        """Arrivals of shape (num_slots, J), each row one slot's Poisson counts."""
+        u = rng.random((num_slots, len(self._base)))
+        index = self._guide[(u * self._support).astype(np.intp) + self._base]
+        flat_u, flat_index = u.ravel(), index.ravel()
+        pending = np.flatnonzero(flat_u >= self._cdf[flat_index])
+        while len(pending):
+            flat_index[pending] += 1
+            pending = pending[flat_u[pending] >= self._cdf[flat_index[pending]]]
+        return np.subtract(index, self._base, dtype=np.float64)
