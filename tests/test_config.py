@@ -1,0 +1,128 @@
+"""Config loading: every shipped file loads, and every bad value fails naming key, value and file."""
+
+from pathlib import Path
+
+import pytest
+
+from marl_uav.config import ConfigError, EnvConfig, load_env_config, resolve_env_config
+from marl_uav.envs import UAVNetworkEnv
+
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+
+
+def write(tmp_path: Path, text: str, name: str = "exp.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_paper_yaml_is_exactly_the_default_config():
+    assert load_env_config(CONFIGS / "paper.yaml") == EnvConfig()
+
+
+def test_paper_yaml_names_every_field():
+    text = (CONFIGS / "paper.yaml").read_text()
+    missing = [f for f in EnvConfig.__dataclass_fields__ if f"  {f}:" not in text]
+    assert missing == []
+
+
+@pytest.mark.parametrize(
+    "name, checks",
+    [
+        ("paper_static.yaml", {"mobile_devices": 0, "num_uavs": 1}),
+        ("sodr.yaml", {"weights": (100.0, 100.0, 1.0, 1.0), "mobile_devices": 30}),
+        ("soec.yaml", {"weights": (1.0, 100.0, 100.0, 1.0)}),
+        ("multi_uav.yaml", {"num_uavs": 3}),
+    ],
+)
+def test_presets_extend_the_paper(name, checks):
+    config = load_env_config(CONFIGS / name)
+    for key, value in checks.items():
+        assert getattr(config, key) == value
+
+
+def test_yaml_reads_exponent_floats(tmp_path):
+    path = write(tmp_path, "env:\n  bandwidth_hz: 2e6\n  noise_power_w: 1e-13\n")
+    config = load_env_config(path)
+    assert config.bandwidth_hz == 2e6 and config.noise_power_w == 1e-13
+
+
+def test_extends_resolves_relative_to_the_file(tmp_path):
+    write(tmp_path, "env:\n  num_devices: 40\n", "base.yaml")
+    path = write(tmp_path, "extends: base.yaml\nenv:\n  num_uavs: 2\n")
+    config = load_env_config(path)
+    assert (config.num_devices, config.num_uavs) == (40, 2)
+
+
+@pytest.mark.parametrize(
+    "body, key, value",
+    [
+        ("num_uavs: 0", "num_uavs", "0"),
+        ("num_uavs: three", "num_uavs", "'three'"),
+        ("num_uavs: 1.5", "num_uavs", "1.5"),
+        ("dc_radius_m: 0", "dc_radius_m", "0.0"),
+        ("eh_radius_m: -3", "eh_radius_m", "-3.0"),
+        ("weights: [1, 2, 3]", "weights", "[1, 2, 3]"),
+        ("weights: [1, 2, 3, x]", "weights", "'x'"),
+        ("weights: 5", "weights", "5"),
+        ("arrival_rates_pps: [4, -8]", "arrival_rates_pps", "(4.0, -8.0)"),
+        ("mobile_devices: 101", "mobile_devices", "101"),
+        ("area_width_m: 250", "start_box_m", "(100.0, 300.0)"),
+        ("num_uavs: 101", "num_uavs", "101"),
+        ("layout: random", "layout", "'random'"),
+        ("include_hover_energy: 1", "include_hover_energy", "1"),
+        ("bandwidth_hz: .nan", "bandwidth_hz", "nan"),
+        ("nlos_attenuation: 1.5", "nlos_attenuation", "1.5"),
+    ],
+)
+def test_bad_values_name_the_key_the_value_and_the_file(tmp_path, body, key, value):
+    path = write(tmp_path, f"env:\n  {body}\n")
+    with pytest.raises(ConfigError) as err:
+        load_env_config(path)
+    message = str(err.value)
+    assert str(path) in message and key in message and value in message
+
+
+def test_an_unknown_key_is_named(tmp_path):
+    path = write(tmp_path, "env:\n  num_uav: 2\n")
+    with pytest.raises(ConfigError, match=r"env\.num_uav") as err:
+        load_env_config(path)
+    assert str(path) in str(err.value)
+
+
+def test_an_unknown_section_is_named(tmp_path):
+    with pytest.raises(ConfigError, match="envv"):
+        load_env_config(write(tmp_path, "envv:\n  num_uavs: 2\n"))
+
+
+def test_a_missing_file_is_named(tmp_path):
+    with pytest.raises(ConfigError, match="not found.*nope.yaml"):
+        load_env_config(tmp_path / "nope.yaml")
+
+
+def test_an_extends_cycle_is_an_error(tmp_path):
+    write(tmp_path, "extends: b.yaml\n", "a.yaml")
+    write(tmp_path, "extends: a.yaml\n", "b.yaml")
+    with pytest.raises(ConfigError, match="cycle"):
+        load_env_config(tmp_path / "a.yaml")
+
+
+def test_env_overrides_are_validated_and_named():
+    assert UAVNetworkEnv(num_uavs=3).config.num_uavs == 3
+    with pytest.raises(ConfigError, match="num_drones"):
+        UAVNetworkEnv(num_drones=3)
+    with pytest.raises(ConfigError, match="num_uavs = 0"):
+        UAVNetworkEnv(EnvConfig(), num_uavs=0)
+
+
+def test_config_accepts_a_mapping_a_path_and_an_object():
+    assert resolve_env_config({"num_devices": 50}).num_devices == 50
+    assert resolve_env_config(str(CONFIGS / "multi_uav.yaml")).num_uavs == 3
+    assert resolve_env_config(EnvConfig(num_uavs=2), num_devices=40).num_devices == 40
+    with pytest.raises(TypeError):
+        resolve_env_config(42)
+
+
+def test_configs_are_frozen():
+    with pytest.raises(AttributeError):
+        EnvConfig().num_uavs = 2
