@@ -70,6 +70,7 @@ Arguments
 from __future__ import annotations
 
 import math
+import warnings
 from functools import partial
 from typing import Any, Mapping
 
@@ -442,10 +443,12 @@ class UAVNetworkEnv(ParallelEnv):
         """Pin parts of the initial state from ``reset(options=...)``; see the module docstring."""
         cfg = self.config
         unknown = sorted(set(options) - set(_SCENARIO_SHAPES))
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown}; known: {list(_SCENARIO_SHAPES)}")
+        if unknown:  # ignored as Gymnasium envs do, but a typo should not pass silently
+            warnings.warn(f"reset ignores unknown option(s) {unknown}; known: {list(_SCENARIO_SHAPES)}", stacklevel=3)
         sizes = {"N": cfg.num_uavs, "J": cfg.num_devices, "2": 2}
         for key, value in options.items():
+            if key not in _SCENARIO_SHAPES:
+                continue
             shape = tuple(sizes[c] for c in _SCENARIO_SHAPES[key])
             arr = np.array(value, dtype=np.float64)
             if arr.shape != shape or not np.isfinite(arr).all() or (arr < 0).any():

@@ -1,0 +1,65 @@
+"""Straight-line and random baselines, and the evaluator that averages SPEC section 4 metrics."""
+
+import numpy as np
+import pytest
+
+from marl_uav.baselines import RandomPolicy, StraightLinePolicy, baseline_speed_mps, evaluate, main, make_baseline
+from marl_uav.config import EnvConfig
+from marl_uav.envs import UAVNetworkEnv
+
+
+def test_baseline_speeds_are_vmax_vme_and_vmr():
+    cfg = EnvConfig()
+    assert baseline_speed_mps("vmax", cfg) == 20.0
+    assert baseline_speed_mps("vme", cfg) == pytest.approx(10.2, abs=0.1)
+    assert baseline_speed_mps("vmr", cfg) == pytest.approx(18.3, abs=0.1)
+    with pytest.raises(ValueError, match="vfast"):
+        baseline_speed_mps("vfast", cfg)
+
+
+def test_straight_line_stops_on_a_near_target_instead_of_overshooting():
+    cfg = EnvConfig()
+    policy = StraightLinePolicy(20.0, cfg)
+    obs = np.array([3.0 / 400, 4.0 / 400, 0.5, 0.5, 0.0, 0.0], np.float32)  # target 5 m away
+    speed, yaw = policy({"uav_0": obs})["uav_0"]
+    assert speed * 20.0 == pytest.approx(5.0, abs=1e-2)
+    assert yaw * np.pi == pytest.approx(np.arctan2(4.0, 3.0), abs=1e-6)
+
+
+def test_flying_at_v_me_averages_the_minimum_flight_power():
+    env = UAVNetworkEnv("configs/paper_static.yaml")
+    result = evaluate(env, make_baseline("vme", env.config), episodes=2)
+    assert result["team"]["mean_flight_power_w"][0] == pytest.approx(126.0, abs=0.1)
+    assert result["team"]["rejected_moves"][0] == 0
+
+
+def test_faster_baselines_serve_more_and_beat_random():
+    env = UAVNetworkEnv("configs/paper_static.yaml", mission_s=200.0)
+    served = {name: evaluate(env, make_baseline(name, env.config), episodes=2)["team"]["served"][0]
+              for name in ("vmax", "vme", "random")}
+    assert served["vmax"] > served["vme"] > served["random"]
+
+
+def test_baselines_work_for_several_uavs():
+    env = UAVNetworkEnv(num_uavs=3, mission_s=100.0)
+    result = evaluate(env, make_baseline("vmr", env.config), episodes=1)
+    assert set(result["per_uav"]) == {"uav_0", "uav_1", "uav_2"}
+    assert result["team"]["served"][0] == sum(result["per_uav"][a]["served"][0] for a in result["per_uav"])
+
+
+def test_random_policy_is_reproducible_from_its_seed():
+    obs = {"uav_0": np.zeros(6, np.float32)}
+    a, b = RandomPolicy(3)(obs), RandomPolicy(3)(obs)
+    np.testing.assert_array_equal(a["uav_0"], b["uav_0"])
+
+
+def test_evaluate_rejects_zero_episodes():
+    env = UAVNetworkEnv()
+    with pytest.raises(ValueError, match="episodes = 0"):
+        evaluate(env, make_baseline("vmax", env.config), episodes=0)
+
+
+def test_cli_prints_the_metric_table(capsys):
+    main(["--policy", "vmax", "--episodes", "1", "--config", "configs/paper_static.yaml"])
+    out = capsys.readouterr().out
+    assert "served" in out and "mean_flight_power_w" in out

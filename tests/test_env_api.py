@@ -1,0 +1,199 @@
+"""The env's contract: PettingZoo API, state, determinism, vector rewards, bad input."""
+
+import math
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test
+from pettingzoo.test.state_test import state_test
+from pettingzoo.utils.conversions import parallel_to_aec
+
+from marl_uav.envs import UAVNetworkEnv
+
+
+def random_actions(env, rng):
+    return {a: rng.uniform([0.0, -1.0], [1.0, 1.0]) for a in env.agents}
+
+
+def run_episode(env, seed, action_seed=0):
+    """All (obs, rewards, truncations, infos) of one episode with seeded random actions."""
+    rng = np.random.default_rng(action_seed)
+    trace = [env.reset(seed=seed)]
+    while env.agents:
+        obs, rew, term, trunc, info = env.step(random_actions(env, rng))
+        trace.append((obs, rew, trunc, info))
+    return trace
+
+
+def assert_same(a, b):
+    if isinstance(a, dict):
+        assert a.keys() == b.keys()
+        for k in a:
+            assert_same(a[k], b[k])
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b)
+        for x, y in zip(a, b):
+            assert_same(x, y)
+    elif isinstance(a, np.ndarray):
+        np.testing.assert_array_equal(a, b)
+    else:
+        assert a == b
+
+
+@pytest.mark.parametrize("num_uavs", [1, 3])
+def test_pettingzoo_parallel_api(num_uavs):
+    parallel_api_test(UAVNetworkEnv(num_uavs=num_uavs, mission_s=120.0), num_cycles=200)
+
+
+@pytest.mark.parametrize("num_uavs", [1, 3])
+def test_pettingzoo_state(num_uavs):
+    state_test(parallel_to_aec(UAVNetworkEnv(num_uavs=num_uavs)), UAVNetworkEnv(num_uavs=num_uavs), num_cycles=50)
+
+
+def test_metadata_and_spaces():
+    env = UAVNetworkEnv(num_uavs=4, num_devices=50)
+    assert env.metadata["name"] == "uav_network_v0"
+    assert env.metadata["is_parallelizable"] is True
+    assert "render_modes" in env.metadata
+    assert env.possible_agents == ["uav_0", "uav_1", "uav_2", "uav_3"]
+    assert env.observation_space("uav_1").shape == (6 + 2 * 3,)
+    assert env.action_space("uav_2").low.tolist() == [0.0, -1.0]
+    assert env.state_space.shape == (6 * 4 + 50 + 2,)
+    assert env.observation_space("uav_0") is env.observation_space("uav_0")
+    with pytest.raises(ValueError, match="uav_9"):
+        env.action_space("uav_9")
+
+
+def test_observation_follows_the_spec_formula():
+    env = UAVNetworkEnv(num_uavs=2)
+    obs, info = env.reset(seed=3)
+    pos, dev = env.uav_positions_m, env.device_positions_m
+    for i, agent in enumerate(env.agents):
+        target = dev[info[agent]["target"]]
+        full = np.count_nonzero(env.buffers_packets >= 5000)
+        expected = [*(target - pos[i]) / 400, *pos[i] / 400, 0.0, full / 100, *(pos[1 - i] - pos[i]) / 400]
+        np.testing.assert_allclose(obs[agent], expected, rtol=1e-6, atol=1e-7)
+
+
+def test_state_holds_uavs_targets_buffers_and_time():
+    env = UAVNetworkEnv(num_uavs=2)
+    env.reset(seed=5)
+    state = env.state()
+    pos, targets = env.uav_positions_m, env.device_positions_m[env.targets]
+    np.testing.assert_allclose(state[0:2], pos[0] / 400, rtol=1e-6)
+    np.testing.assert_allclose(state[2:4], targets[0] / 400, rtol=1e-6)
+    np.testing.assert_allclose(state[6:8], pos[1] / 400, rtol=1e-6)
+    np.testing.assert_allclose(state[13:113], env.buffers_packets / 5000, rtol=1e-6)
+    assert state[-1] == 0.0 and env.state_space.contains(state)
+
+
+def test_a_seed_determines_the_whole_episode():
+    a = run_episode(UAVNetworkEnv(num_uavs=2), seed=11)
+    b = run_episode(UAVNetworkEnv(num_uavs=2), seed=11)
+    assert len(a) > 500
+    assert_same(a, b)
+
+
+def test_resetting_with_the_same_seed_replays_the_episode():
+    env = UAVNetworkEnv(layout="per_episode")
+    assert_same(run_episode(env, seed=4), run_episode(env, seed=4))
+
+
+def test_different_seeds_give_different_episodes():
+    a = run_episode(UAVNetworkEnv(), seed=1)
+    b = run_episode(UAVNetworkEnv(), seed=2)
+    assert not np.array_equal(a[0][0]["uav_0"], b[0][0]["uav_0"])
+
+
+def test_fixed_layout_keeps_the_device_map_and_per_episode_redraws_it():
+    fixed = UAVNetworkEnv(mobile_devices=0)
+    fixed.reset(seed=1)
+    first = fixed.device_positions_m
+    fixed.reset(seed=2)
+    np.testing.assert_array_equal(first, fixed.device_positions_m)
+    fresh = UAVNetworkEnv(layout="per_episode")
+    fresh.reset(seed=1)
+    first = fresh.device_positions_m
+    fresh.reset(seed=2)
+    assert not np.array_equal(first, fresh.device_positions_m)
+
+
+def test_vector_reward_contract():
+    scalar_env, vector_env = UAVNetworkEnv(num_uavs=2), UAVNetworkEnv(num_uavs=2, vector_reward=True)
+    weights = np.array(scalar_env.config.weights)
+    rng_a, rng_b = np.random.default_rng(0), np.random.default_rng(0)
+    scalar_env.reset(seed=0)
+    vector_env.reset(seed=0)
+    assert vector_env.reward_space("uav_0").shape == (4,)
+    assert set(vector_env.reward_spaces) == set(vector_env.possible_agents)
+    for _ in range(50):
+        _, r_scalar, _, _, info_s = scalar_env.step(random_actions(scalar_env, rng_a))
+        _, r_vector, _, _, info_v = vector_env.step(random_actions(vector_env, rng_b))
+        for agent in scalar_env.possible_agents:
+            vec = r_vector[agent]
+            assert vec.dtype == np.float32 and vec.shape == (4,)
+            assert vector_env.reward_space(agent).contains(vec)
+            np.testing.assert_array_equal(vec, info_v[agent]["reward_vector"])
+            np.testing.assert_array_equal(vec, info_s[agent]["reward_vector"])
+            assert r_scalar[agent] == pytest.approx(float(vec.astype(np.float64) @ weights), rel=1e-5, abs=1e-3)
+
+
+def test_last_step_carries_episode_metrics_and_truncates_everyone():
+    env = UAVNetworkEnv(num_uavs=2, mission_s=30.0)
+    trace = run_episode(env, seed=0)
+    _, _, trunc, info = trace[-1]
+    assert all(trunc.values()) and env.agents == []
+    episode = info["uav_0"]["episode"]
+    assert set(episode["per_uav"]) == {"uav_0", "uav_1"}
+    assert episode["team"]["mission_time_s"] >= 30.0
+    for key in ("served", "sum_rate", "mean_flight_power_w", "harvested_energy_uj", "overflow", "packets_lost"):
+        assert key in episode["team"]
+    assert all("episode" not in step[3]["uav_0"] for step in trace[1:-1])
+
+
+def test_clipped_actions_act_like_the_box_edges():
+    a, b = UAVNetworkEnv(), UAVNetworkEnv()
+    a.reset(seed=0)
+    b.reset(seed=0)
+    obs_a = a.step({"uav_0": np.array([3.0, -7.0])})[0]
+    obs_b = b.step({"uav_0": np.array([1.0, -1.0])})[0]
+    np.testing.assert_array_equal(obs_a["uav_0"], obs_b["uav_0"])
+
+
+@pytest.mark.parametrize(
+    "actions, message",
+    [
+        ({"uav_0": [np.nan, 0.0], "uav_1": [0.5, 0.0]}, "uav_0.*not finite"),
+        ({"uav_0": [0.5, 0.0], "uav_1": [math.inf, 0.0]}, "uav_1.*not finite"),
+        ({"uav_0": [0.5, 0.0, 1.0], "uav_1": [0.5, 0.0]}, "uav_0.*shape"),
+        ({"uav_0": [[0.5], [0.0]], "uav_1": [0.5, 0.0]}, "uav_0.*shape"),
+        ({"uav_0": "fast", "uav_1": [0.5, 0.0]}, "uav_0"),
+        ({"uav_0": [0.5, 0.0]}, r"missing \['uav_1'\]"),
+        ({"uav_0": [0.5, 0.0], "uav_1": [0.5, 0.0], "uav_7": [0.5, 0.0]}, r"unknown \['uav_7'\]"),
+    ],
+)
+def test_bad_actions_raise_naming_the_agent(actions, message):
+    env = UAVNetworkEnv(num_uavs=2)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=message):
+        env.step(actions)
+
+
+def test_stepping_after_the_end_is_an_error():
+    env = UAVNetworkEnv(mission_s=3.0)
+    run_episode(env, seed=0)
+    with pytest.raises(ValueError, match="reset"):
+        env.step({"uav_0": [0.5, 0.0]})
+
+
+def test_bad_reset_options_are_named():
+    env = UAVNetworkEnv(num_devices=3, mobile_devices=0)
+    with pytest.raises(ValueError, match="buffers_packets"):
+        env.reset(seed=0, options={"buffers_packets": [1.0, 2.0]})
+    with pytest.warns(UserWarning, match="teleport"):
+        env.reset(seed=0, options={"teleport": True})
+
+
+def test_an_unsupported_render_mode_is_named():
+    with pytest.raises(ValueError, match="human"):
+        UAVNetworkEnv(render_mode="human")
