@@ -313,3 +313,12 @@ def resolve_env_config(config: EnvConfig | Mapping[str, Any] | str | Path | None
     if isinstance(config, Mapping):
         return env_config_from_dict({**config, **overrides})
     raise TypeError(f"config must be an EnvConfig, a mapping, a path or None, not {type(config).__name__}")
+
+
+def fields_markdown() -> str:
+    """The table of every :class:`EnvConfig` field (name, default, unit, meaning) in Markdown."""
+    lines = ["| field | default | unit | meaning |", "|---|---|---|---|"]
+    for f in dataclasses.fields(EnvConfig):
+        default = list(f.default) if isinstance(f.default, tuple) else f.default
+        lines.append(f"| `{f.name}` | `{default}` | {f.metadata['unit']} | {f.metadata['doc']} |")
+    return "\n".join(lines) + "\n"

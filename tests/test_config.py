@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from marl_uav.config import ConfigError, EnvConfig, load_env_config, resolve_env_config
+from marl_uav.config import ConfigError, EnvConfig, fields_markdown, load_env_config, resolve_env_config
 from marl_uav.envs import UAVNetworkEnv
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
@@ -126,3 +126,8 @@ def test_config_accepts_a_mapping_a_path_and_an_object():
 def test_configs_are_frozen():
     with pytest.raises(AttributeError):
         EnvConfig().num_uavs = 2
+
+
+def test_docs_config_table_is_up_to_date():
+    docs = (CONFIGS.parent / "docs" / "config.md").read_text()
+    assert fields_markdown() in docs, "regenerate the table with: python -c 'from marl_uav.config import fields_markdown; print(fields_markdown())'"

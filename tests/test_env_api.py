@@ -40,6 +40,7 @@ def assert_same(a, b):
         assert a == b
 
 
+@pytest.mark.filterwarnings("ignore:reset ignores unknown option")  # the test passes options={"options": 1}
 @pytest.mark.parametrize("num_uavs", [1, 3])
 def test_pettingzoo_parallel_api(num_uavs):
     parallel_api_test(UAVNetworkEnv(num_uavs=num_uavs, mission_s=120.0), num_cycles=200)
