@@ -16,7 +16,6 @@ from marl_uav.physics.harvesting import harvested_power_w, received_power_w
 from marl_uav.physics.mobility import draw_steps_m, walk_m
 from marl_uav.physics.propulsion import (
     PowerCurve,
-    hover_power_w,
     max_endurance_speed_mps,
     max_range_speed_mps,
     propulsion_power_w,
@@ -32,7 +31,6 @@ __all__ = [
     "data_bits",
     "elevation_deg",
     "harvested_power_w",
-    "hover_power_w",
     "los_probability",
     "lost_packets",
     "max_endurance_speed_mps",

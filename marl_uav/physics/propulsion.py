@@ -57,11 +57,6 @@ class PowerCurve:
         return lo + (pos - i) * (self._table_w[i + 1] - lo)
 
 
-def hover_power_w(*, blade_power_w: float, induced_power_w: float, **_unused: float) -> float:
-    """Hover power P_hov = P(0) = P0 + Pi in W."""
-    return blade_power_w + induced_power_w
-
-
 def _speed_grid(max_speed_mps: float) -> NDArray[np.float64]:
     return np.linspace(0.0, max_speed_mps, 200_001)
 
