@@ -13,6 +13,7 @@ key, the value and the file.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 import typing
@@ -31,96 +32,131 @@ class ConfigError(ValueError):
     """A configuration value that cannot be used; the message names key, value and source."""
 
 
-def _param(default: Any, unit: str, doc: str) -> Any:
+def param(default: Any, unit: str, doc: str) -> Any:
+    """A config field with its unit and a one-line description (shown in docs and errors)."""
     return field(default=default, metadata={"unit": unit, "doc": doc})
 
 
-@dataclass(frozen=True)
-class EnvConfig:
-    """Parameters of the N-UAV network. Defaults are the thesis' (SPEC section 1)."""
-
-    # --- UAVs and mission -------------------------------------------------------------------
-    num_uavs: int = _param(1, "", "number of UAVs N (1 = the paper's system)")
-    area_width_m: float = _param(400.0, "m", "area width X")
-    area_height_m: float = _param(400.0, "m", "area height Y")
-    altitude_m: float = _param(10.0, "m", "flight altitude H of every UAV")
-    max_speed_mps: float = _param(20.0, "m/s", "maximum speed V_max")
-    slot_s: float = _param(1.0, "s", "decision slot dt")
-    mission_s: float = _param(600.0, "s", "mission length T; the episode is truncated once t >= T")
-    start_box_m: tuple[float, float] = _param(
-        (100.0, 300.0), "m", "UAVs start uniformly in [lo, hi) x [lo, hi)"
-    )
-    # --- devices ----------------------------------------------------------------------------
-    num_devices: int = _param(100, "", "number of IoT devices J")
-    device_margin_m: float = _param(10.0, "m", "devices lie uniformly in [m, X-m) x [m, Y-m)")
-    layout: Layout = _param(
-        "fixed", "", "'fixed': the same device map every episode (from layout_seed); "
-        "'per_episode': a new map from each reset's seed"
-    )
-    layout_seed: int = _param(0, "", "seed of the device map when layout is 'fixed'")
-    arrival_rates_pps: tuple[float, ...] = _param(
-        (4.0, 8.0, 15.0, 20.0), "packets/s", "Poisson rate classes lambda; each device draws one"
-    )
-    buffer_capacity_packets: float = _param(5000.0, "packets", "buffer capacity L_max")
-    initial_buffer_max_packets: int = _param(500, "packets", "L_j(0) is a uniform integer in [0, this)")
-    full_buffer_bits: float = _param(10e6, "bit", "data size Q of a full buffer")
-    mobile_devices: int = _param(30, "", "size of the fixed subset of devices that move (0 = static)")
-    mobility_interval_s: float = _param(10.0, "s", "mobile devices step every this many seconds")
-    mobility_step_x_m: float = _param(4.0, "m", "a step is uniform in [-sx, sx] along x")
-    mobility_step_y_m: float = _param(8.0, "m", "a step is uniform in [-sy, sy] along y")
-    # --- coverage ---------------------------------------------------------------------------
-    dc_radius_m: float = _param(10.0, "m", "horizontal radius D_dc of data collection")
-    eh_radius_m: float = _param(30.0, "m", "horizontal radius D_eh of energy transfer")
-    # --- radio (eqs 3.5-3.8, 3.12) ----------------------------------------------------------
-    bandwidth_hz: float = _param(1e6, "Hz", "uplink bandwidth W")
-    uplink_power_w: float = _param(1e-5, "W", "device transmit power P_u (-20 dBm)")
-    downlink_power_w: float = _param(10.0, "W", "UAV power-transfer transmit power P_d (40 dBm)")
-    noise_power_w: float = _param(1e-12, "W", "noise power sigma^2 at the UAV (-90 dBm)")
-    ref_gain: float = _param(1e-3, "", "channel power gain gamma0 at 1 m (-30 dB)")
-    path_loss_exponent: float = _param(2.3, "", "path-loss exponent alpha")
-    nlos_attenuation: float = _param(0.2, "", "extra NLoS attenuation mu, in [0, 1]")
-    los_a: float = _param(10.0, "", "LoS-probability constant a")
-    los_b: float = _param(0.6, "1/deg", "LoS-probability constant b")
-    # --- non-linear energy harvesting (eq 3.9) ----------------------------------------------
-    eh_max_power_w: float = _param(9.079e-6, "W", "maximum harvested DC power M")
-    eh_steepness_per_w: float = _param(47083.0, "1/W", "logistic steepness c")
-    eh_offset_w: float = _param(2.9e-6, "W", "logistic offset d")
-    # --- rotary-wing propulsion (eq 3.4, Zeng et al. 2019) ----------------------------------
-    blade_power_w: float = _param(79.86, "W", "blade profile power in hover P0")
-    induced_power_w: float = _param(88.63, "W", "induced power in hover Pi")
-    tip_speed_mps: float = _param(120.0, "m/s", "rotor blade tip speed U_tip")
-    induced_velocity_mps: float = _param(4.03, "m/s", "mean rotor induced velocity in hover v0")
-    fuselage_drag_ratio: float = _param(0.6, "", "fuselage drag ratio d0")
-    air_density_kgpm3: float = _param(1.225, "kg/m^3", "air density rho")
-    rotor_solidity: float = _param(0.05, "", "rotor solidity s")
-    rotor_area_m2: float = _param(0.503, "m^2", "rotor disc area A")
-    # --- reward (SPEC section 2) ------------------------------------------------------------
-    weights: tuple[float, float, float, float] = _param(
-        (100.0, 100.0, 5.0, 1.0), "", "[w_dc, w_eh, w_ec, w_aux] of the scalar reward w . r"
-    )
-    include_hover_energy: bool = _param(False, "", "charge hover energy in r_ec (metrics always count it)")
-    team_reward: bool = _param(False, "", "give every UAV the sum of all UAVs' reward vectors")
-    aux_distance_coef: float = _param(100.0, "", "r_aux -= coef (|dx/X| + |dy/Y|)")
-    aux_rejected_coef: float = _param(10.0, "", "r_aux -= coef N_f")
-    aux_overflow_coef: float = _param(5.0, "", "r_aux -= coef N_d")
-    aux_hover_bonus: float = _param(500.0, "", "r_aux += bonus on a step where a hover starts")
-    aux_collision_coef: float = _param(100.0, "", "r_aux -= coef per near collision (N > 1)")
-    # --- N UAVs (SPEC section 3) ------------------------------------------------------------
-    arrival_check: ArrivalCheck = _param(
-        "endpoint", "", "'endpoint': hover if the slot ends within D_dc (paper); "
-        "'segment': also if the slot's path passes within D_dc"
-    )
-    interference: Interference = _param(
-        "none", "", "'none': orthogonal uplinks; 'co_channel': SINR over concurrent uplinks"
-    )
-    safety_distance_m: float = _param(5.0, "m", "UAVs closer than this after a slot nearly collide")
+class Validated:
+    """Mixin for frozen config dataclasses: type-checks every field on construction, then applies
+    the class's ``_rules()``. Construction is the one place a config is validated."""
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            object.__setattr__(self, f.name, _coerce(f.name, getattr(self, f.name), _HINTS[f.name]))
+        hints = _hints(type(self))
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            object.__setattr__(self, f.name, _coerce(f.name, getattr(self, f.name), hints[f.name]))
         for name, ok, rule in self._rules():
             if not ok:
                 raise ConfigError(f"{name} = {getattr(self, name)!r}: {rule}")
+
+    def _rules(self) -> list[tuple[str, bool, str]]:
+        return []
+
+    def replace(self, **overrides: Any):
+        """A copy with ``overrides`` applied and validated; unknown names are a ConfigError."""
+        names = {f.name for f in dataclasses.fields(self)}  # type: ignore[arg-type]
+        unknown = sorted(set(overrides) - names)
+        if unknown:
+            raise ConfigError(f"unknown field(s) {unknown} of {type(self).__name__}; known: {sorted(names)}")
+        return dataclasses.replace(self, **overrides)  # type: ignore[type-var]
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def from_mapping(cls: type, values: Mapping[str, Any], source: str):
+    """Validate a mapping of field names into the config dataclass ``cls``; errors name ``source``."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - names)
+    if unknown:
+        raise ConfigError(f"{source}: unknown key(s) {unknown} for {cls.__name__}; known: {sorted(names)}")
+    try:
+        return cls(**values)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class EnvConfig(Validated):
+    """Parameters of the N-UAV network. Defaults are the thesis' (SPEC section 1)."""
+
+    # --- UAVs and mission -------------------------------------------------------------------
+    num_uavs: int = param(1, "", "number of UAVs N (1 = the paper's system)")
+    area_width_m: float = param(400.0, "m", "area width X")
+    area_height_m: float = param(400.0, "m", "area height Y")
+    altitude_m: float = param(10.0, "m", "flight altitude H of every UAV")
+    max_speed_mps: float = param(20.0, "m/s", "maximum speed V_max")
+    slot_s: float = param(1.0, "s", "decision slot dt")
+    mission_s: float = param(600.0, "s", "mission length T; the episode is truncated once t >= T")
+    start_box_m: tuple[float, float] = param(
+        (100.0, 300.0), "m", "UAVs start uniformly in [lo, hi) x [lo, hi)"
+    )
+    # --- devices ----------------------------------------------------------------------------
+    num_devices: int = param(100, "", "number of IoT devices J")
+    device_margin_m: float = param(10.0, "m", "devices lie uniformly in [m, X-m) x [m, Y-m)")
+    layout: Layout = param(
+        "fixed", "", "'fixed': the same device map every episode (from layout_seed); "
+        "'per_episode': a new map from each reset's seed"
+    )
+    layout_seed: int = param(0, "", "seed of the device map when layout is 'fixed'")
+    arrival_rates_pps: tuple[float, ...] = param(
+        (4.0, 8.0, 15.0, 20.0), "packets/s", "Poisson rate classes lambda; each device draws one"
+    )
+    buffer_capacity_packets: float = param(5000.0, "packets", "buffer capacity L_max")
+    initial_buffer_max_packets: int = param(500, "packets", "L_j(0) is a uniform integer in [0, this)")
+    full_buffer_bits: float = param(10e6, "bit", "data size Q of a full buffer")
+    mobile_devices: int = param(30, "", "size of the fixed subset of devices that move (0 = static)")
+    mobility_interval_s: float = param(10.0, "s", "mobile devices step every this many seconds")
+    mobility_step_x_m: float = param(4.0, "m", "a step is uniform in [-sx, sx] along x")
+    mobility_step_y_m: float = param(8.0, "m", "a step is uniform in [-sy, sy] along y")
+    # --- coverage ---------------------------------------------------------------------------
+    dc_radius_m: float = param(10.0, "m", "horizontal radius D_dc of data collection")
+    eh_radius_m: float = param(30.0, "m", "horizontal radius D_eh of energy transfer")
+    # --- radio (eqs 3.5-3.8, 3.12) ----------------------------------------------------------
+    bandwidth_hz: float = param(1e6, "Hz", "uplink bandwidth W")
+    uplink_power_w: float = param(1e-5, "W", "device transmit power P_u (-20 dBm)")
+    downlink_power_w: float = param(10.0, "W", "UAV power-transfer transmit power P_d (40 dBm)")
+    noise_power_w: float = param(1e-12, "W", "noise power sigma^2 at the UAV (-90 dBm)")
+    ref_gain: float = param(1e-3, "", "channel power gain gamma0 at 1 m (-30 dB)")
+    path_loss_exponent: float = param(2.3, "", "path-loss exponent alpha")
+    nlos_attenuation: float = param(0.2, "", "extra NLoS attenuation mu, in [0, 1]")
+    los_a: float = param(10.0, "", "LoS-probability constant a")
+    los_b: float = param(0.6, "1/deg", "LoS-probability constant b")
+    # --- non-linear energy harvesting (eq 3.9) ----------------------------------------------
+    eh_max_power_w: float = param(9.079e-6, "W", "maximum harvested DC power M")
+    eh_steepness_per_w: float = param(47083.0, "1/W", "logistic steepness c")
+    eh_offset_w: float = param(2.9e-6, "W", "logistic offset d")
+    # --- rotary-wing propulsion (eq 3.4, Zeng et al. 2019) ----------------------------------
+    blade_power_w: float = param(79.86, "W", "blade profile power in hover P0")
+    induced_power_w: float = param(88.63, "W", "induced power in hover Pi")
+    tip_speed_mps: float = param(120.0, "m/s", "rotor blade tip speed U_tip")
+    induced_velocity_mps: float = param(4.03, "m/s", "mean rotor induced velocity in hover v0")
+    fuselage_drag_ratio: float = param(0.6, "", "fuselage drag ratio d0")
+    air_density_kgpm3: float = param(1.225, "kg/m^3", "air density rho")
+    rotor_solidity: float = param(0.05, "", "rotor solidity s")
+    rotor_area_m2: float = param(0.503, "m^2", "rotor disc area A")
+    # --- reward (SPEC section 2) ------------------------------------------------------------
+    weights: tuple[float, float, float, float] = param(
+        (100.0, 100.0, 5.0, 1.0), "", "[w_dc, w_eh, w_ec, w_aux] of the scalar reward w . r"
+    )
+    include_hover_energy: bool = param(False, "", "charge hover energy in r_ec (metrics always count it)")
+    team_reward: bool = param(False, "", "give every UAV the sum of all UAVs' reward vectors")
+    aux_distance_coef: float = param(100.0, "", "r_aux -= coef (|dx/X| + |dy/Y|)")
+    aux_rejected_coef: float = param(10.0, "", "r_aux -= coef N_f")
+    aux_overflow_coef: float = param(5.0, "", "r_aux -= coef N_d")
+    aux_hover_bonus: float = param(500.0, "", "r_aux += bonus on a step where a hover starts")
+    aux_collision_coef: float = param(100.0, "", "r_aux -= coef per near collision (N > 1)")
+    # --- N UAVs (SPEC section 3) ------------------------------------------------------------
+    arrival_check: ArrivalCheck = param(
+        "endpoint", "", "'endpoint': hover if the slot ends within D_dc (paper); "
+        "'segment': also if the slot's path passes within D_dc"
+    )
+    interference: Interference = param(
+        "none", "", "'none': orthogonal uplinks; 'co_channel': SINR over concurrent uplinks"
+    )
+    safety_distance_m: float = param(5.0, "m", "UAVs closer than this after a slot nearly collide")
 
     def _rules(self) -> list[tuple[str, bool, str]]:
         positive = [
@@ -189,15 +225,6 @@ class EnvConfig:
             rotor_solidity=self.rotor_solidity, rotor_area_m2=self.rotor_area_m2,
         )
 
-    def replace(self, **overrides: Any) -> EnvConfig:
-        """A copy with ``overrides`` applied and validated; unknown names are a ConfigError."""
-        unknown = sorted(set(overrides) - FIELD_NAMES)
-        if unknown:
-            raise ConfigError(f"unknown env field(s) {unknown}; known fields: {sorted(FIELD_NAMES)}")
-        return dataclasses.replace(self, **overrides)
-
-
-_HINTS = typing.get_type_hints(EnvConfig)
 FIELD_NAMES = frozenset(f.name for f in dataclasses.fields(EnvConfig))
 
 
@@ -244,12 +271,13 @@ _Loader.add_implicit_resolver(
     list("-+0123456789."),
 )
 
-_TOP_LEVEL_KEYS = {"extends", "env"}
+#: Sections a YAML file may hold: the env here, the learner and the run in marl_uav.train.
+SECTIONS = ("env", "algo", "train")
 
 
-def _read_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
-    """The ``env`` mapping of ``path``, with the files it ``extends`` merged underneath."""
-    path = path.resolve()
+def read_sections(path: str | Path, seen: tuple[Path, ...] = ()) -> dict[str, dict[str, Any]]:
+    """Every section of ``path`` as a raw mapping, with the files it ``extends`` merged underneath."""
+    path = Path(path).resolve()
     if path in seen:
         raise ConfigError(f"{path}: 'extends' makes a cycle through {[str(p) for p in seen]}")
     if not path.is_file():
@@ -261,22 +289,20 @@ def _read_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
             raise ConfigError(f"{path}: not valid YAML: {exc}") from None
     if not isinstance(doc, dict):
         raise ConfigError(f"{path}: must hold a mapping with an 'env' section, not {type(doc).__name__}")
-    unknown = sorted(set(doc) - _TOP_LEVEL_KEYS)
+    unknown = sorted(set(doc) - {"extends", *SECTIONS})
     if unknown:
-        raise ConfigError(f"{path}: unknown top-level key(s) {unknown}; expected {sorted(_TOP_LEVEL_KEYS)}")
-    env = doc.get("env") or {}
-    if not isinstance(env, dict):
-        raise ConfigError(f"{path}: 'env' must be a mapping of fields, not {env!r}")
-    bad = sorted(set(env) - FIELD_NAMES)
-    if bad:
-        raise ConfigError(f"{path}: unknown key(s) env.{', env.'.join(map(str, bad))}; see docs/config.md")
-    merged: dict[str, Any] = {}
+        raise ConfigError(f"{path}: unknown top-level key(s) {unknown}; expected 'extends' and {list(SECTIONS)}")
+    merged: dict[str, dict[str, Any]] = {name: {} for name in SECTIONS}
     if "extends" in doc:
         base = doc["extends"]
         if not isinstance(base, str):
             raise ConfigError(f"{path}: extends = {base!r}: must be a file path")
-        merged.update(_read_yaml(path.parent / base, (*seen, path)))
-    merged.update(env)
+        merged = read_sections(path.parent / base, (*seen, path))
+    for name in SECTIONS:
+        section = doc.get(name) or {}
+        if not isinstance(section, dict):
+            raise ConfigError(f"{path}: '{name}' must be a mapping of fields, not {section!r}")
+        merged[name] = {**merged[name], **section}
     return merged
 
 
@@ -284,19 +310,15 @@ def env_config_from_dict(values: Mapping[str, Any], source: str = "<dict>") -> E
     """Validate a mapping of field names into an :class:`EnvConfig`; errors name ``source``."""
     unknown = sorted(set(values) - FIELD_NAMES)
     if unknown:
-        raise ConfigError(f"{source}: unknown key(s) {unknown}; see docs/config.md")
-    try:
-        return EnvConfig(**values)
-    except ConfigError as exc:
-        raise ConfigError(f"{source}: {exc}") from None
+        raise ConfigError(f"{source}: unknown key(s) env.{', env.'.join(map(str, unknown))}; see docs/config.md")
+    return from_mapping(EnvConfig, values, source)
 
 
 def load_env_config(path: str | Path, **overrides: Any) -> EnvConfig:
     """Read and validate the ``env`` section of a YAML file, then apply ``overrides``."""
-    path = Path(path)
-    values = _read_yaml(path)
+    values = read_sections(path)["env"]
     values.update(overrides)
-    return env_config_from_dict(values, source=str(path))
+    return env_config_from_dict(values, source=str(Path(path)))
 
 
 def resolve_env_config(config: EnvConfig | Mapping[str, Any] | str | Path | None, **overrides: Any) -> EnvConfig:
@@ -315,10 +337,15 @@ def resolve_env_config(config: EnvConfig | Mapping[str, Any] | str | Path | None
     raise TypeError(f"config must be an EnvConfig, a mapping, a path or None, not {type(config).__name__}")
 
 
-def fields_markdown() -> str:
-    """The table of every :class:`EnvConfig` field (name, default, unit, meaning) in Markdown."""
+def to_plain(config: Any) -> dict[str, Any]:
+    """A config dataclass as a YAML-ready dict (tuples become lists)."""
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(config).items()}
+
+
+def fields_markdown(cls: type = EnvConfig) -> str:
+    """The table of every field of a config dataclass (name, default, unit, meaning) in Markdown."""
     lines = ["| field | default | unit | meaning |", "|---|---|---|---|"]
-    for f in dataclasses.fields(EnvConfig):
+    for f in dataclasses.fields(cls):
         default = list(f.default) if isinstance(f.default, tuple) else f.default
         lines.append(f"| `{f.name}` | `{default}` | {f.metadata['unit']} | {f.metadata['doc']} |")
     return "\n".join(lines) + "\n"
