@@ -239,10 +239,11 @@ def _coerce(name: str, value: Any, hint: Any) -> Any:
     if origin is tuple:
         args = typing.get_args(hint)
         if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{name} = {value!r}: must be a list of numbers")
+            raise ConfigError(f"{name} = {value!r}: must be a list")
         if args[-1] is not Ellipsis and len(value) != len(args):
             raise ConfigError(f"{name} = {value!r}: must be a list of exactly {len(args)} numbers")
-        return tuple(_coerce(name, v, float) for v in value)
+        elements = args[:1] * len(value) if args[-1] is Ellipsis else args
+        return tuple(_coerce(name, v, t) for v, t in zip(value, elements))
     if hint is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"{name} = {value!r}: must be true or false")
@@ -273,6 +274,11 @@ _Loader.add_implicit_resolver(
 
 #: Sections a YAML file may hold: the env here, the learner and the run in marl_uav.train.
 SECTIONS = ("env", "algo", "train")
+
+
+def parse_value(text: str) -> Any:
+    """A YAML scalar or list as the config files read it (``1e6`` is a number)."""
+    return yaml.load(text, Loader=_Loader)
 
 
 def read_sections(path: str | Path, seen: tuple[Path, ...] = ()) -> dict[str, dict[str, Any]]:

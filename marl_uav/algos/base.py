@@ -1,0 +1,164 @@
+"""What MODDPG and MADDPG share: acting with exploration, storing, the update loop, checkpoints.
+
+A learner sees the env only through what :class:`EnvSpec` takes from the PettingZoo API and the
+global state. The trainer hands it finished :class:`Transition` objects: a UAV's transition starts
+on a step where it acted and ends on the first step after which it is free again, so the slots a
+hovering UAV spends ignoring its actions are folded into one transition with the discounted sum of
+their rewards and the matching discount (for N = 1 every transition is one step, discount gamma).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from marl_uav.algos.ddpg import DDPGConfig, DDPGCore, ExplorationNoise
+from marl_uav.algos.replay import ReplayBuffer
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    """The shapes a learner needs, read from a PettingZoo env with a global state."""
+
+    agents: tuple[str, ...]
+    obs_dim: int
+    state_dim: int
+    weights: tuple[float, ...]
+
+    @classmethod
+    def of(cls, env) -> EnvSpec:
+        agents = tuple(env.possible_agents)
+        return cls(agents, env.observation_space(agents[0]).shape[0], env.state_space.shape[0], tuple(env.config.weights))
+
+
+@dataclass
+class Transition:
+    """One UAV's decision and what followed until it could decide again."""
+
+    obs: np.ndarray  # (obs_dim,)
+    action: np.ndarray  # (2,)
+    reward: np.ndarray  # (4,) discounted sum of reward vectors
+    next_obs: np.ndarray
+    discount: float  # gamma ** (steps until the UAV decides again)
+    state: np.ndarray  # global state when it acted
+    next_state: np.ndarray
+    joint_action: np.ndarray  # (N, 2) every UAV's action on the step it acted
+    next_obs_all: np.ndarray  # (N, obs_dim) every UAV's observation when it decides again
+
+
+class Learner:
+    """Base of the multi-agent DDPG learners; subclasses say what the critics see."""
+
+    name = ""
+
+    def __init__(self, spec: EnvSpec, config: DDPGConfig, seed: int) -> None:
+        self.spec, self.config = spec, config
+        self.num_agents = len(spec.agents)
+        self.weights = torch.tensor(spec.weights, dtype=torch.float32)
+        noise_seed, torch_seed = np.random.SeedSequence(seed).spawn(2)
+        self.rng = np.random.default_rng(noise_seed)  # exploration noise and replay sampling
+        self.generator = torch.Generator().manual_seed(int(torch_seed.generate_state(1)[0]))
+        self.noise = ExplorationNoise(config)
+        self.learning_steps = 0
+        self.shared = self._shares_parameters()
+        units = 1 if self.shared else self.num_agents
+        self.cores = [DDPGCore(self._policy_dim(), self._critic_dim(), config, self.generator) for _ in range(units)]
+        self.buffers = [ReplayBuffer(config.buffer_size, self._buffer_fields()) for _ in range(units)]
+
+    # --- what subclasses define -------------------------------------------------------------
+    def _shares_parameters(self) -> bool:
+        return False
+
+    def _critic_dim(self) -> int:
+        raise NotImplementedError
+
+    def _buffer_fields(self) -> dict[str, tuple[int, ...]]:
+        raise NotImplementedError
+
+    def _row(self, agent: int, t: Transition) -> dict:
+        raise NotImplementedError
+
+    def _update_unit(self, unit: int, batch: dict[str, torch.Tensor]) -> tuple[float, float | None]:
+        raise NotImplementedError
+
+    # --- shared machinery -------------------------------------------------------------------
+    def _policy_dim(self) -> int:
+        return self.spec.obs_dim + (self.num_agents if self.shared else 0)
+
+    def core(self, agent: int) -> DDPGCore:
+        return self.cores[0 if self.shared else agent]
+
+    def policy_input(self, obs: torch.Tensor, agent: torch.Tensor | int) -> torch.Tensor:
+        """The actor's input: the observation, plus the agent's one-hot id when parameters are shared."""
+        if not self.shared:
+            return obs
+        ids = torch.as_tensor(agent).expand(obs.shape[:-1]).long()
+        return torch.cat([obs, torch.nn.functional.one_hot(ids, self.num_agents).float()], dim=-1)
+
+    @torch.inference_mode()
+    def act(self, observations: dict[str, np.ndarray], explore: bool) -> dict[str, np.ndarray]:
+        """Each agent's action for its observation, with exploration noise when ``explore``."""
+        obs = torch.from_numpy(np.stack([observations[a] for a in self.spec.agents]))
+        if self.shared:
+            actions = self.cores[0].actor(self.policy_input(obs, torch.arange(self.num_agents))).numpy()
+        else:
+            actions = np.stack([core.actor(obs[i : i + 1])[0].numpy() for i, core in enumerate(self.cores)])
+        actions = actions.astype(np.float64)
+        if explore:
+            actions = self.noise.perturb(actions, self.rng)
+        return dict(zip(self.spec.agents, actions))
+
+    def store(self, agent: int, transition: Transition) -> None:
+        self.buffers[0 if self.shared else agent].add(**self._row(agent, transition))
+
+    def ready(self) -> bool:
+        """Whether every replay holds enough transitions to learn (the paper: a full replay)."""
+        return all(b.size >= self.config.warmup for b in self.buffers)
+
+    def update(self) -> dict[str, float] | None:
+        """``updates_per_step`` learning steps on every unit; None while the replay warms up."""
+        if not self.ready():
+            return None
+        critic, actor = [], []
+        for _ in range(self.config.updates_per_step):
+            for unit, buffer in enumerate(self.buffers):
+                c, a = self._update_unit(unit, buffer.sample(self.config.batch_size, self.rng))
+                critic.append(c)
+                if a is not None:
+                    actor.append(a)
+        self.noise.step()
+        self.learning_steps += 1
+        return {"critic_loss": float(np.mean(critic)), "actor_loss": float(np.mean(actor)) if actor else float("nan")}
+
+    def scalarise(self, reward_vectors: torch.Tensor) -> torch.Tensor:
+        """w . r for a batch of reward vectors (the replay stores vectors; SPEC section 2)."""
+        return reward_vectors @ self.weights
+
+    def state_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "num_agents": self.num_agents,
+            "cores": [core.full_state() for core in self.cores],
+            "buffers": [b.state_dict() for b in self.buffers],
+            "noise_sigma": self.noise.sigma,
+            "learning_steps": self.learning_steps,
+            "rng": self.rng.bit_generator.state,
+            "generator": self.generator.get_state(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        if state["name"] != self.name or state["num_agents"] != self.num_agents:
+            raise ValueError(
+                f"checkpoint is for {state['name']} with {state['num_agents']} UAV(s), "
+                f"not {self.name} with {self.num_agents}"
+            )
+        for core, s in zip(self.cores, state["cores"], strict=True):
+            core.load_full_state(s)
+        for buffer, s in zip(self.buffers, state["buffers"], strict=True):
+            buffer.load_state_dict(s)
+        self.noise.sigma = float(state["noise_sigma"])
+        self.learning_steps = int(state["learning_steps"])
+        self.rng.bit_generator.state = state["rng"]
+        self.generator.set_state(state["generator"])

@@ -1,0 +1,172 @@
+"""The DDPG core that MODDPG and MADDPG share: hyperparameters, exploration, networks, losses.
+
+Every hyperparameter is one field of :class:`DDPGConfig`; the defaults are Algorithm 1 of the
+thesis (SPEC section 2). TD3's three changes (twin critics, target-policy smoothing, delayed actor
+updates) are options of the same core. :class:`DDPGCore` holds one actor, its critic(s) and the
+target copies, and knows the two losses; the algorithms only decide what the critic sees.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from marl_uav.algos.networks import Actor, Critic
+from marl_uav.config import Validated, param
+
+ACTION_LOW = torch.tensor([0.0, -1.0])
+ACTION_HIGH = torch.tensor([1.0, 1.0])
+
+
+@dataclass(frozen=True)
+class DDPGConfig(Validated):
+    """Hyperparameters of the learners. Defaults are the paper's MODDPG (Algorithm 1)."""
+
+    gamma: float = param(0.9, "", "discount factor")
+    buffer_size: int = param(8000, "transitions", "replay capacity (per agent without sharing)")
+    batch_size: int = param(64, "transitions", "minibatch size")
+    actor_lr: float = param(1e-3, "", "Adam learning rate of the actor")
+    critic_lr: float = param(1e-3, "", "Adam learning rate of the critic")
+    tau: float = param(0.001, "", "soft target update rate")
+    learning_starts: int = param(0, "transitions", "replay size before learning; 0 = when the replay is full (paper)")
+    noise_sigma: float = param(2.0, "", "initial std of the Gaussian exploration noise on actions")
+    noise_decay: float = param(0.9999, "", "noise std is multiplied by this after each learning step")
+    noise_floor: float = param(0.1, "", "lowest noise std")
+    actor_hidden: tuple[int, ...] = param((400, 300), "units", "actor trunk widths")
+    actor_head: int = param(300, "units", "width of each of the actor's two heads")
+    critic_hidden: tuple[int, ...] = param((400, 300), "units", "critic widths")
+    twin_critics: bool = param(False, "", "TD3: two critics, bootstrap from the smaller")
+    target_noise: float = param(0.0, "", "TD3: std of target-policy smoothing noise (0 = off)")
+    target_noise_clip: float = param(0.5, "", "TD3: smoothing noise is clipped to +- this")
+    policy_delay: int = param(1, "updates", "TD3: update actor and targets every this many critic updates")
+    grad_clip_norm: float = param(0.0, "", "clip gradient norms to this (0 = off)")
+    updates_per_step: int = param(1, "", "learning steps per env step (update-to-data ratio)")
+    share_parameters: bool = param(False, "", "MADDPG: one actor and critic for all UAVs, fed a one-hot id")
+
+    def _rules(self) -> list[tuple[str, bool, str]]:
+        positive = ["gamma", "buffer_size", "batch_size", "actor_lr", "critic_lr", "tau", "actor_head",
+                    "policy_delay", "updates_per_step"]
+        rules = [(n, getattr(self, n) > 0, "must be > 0") for n in positive]
+        rules += [(n, getattr(self, n) >= 0, "must be >= 0") for n in
+                  ("learning_starts", "noise_sigma", "noise_floor", "target_noise", "target_noise_clip", "grad_clip_norm")]
+        rules += [
+            ("gamma", self.gamma < 1, "must be < 1: episodes are truncated, never terminated"),
+            ("tau", self.tau <= 1, "must be <= 1"),
+            ("noise_decay", 0 < self.noise_decay <= 1, "must be in (0, 1]"),
+            ("learning_starts", self.learning_starts <= self.buffer_size, "must be <= buffer_size"),
+            ("batch_size", self.batch_size <= self.buffer_size, "must be <= buffer_size"),
+            ("actor_hidden", len(self.actor_hidden) >= 1 and min(self.actor_hidden) > 0, "must be one or more widths > 0"),
+            ("critic_hidden", len(self.critic_hidden) >= 1 and min(self.critic_hidden) > 0, "must be one or more widths > 0"),
+        ]
+        return rules
+
+    @property
+    def warmup(self) -> int:
+        """Replay size at which learning starts."""
+        return self.learning_starts or self.buffer_size
+
+
+class ExplorationNoise:
+    """Gaussian noise N(0, sigma^2) on each action component; sigma decays per learning step."""
+
+    def __init__(self, config: DDPGConfig) -> None:
+        self.sigma = config.noise_sigma
+        self._decay, self._floor = config.noise_decay, config.noise_floor
+
+    def perturb(self, action: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        noisy = action + rng.normal(0.0, self.sigma, size=action.shape)
+        return np.clip(noisy, ACTION_LOW.numpy(), ACTION_HIGH.numpy())
+
+    def step(self) -> None:
+        self.sigma = max(self.sigma * self._decay, self._floor)
+
+
+class DDPGCore(nn.Module):
+    """One actor, its critic(s), their targets and optimisers, and the DDPG/TD3 updates."""
+
+    def __init__(self, obs_dim: int, critic_input_dim: int, config: DDPGConfig, generator: torch.Generator) -> None:
+        super().__init__()
+        self.config = config
+        self.actor = Actor(obs_dim, config.actor_hidden, config.actor_head, generator)
+        self.critics = nn.ModuleList(
+            Critic(critic_input_dim, config.critic_hidden, generator) for _ in range(2 if config.twin_critics else 1)
+        )
+        self.actor_target = Actor(obs_dim, config.actor_hidden, config.actor_head, generator)
+        self.critics_target = nn.ModuleList(
+            Critic(critic_input_dim, config.critic_hidden, generator) for _ in self.critics
+        )
+        self.actor_target.load_state_dict(self.actor.state_dict())
+        self.critics_target.load_state_dict(self.critics.state_dict())
+        for p in [*self.actor_target.parameters(), *self.critics_target.parameters()]:
+            p.requires_grad_(False)
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, fused=True)
+        self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr, fused=True)
+        self.critic_updates = 0
+
+    @torch.no_grad()
+    def target_action(self, next_obs: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+        """mu'(next_obs), with TD3's clipped smoothing noise when ``target_noise`` > 0."""
+        action = self.actor_target(next_obs)
+        if self.config.target_noise > 0:
+            noise = torch.randn(action.shape, generator=generator) * self.config.target_noise
+            clip = self.config.target_noise_clip
+            action = torch.max(torch.min(action + noise.clamp(-clip, clip), ACTION_HIGH), ACTION_LOW)
+        return action
+
+    def update_critic(
+        self, critic_input: torch.Tensor, next_critic_input: torch.Tensor, reward: torch.Tensor, discount: torch.Tensor
+    ) -> float:
+        """One step on the TD loss (Q - y)^2, y = r + discount * min_k Q'_k; returns the loss."""
+        with torch.no_grad():
+            next_q = torch.stack([c(next_critic_input) for c in self.critics_target]).min(dim=0).values
+            target = reward + discount * next_q
+        loss = sum(F.mse_loss(c(critic_input), target) for c in self.critics)
+        self._step(self.critic_optimizer, loss, self.critics)
+        self.critic_updates += 1
+        return loss.item()
+
+    def actor_due(self) -> bool:
+        """TD3's delay: whether the actor (and the targets) update after this critic update."""
+        return self.critic_updates % self.config.policy_delay == 0
+
+    def update_actor(self, critic_input_with_own_action: torch.Tensor) -> float:
+        """One step on -Q(input, mu(obs)), the input built by the caller from the actor's output."""
+        critic = self.critics[0]
+        critic.requires_grad_(False)  # the actor step needs dQ/da only, not the critic's weight gradients
+        loss = -critic(critic_input_with_own_action).mean()
+        self._step(self.actor_optimizer, loss, self.actor)
+        critic.requires_grad_(True)
+        return loss.item()
+
+    @torch.no_grad()
+    def update_targets(self) -> None:
+        """Soft update theta' <- (1 - tau) theta' + tau theta of every target network."""
+        sources = [*self.actor.parameters(), *self.critics.parameters()]
+        targets = [*self.actor_target.parameters(), *self.critics_target.parameters()]
+        torch._foreach_lerp_(targets, sources, self.config.tau)
+
+    def _step(self, optimizer: torch.optim.Optimizer, loss: torch.Tensor, module: nn.Module) -> None:
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if self.config.grad_clip_norm > 0:
+            nn.utils.clip_grad_norm_(module.parameters(), self.config.grad_clip_norm, foreach=True)
+        optimizer.step()
+
+    def full_state(self) -> dict:
+        """Networks and optimisers, for checkpoints."""
+        return {
+            "modules": self.state_dict(),
+            "actor_optimizer": self.actor_optimizer.state_dict(),
+            "critic_optimizer": self.critic_optimizer.state_dict(),
+            "critic_updates": self.critic_updates,
+        }
+
+    def load_full_state(self, state: dict) -> None:
+        self.load_state_dict(state["modules"])
+        self.actor_optimizer.load_state_dict(state["actor_optimizer"])
+        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
+        self.critic_updates = int(state["critic_updates"])

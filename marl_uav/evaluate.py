@@ -1,0 +1,98 @@
+"""Evaluate a trained run or a baseline: SPEC section 4 metrics beside references and bounds.
+
+    python -m marl_uav.evaluate runs/20261213-101500-moddpg-n1 --episodes 30
+    python -m marl_uav.evaluate --baseline vmax --config configs/paper_static.yaml --json
+
+A run is evaluated from ``checkpoints/latest.pt`` with deterministic actions (no exploration).
+Episodes use seeds ``--seed``, ``--seed + 1``, ... (default 10000, away from the training seeds'
+streams). The table gives mean +- std over episodes, Yu et al.'s trained figures (SPEC section 5)
+and the physical bounds: no hover beats the rate straight overhead, no flight beats P(V_ME).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from marl_uav.algos import make_learner
+from marl_uav.baselines import BASELINES, evaluate, make_baseline
+from marl_uav.config import ConfigError, EnvConfig, resolve_env_config
+from marl_uav.envs import UAVNetworkEnv
+from marl_uav.physics import channel_gain, max_endurance_speed_mps, propulsion_power_w, uplink_rate_bps
+from marl_uav.train import check_compatible, load_checkpoint, load_experiment
+
+#: Yu et al.'s published code, trained logs (last 100 of 1601 episodes; SPEC section 5).
+YU_TRAINED = {"served": 40.9, "sum_rate": 209.6, "mean_flight_power_w": 156.0, "hover_time_s": 64.0, "charged_devices": 75.0}
+
+
+def physical_bounds(config: EnvConfig) -> dict[str, float]:
+    """The hover rate straight overhead (an upper bound) and min P(V) (a lower bound on flight power)."""
+    rate = uplink_rate_bps(channel_gain(config.altitude_m, **config.channel_kwargs()), **config.rate_kwargs())
+    v_me = max_endurance_speed_mps(config.max_speed_mps, **config.rotor_kwargs())
+    return {
+        "mean_hover_rate_mbps": float(rate) / 1e6,
+        "mean_flight_power_w": float(propulsion_power_w(v_me, **config.rotor_kwargs())),
+    }
+
+
+def format_report(result: dict, title: str, bounds: dict[str, float]) -> str:
+    lines = [title, f"{'metric':<26}{'mean':>13}{'std':>11}{'Yu et al.':>11}  bound"]
+    for key, (mean, std) in result["team"].items():
+        ref = YU_TRAINED.get(key)
+        bound = {"mean_hover_rate_mbps": "<= ", "mean_flight_power_w": ">= "}.get(key, "")
+        bound = f"{bound}{bounds[key]:.3f}" if key in bounds else ""
+        lines.append(f"{key:<26}{mean:>13.3f}{std:>11.3f}{'' if ref is None else f'{ref:>11.1f}':>11}  {bound}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m marl_uav.evaluate", description=__doc__.split("\n")[0])
+    parser.add_argument("run_dir", nargs="?", type=Path, help="a run directory of marl_uav.train")
+    parser.add_argument("--baseline", choices=BASELINES, help="evaluate a baseline instead of a run")
+    parser.add_argument("--config", type=Path, help="env config of a baseline (default: paper defaults)")
+    parser.add_argument("--uavs", type=int, help="override num_uavs of a baseline's config")
+    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--seed", type=int, default=10_000)
+    parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    args = parser.parse_args(argv)
+    try:
+        if (args.run_dir is None) == (args.baseline is None):
+            raise ConfigError("give either RUN_DIR or --baseline NAME")
+        if args.baseline:
+            config = resolve_env_config(args.config, **({"num_uavs": args.uavs} if args.uavs else {}))
+            policy = make_baseline(args.baseline, config, args.seed)
+            title = f"baseline {args.baseline} on {args.config or 'paper defaults'}"
+        else:
+            if args.config or args.uavs:
+                raise ConfigError("a run is evaluated on its own config.yaml; drop --config and --uavs")
+            experiment = load_experiment(args.run_dir / "config.yaml")
+            checkpoint = load_checkpoint(args.run_dir)
+            check_compatible(checkpoint, experiment, args.run_dir)
+            config = experiment.env
+            learner = make_learner(experiment.algorithm, UAVNetworkEnv(config), experiment.algo, experiment.train.seed)
+            learner.load_state_dict(checkpoint["learner"])
+            policy = lambda obs: learner.act(obs, explore=False)  # noqa: E731
+            title = f"{experiment.algorithm} from {args.run_dir} ({checkpoint['episodes_done']} episodes trained)"
+        env = UAVNetworkEnv(config)
+        result = evaluate(env, policy, args.episodes, args.seed)
+    except (ConfigError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    bounds = physical_bounds(config)
+    title += f", N = {config.num_uavs}, {args.episodes} episode(s) from seed {args.seed}"
+    if args.json:
+        clean = lambda v: None if isinstance(v, float) and math.isnan(v) else v  # noqa: E731
+        payload = {"title": title, "team": {k: [clean(m), clean(s)] for k, (m, s) in result["team"].items()},
+                   "per_uav": {a: {k: [m, s] for k, (m, s) in r.items()} for a, r in result["per_uav"].items()},
+                   "reference_yu_et_al": YU_TRAINED, "bounds": bounds}
+        print(json.dumps(payload, indent=2))
+    else:
+        print(format_report(result, title, bounds))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

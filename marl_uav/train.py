@@ -1,0 +1,351 @@
+"""Train MODDPG (N = 1, the paper's learner) or MADDPG (N > 1) on the UAV network.
+
+    python -m marl_uav.train --uavs 1
+    python -m marl_uav.train --uavs 3 --algo maddpg --set share_parameters=true --episodes 400
+    python -m marl_uav.train --resume runs/20261213-101500-moddpg-n1
+
+A run directory holds ``config.yaml`` (the resolved experiment: ``env``, ``algo`` and ``train``
+sections, loadable with ``--config``), ``metrics.csv`` (one row of SPEC section 4 metrics per
+episode, flushed as it goes), ``summary.json`` and ``checkpoints/latest.pt`` (written atomically
+after every ``checkpoint_every`` episodes; model, optimisers, replay, noise and RNG states).
+``--resume`` continues from the checkpoint to the same result as an uninterrupted run; Ctrl-C
+stops cleanly and keeps the last checkpoint.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import torch
+import yaml
+
+from marl_uav.algos import DDPGConfig, Learner, Transition, make_learner
+from marl_uav.config import ConfigError, EnvConfig, Validated, from_mapping, param, parse_value, read_sections, to_plain
+from marl_uav.envs import UAVNetworkEnv
+
+DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "paper.yaml"
+CHECKPOINT = Path("checkpoints") / "latest.pt"
+CHECKPOINT_FORMAT = 1
+
+
+@dataclass(frozen=True)
+class TrainConfig(Validated):
+    """How a run is driven (the learner's hyperparameters are in DDPGConfig)."""
+
+    algo: Literal["auto", "moddpg", "maddpg"] = param("auto", "", "'auto': MODDPG for one UAV, MADDPG for more")
+    episodes: int = param(1600, "", "episodes to train (the paper's 1600)")
+    seed: int = param(0, "", "seed of the run: episode seeds and the learner's generators derive from it")
+    checkpoint_every: int = param(1, "episodes", "write checkpoints/latest.pt after this many episodes")
+    torch_threads: int = param(1, "", "torch.set_num_threads; 1 measured fastest for the paper's networks on 2 cores")
+
+    def _rules(self) -> list[tuple[str, bool, str]]:
+        return [(n, getattr(self, n) >= 1, "must be >= 1") for n in ("episodes", "checkpoint_every", "torch_threads")]
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """The three layers of a run, each validated on its own."""
+
+    env: EnvConfig
+    algo: DDPGConfig
+    train: TrainConfig
+
+    @property
+    def algorithm(self) -> str:
+        if self.train.algo != "auto":
+            return self.train.algo
+        return "moddpg" if self.env.num_uavs == 1 else "maddpg"
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        return {"env": to_plain(self.env), "algo": to_plain(self.algo), "train": to_plain(self.train)}
+
+
+SECTION_TYPES = {"env": EnvConfig, "algo": DDPGConfig, "train": TrainConfig}
+
+
+def load_experiment(path: str | Path, sets: list[str] = (), **train_overrides: Any) -> Experiment:
+    """Read the experiment in ``path``, apply ``--set key=value`` strings and train overrides."""
+    sections = read_sections(path)
+    for item in sets:
+        section, key, value = _parse_set(item)
+        sections[section][key] = value
+    sections["train"].update({k: v for k, v in train_overrides.items() if v is not None})
+    return Experiment(**{name: from_mapping(cls, sections[name], str(path)) for name, cls in SECTION_TYPES.items()})
+
+
+def _parse_set(item: str) -> tuple[str, str, Any]:
+    """``[section.]key=value`` -> (section, key, YAML-parsed value); a bare key must be unique."""
+    if "=" not in item:
+        raise ConfigError(f"--set {item!r}: expected key=value")
+    name, raw = item.split("=", 1)
+    value = parse_value(raw) if raw else None
+    if "." in name:
+        section, key = name.split(".", 1)
+        if section not in SECTION_TYPES:
+            raise ConfigError(f"--set {item!r}: unknown section {section!r}; sections are {list(SECTION_TYPES)}")
+        candidates = [section] if key in {f.name for f in dataclasses.fields(SECTION_TYPES[section])} else []
+    else:
+        key = name
+        candidates = [s for s, cls in SECTION_TYPES.items() if key in {f.name for f in dataclasses.fields(cls)}]
+    if len(candidates) != 1:
+        known = sorted(f"{s}.{f.name}" for s, cls in SECTION_TYPES.items() for f in dataclasses.fields(cls))
+        reason = "is ambiguous" if candidates else "is not a config field"
+        raise ConfigError(f"--set {item!r}: {key!r} {reason}; fields are {known}")
+    return candidates[0], key, value
+
+
+def episode_seed(run_seed: int, episode: int) -> int:
+    """The env seed of episode ``episode`` of a run: independent streams per episode."""
+    return int(np.random.SeedSequence([run_seed, episode]).generate_state(1)[0])
+
+
+METRIC_COLUMNS = (
+    "served", "sum_rate", "mean_hover_rate_mbps", "data_collected_mbit", "flight_time_s", "hover_time_s",
+    "flight_energy_j", "hover_energy_j", "mean_flight_power_w", "mean_power_w", "harvested_energy_uj",
+    "harvested_per_hover_uj", "charged_devices", "rejected_moves", "near_collisions", "overflow", "packets_lost",
+)
+COLUMNS = ("episode", "steps", "learning_steps", "return", "critic_loss", "actor_loss", "noise_sigma", "wall_s", *METRIC_COLUMNS)
+
+
+class _Pending:
+    """A UAV's open transition: started when it acted, closed when it may act again."""
+
+    __slots__ = ("obs", "action", "state", "joint_action", "reward", "discount")
+
+    def __init__(self, obs, action, state, joint_action) -> None:
+        self.obs, self.action, self.state, self.joint_action = obs, action, state, joint_action
+        self.reward = np.zeros(4)
+        self.discount = 1.0
+
+
+def run_episode(env: UAVNetworkEnv, learner: Learner, seed: int, timing: dict[str, float]) -> dict[str, Any]:
+    """One training episode: act with exploration, store transitions, learn every step."""
+    agents = env.possible_agents
+    gamma = learner.config.gamma
+    weights = np.array(env.config.weights)
+    obs, infos = env.reset(seed=seed)
+    state = env.state()
+    pending: dict[int, _Pending] = {}
+    ret, steps, losses = 0.0, 0, []
+    while env.agents:
+        actions = learner.act(obs, explore=True)
+        joint = np.stack([actions[a] for a in agents])
+        for i, agent in enumerate(agents):
+            if not infos[agent]["busy"]:
+                pending[i] = _Pending(obs[agent], actions[agent], state, joint)
+        began = time.perf_counter()
+        next_obs, _, _, truncations, infos = env.step(actions)
+        timing["env_s"] += time.perf_counter() - began
+        next_state = env.state()
+        next_all = np.stack([next_obs[a] for a in agents])
+        for i, agent in enumerate(agents):
+            vector = infos[agent]["reward_vector"]
+            ret += float(vector @ weights)
+            if i not in pending:
+                continue
+            p = pending[i]
+            p.reward += p.discount * vector
+            p.discount *= gamma
+            if not infos[agent]["busy"] or truncations[agent]:
+                learner.store(i, Transition(p.obs, p.action, p.reward, next_obs[agent], p.discount, p.state,
+                                            next_state, p.joint_action, next_all))
+                del pending[i]
+        began = time.perf_counter()
+        loss = learner.update()
+        if loss is not None:
+            timing["update_s"] += time.perf_counter() - began
+            timing["updates"] += 1
+            losses.append(loss)
+        obs, state = next_obs, next_state
+        steps += 1
+    timing["env_steps"] += steps
+    team = infos[agents[0]]["episode"]["team"]
+    return {
+        "steps": steps,
+        "return": ret,
+        "critic_loss": float(np.mean([l["critic_loss"] for l in losses])) if losses else math.nan,
+        "actor_loss": float(np.nanmean([l["actor_loss"] for l in losses])) if losses else math.nan,
+        **{k: team[k] for k in METRIC_COLUMNS},
+    }
+
+
+def save_checkpoint(path: Path, payload: dict) -> None:
+    """Write ``payload`` atomically: a temporary file in the same folder, then a rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    torch.save(payload, tmp)
+    os.replace(tmp, path)
+
+
+def load_checkpoint(run_dir: Path) -> dict:
+    path = run_dir / CHECKPOINT
+    if not path.is_file():
+        raise ConfigError(f"no checkpoint at {path}: the run stopped before its first episode ended")
+    return torch.load(path, weights_only=True)
+
+
+def check_compatible(checkpoint: dict, experiment: Experiment, where: Path) -> None:
+    """A checkpoint must match the experiment's algorithm and number of UAVs."""
+    algo, n = checkpoint["algo"], checkpoint["num_uavs"]
+    if algo != experiment.algorithm or n != experiment.env.num_uavs:
+        raise ConfigError(
+            f"{where}: checkpoint is for {algo} with {n} UAV(s), but the run asks for "
+            f"{experiment.algorithm} with {experiment.env.num_uavs}"
+        )
+
+
+def _read_rows(path: Path, keep: int) -> list[dict[str, str]]:
+    if not path.is_file():
+        return []
+    with path.open() as fh:
+        return [row for row in csv.DictReader(fh) if int(row["episode"]) < keep]
+
+
+def train(experiment: Experiment, run_dir: Path, *, resume: bool = False, progress: bool = True) -> dict:
+    """Train ``experiment`` into ``run_dir`` (continuing its checkpoint if ``resume``); return the summary."""
+    torch.set_num_threads(experiment.train.torch_threads)
+    env = UAVNetworkEnv(experiment.env)
+    learner = make_learner(experiment.algorithm, env, experiment.algo, experiment.train.seed)
+    timing = {"env_s": 0.0, "update_s": 0.0, "updates": 0, "env_steps": 0, "wall_s": 0.0}
+    start = 0
+    if resume:
+        checkpoint = load_checkpoint(run_dir)
+        check_compatible(checkpoint, experiment, run_dir)
+        learner.load_state_dict(checkpoint["learner"])
+        timing.update(checkpoint["timing"])
+        start = int(checkpoint["episodes_done"])
+    else:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        with (run_dir / "config.yaml").open("w") as fh:
+            yaml.safe_dump(experiment.to_dict(), fh, sort_keys=False)
+    rows = _read_rows(run_dir / "metrics.csv", keep=start)
+    csv_file = (run_dir / "metrics.csv").open("w", newline="")
+    writer = csv.DictWriter(csv_file, fieldnames=COLUMNS)
+    writer.writeheader()
+    writer.writerows(rows)
+    csv_file.flush()
+    episodes = experiment.train.episodes
+    bar = _progress(episodes, start, progress)
+    episode = start
+    try:
+        for episode in range(start, episodes):
+            began = time.perf_counter()
+            result = run_episode(env, learner, episode_seed(experiment.train.seed, episode), timing)
+            timing["wall_s"] += time.perf_counter() - began
+            row = {"episode": episode, "learning_steps": learner.learning_steps, "noise_sigma": learner.noise.sigma,
+                   "wall_s": timing["wall_s"], **result}
+            writer.writerow(row)
+            csv_file.flush()
+            done = episode + 1
+            if done % experiment.train.checkpoint_every == 0 or done == episodes:
+                save_checkpoint(run_dir / CHECKPOINT, {
+                    "format": CHECKPOINT_FORMAT, "algo": experiment.algorithm, "num_uavs": experiment.env.num_uavs,
+                    "episodes_done": done, "learner": learner.state_dict(), "timing": dict(timing),
+                })
+            bar.update(row)
+    except KeyboardInterrupt:
+        bar.close()
+        print(f"\ninterrupted in episode {episode}; {run_dir / CHECKPOINT} holds the last finished checkpoint. "
+              f"Continue with: python -m marl_uav.train --resume {run_dir}", file=sys.stderr)
+        raise
+    finally:
+        csv_file.close()
+    bar.close()
+    summary = _summary(run_dir, experiment, timing)
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def _summary(run_dir: Path, experiment: Experiment, timing: dict) -> dict:
+    with (run_dir / "metrics.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    last = rows[-100:]
+    return {
+        "algo": experiment.algorithm,
+        "num_uavs": experiment.env.num_uavs,
+        "episodes": len(rows),
+        "last_100_mean": {k: float(np.mean([float(r[k]) for r in last])) for k in ("return", *METRIC_COLUMNS)},
+        "wall_s": timing["wall_s"],
+        "ms_per_update": 1e3 * timing["update_s"] / timing["updates"] if timing["updates"] else None,
+        "env_steps_per_s": timing["env_steps"] / timing["env_s"] if timing["env_s"] else None,
+        "train_steps_per_s": timing["env_steps"] / timing["wall_s"] if timing["wall_s"] else None,
+    }
+
+
+class _progress:
+    """A tqdm bar with served devices, flight power and return (silent when off or without a tty)."""
+
+    def __init__(self, total: int, initial: int, enabled: bool) -> None:
+        self._bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, initial=initial, unit="ep", dynamic_ncols=True, file=sys.stderr)
+
+    def update(self, row: dict) -> None:
+        if self._bar is not None:
+            self._bar.set_postfix(served=f"{row['served']:.0f}", power=f"{row['mean_flight_power_w']:.0f}W",
+                                  ret=f"{row['return']:.3g}", refresh=False)
+            self._bar.update(1)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+def default_run_dir(experiment: Experiment) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    return Path("runs") / f"{stamp}-{experiment.algorithm}-n{experiment.env.num_uavs}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m marl_uav.train", description=__doc__.split("\n")[0])
+    parser.add_argument("--uavs", type=int, help="number of UAVs (env.num_uavs)")
+    parser.add_argument("--algo", choices=["moddpg", "maddpg"], help="default: moddpg for 1 UAV, maddpg for more")
+    parser.add_argument("--config", type=Path, help=f"experiment YAML (default {DEFAULT_CONFIG.name})")
+    parser.add_argument("--episodes", type=int, help="episodes to train (default 1600)")
+    parser.add_argument("--seed", type=int, help="run seed (default 0)")
+    parser.add_argument("--out", type=Path, help="run directory (default runs/<timestamp>-<algo>-n<N>)")
+    parser.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a field, e.g. --set num_devices=50 --set algo.batch_size=128")
+    parser.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    try:
+        if args.resume:
+            if args.config or args.out:
+                raise ConfigError("--resume uses the run's own config.yaml and directory; drop --config and --out")
+            sets = args.sets + ([f"env.num_uavs={args.uavs}"] if args.uavs else [])
+            experiment = load_experiment(args.resume / "config.yaml", sets, algo=args.algo, episodes=args.episodes,
+                                         seed=args.seed)
+            run_dir = args.resume
+        else:
+            sets = args.sets + ([f"env.num_uavs={args.uavs}"] if args.uavs else [])
+            experiment = load_experiment(args.config or DEFAULT_CONFIG, sets, algo=args.algo, episodes=args.episodes,
+                                         seed=args.seed)
+            run_dir = args.out or default_run_dir(experiment)
+            if run_dir.exists() and any(run_dir.iterdir()):
+                raise ConfigError(f"{run_dir} exists and is not empty; pick another --out or --resume it")
+        summary = train(experiment, run_dir, resume=bool(args.resume), progress=not args.no_progress)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    print(json.dumps({"run_dir": str(run_dir), **summary}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
