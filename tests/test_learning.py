@@ -1,0 +1,214 @@
+"""Learners and the trainer: they learn, they are reproducible, runs resume exactly, the CLIs work."""
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from marl_uav import evaluate as evaluate_cli
+from marl_uav import plot as plot_cli
+from marl_uav import train as train_cli
+from marl_uav.algos import DDPGConfig, make_learner
+from marl_uav.baselines import evaluate, make_baseline
+from marl_uav.envs import UAVNetworkEnv
+from marl_uav.train import load_experiment, run_episode, train
+
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+
+# A small map where the paper's learner learns in a few thousand steps: 10 static devices on
+# 100 m x 100 m, 100-s missions, small networks, and the paper's weights divided by 100 (the same
+# preference, rewards of order 1 instead of 100).
+SMALL = f"""
+extends: {CONFIGS / 'paper.yaml'}
+env:
+  area_width_m: 100.0
+  area_height_m: 100.0
+  start_box_m: [20.0, 80.0]
+  num_devices: 10
+  mobile_devices: 0
+  mission_s: 100.0
+  weights: [1.0, 1.0, 0.05, 0.01]
+algo:
+  buffer_size: 5000
+  learning_starts: 500
+  actor_hidden: [64, 64]
+  actor_head: 64
+  critic_hidden: [64, 64]
+  tau: 0.01
+  noise_sigma: 0.3
+  noise_decay: 0.999
+  noise_floor: 0.05
+"""
+
+
+@pytest.fixture
+def small(tmp_path) -> Path:
+    path = tmp_path / "small.yaml"
+    path.write_text(SMALL)
+    return path
+
+
+def rows(run_dir: Path) -> list[dict]:
+    with (run_dir / "metrics.csv").open() as fh:
+        return [{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(fh)]
+
+
+def greedy_return(run_dir: Path, episodes: int = 5) -> float:
+    experiment = load_experiment(run_dir / "config.yaml")
+    env = UAVNetworkEnv(experiment.env)
+    learner = make_learner(experiment.algorithm, env, experiment.algo, 0)
+    learner.load_state_dict(torch.load(run_dir / "checkpoints" / "latest.pt", weights_only=True)["learner"])
+    return evaluate(env, lambda obs: learner.act(obs, explore=False), episodes, seed=10_000)["team"]["return"][0]
+
+
+def random_return(config_path: Path, sets=(), episodes: int = 5) -> float:
+    env = UAVNetworkEnv(load_experiment(config_path, list(sets)).env)
+    return evaluate(env, make_baseline("random", env.config), episodes, seed=10_000)["team"]["return"][0]
+
+
+def test_moddpg_beats_random_on_a_small_map(small, tmp_path):
+    run = tmp_path / "moddpg"
+    train(load_experiment(small, episodes=40), run, progress=False)
+    learned, chance = greedy_return(run), random_return(small)
+    assert learned > chance + 400, (learned, chance)  # random scores about -780 here
+
+
+def test_maddpg_beats_random_with_two_uavs(small, tmp_path):
+    run = tmp_path / "maddpg"
+    experiment = load_experiment(small, ["num_uavs=2"], episodes=50)
+    assert experiment.algorithm == "maddpg"
+    train(experiment, run, progress=False)
+    learned, chance = greedy_return(run), random_return(small, ["num_uavs=2"])
+    assert learned > chance + 400, (learned, chance)  # random scores about -1500 here
+
+
+def test_the_same_seed_gives_the_same_first_episodes(small, tmp_path):
+    sets = ["algo.learning_starts=100", "algo.batch_size=32"]
+    for name in ("a", "b"):
+        train(load_experiment(small, sets, episodes=3), tmp_path / name, progress=False)
+    assert rows(tmp_path / "a") == rows(tmp_path / "b")
+    assert float(rows(tmp_path / "a")[-1]["learning_steps"]) > 0
+    train(load_experiment(small, sets, episodes=3, seed=1), tmp_path / "c", progress=False)
+    assert rows(tmp_path / "a") != rows(tmp_path / "c")
+
+
+@pytest.mark.parametrize("sets", [["num_uavs=1"], ["num_uavs=2", "share_parameters=true", "twin_critics=true",
+                                                    "target_noise=0.2", "policy_delay=2", "grad_clip_norm=10"]])
+def test_resume_equals_an_uninterrupted_run(small, tmp_path, sets):
+    sets = [*sets, "algo.learning_starts=100", "algo.batch_size=32"]
+    train(load_experiment(small, sets, episodes=4), tmp_path / "whole", progress=False)
+    train(load_experiment(small, sets, episodes=2), tmp_path / "split", progress=False)
+    train(load_experiment(tmp_path / "split" / "config.yaml", episodes=4), tmp_path / "split", resume=True, progress=False)
+    assert rows(tmp_path / "whole") == rows(tmp_path / "split")
+    whole = torch.load(tmp_path / "whole" / "checkpoints" / "latest.pt", weights_only=True)
+    split = torch.load(tmp_path / "split" / "checkpoints" / "latest.pt", weights_only=True)
+    for a, b in zip(whole["learner"]["cores"], split["learner"]["cores"]):
+        for key in a["modules"]:
+            assert torch.equal(a["modules"][key], b["modules"][key]), key
+
+
+def test_ctrl_c_keeps_the_last_checkpoint_and_the_run_resumes(small, tmp_path, monkeypatch, capsys):
+    run = tmp_path / "run"
+    calls = {"n": 0}
+    real = train_cli.run_episode
+
+    def interrupted(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(train_cli, "run_episode", interrupted)
+    code = train_cli.main(["--config", str(small), "--episodes", "5", "--out", str(run), "--no-progress"])
+    assert code == 130 and "--resume" in capsys.readouterr().err
+    assert torch.load(run / "checkpoints" / "latest.pt", weights_only=True)["episodes_done"] == 2
+    assert len(rows(run)) == 2
+    monkeypatch.setattr(train_cli, "run_episode", real)
+    assert train_cli.main(["--resume", str(run), "--no-progress"]) == 0
+    assert [int(r["episode"]) for r in rows(run)] == [0, 1, 2, 3, 4]
+
+
+def test_hovering_uavs_store_no_transitions_and_folded_slots_are_discounted():
+    env = UAVNetworkEnv(num_uavs=2, num_devices=20, mobile_devices=0, area_width_m=60.0, area_height_m=60.0,
+                        start_box_m=(10.0, 50.0), mission_s=120.0)
+    config = DDPGConfig(buffer_size=5000, learning_starts=5000, actor_hidden=(8,), actor_head=8, critic_hidden=(8,),
+                        noise_sigma=0.5)
+    learner = make_learner("maddpg", env, config, seed=0)
+    acted = np.zeros(2)
+    original = env.step
+
+    def counting_step(actions):
+        acted[:] += ~env.busy
+        return original(actions)
+
+    env.step = counting_step
+    timing = {"env_s": 0.0, "update_s": 0.0, "updates": 0, "env_steps": 0}
+    result = run_episode(env, learner, seed=0, timing=timing)
+    assert result["served"] > 0
+    sizes = [b.size for b in learner.buffers]
+    assert sizes == acted.tolist()  # one transition per decision, none for ignored actions
+    discounts = np.concatenate([b.data["discount"][: b.size] for b in learner.buffers])
+    assert np.all(discounts <= 0.9 + 1e-6) and np.any(discounts < 0.9 - 1e-6)  # folded hovers: gamma^k
+
+
+def test_cli_train_evaluate_plot_end_to_end(small, tmp_path, capsys):
+    run = tmp_path / "run"
+    assert train_cli.main(["--config", str(small), "--episodes", "2", "--out", str(run), "--no-progress"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["episodes"] == 2 and out["algo"] == "moddpg"
+    for name in ("config.yaml", "metrics.csv", "summary.json", "checkpoints/latest.pt"):
+        assert (run / name).is_file(), name
+    assert evaluate_cli.main([str(run), "--episodes", "1", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert "served" in report["team"] and report["bounds"]["mean_hover_rate_mbps"] == pytest.approx(5.6758, rel=1e-4)
+    assert evaluate_cli.main(["--baseline", "vme", "--config", str(small), "--episodes", "1"]) == 0
+    assert "mean_flight_power_w" in capsys.readouterr().out
+    assert plot_cli.main([str(run), "--window", "2"]) == 0
+    for name in ("return_and_losses.png", "objectives.png", "served.png"):
+        assert (run / "plots" / name).stat().st_size > 1000
+
+
+def test_default_algorithm_follows_the_number_of_uavs():
+    assert load_experiment(CONFIGS / "paper.yaml").algorithm == "moddpg"
+    assert load_experiment(CONFIGS / "multi_uav.yaml").algorithm == "maddpg"
+    assert load_experiment(CONFIGS / "paper.yaml", ["train.algo=maddpg"]).algorithm == "maddpg"
+    assert load_experiment(CONFIGS / "paper.yaml").algo == DDPGConfig()  # the paper's hyperparameters
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--set", "num_drones=3"], "num_drones"),
+        (["--set", "algo.gamma=1.5"], "gamma"),
+        (["--set", "batch_size"], "key=value"),
+        (["--config", "no/such.yaml"], "not found"),
+        (["--episodes", "0"], "episodes"),
+    ],
+)
+def test_train_cli_errors_are_clear(argv, message, tmp_path, capsys):
+    assert train_cli.main([*argv, "--out", str(tmp_path / "r"), "--no-progress"]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_a_checkpoint_for_another_setup_is_refused(small, tmp_path, capsys):
+    run = tmp_path / "run"
+    assert train_cli.main(["--config", str(small), "--episodes", "1", "--out", str(run), "--no-progress"]) == 0
+    capsys.readouterr()
+    assert train_cli.main(["--resume", str(run), "--uavs", "2", "--no-progress"]) == 2
+    assert "checkpoint is for moddpg with 1 UAV" in capsys.readouterr().err
+    assert train_cli.main(["--resume", str(run), "--algo", "maddpg", "--no-progress"]) == 2
+    assert "maddpg" in capsys.readouterr().err
+    text = (run / "config.yaml").read_text().replace("num_uavs: 1", "num_uavs: 2")
+    (run / "config.yaml").write_text(text)
+    assert evaluate_cli.main([str(run), "--episodes", "1"]) == 2
+    assert "checkpoint is for moddpg with 1 UAV" in capsys.readouterr().err
+
+
+def test_a_non_empty_out_dir_is_refused(small, tmp_path, capsys):
+    (tmp_path / "r").mkdir()
+    (tmp_path / "r" / "x").write_text("")
+    assert train_cli.main(["--config", str(small), "--out", str(tmp_path / "r"), "--no-progress"]) == 2
+    assert "not empty" in capsys.readouterr().err
