@@ -1,0 +1,133 @@
+"""The paper run: MODDPG on Yu et al.'s setting, beside their trained logs and the baselines.
+
+    python benchmarks/reproduce_paper.py                       # 1600 episodes on paper_static.yaml
+    python benchmarks/reproduce_paper.py --config configs/paper.yaml --out runs/paper-mobile
+    python benchmarks/reproduce_paper.py --episodes 400        # a shorter run, reported as such
+
+Trains (or resumes, if ``--out`` holds a run) with ``marl_uav.train``, then writes
+``docs/results.md`` (or ``--report``): last-100-episode means of the training episodes, the final
+policy without exploration, P_Vmax, P_V_ME and V_MR on the same config, Yu et al.'s figures, the
+physical bounds, the training-curve PNGs and the speed of the run (ms per learning step, env
+steps/s, wall-clock time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from marl_uav.algos import make_learner
+from marl_uav.baselines import evaluate, make_baseline
+from marl_uav.envs import UAVNetworkEnv
+from marl_uav.evaluate import YU_TRAINED, physical_bounds
+from marl_uav.plot import plot_run
+from marl_uav.train import CHECKPOINT, load_experiment, train
+
+ROOT = Path(__file__).resolve().parent.parent
+COLUMNS = [
+    ("served", "served", 1), ("sum_rate", "sum rate (bit/s/Hz)", 1), ("mean_hover_rate_mbps", "hover rate (Mbit/s)", 3),
+    ("mean_flight_power_w", "flight power (W)", 1), ("hover_time_s", "hover time (s)", 1),
+    ("harvested_energy_uj", "harvested (uJ)", 1), ("charged_devices", "charged", 1), ("return", "return (w . r)", 0),
+]
+
+
+def training_means(run_dir: Path, last: int = 100) -> tuple[dict[str, float], int]:
+    with (run_dir / "metrics.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    tail = rows[-last:]
+    return {k: float(np.mean([float(r[k]) for r in tail])) for k, _, _ in COLUMNS}, len(rows)
+
+
+def row(name: str, values: dict[str, float]) -> str:
+    cells = [f"{values[k]:.{d}f}" if values.get(k) is not None else "-" for k, _, d in COLUMNS]
+    return f"| {name} | " + " | ".join(cells) + " |"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", type=Path, default=ROOT / "configs" / "paper_static.yaml")
+    parser.add_argument("--episodes", type=int, default=1600)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=ROOT / "runs" / "paper-static")
+    parser.add_argument("--report", type=Path, default=ROOT / "docs" / "results.md")
+    parser.add_argument("--eval-episodes", type=int, default=30)
+    args = parser.parse_args()
+
+    resume = (args.out / CHECKPOINT).is_file()
+    experiment = load_experiment(args.out / "config.yaml" if resume else args.config, episodes=args.episodes, seed=args.seed)
+    began = time.perf_counter()
+    summary = train(experiment, args.out, resume=resume)
+    print(f"trained in {time.perf_counter() - began:.0f} s")
+
+    env = UAVNetworkEnv(experiment.env)
+    learner = make_learner(experiment.algorithm, env, experiment.algo, experiment.train.seed)
+    learner.load_state_dict(torch.load(args.out / CHECKPOINT, weights_only=True)["learner"])
+    results = {"policy": evaluate(env, lambda obs: learner.act(obs, explore=False), args.eval_episodes, seed=10_000)}
+    for name in ("vmax", "vme", "vmr"):
+        results[name] = evaluate(env, make_baseline(name, env.config), args.eval_episodes, seed=10_000)
+    means = {name: {k: m for k, (m, _) in r["team"].items()} for name, r in results.items()}
+    train_means, done = training_means(args.out)
+
+    images = args.report.parent / "img"
+    images.mkdir(parents=True, exist_ok=True)
+    tag = args.out.name
+    pictures = []
+    for path in plot_run(args.out, args.out / "plots"):
+        target = images / f"{tag}-{path.name}"
+        shutil.copy(path, target)
+        pictures.append(target.relative_to(args.report.parent))
+
+    bounds = physical_bounds(experiment.env)
+    best = max(("vmax", "vme", "vmr"), key=lambda n: means[n]["return"])
+    lines = [
+        f"# Results: MODDPG on `{args.config.relative_to(ROOT) if args.config.is_relative_to(ROOT) else args.config}`",
+        "",
+        f"Written by `benchmarks/reproduce_paper.py` after {done} training episodes"
+        + ("" if done >= 1600 else f" (**a shortened run: the paper trains 1600**)") + ".",
+        f"Weights w = {list(experiment.env.weights)}; {args.eval_episodes} evaluation episodes (seeds 10000+) for the",
+        "final policy (no exploration) and the straight-line baselines.",
+        "",
+        "| | " + " | ".join(label for _, label, _ in COLUMNS) + " |",
+        "|---|" + "---|" * len(COLUMNS),
+        row("MODDPG, last 100 training episodes", train_means),
+        row("MODDPG, final policy", means["policy"]),
+        row("P_Vmax (20 m/s)", means["vmax"]),
+        row("P_V_ME (10.2 m/s)", means["vme"]),
+        row("V_MR (18.3 m/s)", means["vmr"]),
+        row("Yu et al., trained logs", {**YU_TRAINED, "return": None}),
+        "",
+        f"Bounds: no hover beats {bounds['mean_hover_rate_mbps']:.3f} Mbit/s (straight overhead) and no flight "
+        f"averages under {bounds['mean_flight_power_w']:.1f} W (P(V_ME)).",
+        "",
+        f"At these weights the best straight-line baseline is **{best}** (return {means[best]['return']:.0f}); the "
+        f"final MODDPG policy returns {means['policy']['return']:.0f}.",
+        "",
+        "## Speed",
+        "",
+        f"- wall-clock time of the training: {summary['wall_s'] / 60:.1f} min",
+        f"- {summary['ms_per_update'] or float('nan'):.2f} ms per learning step (critic and actor update, batch "
+        f"{experiment.algo.batch_size}, {experiment.train.torch_threads} torch thread(s))",
+        f"- {summary['env_steps_per_s']:,.0f} env steps/s inside training; {summary['train_steps_per_s']:,.0f} "
+        "training steps/s overall",
+        "",
+        "## Training curves",
+        "",
+        *[f"![{p.stem}]({p.as_posix()})" for p in pictures],
+        "",
+        "```json",
+        json.dumps({"summary": summary}, indent=2),
+        "```",
+    ]
+    args.report.write_text("\n".join(lines) + "\n")
+    print(f"wrote {args.report}")
+
+
+if __name__ == "__main__":
+    main()
