@@ -128,6 +128,11 @@ def test_configs_are_frozen():
         EnvConfig().num_uavs = 2
 
 
-def test_docs_config_table_is_up_to_date():
+@pytest.mark.parametrize("section", ["env", "algo", "train"])
+def test_docs_config_tables_are_up_to_date(section):
+    from marl_uav.algos import DDPGConfig
+    from marl_uav.train import TrainConfig
+
+    cls = {"env": EnvConfig, "algo": DDPGConfig, "train": TrainConfig}[section]
     docs = (CONFIGS.parent / "docs" / "config.md").read_text()
-    assert fields_markdown() in docs, "regenerate the table with: python -c 'from marl_uav.config import fields_markdown; print(fields_markdown())'"
+    assert fields_markdown(cls) in docs, f"regenerate the {section} table of docs/config.md with fields_markdown"
