@@ -1,13 +1,15 @@
-"""Typed, validated configuration of the environment.
+"""Typed, validated configuration: the environment here, and the machinery the other layers reuse.
 
 Every physical and reward parameter of SPEC sections 1-3 is one field of the frozen dataclass
 :class:`EnvConfig`, with its unit in its name and a one-line description in its metadata. The
-defaults are the paper's values, so ``EnvConfig()`` is the paper's system.
+defaults are the paper's values, so ``EnvConfig()`` is the paper's system. The learner's
+``DDPGConfig`` and the trainer's ``TrainConfig`` are built the same way (:class:`Validated`,
+:func:`param`).
 
-YAML files (``configs/*.yaml``) hold an ``env:`` mapping of these fields and may start from
-another file with ``extends: other.yaml`` (a path relative to the file). Loading validates once:
-an unknown key, a wrong type or an impossible value raises :class:`ConfigError`, which names the
-key, the value and the file.
+YAML files (``configs/*.yaml``) hold up to three sections, ``env``, ``algo`` and ``train``, and may
+start from another file with ``extends: other.yaml`` (a path relative to the file). Loading
+validates once: an unknown key, a wrong type or an impossible value raises :class:`ConfigError`,
+which names the key, the value and the file.
 """
 
 from __future__ import annotations

@@ -39,12 +39,13 @@ def physical_bounds(config: EnvConfig) -> dict[str, float]:
 
 
 def format_report(result: dict, title: str, bounds: dict[str, float]) -> str:
-    lines = [title, f"{'metric':<26}{'mean':>13}{'std':>11}{'Yu et al.':>11}  bound"]
+    lines = [title, f"{'metric':<26}{'mean':>13}{'std':>11}{'Yu et al.*':>11}  bound"]
     for key, (mean, std) in result["team"].items():
         ref = YU_TRAINED.get(key)
         bound = {"mean_hover_rate_mbps": "<= ", "mean_flight_power_w": ">= "}.get(key, "")
         bound = f"{bound}{bounds[key]:.3f}" if key in bounds else ""
         lines.append(f"{key:<26}{mean:>13.3f}{std:>11.3f}{'' if ref is None else f'{ref:>11.1f}':>11}  {bound}")
+    lines.append("* Yu et al.'s trained logs: static devices, w = [100, 100, 5, 1] (configs/paper_static.yaml)")
     return "\n".join(lines)
 
 
