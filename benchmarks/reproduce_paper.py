@@ -107,7 +107,13 @@ def main() -> None:
         f"averages under {bounds['mean_flight_power_w']:.1f} W (P(V_ME)).",
         "",
         f"At these weights the best straight-line baseline is **{best}** (return {means[best]['return']:.0f}); the "
-        f"final MODDPG policy returns {means['policy']['return']:.0f}.",
+        f"final MODDPG policy returns {means['policy']['return']:.0f} "
+        f"({100 * (means['policy']['return'] - means[best]['return']) / abs(means[best]['return']):+.1f} %). "
+        f"It serves {means['policy']['served']:.1f} devices at {means['policy']['mean_flight_power_w']:.1f} W, "
+        f"where Yu et al.'s trained learner served {YU_TRAINED['served']} at {YU_TRAINED['mean_flight_power_w']:.0f} W. "
+        "With w_ec = 5 a watt saved over a 600-s mission is worth about 2,800 in return, about two hovers, so the "
+        "slow, frugal V_ME flight beats the faster ones (V_MR, the closest to Yu et al.'s operating point, "
+        f"returns {means['vmr']['return']:.0f}); a learner that maximises this return is pulled towards V_ME.",
         "",
         "## Speed",
         "",

@@ -48,6 +48,8 @@ class TrainConfig(Validated):
     seed: int = param(0, "", "seed of the run: episode seeds and the learner's generators derive from it")
     checkpoint_every: int = param(1, "episodes", "write checkpoints/latest.pt after this many episodes")
     torch_threads: int = param(1, "", "torch.set_num_threads; 1 measured fastest for the paper's networks on 2 cores")
+    flush_denormal: bool = param(True, "", "treat float32 denormals as 0: late in training Adam's second moments "
+                                 "fall into that range and make each update 2.6x slower (measured)")
 
     def _rules(self) -> list[tuple[str, bool, str]]:
         return [(n, getattr(self, n) >= 1, "must be >= 1") for n in ("episodes", "checkpoint_every", "torch_threads")]
@@ -215,6 +217,7 @@ def _read_rows(path: Path, keep: int) -> list[dict[str, str]]:
 def train(experiment: Experiment, run_dir: Path, *, resume: bool = False, progress: bool = True) -> dict:
     """Train ``experiment`` into ``run_dir`` (continuing its checkpoint if ``resume``); return the summary."""
     torch.set_num_threads(experiment.train.torch_threads)
+    torch.set_flush_denormal(experiment.train.flush_denormal)
     env = UAVNetworkEnv(experiment.env)
     learner = make_learner(experiment.algorithm, env, experiment.algo, experiment.train.seed)
     timing = {"env_s": 0.0, "update_s": 0.0, "updates": 0, "env_steps": 0, "wall_s": 0.0}
@@ -236,7 +239,7 @@ def train(experiment: Experiment, run_dir: Path, *, resume: bool = False, progre
     writer.writerows(rows)
     csv_file.flush()
     episodes = experiment.train.episodes
-    bar = _progress(episodes, start, progress)
+    bar = _Progress(episodes, start, progress)
     episode = start
     try:
         for episode in range(start, episodes):
@@ -283,7 +286,7 @@ def _summary(run_dir: Path, experiment: Experiment, timing: dict) -> dict:
     }
 
 
-class _progress:
+class _Progress:
     """A tqdm bar with served devices, flight power and return (silent when off or without a tty)."""
 
     def __init__(self, total: int, initial: int, enabled: bool) -> None:
