@@ -21,14 +21,12 @@ import time
 from pathlib import Path
 
 import numpy as np
-import torch
 
-from marl_uav.algos import make_learner
 from marl_uav.baselines import evaluate, make_baseline
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.evaluate import YU_TRAINED, physical_bounds
 from marl_uav.plot import plot_run
-from marl_uav.train import CHECKPOINT, load_experiment, train
+from marl_uav.train import CHECKPOINT, load_experiment, load_trained, train
 
 ROOT = Path(__file__).resolve().parent.parent
 COLUMNS = [
@@ -66,9 +64,8 @@ def main() -> None:
     summary = train(experiment, args.out, resume=resume)
     print(f"trained in {time.perf_counter() - began:.0f} s")
 
+    _, learner, _ = load_trained(args.out)
     env = UAVNetworkEnv(experiment.env)
-    learner = make_learner(experiment.algorithm, env, experiment.algo, experiment.train.seed)
-    learner.load_state_dict(torch.load(args.out / CHECKPOINT, weights_only=True)["learner"])
     results = {"policy": evaluate(env, lambda obs: learner.act(obs, explore=False), args.eval_episodes, seed=10_000)}
     for name in ("vmax", "vme", "vmr"):
         results[name] = evaluate(env, make_baseline(name, env.config), args.eval_episodes, seed=10_000)
@@ -90,7 +87,7 @@ def main() -> None:
         f"# Results: MODDPG on `{args.config.relative_to(ROOT) if args.config.is_relative_to(ROOT) else args.config}`",
         "",
         f"Written by `benchmarks/reproduce_paper.py` after {done} training episodes"
-        + ("" if done >= 1600 else f" (**a shortened run: the paper trains 1600**)") + ".",
+        + ("" if done >= 1600 else " (**a shortened run: the paper trains 1600**)") + ".",
         f"Weights w = {list(experiment.env.weights)}; {args.eval_episodes} evaluation episodes (seeds 10000+) for the",
         "final policy (no exploration) and the straight-line baselines.",
         "",

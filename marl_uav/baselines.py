@@ -96,7 +96,7 @@ def evaluate(env: UAVNetworkEnv, policy: Policy, episodes: int, seed: int = 0) -
     the per-UAV metrics and the weighted team return."""
     if episodes < 1:
         raise ValueError(f"episodes = {episodes}: must be >= 1")
-    teams, per_uav, returns = [], {a: [] for a in env.possible_agents}, []
+    teams, per_uav = [], {a: [] for a in env.possible_agents}
     for k in range(episodes):
         summary, ret = run_episode(env, policy, seed + k)
         teams.append({**summary["team"], "return": ret})

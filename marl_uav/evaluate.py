@@ -17,12 +17,11 @@ import math
 import sys
 from pathlib import Path
 
-from marl_uav.algos import make_learner
 from marl_uav.baselines import BASELINES, evaluate, make_baseline
 from marl_uav.config import ConfigError, EnvConfig, resolve_env_config
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.physics import channel_gain, max_endurance_speed_mps, propulsion_power_w, uplink_rate_bps
-from marl_uav.train import check_compatible, load_checkpoint, load_experiment
+from marl_uav.train import load_trained
 
 #: Yu et al.'s published code, trained logs (last 100 of 1601 episodes; SPEC section 5).
 YU_TRAINED = {"served": 40.9, "sum_rate": 209.6, "mean_flight_power_w": 156.0, "hover_time_s": 64.0, "charged_devices": 75.0}
@@ -69,12 +68,8 @@ def main(argv: list[str] | None = None) -> int:
         else:
             if args.config or args.uavs:
                 raise ConfigError("a run is evaluated on its own config.yaml; drop --config and --uavs")
-            experiment = load_experiment(args.run_dir / "config.yaml")
-            checkpoint = load_checkpoint(args.run_dir)
-            check_compatible(checkpoint, experiment, args.run_dir)
+            experiment, learner, checkpoint = load_trained(args.run_dir)
             config = experiment.env
-            learner = make_learner(experiment.algorithm, UAVNetworkEnv(config), experiment.algo, experiment.train.seed)
-            learner.load_state_dict(checkpoint["learner"])
             policy = lambda obs: learner.act(obs, explore=False)  # noqa: E731
             title = f"{experiment.algorithm} from {args.run_dir} ({checkpoint['episodes_done']} episodes trained)"
         env = UAVNetworkEnv(config)

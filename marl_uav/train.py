@@ -136,8 +136,9 @@ def run_episode(env: UAVNetworkEnv, learner: Learner, seed: int, timing: dict[st
     agents = env.possible_agents
     gamma = learner.config.gamma
     weights = np.array(env.config.weights)
+    uses_state = learner.uses_global_state
     obs, infos = env.reset(seed=seed)
-    state = env.state()
+    state = env.state() if uses_state else None
     pending: dict[int, _Pending] = {}
     ret, steps, losses = 0.0, 0, []
     while env.agents:
@@ -149,7 +150,7 @@ def run_episode(env: UAVNetworkEnv, learner: Learner, seed: int, timing: dict[st
         began = time.perf_counter()
         next_obs, _, _, truncations, infos = env.step(actions)
         timing["env_s"] += time.perf_counter() - began
-        next_state = env.state()
+        next_state = env.state() if uses_state else None
         next_all = np.stack([next_obs[a] for a in agents])
         for i, agent in enumerate(agents):
             vector = infos[agent]["reward_vector"]
@@ -205,6 +206,16 @@ def check_compatible(checkpoint: dict, experiment: Experiment, where: Path) -> N
             f"{where}: checkpoint is for {algo} with {n} UAV(s), but the run asks for "
             f"{experiment.algorithm} with {experiment.env.num_uavs}"
         )
+
+
+def load_trained(run_dir: Path) -> tuple[Experiment, Learner, dict]:
+    """The experiment of ``run_dir``, its learner restored from the latest checkpoint, and the checkpoint."""
+    experiment = load_experiment(run_dir / "config.yaml")
+    checkpoint = load_checkpoint(run_dir)
+    check_compatible(checkpoint, experiment, run_dir)
+    learner = make_learner(experiment.algorithm, UAVNetworkEnv(experiment.env), experiment.algo, experiment.train.seed)
+    learner.load_state_dict(checkpoint["learner"])
+    return experiment, learner, checkpoint
 
 
 def _read_rows(path: Path, keep: int) -> list[dict[str, str]]:
@@ -325,21 +336,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    sets = args.sets + ([f"env.num_uavs={args.uavs}"] if args.uavs else [])
     try:
-        if args.resume:
-            if args.config or args.out:
-                raise ConfigError("--resume uses the run's own config.yaml and directory; drop --config and --out")
-            sets = args.sets + ([f"env.num_uavs={args.uavs}"] if args.uavs else [])
-            experiment = load_experiment(args.resume / "config.yaml", sets, algo=args.algo, episodes=args.episodes,
-                                         seed=args.seed)
-            run_dir = args.resume
-        else:
-            sets = args.sets + ([f"env.num_uavs={args.uavs}"] if args.uavs else [])
-            experiment = load_experiment(args.config or DEFAULT_CONFIG, sets, algo=args.algo, episodes=args.episodes,
-                                         seed=args.seed)
-            run_dir = args.out or default_run_dir(experiment)
-            if run_dir.exists() and any(run_dir.iterdir()):
-                raise ConfigError(f"{run_dir} exists and is not empty; pick another --out or --resume it")
+        if args.resume and (args.config or args.out):
+            raise ConfigError("--resume uses the run's own config.yaml and directory; drop --config and --out")
+        source = args.resume / "config.yaml" if args.resume else args.config or DEFAULT_CONFIG
+        experiment = load_experiment(source, sets, algo=args.algo, episodes=args.episodes, seed=args.seed)
+        run_dir = args.resume or args.out or default_run_dir(experiment)
+        if not args.resume and run_dir.exists() and any(run_dir.iterdir()):
+            raise ConfigError(f"{run_dir} exists and is not empty; pick another --out or --resume it")
         summary = train(experiment, run_dir, resume=bool(args.resume), progress=not args.no_progress)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -14,7 +14,7 @@ from marl_uav import train as train_cli
 from marl_uav.algos import DDPGConfig, make_learner
 from marl_uav.baselines import evaluate, make_baseline
 from marl_uav.envs import UAVNetworkEnv
-from marl_uav.train import load_experiment, run_episode, train
+from marl_uav.train import load_experiment, load_trained, run_episode, train
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
@@ -57,10 +57,8 @@ def rows(run_dir: Path) -> list[dict]:
 
 
 def greedy_return(run_dir: Path, episodes: int = 5) -> float:
-    experiment = load_experiment(run_dir / "config.yaml")
+    experiment, learner, _ = load_trained(run_dir)
     env = UAVNetworkEnv(experiment.env)
-    learner = make_learner(experiment.algorithm, env, experiment.algo, 0)
-    learner.load_state_dict(torch.load(run_dir / "checkpoints" / "latest.pt", weights_only=True)["learner"])
     return evaluate(env, lambda obs: learner.act(obs, explore=False), episodes, seed=10_000)["team"]["return"][0]
 
 

@@ -42,8 +42,8 @@ class Transition:
     reward: np.ndarray  # (4,) discounted sum of reward vectors
     next_obs: np.ndarray
     discount: float  # gamma ** (steps until the UAV decides again)
-    state: np.ndarray  # global state when it acted
-    next_state: np.ndarray
+    state: np.ndarray | None  # global state when it acted (None for learners that do not use it)
+    next_state: np.ndarray | None
     joint_action: np.ndarray  # (N, 2) every UAV's action on the step it acted
     next_obs_all: np.ndarray  # (N, obs_dim) every UAV's observation when it decides again
 
@@ -52,6 +52,8 @@ class Learner:
     """Base of the multi-agent DDPG learners; subclasses say what the critics see."""
 
     name = ""
+    #: Whether transitions need env.state(); the trainer skips computing it otherwise.
+    uses_global_state = True
 
     def __init__(self, spec: EnvSpec, config: DDPGConfig, seed: int) -> None:
         self.spec, self.config = spec, config

@@ -211,7 +211,7 @@ class UAVNetworkEnv(ParallelEnv):
         self._n_rejected = [0] * n
         self._target = [-1] * n
         self._assign_targets(list(range(n)))
-        self._n_full = int(np.count_nonzero(self._backlog >= cfg.buffer_capacity_packets))
+        self._n_full = self._count_full()
         self.stats = EpisodeStats(n)
         self.agents = list(self.possible_agents)
         obs, vectors = self._observe([[0.0] * 4] * n)
@@ -497,7 +497,7 @@ class UAVNetworkEnv(ParallelEnv):
         else:
             return
         np.add(self._backlog, arrivals, out=self._backlog)
-        self._n_full = int(np.count_nonzero(self._backlog >= cfg.buffer_capacity_packets))
+        self._n_full = self._count_full()
         self._t += duration_s
         while self._next_move_s <= self._t + _EPS_S:
             if self._num_mobile:
@@ -512,6 +512,10 @@ class UAVNetworkEnv(ParallelEnv):
                 self._move_row += 1
                 self._target_pos = self._dev_xy[self._target].tolist()
             self._next_move_s += cfg.mobility_interval_s
+
+    def _count_full(self) -> int:
+        """N_d: devices whose buffer is full."""
+        return int(np.count_nonzero(self._backlog >= self.config.buffer_capacity_packets))
 
     def _start_hovers(self, uavs: list[int], rows: list[list[float]], hovers: list) -> None:
         """Start the hovers of ``uavs`` now: upload, charge, reward (fly-hover-communicate, SPEC section 1)."""
@@ -535,7 +539,7 @@ class UAVNetworkEnv(ParallelEnv):
         duration = bits / rate
         self.stats.packets_lost += float(lost_packets(backlog, cfg.buffer_capacity_packets).sum())
         self._backlog[targets] = 0.0
-        self._n_full = int(np.count_nonzero(self._backlog >= cfg.buffer_capacity_packets))
+        self._n_full = self._count_full()
 
         # Energy transfer to every other device within D_eh, for the hover's own duration.
         gap = self._dev_xy[None, :, :] - uav_xy[:, None, :]
