@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import argparse
 import math
-from typing import Callable, Mapping
+from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,6 +24,15 @@ from marl_uav.metrics import mean_std
 from marl_uav.physics import max_endurance_speed_mps, max_range_speed_mps
 
 Policy = Callable[[Mapping[str, NDArray[np.float32]]], dict[str, NDArray[np.float64]]]
+
+
+class EpisodeObserver(Protocol):
+    """Something that watches episodes without changing them (the Rerun logger is one)."""
+
+    def reset(self, env: UAVNetworkEnv, infos: dict[str, dict[str, Any]], episode: int) -> None: ...
+
+    def step(self, env: UAVNetworkEnv, infos: dict[str, dict[str, Any]]) -> None: ...
+
 BASELINES = ("vmax", "vme", "vmr", "random")
 _STOP_SHORT_M = 1e-3
 
@@ -78,27 +87,34 @@ def make_baseline(name: str, config: EnvConfig, seed: int = 0) -> Policy:
     return StraightLinePolicy(baseline_speed_mps(name, config), config)
 
 
-def run_episode(env: UAVNetworkEnv, policy: Policy, seed: int) -> tuple[dict, float]:
-    """Run one episode; return its metrics summary and the team's scalar return."""
-    obs, _ = env.reset(seed=seed)
+def run_episode(
+    env: UAVNetworkEnv, policy: Policy, seed: int, observer: EpisodeObserver | None = None, episode: int = 0
+) -> tuple[dict, float]:
+    """Run one episode (shown to ``observer`` as number ``episode``); return its metrics and team return."""
+    obs, infos = env.reset(seed=seed)
+    if observer is not None:
+        observer.reset(env, infos, episode)
     ret = 0.0
-    infos: dict = {}
     weights = np.array(env.config.weights)
     while env.agents:
         obs, _, _, _, infos = env.step(policy(obs))
+        if observer is not None:
+            observer.step(env, infos)
         ret += float(sum(info["reward_vector"] @ weights for info in infos.values()))
     summary = next(iter(infos.values()))["episode"]
     return summary, ret
 
 
-def evaluate(env: UAVNetworkEnv, policy: Policy, episodes: int, seed: int = 0) -> dict:
+def evaluate(
+    env: UAVNetworkEnv, policy: Policy, episodes: int, seed: int = 0, observer: EpisodeObserver | None = None
+) -> dict:
     """Mean and std over ``episodes`` episodes (seeds seed, seed+1, ...) of the team metrics,
-    the per-UAV metrics and the weighted team return."""
+    the per-UAV metrics and the weighted team return; ``observer`` sees every episode."""
     if episodes < 1:
         raise ValueError(f"episodes = {episodes}: must be >= 1")
     teams, per_uav = [], {a: [] for a in env.possible_agents}
     for k in range(episodes):
-        summary, ret = run_episode(env, policy, seed + k)
+        summary, ret = run_episode(env, policy, seed + k, observer, episode=k)
         teams.append({**summary["team"], "return": ret})
         for agent, metrics in summary["per_uav"].items():
             per_uav[agent].append(metrics)

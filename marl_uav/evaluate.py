@@ -2,6 +2,7 @@
 
     python -m marl_uav.evaluate runs/20261213-101500-moddpg-n1 --episodes 30
     python -m marl_uav.evaluate --baseline vmax --config configs/paper_static.yaml --json
+    python -m marl_uav.evaluate --baseline vmr --config configs/multi_uav.yaml --rerun save vmr.rrd
 
 A run is evaluated from ``checkpoints/latest.pt`` with deterministic actions (no exploration).
 Episodes use seeds ``--seed``, ``--seed + 1``, ... (default 10000, away from the training seeds'
@@ -22,6 +23,7 @@ from marl_uav.config import ConfigError, EnvConfig, resolve_env_config
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.physics import channel_gain, max_endurance_speed_mps, propulsion_power_w, uplink_rate_bps
 from marl_uav.train import load_trained
+from marl_uav.viz.cli import add_rerun_arguments, make_logger
 
 #: Yu et al.'s published code, trained logs (last 100 of 1601 episodes; SPEC section 5).
 YU_TRAINED = {"served": 40.9, "sum_rate": 209.6, "mean_flight_power_w": 156.0, "hover_time_s": 64.0, "charged_devices": 75.0}
@@ -57,7 +59,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--seed", type=int, default=10_000)
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    add_rerun_arguments(parser, training=False)
     args = parser.parse_args(argv)
+    logger = None
     try:
         if (args.run_dir is None) == (args.baseline is None):
             raise ConfigError("give either RUN_DIR or --baseline NAME")
@@ -73,10 +77,15 @@ def main(argv: list[str] | None = None) -> int:
             policy = lambda obs: learner.act(obs, explore=False)  # noqa: E731
             title = f"{experiment.algorithm} from {args.run_dir} ({checkpoint['episodes_done']} episodes trained)"
         env = UAVNetworkEnv(config)
-        result = evaluate(env, policy, args.episodes, args.seed)
+        if args.rerun:
+            logger = make_logger(args.rerun, config, f"evaluate {args.run_dir or args.baseline}")
+        result = evaluate(env, policy, args.episodes, args.seed, observer=logger)
     except (ConfigError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        if logger is not None:
+            logger.close()
     bounds = physical_bounds(config)
     title += f", N = {config.num_uavs}, {args.episodes} episode(s) from seed {args.seed}"
     if args.json:

@@ -3,13 +3,16 @@
     python -m marl_uav.train --uavs 1
     python -m marl_uav.train --uavs 3 --algo maddpg --set share_parameters=true --episodes 400
     python -m marl_uav.train --resume runs/20261213-101500-moddpg-n1
+    python -m marl_uav.train --uavs 3 --rerun spawn --rerun-every 20     # watch every 20th episode
 
 A run directory holds ``config.yaml`` (the resolved experiment: ``env``, ``algo`` and ``train``
 sections, loadable with ``--config``), ``metrics.csv`` (one row of SPEC section 4 metrics per
 episode, flushed as it goes), ``summary.json`` and ``checkpoints/latest.pt`` (written atomically
 after every ``checkpoint_every`` episodes; model, optimisers, replay, noise and RNG states).
 ``--resume`` continues from the checkpoint to the same result as an uninterrupted run; Ctrl-C
-stops cleanly and keeps the last checkpoint.
+stops cleanly and keeps the last checkpoint. ``--rerun spawn | save PATH.rrd | connect [URL]``
+logs every ``--rerun-every``-th episode to Rerun (:mod:`marl_uav.viz.rerun_logger`); the logger
+only reads the env, so what is learned is the same with it or without it.
 """
 
 from __future__ import annotations
@@ -31,8 +34,10 @@ import torch
 import yaml
 
 from marl_uav.algos import DDPGConfig, Learner, Transition, make_learner
+from marl_uav.baselines import EpisodeObserver
 from marl_uav.config import ConfigError, EnvConfig, Validated, from_mapping, param, parse_value, read_sections, to_plain
 from marl_uav.envs import UAVNetworkEnv
+from marl_uav.viz.cli import add_rerun_arguments, make_logger
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "paper.yaml"
 CHECKPOINT = Path("checkpoints") / "latest.pt"
@@ -131,13 +136,18 @@ class _Pending:
         self.discount = 1.0
 
 
-def run_episode(env: UAVNetworkEnv, learner: Learner, seed: int, timing: dict[str, float]) -> dict[str, Any]:
+def run_episode(
+    env: UAVNetworkEnv, learner: Learner, seed: int, timing: dict[str, float],
+    observer: EpisodeObserver | None = None, episode: int = 0,
+) -> dict[str, Any]:
     """One training episode: act with exploration, store transitions, learn every step."""
     agents = env.possible_agents
     gamma = learner.config.gamma
     weights = np.array(env.config.weights)
     uses_state = learner.uses_global_state
     obs, infos = env.reset(seed=seed)
+    if observer is not None:
+        observer.reset(env, infos, episode)
     state = env.state() if uses_state else None
     pending: dict[int, _Pending] = {}
     ret, steps, losses = 0.0, 0, []
@@ -150,6 +160,8 @@ def run_episode(env: UAVNetworkEnv, learner: Learner, seed: int, timing: dict[st
         began = time.perf_counter()
         next_obs, _, _, truncations, infos = env.step(actions)
         timing["env_s"] += time.perf_counter() - began
+        if observer is not None:
+            observer.step(env, infos)
         next_state = env.state() if uses_state else None
         next_all = np.stack([next_obs[a] for a in agents])
         for i, agent in enumerate(agents):
@@ -225,8 +237,16 @@ def _read_rows(path: Path, keep: int) -> list[dict[str, str]]:
         return [row for row in csv.DictReader(fh) if int(row["episode"]) < keep]
 
 
-def train(experiment: Experiment, run_dir: Path, *, resume: bool = False, progress: bool = True) -> dict:
-    """Train ``experiment`` into ``run_dir`` (continuing its checkpoint if ``resume``); return the summary."""
+def train(
+    experiment: Experiment, run_dir: Path, *, resume: bool = False, progress: bool = True,
+    observer: EpisodeObserver | None = None, observe_every: int = 1,
+) -> dict:
+    """Train ``experiment`` into ``run_dir`` (continuing its checkpoint if ``resume``); return the summary.
+
+    ``observer`` (e.g. a Rerun logger) watches every ``observe_every``-th episode; it only reads.
+    """
+    if observe_every < 1:
+        raise ConfigError(f"observe_every = {observe_every}: must be >= 1")
     torch.set_num_threads(experiment.train.torch_threads)
     torch.set_flush_denormal(experiment.train.flush_denormal)
     env = UAVNetworkEnv(experiment.env)
@@ -255,7 +275,8 @@ def train(experiment: Experiment, run_dir: Path, *, resume: bool = False, progre
     try:
         for episode in range(start, episodes):
             began = time.perf_counter()
-            result = run_episode(env, learner, episode_seed(experiment.train.seed, episode), timing)
+            watch = observer if observer is not None and episode % observe_every == 0 else None
+            result = run_episode(env, learner, episode_seed(experiment.train.seed, episode), timing, watch, episode)
             timing["wall_s"] += time.perf_counter() - began
             row = {"episode": episode, "learning_steps": learner.learning_steps, "noise_sigma": learner.noise.sigma,
                    "wall_s": timing["wall_s"], **result}
@@ -335,8 +356,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="override a field, e.g. --set num_devices=50 --set algo.batch_size=128")
     parser.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_rerun_arguments(parser, training=True)
     args = parser.parse_args(argv)
     sets = args.sets + ([f"env.num_uavs={args.uavs}"] if args.uavs else [])
+    logger = None
     try:
         if args.resume and (args.config or args.out):
             raise ConfigError("--resume uses the run's own config.yaml and directory; drop --config and --out")
@@ -345,12 +368,20 @@ def main(argv: list[str] | None = None) -> int:
         run_dir = args.resume or args.out or default_run_dir(experiment)
         if not args.resume and run_dir.exists() and any(run_dir.iterdir()):
             raise ConfigError(f"{run_dir} exists and is not empty; pick another --out or --resume it")
-        summary = train(experiment, run_dir, resume=bool(args.resume), progress=not args.no_progress)
+        if args.rerun_every < 1:
+            raise ConfigError(f"--rerun-every {args.rerun_every}: must be >= 1")
+        if args.rerun:
+            logger = make_logger(args.rerun, experiment.env, f"train {run_dir}")
+        summary = train(experiment, run_dir, resume=bool(args.resume), progress=not args.no_progress,
+                        observer=logger, observe_every=args.rerun_every)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
+    finally:
+        if logger is not None:
+            logger.close()
     print(json.dumps({"run_dir": str(run_dir), **summary}, indent=2))
     return 0
 

@@ -34,6 +34,7 @@ def test_one_uav_hover_by_hand():
     assert hover["device"] == 0 and hover["rate_bps"] == pytest.approx(5.6758e6, rel=1e-4)
     # Q_0 = 10 Mbit * 2500/5000 = 5 Mbit, so t = 5e6 / 5.6758e6 = 0.88094 s.
     assert hover["duration_s"] == pytest.approx(0.88094, rel=1e-4)
+    assert hover["charged"].tolist() == [1]  # device 1 is 15 m away (D_eh = 30 m), device 2 far
     assert env.mission_time_s == pytest.approx(1.88094, rel=1e-5)
     assert env.buffers_packets[0] == 0.0
     # Device 1 is 15 m away horizontally, d = sqrt(325) = 18.028 m, elevation 33.69 deg,
@@ -105,6 +106,19 @@ def test_segment_arrival_catches_a_pass_through_the_disc():
     assert infos["uav_0"]["hover"]["device"] == 0
     np.testing.assert_allclose(segment.uav_positions_m[0], [110.0, 100.0])
     assert infos["uav_0"]["reward_vector"][2] == pytest.approx(-178.30, abs=0.01)  # the slot still costs P(20)
+
+
+def test_simultaneous_hovers_report_whom_each_one_charges():
+    env = UAVNetworkEnv(num_devices=5, mobile_devices=0, num_uavs=2)
+    env.reset(seed=0, options={
+        "uav_positions_m": [[100.0, 100.0], [300.0, 300.0]],
+        "device_positions_m": [[100.0, 100.0], [300.0, 300.0], [120.0, 100.0], [300.0, 280.0], [310.0, 310.0]],
+        "buffers_packets": [2500.0, 2000.0, 10.0, 10.0, 10.0], "arrival_rates_pps": [0.0] * 5})
+    infos = env.step({"uav_0": [0.0, 0.0], "uav_1": [0.0, 0.0]})[4]
+    assert infos["uav_0"]["hover"]["device"] == 0 and infos["uav_1"]["hover"]["device"] == 1
+    assert infos["uav_0"]["hover"]["charged"].tolist() == [2]
+    assert infos["uav_1"]["hover"]["charged"].tolist() == [3, 4]
+    assert env.stats.per_uav["charged_devices"] == [1, 2]
 
 
 def test_busy_uavs_ignore_actions_and_the_clock_jumps_when_all_hover():

@@ -54,17 +54,23 @@ Time and episode end
 
 Info (per agent)
     ``reward_vector`` (float32, (4,)), ``target`` (device index), ``busy`` (it will ignore its
-    next action), ``hover`` (``{"device", "rate_bps", "duration_s"}`` on the step its hover
-    starts, else None), and on the last step ``episode``: SPEC section 4 metrics,
+    next action), ``hover`` (``{"device", "rate_bps", "duration_s", "charged"}`` on the step its
+    hover starts, ``charged`` being the indices of the devices it charges; else None), and on the
+    last step ``episode``: SPEC section 4 metrics,
     ``{"per_uav": {agent: {...}}, "team": {...}}``.
 
 Arguments
-    ``UAVNetworkEnv(config=None, *, render_mode=None, vector_reward=False, **overrides)``:
-    ``config`` is an :class:`~marl_uav.config.EnvConfig`, a mapping of its fields, a YAML path or
-    None (paper defaults); ``overrides`` set fields by name (``num_uavs=3``). ``reset(seed=s)``
-    determines the whole episode. ``reset(options=...)`` may pin a scenario: any of
-    ``uav_positions_m`` (N, 2), ``device_positions_m`` (J, 2), ``buffers_packets`` (J,),
+    ``UAVNetworkEnv(config=None, *, render_mode=None, render_size_px=512, vector_reward=False,
+    **overrides)``: ``config`` is an :class:`~marl_uav.config.EnvConfig`, a mapping of its fields, a
+    YAML path or None (paper defaults); ``overrides`` set fields by name (``num_uavs=3``).
+    ``reset(seed=s)`` determines the whole episode. ``reset(options=...)`` may pin a scenario: any
+    of ``uav_positions_m`` (N, 2), ``device_positions_m`` (J, 2), ``buffers_packets`` (J,),
     ``arrival_rates_pps`` (J,).
+
+Rendering
+    ``render_mode="rgb_array"``: ``render()`` returns the map as an (H, W, 3) uint8 array whose
+    longer side is ``render_size_px`` (:mod:`marl_uav.viz.raster`, numpy only). For interactive
+    inspection log episodes to Rerun with :class:`marl_uav.viz.rerun_logger.RerunLogger`.
 """
 
 from __future__ import annotations
@@ -95,6 +101,8 @@ from marl_uav.physics import (
     uplink_rate_bps,
     walk_m,
 )
+from marl_uav.viz.raster import draw_frame
+from marl_uav.viz.scene import scene_of
 
 #: N_f is divided by this in observations and the state (the paper's normaliser).
 REJECTED_MOVES_SCALE = 400.0
@@ -118,20 +126,24 @@ class UAVNetworkEnv(ParallelEnv):
     (hovers, charging, interference, targeting) is vectorised over UAVs and devices.
     """
 
-    metadata = {"name": "uav_network_v0", "is_parallelizable": True, "render_modes": []}
+    metadata = {"name": "uav_network_v0", "is_parallelizable": True, "render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(
         self,
         config: EnvConfig | Mapping[str, Any] | str | None = None,
         *,
         render_mode: str | None = None,
+        render_size_px: int = 512,
         vector_reward: bool = False,
         **overrides: Any,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r}: supported modes are {self.metadata['render_modes']}")
         self.config = cfg = resolve_env_config(config, **overrides)
+        if render_size_px < 32:
+            raise ValueError(f"render_size_px={render_size_px}: frames need at least 32 pixels")
         self.render_mode = render_mode
+        self.render_size_px = render_size_px
         self.vector_reward = vector_reward
         n, j = cfg.num_uavs, cfg.num_devices
         self.possible_agents = [f"uav_{i}" for i in range(n)]
@@ -369,8 +381,14 @@ class UAVNetworkEnv(ParallelEnv):
             ]
         ).astype(np.float32)
 
-    def render(self) -> None:
-        return None
+    def render(self) -> NDArray[np.uint8] | None:
+        """With ``render_mode="rgb_array"``: the map as an (H, W, 3) uint8 frame (see marl_uav.viz)."""
+        if self.render_mode is None:
+            warnings.warn("render() needs render_mode='rgb_array' at construction; returning None", stacklevel=2)
+            return None
+        if self._rng is None:
+            raise ValueError("render() called before reset()")
+        return draw_frame(scene_of(self), self.render_size_px)
 
     def close(self) -> None:
         pass
@@ -551,10 +569,11 @@ class UAVNetworkEnv(ParallelEnv):
         n_eh = np.bincount(hover_idx, minlength=len(uavs))
         sum_p_h_uw = np.bincount(hover_idx, weights=p_h_uw, minlength=len(uavs))
 
+        charged_by = np.split(devices, np.cumsum(n_eh)[:-1])  # np.nonzero lists them hover by hover
         per_uav = self.stats.per_uav
-        for i, device, r, t_k, q, n_k, p_uw in zip(
+        for k, (i, device, r, t_k, q, n_k, p_uw) in enumerate(zip(
             uavs, targets.tolist(), rate.tolist(), duration.tolist(), bits.tolist(), n_eh.tolist(), sum_p_h_uw.tolist()
-        ):
+        )):
             self._busy[i] = True
             self._hover_end_s[i] = self._t + t_k
             rows[i][0] = r / cfg.bandwidth_hz
@@ -568,7 +587,7 @@ class UAVNetworkEnv(ParallelEnv):
             per_uav["data_bits"][i] += q
             per_uav["harvested_energy_uj"][i] += p_uw * t_k
             per_uav["charged_devices"][i] += n_k
-            hovers[i] = {"device": device, "rate_bps": r, "duration_s": t_k}
+            hovers[i] = {"device": device, "rate_bps": r, "duration_s": t_k, "charged": charged_by[k]}
 
     def _assign_targets(self, uavs: list[int]) -> None:
         """Give each UAV in ``uavs`` (in agent order) the untargeted device of highest priority."""

@@ -1,0 +1,94 @@
+"""What the views draw: a snapshot of the env read through its public read-only properties.
+
+Both the env's ``rgb_array`` frame (:mod:`marl_uav.viz.raster`) and the Rerun logger
+(:mod:`marl_uav.viz.rerun_logger`) draw a :class:`Scene`, so the two pictures agree and neither
+computes any physics: positions, buffers, targets and hover state are the env's own numbers. The
+colours of the lambda classes and of the UAVs are defined here, once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+#: RGB of the lambda classes, slowest to fastest (a colour-blind-safe sequential ramp).
+RATE_CLASS_COLORS = np.array(
+    [[68, 119, 170], [102, 204, 238], [204, 187, 68], [238, 102, 119], [170, 51, 119], [34, 136, 51]], np.uint8
+)
+#: RGB of a device whose rate is none of the config's classes (set through ``reset`` options).
+OTHER_RATE_COLOR = np.array([150, 150, 150], np.uint8)
+#: RGB of UAV i is UAV_COLORS[i % len(UAV_COLORS)].
+UAV_COLORS = np.array(
+    [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189], [140, 86, 75],
+     [227, 119, 194], [127, 127, 127], [188, 189, 34], [23, 190, 207]], np.uint8
+)
+#: RGB of the marks of a full buffer.
+FULL_COLOR = np.array([220, 20, 20], np.uint8)
+
+
+def uav_colors(num_uavs: int) -> NDArray[np.uint8]:
+    """(N, 3) RGB colour of each UAV."""
+    return UAV_COLORS[np.arange(num_uavs) % len(UAV_COLORS)]
+
+
+def rate_class_colors(rate_class: NDArray[np.int64]) -> NDArray[np.uint8]:
+    """(J, 3) RGB of each device's lambda class (grey where ``rate_class`` is -1)."""
+    colors = RATE_CLASS_COLORS[np.clip(rate_class, 0, None) % len(RATE_CLASS_COLORS)]
+    colors[rate_class < 0] = OTHER_RATE_COLOR
+    return colors
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One moment of an episode, in metres and fractions (no pixels, no viewer)."""
+
+    area_m: tuple[float, float]
+    mission_time_s: float
+    device_xy_m: NDArray[np.float64]  # (J, 2)
+    buffer_fill: NDArray[np.float64]  # (J,) L_j / L_max in [0, 1]
+    rate_class: NDArray[np.int64]  # (J,) index into the config's arrival_rates_pps, -1 if none
+    mobile: NDArray[np.bool_]  # (J,)
+    uav_xy_m: NDArray[np.float64]  # (N, 2)
+    target: NDArray[np.int64]  # (N,) target device of each UAV
+    busy: NDArray[np.bool_]  # (N,) hovering
+    dc_radius_m: float
+    eh_radius_m: float
+
+    @property
+    def full(self) -> NDArray[np.bool_]:
+        """(J,) devices whose buffer is full (they lose packets)."""
+        return self.buffer_fill >= 1.0
+
+    @property
+    def target_xy_m(self) -> NDArray[np.float64]:
+        """(N, 2) position of each UAV's target."""
+        return self.device_xy_m[self.target]
+
+
+def rate_classes(rates_pps: NDArray[np.float64], classes_pps: tuple[float, ...]) -> NDArray[np.int64]:
+    """Index of each rate among the sorted distinct ``classes_pps``; -1 for a rate outside them."""
+    levels = np.unique(np.asarray(classes_pps, dtype=np.float64))
+    index = np.clip(np.searchsorted(levels, rates_pps), 0, len(levels) - 1)
+    return np.where(np.isclose(levels[index], rates_pps), index, -1).astype(np.int64)
+
+
+def scene_of(env) -> Scene:
+    """Snapshot of a :class:`~marl_uav.envs.UAVNetworkEnv` after ``reset`` or ``step``."""
+    cfg = env.config
+    mobile = np.zeros(cfg.num_devices, dtype=bool)
+    mobile[env.mobile_devices] = True
+    return Scene(
+        area_m=(cfg.area_width_m, cfg.area_height_m),
+        mission_time_s=env.mission_time_s,
+        device_xy_m=env.device_positions_m,
+        buffer_fill=env.buffers_packets / cfg.buffer_capacity_packets,
+        rate_class=rate_classes(env.arrival_rates_pps, cfg.arrival_rates_pps),
+        mobile=mobile,
+        uav_xy_m=env.uav_positions_m,
+        target=env.targets,
+        busy=env.busy,
+        dc_radius_m=cfg.dc_radius_m,
+        eh_radius_m=cfg.eh_radius_m,
+    )

@@ -1,0 +1,228 @@
+"""Views: the Rerun recording says what the env did, and the rgb_array frame puts things where they are."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+from pettingzoo.test import render_test
+from pettingzoo.utils.conversions import parallel_to_aec
+from rerun.chunk import RrdReader
+
+from marl_uav import evaluate as evaluate_cli
+from marl_uav import train as train_cli
+from marl_uav.baselines import make_baseline
+from marl_uav.config import ConfigError
+from marl_uav.envs import UAVNetworkEnv
+from marl_uav.viz import draw_frame, scene_of, world_to_pixel
+from marl_uav.viz.cli import RerunSink
+from marl_uav.viz.rerun_logger import RerunLogger, open_recording
+from marl_uav.viz.scene import FULL_COLOR, RATE_CLASS_COLORS, rate_classes, uav_colors
+
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+SMALL = {"num_uavs": 2, "num_devices": 12, "mobile_devices": 4, "area_width_m": 120.0, "area_height_m": 100.0,
+         "start_box_m": (20.0, 80.0), "mission_s": 60.0}
+
+
+def read_entities(path: Path) -> dict[str, pa.Table]:
+    """The temporal data of every entity of a .rrd file as one arrow table, sorted by step."""
+    batches: dict[str, list[pa.RecordBatch]] = {}
+    for chunk in RrdReader(str(path)).stream().to_chunks():
+        if chunk.is_static:
+            continue
+        batches.setdefault(chunk.entity_path, []).append(chunk.to_record_batch())
+    tables = {}
+    for entity, parts in batches.items():
+        table = pa.concat_tables([pa.Table.from_batches([b]) for b in parts], promote_options="permissive")
+        tables[entity] = table.sort_by("step") if "step" in table.column_names else table
+    return tables
+
+
+def by_step(table: pa.Table, column: str) -> dict[int, object]:
+    return dict(zip(table.column("step").to_pylist(), table.column(column).to_pylist()))
+
+
+@pytest.fixture(scope="module")
+def logged(tmp_path_factory):
+    """One V_MR episode on a small two-UAV map, saved to .rrd, with the env's state at every step."""
+    path = tmp_path_factory.mktemp("rrd") / "episode.rrd"
+    env = UAVNetworkEnv(SMALL)
+    policy = make_baseline("vmr", env.config)
+    logger = RerunLogger(open_recording(RerunSink("save", str(path)), env.config, "test"), env.config, flush_every=7)
+    obs, infos = env.reset(seed=4)
+    logger.reset(env, infos, episode=0)
+    truth = {0: (env.uav_positions_m, env.buffers_packets / env.config.buffer_capacity_packets, env.mission_time_s)}
+    hovers = 0
+    while env.agents:
+        obs, _, _, _, infos = env.step(policy(obs))
+        logger.step(env, infos)
+        hovers += sum(info["hover"] is not None for info in infos.values())
+        truth[len(truth)] = (env.uav_positions_m, env.buffers_packets / env.config.buffer_capacity_packets, env.mission_time_s)
+    logger.close()
+    logger.rec.disconnect()
+    return path, env, truth, hovers
+
+
+def test_recording_holds_the_env_uav_positions_at_every_step(logged):
+    path, env, truth, _ = logged
+    positions = by_step(read_entities(path)["/map/uavs"], "Points2D:positions")
+    assert sorted(positions) == sorted(truth)
+    for step in (0, 1, len(truth) // 2, len(truth) - 1):
+        np.testing.assert_allclose(np.array(positions[step]), truth[step][0], atol=1e-4)
+
+
+def test_coverage_discs_have_the_true_radii_around_each_uav(logged):
+    path, env, truth, _ = logged
+    entities = read_entities(path)
+    for name, radius in (("dc", env.config.dc_radius_m), ("eh", env.config.eh_radius_m)):
+        strips = by_step(entities[f"/map/coverage/{name}"], "LineStrips2D:strips")
+        for step in (0, len(truth) - 1):
+            circles = np.array(strips[step])  # (N, points, 2)
+            assert circles.shape[0] == env.config.num_uavs
+            distance = np.linalg.norm(circles - truth[step][0][:, None, :], axis=2)
+            np.testing.assert_allclose(distance, radius, rtol=1e-5)
+
+
+def test_buffer_bar_chart_has_one_value_per_device_equal_to_the_buffers(logged):
+    path, env, truth, _ = logged
+    bars = by_step(read_entities(path)["/buffers"], "BarChart:values")
+    for step in (0, 3, len(truth) - 1):
+        tensor = bars[step][0]
+        assert tensor["shape"] == [env.config.num_devices]
+        np.testing.assert_allclose(np.array(tensor["buffer"]), truth[step][1], rtol=1e-12)  # float64 values
+
+
+def test_time_series_live_on_the_step_mission_time_and_episode_timelines(logged):
+    path, env, truth, _ = logged
+    entities = read_entities(path)
+    for name in ("/reward/r_dc", "/reward/r_eh", "/reward/r_ec", "/reward/r_aux", "/reward/weighted", "/uav/served",
+                 "/uav/power_w", "/uav/harvested_energy_uj", "/team/full_buffers", "/team/overflow"):
+        table = entities[name]
+        assert {"step", "mission_time", "episode"} <= set(table.column_names), name
+        assert pa.types.is_duration(table.schema.field("mission_time").type), name
+        assert table.num_rows == len(truth) - 1, name  # one row per step after reset
+    table = entities["/uav/served"]
+    nanoseconds = dict(zip(table.column("step").to_pylist(), table.column("mission_time").cast(pa.int64()).to_pylist()))
+    last = max(nanoseconds)
+    for step in (1, last // 2, last):
+        assert nanoseconds[step] / 1e9 == pytest.approx(truth[step][2], abs=1e-9)
+    served = by_step(entities["/uav/served"], "Scalars:scalars")[last]
+    assert served == env.stats.per_uav["served"]
+    assert entities["/episodes/served"].column("Scalars:scalars").to_pylist() == [[sum(served)]]
+
+
+def test_events_log_hovers_and_the_recording_verifies(logged):
+    path, _, _, hovers = logged
+    texts = read_entities(path)["/events"].column("TextLog:text").to_pylist()
+    lines = [t[0] for t in texts]
+    assert hovers > 0 and sum("hovers over device" in t for t in lines) == hovers
+    assert any("ends its hover" in t for t in lines)
+    done = subprocess.run([sys.executable, "-m", "rerun", "rrd", "verify", str(path)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+
+
+def test_training_with_a_logger_learns_exactly_what_it_learns_without(tmp_path):
+    config = tmp_path / "tiny.yaml"
+    config.write_text(f"extends: {CONFIGS / 'paper.yaml'}\nenv:\n  num_devices: 8\n  mobile_devices: 2\n"
+                      "  mission_s: 40.0\n  area_width_m: 100.0\n  area_height_m: 100.0\n  start_box_m: [20.0, 80.0]\n"
+                      "algo:\n  buffer_size: 64\n  batch_size: 16\n  actor_hidden: [16]\n  actor_head: 16\n  critic_hidden: [16]\n")
+    recording = tmp_path / "train.rrd"
+    argv = ["--config", str(config), "--episodes", "3", "--no-progress"]
+    assert train_cli.main([*argv, "--out", str(tmp_path / "plain")]) == 0
+    assert train_cli.main([*argv, "--out", str(tmp_path / "logged"), "--rerun", "save", str(recording), "--rerun-every", "2"]) == 0
+    plain, watched = ((tmp_path / run / "metrics.csv").read_text().splitlines() for run in ("plain", "logged"))
+    drop_wall = lambda lines: [",".join(c for i, c in enumerate(line.split(",")) if i != 7) for line in lines]  # noqa: E731
+    assert drop_wall(plain) == drop_wall(watched)
+    episodes = read_entities(recording)["/map/uavs"].column("episode").to_pylist()
+    assert sorted(set(episodes)) == [0, 2]  # every 2nd episode
+
+
+def test_evaluate_logs_every_episode_and_rejects_a_bad_sink(tmp_path, capsys):
+    recording = tmp_path / "eval.rrd"
+    argv = ["--baseline", "vme", "--config", str(CONFIGS / "multi_uav.yaml"), "--episodes", "2", "--json"]
+    assert evaluate_cli.main([*argv, "--rerun", "save", str(recording)]) == 0
+    assert sorted(set(read_entities(recording)["/map/uavs"].column("episode").to_pylist())) == [0, 1]
+    assert evaluate_cli.main([*argv, "--rerun", "save", "no-suffix"]) == 2
+    assert "ending in .rrd" in capsys.readouterr().err
+    assert train_cli.main(["--episodes", "1", "--rerun-every", "0", "--out", str(tmp_path / "r")]) == 2
+    assert "--rerun-every 0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("words, message", [
+    ([], "must be one of"), (["show"], "must be one of"), (["spawn", "x"], "takes no argument"),
+    (["save"], "ending in .rrd"), (["connect", "a", "b"], "at most one URL"),
+])
+def test_bad_sinks_are_named(words, message):
+    with pytest.raises(ConfigError, match=message):
+        RerunSink.parse(words)
+
+
+def test_sinks_parse():
+    assert RerunSink.parse(["save", "a/b.rrd"]) == RerunSink("save", "a/b.rrd")
+    assert RerunSink.parse(["connect"]) == RerunSink("connect", None)
+    assert RerunSink.parse(["spawn"]) == RerunSink("spawn", None)
+
+
+# ---------------------------------------------------------------------- rgb_array
+def pinned_env() -> UAVNetworkEnv:
+    env = UAVNetworkEnv(SMALL, render_mode="rgb_array", render_size_px=256)
+    devices = np.array([[10.0 + 9.0 * k, 90.0 - 6.0 * k] for k in range(12)])
+    buffers = np.zeros(12)
+    buffers[5] = env.config.buffer_capacity_packets  # one full buffer
+    env.reset(seed=0, options={"uav_positions_m": [[30.0, 20.0], [100.0, 70.0]], "device_positions_m": devices,
+                               "buffers_packets": buffers, "arrival_rates_pps": [4.0, 8.0, 15.0, 20.0] * 3})
+    return env
+
+
+def test_rgb_array_frame_puts_uavs_and_devices_at_their_pixels():
+    env = pinned_env()
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert frame.shape[1] == 256 and frame.shape[0] < 256  # 120 m x 100 m: wider than tall
+    area = (env.config.area_width_m, env.config.area_height_m)
+    for (col, row), color in zip(world_to_pixel(env.uav_positions_m, area, 256).round().astype(int), uav_colors(2)):
+        assert (frame[row, col] == color).all()
+    scene = scene_of(env)
+    for j in (0, 1, 2, 7):  # static (0..3 are mobile: drawn as squares, same centre colour), empty buffers
+        col, row = world_to_pixel(env.device_positions_m[j], area, 256).round().astype(int)
+        assert (frame[row, col] == RATE_CLASS_COLORS[scene.rate_class[j]]).all(), j
+    col, row = world_to_pixel(env.device_positions_m[5], area, 256).round().astype(int)
+    radius = 2.0 + 3.0 + 2.0  # full buffer: disc of radius 5 px, red ring at 7 px
+    assert (frame[row, col + int(radius)] == FULL_COLOR).all()
+    col, row = world_to_pixel([area[0], area[1] / 2], area, 256).round().astype(int)
+    assert col == 256 - 8 and (frame[row, col] < 255).all() and (frame[row, col + 1] == 255).all()  # right border
+
+
+def test_rgb_array_frame_follows_the_uavs():
+    env = pinned_env()
+    before = env.render()
+    env.step({a: np.array([1.0, 0.0]) for a in env.possible_agents})
+    after = env.render()
+    assert not np.array_equal(before, after)
+    assert np.array_equal(after, draw_frame(scene_of(env), 256))
+
+
+def test_render_without_a_mode_warns_and_returns_none():
+    env = UAVNetworkEnv(SMALL)
+    env.reset(seed=0)
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert env.render() is None
+    with pytest.raises(ValueError, match="render_mode='human'"):
+        UAVNetworkEnv(SMALL, render_mode="human")
+
+
+def test_pettingzoo_render_test_passes_through_parallel_to_aec():
+    # render_test first builds a render_mode="human" env only to read metadata["render_modes"];
+    # this env has no window, so that one is built without rendering.
+    def make(render_mode=None):
+        mode = render_mode if render_mode in UAVNetworkEnv.metadata["render_modes"] else None
+        return parallel_to_aec(UAVNetworkEnv(SMALL, render_mode=mode))
+
+    render_test(make)
+
+
+def test_rate_classes_index_the_config_rates():
+    classes = rate_classes(np.array([20.0, 4.0, 8.0, 7.0, 15.0]), (4.0, 8.0, 15.0, 20.0))
+    assert classes.tolist() == [3, 0, 1, -1, 2]
