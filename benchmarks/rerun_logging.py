@@ -1,6 +1,6 @@
 """What Rerun logging costs: one 600-s episode with N = 4 UAVs and J = 100 devices.
 
-    python benchmarks/rerun_logging.py [--repeats 3]
+    python benchmarks/rerun_logging.py [--repeats 7]
 
 Runs V_MR on configs/multi_uav.yaml (with num_uavs = 4) three ways in the same process and
 prints the best of ``--repeats``:
@@ -15,6 +15,7 @@ prints the best of ``--repeats``:
 from __future__ import annotations
 
 import argparse
+import gc
 import tempfile
 import time
 from pathlib import Path
@@ -43,7 +44,7 @@ def bare(env: UAVNetworkEnv, policy, seed: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--uavs", type=int, default=4)
     args = parser.parse_args()
     env = UAVNetworkEnv(CONFIG, num_uavs=args.uavs)
@@ -57,10 +58,13 @@ def main() -> None:
     sizes = []
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(args.repeats):
+            gc.collect()  # the logged episode leaves garbage that would otherwise be collected in the next timing
             times["bare"].append(bare(env, policy, 0))
+            gc.collect()
             began = time.perf_counter()
             run_episode(env, policy, 0)
             times["off"].append(time.perf_counter() - began)
+            gc.collect()
             path = Path(tmp) / f"episode{k}.rrd"
             logger = RerunLogger(open_recording(RerunSink("save", str(path)), env.config, "benchmark"), env.config)
             began = time.perf_counter()
