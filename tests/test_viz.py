@@ -123,6 +123,25 @@ def test_events_log_hovers_and_the_recording_verifies(logged):
     assert done.returncode == 0, done.stderr
 
 
+def test_recording_carries_the_default_layout_bounded_to_the_area(logged):
+    path, env, _, _ = logged
+    reader = RrdReader(str(path))
+    (store,) = reader.blueprints()
+    values: dict[str, list] = {}
+    for chunk in reader.stream(store=store).to_chunks():
+        batch = chunk.to_record_batch()
+        for name in ("ViewBlueprint:class_identifier", "VisualBounds2D:range", "TimePanelBlueprint:timeline"):
+            if name in batch.schema.names:
+                values.setdefault(name, []).extend(v[0] for v in batch.column(name).to_pylist())
+    views = values["ViewBlueprint:class_identifier"]
+    assert views.count("2D") == 1 and views.count("BarChart") == 1 and views.count("TextLog") == 1
+    assert views.count("TimeSeries") >= 9
+    (bounds,) = values["VisualBounds2D:range"]
+    assert bounds["x_range"][0] < 0 < env.config.area_width_m < bounds["x_range"][1] < 1.1 * env.config.area_width_m
+    assert bounds["y_range"][0] < 0 < env.config.area_height_m < bounds["y_range"][1] < 1.1 * env.config.area_height_m
+    assert values["TimePanelBlueprint:timeline"] == ["step"]
+
+
 def test_training_with_a_logger_learns_exactly_what_it_learns_without(tmp_path):
     config = tmp_path / "tiny.yaml"
     config.write_text(f"extends: {CONFIGS / 'paper.yaml'}\nenv:\n  num_devices: 8\n  mobile_devices: 2\n"
