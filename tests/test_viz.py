@@ -118,7 +118,8 @@ def test_events_log_hovers_and_the_recording_verifies(logged):
     texts = read_entities(path)["/events"].column("TextLog:text").to_pylist()
     lines = [t[0] for t in texts]
     assert hovers > 0 and sum("hovers over device" in t for t in lines) == hovers
-    assert any("ends its hover" in t for t in lines)
+    ends = sum("ends its hover" in t for t in lines)
+    assert hovers - 2 <= ends <= hovers  # at most one unfinished hover per UAV when the mission ends
     done = subprocess.run([sys.executable, "-m", "rerun", "rrd", "verify", str(path)], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
 
@@ -140,6 +141,24 @@ def test_recording_carries_the_default_layout_bounded_to_the_area(logged):
     assert bounds["x_range"][0] < 0 < env.config.area_width_m < bounds["x_range"][1] < 1.1 * env.config.area_width_m
     assert bounds["y_range"][0] < 0 < env.config.area_height_m < bounds["y_range"][1] < 1.1 * env.config.area_height_m
     assert values["TimePanelBlueprint:timeline"] == ["step"]
+
+
+def test_one_uav_hovers_start_and_end_in_the_same_macro_step(tmp_path):
+    env = UAVNetworkEnv({**SMALL, "num_uavs": 1})
+    path = tmp_path / "one.rrd"
+    logger = RerunLogger(open_recording(RerunSink("save", str(path)), env.config), env.config)
+    policy = make_baseline("vmax", env.config)
+    obs, infos = env.reset(seed=1)
+    logger.reset(env, infos, episode=0)
+    hovers = 0
+    while env.agents:
+        obs, _, _, _, infos = env.step(policy(obs))
+        logger.step(env, infos)
+        hovers += infos["uav_0"]["hover"] is not None
+    logger.close()
+    logger.rec.disconnect()
+    lines = [t[0] for t in read_entities(path)["/events"].column("TextLog:text").to_pylist()]
+    assert hovers > 0 and sum("ends its hover" in t for t in lines) == hovers
 
 
 def test_training_with_a_logger_learns_exactly_what_it_learns_without(tmp_path):

@@ -227,7 +227,7 @@ class RerunLogger:
         self._trail = np.empty((steps + 1, len(self.agents), 2))  # a new array: sent rows hold views of it
         self._trail[0] = env.uav_positions_m
         self._trail_len = 1
-        self._busy = [False] * len(self.agents)
+        self._hovering: list[int | None] = [None] * len(self.agents)  # device of each UAV's hover
         self._charging: list[np.ndarray] = [np.empty(0, np.int64)] * len(self.agents)
         self._counts = self._uav_counts(env)
         self._return = 0.0
@@ -301,23 +301,24 @@ class RerunLogger:
         busy_now = env.busy.tolist()
         hover_end = env.hover_end_s.tolist()
         for i, agent in enumerate(self.agents):
-            info = infos.get(agent, {})
-            if self._busy[i] and not busy_now[i]:
-                self._log_text(f"t={t:.1f} s {agent} ends its hover", "INFO")
-            hover = info.get("hover")
+            hover = infos.get(agent, {}).get("hover")
             if hover is not None:
+                self._hovering[i] = hover["device"]
                 self._charging[i] = np.asarray(hover["charged"], dtype=np.int64)
                 self._log_text(
                     f"t={t:.1f} s {agent} hovers over device {hover['device']}: {hover['rate_bps'] / 1e6:.3f} Mbit/s for "
                     f"{hover['duration_s']:.2f} s (until t={hover_end[i]:.1f} s), charging {len(self._charging[i])} "
                     f"device(s) {self._charging[i].tolist()}", "INFO")
+            if self._hovering[i] is not None and not busy_now[i]:  # with N = 1 in the step the hover began
+                self._log_text(f"t={t:.1f} s {agent} ends its hover over device {self._hovering[i]} "
+                               f"(upload done at t={hover_end[i]:.1f} s)", "INFO")
+                self._hovering[i] = None
             rejected = counts["rejected_moves"][i] - self._counts["rejected_moves"][i]
             if rejected:
                 self._log_text(f"t={t:.1f} s {agent} move rejected (it would leave the area)", "WARN")
             near = counts["near_collisions"][i] - self._counts["near_collisions"][i]
             if near:
                 self._log_text(f"t={t:.1f} s {agent} within the safety distance of {int(near)} other UAV(s)", "WARN")
-        self._busy = busy_now
 
     def _log_text(self, text: str, level: str) -> None:
         self._rows["events"].add(self._when, 1, text=[text], level=[level])
