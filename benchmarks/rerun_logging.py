@@ -30,16 +30,14 @@ from marl_uav.viz.rerun_logger import RerunLogger, open_recording
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "multi_uav.yaml"
 
 
-def bare(env: UAVNetworkEnv, policy, seed: int) -> float:
+def bare(env: UAVNetworkEnv, policy, seed: int) -> None:
     """run_episode's loop without the observer hooks: the time that logging off is compared to."""
-    began = time.perf_counter()
     weights = np.array(env.config.weights)
     obs, _ = env.reset(seed=seed)
     ret = 0.0
     while env.agents:
         obs, _, _, _, infos = env.step(policy(obs))
         ret += float(sum(info["reward_vector"] @ weights for info in infos.values()))
-    return time.perf_counter() - began
 
 
 def main() -> None:
@@ -58,12 +56,14 @@ def main() -> None:
     sizes = []
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(args.repeats):
-            gc.collect()  # the logged episode leaves garbage that would otherwise be collected in the next timing
-            times["bare"].append(bare(env, policy, 0))
-            gc.collect()
-            began = time.perf_counter()
-            run_episode(env, policy, 0)
-            times["off"].append(time.perf_counter() - began)
+            for name in ("bare", "off", "off", "bare"):  # ABBA: neither goes first every time
+                gc.collect()  # the logged episode leaves garbage that would be collected in a later timing
+                began = time.perf_counter()
+                if name == "bare":
+                    bare(env, policy, 0)
+                else:
+                    run_episode(env, policy, 0)
+                times[name].append(time.perf_counter() - began)
             gc.collect()
             path = Path(tmp) / f"episode{k}.rrd"
             logger = RerunLogger(open_recording(RerunSink("save", str(path)), env.config, "benchmark"), env.config)

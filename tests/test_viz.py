@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import pytest
+import rerun as rr
 from pettingzoo.test import render_test
 from pettingzoo.utils.conversions import parallel_to_aec
 from rerun.chunk import RrdReader
@@ -53,13 +54,18 @@ def logged(tmp_path_factory):
     logger = RerunLogger(open_recording(RerunSink("save", str(path)), env.config, "test"), env.config, flush_every=7)
     obs, infos = env.reset(seed=4)
     logger.reset(env, infos, episode=0)
-    truth = {0: (env.uav_positions_m, env.buffers_packets / env.config.buffer_capacity_packets, env.mission_time_s)}
-    hovers = 0
+
+    def snapshot():
+        fill = env.buffers_packets / env.config.buffer_capacity_packets
+        return env.uav_positions_m, fill, env.mission_time_s, env.device_positions_m[env.targets]
+
+    truth = {0: snapshot()}
+    hovers = []
     while env.agents:
         obs, _, _, _, infos = env.step(policy(obs))
         logger.step(env, infos)
-        hovers += sum(info["hover"] is not None for info in infos.values())
-        truth[len(truth)] = (env.uav_positions_m, env.buffers_packets / env.config.buffer_capacity_packets, env.mission_time_s)
+        hovers += [info["hover"] for info in infos.values() if info["hover"] is not None]
+        truth[len(truth)] = snapshot()
     logger.close()
     logger.rec.disconnect()
     return path, env, truth, hovers
@@ -113,13 +119,42 @@ def test_time_series_live_on_the_step_mission_time_and_episode_timelines(logged)
     assert entities["/episodes/served"].column("Scalars:scalars").to_pylist() == [[sum(served)]]
 
 
-def test_events_log_hovers_and_the_recording_verifies(logged):
-    path, _, _, hovers = logged
-    texts = read_entities(path)["/events"].column("TextLog:text").to_pylist()
-    lines = [t[0] for t in texts]
-    assert hovers > 0 and sum("hovers over device" in t for t in lines) == hovers
+def event_lines(path: Path) -> list[str]:
+    return [t[0] for t in read_entities(path)["/events"].column("TextLog:text").to_pylist()]
+
+
+def test_events_log_every_hover_with_its_device_rate_and_duration(logged):
+    path, env, _, hovers = logged
+    lines = event_lines(path)
+    starts = [t for t in lines if "hovers over device" in t]
+    assert len(hovers) > 0 and len(starts) == len(hovers)
+    for line, hover in zip(starts, hovers):
+        assert f"device {hover['device']}:" in line and f"{hover['rate_bps'] / 1e6:.3f} Mbit/s" in line
+        assert f"for {hover['duration_s']:.2f} s" in line and f"charging {len(hover['charged'])} device(s)" in line
     ends = sum("ends its hover" in t for t in lines)
-    assert hovers - 2 <= ends <= hovers  # at most one unfinished hover per UAV when the mission ends
+    unfinished = sum("the mission ends during" in t for t in lines)
+    assert unfinished == int(env.busy.sum()) and ends + unfinished == len(hovers)
+
+
+def test_map_shows_classes_markers_trails_and_targets(logged):
+    path, env, truth, _ = logged
+    entities = read_entities(path)
+    last = len(truth) - 1
+    classes = by_step(entities["/map/devices"], "Points2D:class_ids")
+    assert classes[last] == rate_classes(env.arrival_rates_pps, env.config.arrival_rates_pps).tolist()
+    mobile = by_step(entities["/map/devices/mobile"], "Points2D:positions")
+    np.testing.assert_allclose(np.array(mobile[last]), env.device_positions_m[: env.config.mobile_devices], atol=1e-4)
+    trails = by_step(entities["/map/trails"], "LineStrips2D:strips")
+    assert [len(strip) for strip in trails[last]] == [last + 1] * env.config.num_uavs
+    np.testing.assert_allclose(np.array([strip[-1] for strip in trails[last]]), truth[last][0], atol=1e-4)
+    np.testing.assert_allclose(np.array([strip[0] for strip in trails[last]]), truth[0][0], atol=1e-4)
+    targets = by_step(entities["/map/targets"], "LineStrips2D:strips")
+    for step in (0, last // 2, last):
+        np.testing.assert_allclose(np.array(targets[step])[:, 1], truth[step][3], atol=1e-4)
+
+
+def test_the_recording_verifies(logged):
+    path = logged[0]
     done = subprocess.run([sys.executable, "-m", "rerun", "rrd", "verify", str(path)], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
 
@@ -157,7 +192,7 @@ def test_one_uav_hovers_start_and_end_in_the_same_macro_step(tmp_path):
         hovers += infos["uav_0"]["hover"] is not None
     logger.close()
     logger.rec.disconnect()
-    lines = [t[0] for t in read_entities(path)["/events"].column("TextLog:text").to_pylist()]
+    lines = event_lines(path)
     assert hovers > 0 and sum("ends its hover" in t for t in lines) == hovers
 
 
@@ -171,7 +206,8 @@ def test_training_with_a_logger_learns_exactly_what_it_learns_without(tmp_path):
     assert train_cli.main([*argv, "--out", str(tmp_path / "plain")]) == 0
     assert train_cli.main([*argv, "--out", str(tmp_path / "logged"), "--rerun", "save", str(recording), "--rerun-every", "2"]) == 0
     plain, watched = ((tmp_path / run / "metrics.csv").read_text().splitlines() for run in ("plain", "logged"))
-    drop_wall = lambda lines: [",".join(c for i, c in enumerate(line.split(",")) if i != 7) for line in lines]  # noqa: E731
+    wall = train_cli.COLUMNS.index("wall_s")
+    drop_wall = lambda lines: [[c for i, c in enumerate(line.split(",")) if i != wall] for line in lines]  # noqa: E731
     assert drop_wall(plain) == drop_wall(watched)
     episodes = read_entities(recording)["/map/uavs"].column("episode").to_pylist()
     assert sorted(set(episodes)) == [0, 2]  # every 2nd episode
@@ -184,8 +220,55 @@ def test_evaluate_logs_every_episode_and_rejects_a_bad_sink(tmp_path, capsys):
     assert sorted(set(read_entities(recording)["/map/uavs"].column("episode").to_pylist())) == [0, 1]
     assert evaluate_cli.main([*argv, "--rerun", "save", "no-suffix"]) == 2
     assert "ending in .rrd" in capsys.readouterr().err
+
+
+def test_train_rejects_rerun_every_zero(tmp_path, capsys):
     assert train_cli.main(["--episodes", "1", "--rerun-every", "0", "--out", str(tmp_path / "r")]) == 2
     assert "--rerun-every 0" in capsys.readouterr().err
+
+
+def log_episodes(env, path: Path, policy, seeds, options=None) -> None:
+    logger = RerunLogger(open_recording(RerunSink("save", str(path)), env.config), env.config)
+    for episode, seed in enumerate(seeds):
+        obs, infos = env.reset(seed=seed, options=options)
+        logger.reset(env, infos, episode)
+        while env.agents:
+            obs, _, _, _, infos = env.step(policy(obs))
+            logger.step(env, infos)
+    logger.close()
+    logger.rec.disconnect()
+
+
+def test_episodes_follow_each_other_on_the_step_timeline(tmp_path):
+    env = UAVNetworkEnv({**SMALL, "mission_s": 15.0})
+    path = tmp_path / "two.rrd"
+    log_episodes(env, path, make_baseline("vmr", env.config), seeds=(1, 2))
+    table = read_entities(path)["/map/uavs"]
+    steps, episodes = table.column("step").to_pylist(), table.column("episode").to_pylist()
+    assert len(set(steps)) == len(steps) and steps == sorted(steps)
+    assert episodes == sorted(episodes) and set(episodes) == {0, 1}
+
+
+def test_rejected_moves_near_collisions_and_unknown_rates_are_logged(tmp_path):
+    env = UAVNetworkEnv(SMALL)
+    path = tmp_path / "edge.rrd"
+    west_and_still = lambda obs: {"uav_0": np.array([1.0, 1.0]), "uav_1": np.array([0.0, 0.0])}  # noqa: E731
+    rates = [4.0] * 11 + [7.0]  # 7 packets/s is none of the config's classes
+    log_episodes(env, path, west_and_still, seeds=(0,),
+                 options={"uav_positions_m": [[5.0, 50.0], [7.0, 50.0]], "arrival_rates_pps": rates})
+    lines = event_lines(path)
+    steps = int(env.config.mission_s / env.config.slot_s)
+    assert sum("uav_0 move rejected" in t for t in lines) == steps
+    assert sum("safety distance" in t for t in lines) == 2 * steps  # counted for each UAV of the pair, as the env does
+    classes = read_entities(path)["/map/devices"].column("Points2D:class_ids").to_pylist()[0]
+    assert classes[-1] == len(set(env.config.arrival_rates_pps)) and classes[0] == 0  # the "other" legend entry
+
+
+def test_step_before_reset_is_an_error():
+    env = UAVNetworkEnv(SMALL)
+    logger = RerunLogger(rr.RecordingStream("marl_uav_test"), env.config)
+    with pytest.raises(RuntimeError, match="before reset"):
+        logger.step(env, {})
 
 
 @pytest.mark.parametrize("words, message", [

@@ -9,9 +9,13 @@ colours of the lambda classes and of the UAVs are defined here, once.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from marl_uav.envs import UAVNetworkEnv
 
 #: RGB of the lambda classes, slowest to fastest (a colour-blind-safe sequential ramp).
 RATE_CLASS_COLORS = np.array(
@@ -74,7 +78,7 @@ def rate_classes(rates_pps: NDArray[np.float64], classes_pps: tuple[float, ...])
     return np.where(np.isclose(levels[index], rates_pps), index, -1).astype(np.int64)
 
 
-def scene_of(env) -> Scene:
+def scene_of(env: UAVNetworkEnv) -> Scene:
     """Snapshot of a :class:`~marl_uav.envs.UAVNetworkEnv` after ``reset`` or ``step``."""
     cfg = env.config
     mobile = np.zeros(cfg.num_devices, dtype=bool)
