@@ -32,7 +32,8 @@ ROOT = Path(__file__).resolve().parent.parent
 COLUMNS = [
     ("served", "served", 1), ("sum_rate", "sum rate (bit/s/Hz)", 1), ("mean_hover_rate_mbps", "hover rate (Mbit/s)", 3),
     ("mean_flight_power_w", "flight power (W)", 1), ("hover_time_s", "hover time (s)", 1),
-    ("harvested_energy_uj", "harvested (uJ)", 1), ("charged_devices", "charged", 1), ("return", "return (w . r)", 0),
+    ("harvested_energy_uj", "harvested (uJ)", 1), ("charged_devices", "charged", 1), ("rejected_moves", "rejected moves", 1),
+    ("return", "return (w . r)", 0),
 ]
 
 
@@ -41,6 +42,23 @@ def training_means(run_dir: Path, last: int = 100) -> tuple[dict[str, float], in
         rows = list(csv.DictReader(fh))
     tail = rows[-last:]
     return {k: float(np.mean([float(r[k]) for r in tail])) for k, _, _ in COLUMNS}, len(rows)
+
+
+def exploration_note(policy: dict[str, tuple[float, float]], training: dict[str, float]) -> list[str]:
+    """A paragraph when the final policy without noise does worse than the noisy training episodes."""
+    if policy["return"][0] >= training["return"]:
+        return []
+    (served, served_sd), (rejected, rejected_sd) = policy["served"], policy["rejected_moves"]
+    lines = [
+        f"Without exploration noise the final policy does worse than the noisy policy of the last 100 training "
+        f"episodes (return {policy['return'][0]:.0f} against {training['return']:.0f}; {served:.1f} +- {served_sd:.1f} "
+        f"served against {training['served']:.1f})."
+    ]
+    if rejected > 2 * training["rejected_moves"] + 1:
+        lines[0] += (f" Its rejected moves, {rejected:.1f} +- {rejected_sd:.1f} per episode against "
+                     f"{training['rejected_moves']:.1f} in training, say where: in some episodes the deterministic "
+                     "actor keeps asking for moves out of the area, where the training noise gave it other moves.")
+    return [*lines, ""]
 
 
 def row(name: str, values: dict[str, float]) -> str:
@@ -56,6 +74,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=ROOT / "runs" / "paper-static")
     parser.add_argument("--report", type=Path, default=ROOT / "docs" / "results.md")
     parser.add_argument("--eval-episodes", type=int, default=30)
+    parser.add_argument("--note", default="", help="conditions of the run, printed under Speed (e.g. a shared machine)")
     args = parser.parse_args()
 
     resume = (args.out / CHECKPOINT).is_file()
@@ -112,8 +131,10 @@ def main() -> None:
         "slow, frugal V_ME flight beats the faster ones (V_MR, the closest to Yu et al.'s operating point, "
         f"returns {means['vmr']['return']:.0f}); a learner that maximises this return is pulled towards V_ME.",
         "",
+        *exploration_note(results["policy"]["team"], train_means),
         "## Speed",
         "",
+        *([args.note, ""] if args.note else []),
         f"- wall-clock time of the training: {summary['wall_s'] / 60:.1f} min",
         f"- {summary['ms_per_update'] or float('nan'):.2f} ms per learning step (critic and actor update, batch "
         f"{experiment.algo.batch_size}, {experiment.train.torch_threads} torch thread(s))",
