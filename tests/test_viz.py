@@ -8,6 +8,7 @@ import numpy as np
 import pyarrow as pa
 import pytest
 import rerun as rr
+import yaml
 from pettingzoo.test import render_test
 from pettingzoo.utils.conversions import parallel_to_aec
 from rerun.chunk import RrdReader
@@ -198,13 +199,17 @@ def test_one_uav_hovers_start_and_end_in_the_same_macro_step(tmp_path):
 
 def test_training_with_a_logger_learns_exactly_what_it_learns_without(tmp_path):
     config = tmp_path / "tiny.yaml"
-    config.write_text(f"extends: {CONFIGS / 'paper.yaml'}\nenv:\n  num_devices: 8\n  mobile_devices: 2\n"
-                      "  mission_s: 40.0\n  area_width_m: 100.0\n  area_height_m: 100.0\n  start_box_m: [20.0, 80.0]\n"
-                      "algo:\n  buffer_size: 64\n  batch_size: 16\n  actor_hidden: [16]\n  actor_head: 16\n  critic_hidden: [16]\n")
+    config.write_text(yaml.safe_dump({
+        "extends": str(CONFIGS / "paper.yaml"),
+        "env": {"num_devices": 8, "mobile_devices": 2, "mission_s": 40.0, "area_width_m": 100.0, "area_height_m": 100.0,
+                "start_box_m": [20.0, 80.0]},
+        "algo": {"buffer_size": 64, "batch_size": 16, "actor_hidden": [16], "actor_head": 16, "critic_hidden": [16]},
+    }))
     recording = tmp_path / "train.rrd"
     argv = ["--config", str(config), "--episodes", "3", "--no-progress"]
     assert train_cli.main([*argv, "--out", str(tmp_path / "plain")]) == 0
-    assert train_cli.main([*argv, "--out", str(tmp_path / "logged"), "--rerun", "save", str(recording), "--rerun-every", "2"]) == 0
+    watched_argv = [*argv, "--out", str(tmp_path / "logged"), "--rerun", "save", str(recording), "--rerun-every", "2"]
+    assert train_cli.main(watched_argv) == 0
     plain, watched = ((tmp_path / run / "metrics.csv").read_text().splitlines() for run in ("plain", "logged"))
     wall = train_cli.COLUMNS.index("wall_s")
     drop_wall = lambda lines: [[c for i, c in enumerate(line.split(",")) if i != wall] for line in lines]  # noqa: E731

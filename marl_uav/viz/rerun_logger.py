@@ -56,6 +56,8 @@ CIRCLE_POINTS = 65
 REWARD_COMPONENTS = ("r_dc", "r_eh", "r_ec", "r_aux")
 UAV_SERIES = ("served", "power_w", "harvested_energy_uj")
 EPISODE_SERIES = ("return", "served", "mean_flight_power_w")
+#: Per-UAV totals of env.stats read each step to find what changed in it.
+_COUNTED = ("rejected_moves", "near_collisions", "flight_energy_j", "hover_energy_j", "flight_time_s", "hover_time_s")
 _ANGLES = np.linspace(0.0, 2.0 * np.pi, CIRCLE_POINTS)
 _UNIT_CIRCLE = np.stack([np.cos(_ANGLES), np.sin(_ANGLES)], axis=1)
 
@@ -131,7 +133,8 @@ class _Rows:
         indexes = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("mission_time", duration=seconds),
                    rr.TimeColumn("episode", sequence=episodes)]
         if self.archetype is rr.BarChart:
-            columns = [rr.ComponentColumn(rr.BarChart.descriptor_values(), _ArrowBatch(_bar_chart_values(data["values"])))]
+            values = _ArrowBatch(_bar_chart_values(data["values"]))
+            columns = [rr.ComponentColumn(rr.BarChart.descriptor_values(), values)]
         else:
             columns = self.archetype.columns(**data).partition(lengths)
         rec.send_columns(self.path, indexes=indexes, columns=columns)
@@ -204,7 +207,8 @@ class RerunLogger:
     def _log_static(self) -> None:
         cfg, rec, colors = self.config, self.rec, self._colors
         w, h = cfg.area_width_m, cfg.area_height_m
-        rec.log("map/area", rr.LineStrips2D([[[0, 0], [w, 0], [w, h], [0, h], [0, 0]]], colors=[[60, 60, 60]]), static=True)
+        border = [[0, 0], [w, 0], [w, h], [0, h], [0, 0]]
+        rec.log("map/area", rr.LineStrips2D([border], colors=[[60, 60, 60]]), static=True)
         legend = [(k, f"lambda = {rate:g} packets/s", RATE_CLASS_COLORS[k % len(RATE_CLASS_COLORS)])
                   for k, rate in enumerate(self._classes)]
         legend.append((len(self._classes), "lambda outside the config's classes", OTHER_RATE_COLOR))
@@ -275,8 +279,7 @@ class RerunLogger:
     @staticmethod
     def _uav_counts(env: UAVNetworkEnv) -> dict[str, np.ndarray]:
         per_uav = env.stats.per_uav
-        keys = ("rejected_moves", "near_collisions", "flight_energy_j", "hover_energy_j", "flight_time_s", "hover_time_s")
-        return {k: np.array(per_uav[k]) for k in keys}
+        return {k: np.array(per_uav[k]) for k in _COUNTED}
 
     def _log_map(self, scene: Scene) -> None:
         rows, when, n = self._rows, self._when, len(self.agents)
@@ -284,7 +287,8 @@ class RerunLogger:
         class_ids = np.where(scene.rate_class < 0, len(self._classes), scene.rate_class)
         rows["map/devices"].add(when, len(radius_m), positions=scene.device_xy_m, radii=radius_m, class_ids=class_ids)
         full, mobile = scene.full, scene.mobile
-        rows["map/devices/full"].add(when, int(full.sum()), positions=scene.device_xy_m[full], radii=1.6 * radius_m[full])
+        rows["map/devices/full"].add(when, int(full.sum()), positions=scene.device_xy_m[full],
+                                     radii=1.6 * radius_m[full])
         rows["map/devices/mobile"].add(when, int(mobile.sum()), positions=scene.device_xy_m[mobile],
                                        radii=0.35 * radius_m[mobile])
         uav_xy, colors = scene.uav_xy_m, self._colors
@@ -292,7 +296,8 @@ class RerunLogger:
         rows["map/uavs"].add(when, n, positions=uav_xy, colors=colors, labels=labels,
                              radii=np.full(n, 0.01 * max(scene.area_m)))
         rows["map/trails"].add(when, n, strips=list(self._trail[: self._trail_len].transpose(1, 0, 2)), colors=colors)
-        rows["map/coverage/dc"].add(when, n, strips=uav_xy[:, None, :] + scene.dc_radius_m * _UNIT_CIRCLE, colors=colors)
+        rows["map/coverage/dc"].add(when, n, strips=uav_xy[:, None, :] + scene.dc_radius_m * _UNIT_CIRCLE,
+                                    colors=colors)
         rows["map/coverage/eh"].add(when, n, strips=uav_xy[:, None, :] + scene.eh_radius_m * _UNIT_CIRCLE,
                                     colors=colors // 2 + 127)
         rows["map/targets"].add(when, n, strips=np.stack([uav_xy, scene.target_xy_m], axis=1), colors=colors)
@@ -336,8 +341,8 @@ class RerunLogger:
         self._return += float(weighted.sum())
         rows["reward/weighted"].add(when, n, scalars=weighted)
         before = self._counts
-        energy_j = counts["flight_energy_j"] + counts["hover_energy_j"] - before["flight_energy_j"] - before["hover_energy_j"]
-        time_s = counts["flight_time_s"] + counts["hover_time_s"] - before["flight_time_s"] - before["hover_time_s"]
+        energy_j = sum(counts[k] - before[k] for k in ("flight_energy_j", "hover_energy_j"))
+        time_s = sum(counts[k] - before[k] for k in ("flight_time_s", "hover_time_s"))
         rows["uav/power_w"].add(when, n, scalars=energy_j / np.maximum(time_s, 1e-12))
         per_uav = env.stats.per_uav
         rows["uav/served"].add(when, n, scalars=np.array(per_uav["served"]))
