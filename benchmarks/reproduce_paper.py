@@ -117,7 +117,7 @@ def main() -> None:
         row("P_Vmax (20 m/s)", means["vmax"]),
         row("P_V_ME (10.2 m/s)", means["vme"]),
         row("V_MR (18.3 m/s)", means["vmr"]),
-        row("Yu et al., trained logs", {**YU_TRAINED, "return": None}),
+        row("Yu et al., trained logs (static devices)", {**YU_TRAINED, "return": None}),
         "",
         f"Bounds: no hover beats {bounds['mean_hover_rate_mbps']:.3f} Mbit/s (straight overhead) and no flight "
         f"averages under {bounds['mean_flight_power_w']:.1f} W (P(V_ME)).",
