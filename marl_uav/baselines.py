@@ -24,6 +24,8 @@ from marl_uav.metrics import mean_std
 from marl_uav.physics import max_endurance_speed_mps, max_range_speed_mps
 
 Policy = Callable[[Mapping[str, NDArray[np.float32]]], dict[str, NDArray[np.float64]]]
+BASELINES = ("vmax", "vme", "vmr", "random")
+_STOP_SHORT_M = 1e-3
 
 
 class EpisodeObserver(Protocol):
@@ -32,9 +34,6 @@ class EpisodeObserver(Protocol):
     def reset(self, env: UAVNetworkEnv, infos: dict[str, dict[str, Any]], episode: int) -> None: ...
 
     def step(self, env: UAVNetworkEnv, infos: dict[str, dict[str, Any]]) -> None: ...
-
-BASELINES = ("vmax", "vme", "vmr", "random")
-_STOP_SHORT_M = 1e-3
 
 
 def baseline_speed_mps(name: str, config: EnvConfig) -> float:
