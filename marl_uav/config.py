@@ -56,10 +56,7 @@ class Validated:
 
     def replace(self, **overrides: Any):
         """A copy with ``overrides`` applied and validated; unknown names are a ConfigError."""
-        names = {f.name for f in dataclasses.fields(self)}  # type: ignore[arg-type]
-        unknown = sorted(set(overrides) - names)
-        if unknown:
-            raise ConfigError(f"unknown field(s) {unknown} of {type(self).__name__}; known: {sorted(names)}")
+        _reject_unknown(type(self), overrides, "overrides")
         return dataclasses.replace(self, **overrides)  # type: ignore[type-var]
 
 
@@ -68,12 +65,26 @@ def _hints(cls: type) -> dict[str, Any]:
     return typing.get_type_hints(cls)
 
 
-def from_mapping(cls: type, values: Mapping[str, Any], source: str):
-    """Validate a mapping of field names into the config dataclass ``cls``; errors name ``source``."""
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(values) - names)
+@functools.cache
+def field_names(cls: type) -> frozenset[str]:
+    """The field names of the config dataclass ``cls``."""
+    return frozenset(f.name for f in dataclasses.fields(cls))
+
+
+def _reject_unknown(cls: type, values: Mapping[str, Any], source: str, section: str = "") -> None:
+    unknown = sorted(set(values) - field_names(cls))
     if unknown:
-        raise ConfigError(f"{source}: unknown key(s) {unknown} for {cls.__name__}; known: {sorted(names)}")
+        prefix = f"{section}." if section else ""
+        raise ConfigError(f"{source}: unknown key(s) {', '.join(prefix + str(k) for k in unknown)} of "
+                          f"{cls.__name__}; see docs/config.md")
+
+
+def from_mapping(cls: type, values: Mapping[str, Any], source: str, section: str = ""):
+    """Validate a mapping of field names into the config dataclass ``cls``.
+
+    Errors name ``source`` (a file) and, for unknown keys, the YAML ``section`` they sit in.
+    """
+    _reject_unknown(cls, values, source, section)
     try:
         return cls(**values)
     except ConfigError as exc:
@@ -227,9 +238,6 @@ class EnvConfig(Validated):
             rotor_solidity=self.rotor_solidity, rotor_area_m2=self.rotor_area_m2,
         )
 
-FIELD_NAMES = frozenset(f.name for f in dataclasses.fields(EnvConfig))
-
-
 def _coerce(name: str, value: Any, hint: Any) -> Any:
     """Check ``value`` against the field's type hint and return it in canonical form."""
     origin = typing.get_origin(hint)
@@ -316,10 +324,7 @@ def read_sections(path: str | Path, seen: tuple[Path, ...] = ()) -> dict[str, di
 
 def env_config_from_dict(values: Mapping[str, Any], source: str = "<dict>") -> EnvConfig:
     """Validate a mapping of field names into an :class:`EnvConfig`; errors name ``source``."""
-    unknown = sorted(set(values) - FIELD_NAMES)
-    if unknown:
-        raise ConfigError(f"{source}: unknown key(s) env.{', env.'.join(map(str, unknown))}; see docs/config.md")
-    return from_mapping(EnvConfig, values, source)
+    return from_mapping(EnvConfig, values, source, section="env")
 
 
 def load_env_config(path: str | Path, **overrides: Any) -> EnvConfig:

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import dataclasses
 import json
 import math
 import os
@@ -35,7 +34,9 @@ import yaml
 
 from marl_uav.algos import DDPGConfig, Learner, Transition, make_learner
 from marl_uav.baselines import EpisodeObserver
-from marl_uav.config import ConfigError, EnvConfig, Validated, from_mapping, param, parse_value, read_sections, to_plain
+from marl_uav.config import (
+    ConfigError, EnvConfig, Validated, field_names, from_mapping, param, parse_value, read_sections, to_plain,
+)
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.viz.cli import add_rerun_arguments, make_logger
 
@@ -88,7 +89,7 @@ def load_experiment(path: str | Path, sets: list[str] = (), **train_overrides: A
         section, key, value = _parse_set(item)
         sections[section][key] = value
     sections["train"].update({k: v for k, v in train_overrides.items() if v is not None})
-    return Experiment(**{name: from_mapping(cls, sections[name], str(path)) for name, cls in SECTION_TYPES.items()})
+    return Experiment(**{name: from_mapping(cls, sections[name], str(path), name) for name, cls in SECTION_TYPES.items()})
 
 
 def _parse_set(item: str) -> tuple[str, str, Any]:
@@ -101,12 +102,12 @@ def _parse_set(item: str) -> tuple[str, str, Any]:
         section, key = name.split(".", 1)
         if section not in SECTION_TYPES:
             raise ConfigError(f"--set {item!r}: unknown section {section!r}; sections are {list(SECTION_TYPES)}")
-        candidates = [section] if key in {f.name for f in dataclasses.fields(SECTION_TYPES[section])} else []
+        candidates = [section] if key in field_names(SECTION_TYPES[section]) else []
     else:
         key = name
-        candidates = [s for s, cls in SECTION_TYPES.items() if key in {f.name for f in dataclasses.fields(cls)}]
+        candidates = [s for s, cls in SECTION_TYPES.items() if key in field_names(cls)]
     if len(candidates) != 1:
-        known = sorted(f"{s}.{f.name}" for s, cls in SECTION_TYPES.items() for f in dataclasses.fields(cls))
+        known = sorted(f"{s}.{f}" for s, cls in SECTION_TYPES.items() for f in field_names(cls))
         reason = "is ambiguous" if candidates else "is not a config field"
         raise ConfigError(f"--set {item!r}: {key!r} {reason}; fields are {known}")
     return candidates[0], key, value
