@@ -14,13 +14,11 @@ steps/s, wall-clock time).
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import shutil
 import time
 from pathlib import Path
 
-import numpy as np
 
 from marl_uav.baselines import evaluate, make_baseline
 from marl_uav.envs import UAVNetworkEnv
@@ -35,13 +33,6 @@ COLUMNS = [
     ("harvested_energy_uj", "harvested (uJ)", 1), ("charged_devices", "charged", 1), ("rejected_moves", "rejected moves", 1),
     ("return", "return (w . r)", 0),
 ]
-
-
-def training_means(run_dir: Path, last: int = 100) -> tuple[dict[str, float], int]:
-    with (run_dir / "metrics.csv").open() as fh:
-        rows = list(csv.DictReader(fh))
-    tail = rows[-last:]
-    return {k: float(np.mean([float(r[k]) for r in tail])) for k, _, _ in COLUMNS}, len(rows)
 
 
 def exploration_note(policy: dict[str, tuple[float, float]], training: dict[str, float]) -> list[str]:
@@ -89,7 +80,7 @@ def main() -> None:
     for name in ("vmax", "vme", "vmr"):
         results[name] = evaluate(env, make_baseline(name, env.config), args.eval_episodes, seed=10_000)
     means = {name: {k: m for k, (m, _) in r["team"].items()} for name, r in results.items()}
-    train_means, done = training_means(args.out)
+    train_means, done = summary["last_100_mean"], summary["episodes"]  # the trainer's own last-100 means
 
     images = args.report.parent / "img"
     images.mkdir(parents=True, exist_ok=True)
