@@ -210,3 +210,13 @@ def test_a_non_empty_out_dir_is_refused(small, tmp_path, capsys):
     (tmp_path / "r" / "x").write_text("")
     assert train_cli.main(["--config", str(small), "--out", str(tmp_path / "r"), "--no-progress"]) == 2
     assert "not empty" in capsys.readouterr().err
+
+
+def test_shared_maddpg_target_actions_in_one_pass_equal_one_pass_per_uav():
+    env = UAVNetworkEnv(num_uavs=3)
+    config = DDPGConfig(share_parameters=True, actor_hidden=(32,), actor_head=16, critic_hidden=(32,))
+    learner = make_learner("maddpg", env, config, seed=0)
+    next_obs_all = torch.randn(5, 3, learner.spec.obs_dim, generator=torch.Generator().manual_seed(1))
+    per_uav = torch.stack([learner.cores[0].target_action(learner.policy_input(next_obs_all[:, j], j), learner.generator)
+                           for j in range(3)], dim=1)
+    torch.testing.assert_close(learner._next_joint_action(next_obs_all), per_uav)

@@ -8,6 +8,7 @@ target copies, and knows the two losses; the algorithms only decide what the cri
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,7 +123,7 @@ class DDPGCore(nn.Module):
     ) -> float:
         """One step on the TD loss (Q - y)^2, y = r + discount * min_k Q'_k; returns the loss."""
         with torch.no_grad():
-            next_q = torch.stack([c(next_critic_input) for c in self.critics_target]).min(dim=0).values
+            next_q = functools.reduce(torch.minimum, (c(next_critic_input) for c in self.critics_target))
             target = reward + discount * next_q
         loss = sum(F.mse_loss(c(critic_input), target) for c in self.critics)
         self._step(self.critic_optimizer, loss, self.critics)

@@ -5,8 +5,9 @@ own observation and the joint action, and learns Q_i(s, o_i, a_1..a_N) of UAV i'
 reward; its target uses every UAV's target actor on its next observation. Adding o_i to the state
 is MAPPO's "agent-specific global state" (Yu et al. 2022): the state holds positions, o_i holds
 the offsets to the target that the shaping reward is made of, and with it the critic learns
-several times faster here (with N = 1 it then matches MODDPG's learning curve on a small map). With ``share_parameters`` the UAVs are treated as
-homogeneous: one actor and one critic, each fed the UAV's one-hot id, learn from all UAVs' data.
+several times faster here (with N = 1 it then matches MODDPG's learning curve on a small map).
+With ``share_parameters`` the UAVs are treated as homogeneous: one actor and one critic, each fed
+the UAV's one-hot id, learn from all UAVs' data.
 """
 
 from __future__ import annotations
@@ -45,15 +46,20 @@ class MADDPG(Learner):
             parts.append(torch.nn.functional.one_hot(agent, self.num_agents).float())
         return torch.cat(parts, dim=1)
 
+    def _next_joint_action(self, next_obs_all: torch.Tensor) -> torch.Tensor:
+        """(B, N, 2) every UAV's target action on its next observation: one actor pass when shared."""
+        batch, n = next_obs_all.shape[:2]
+        if self.shared:
+            ids = torch.arange(n).repeat(batch)
+            flat = self.policy_input(next_obs_all.reshape(batch * n, -1), ids)
+            return self.cores[0].target_action(flat, self.generator).reshape(batch, n, 2)
+        return torch.stack([core.target_action(next_obs_all[:, j], self.generator) for j, core in enumerate(self.cores)],
+                           dim=1)
+
     def _update_unit(self, unit: int, batch: dict[str, torch.Tensor]) -> tuple[float, float | None]:
         core = self.cores[unit]
         agent = batch["agent"].long()
-        next_obs_all = batch["next_obs_all"]
-        next_joint = torch.stack(
-            [self.core(j).target_action(self.policy_input(next_obs_all[:, j], j), self.generator)
-             for j in range(self.num_agents)],
-            dim=1,
-        )
+        next_joint = self._next_joint_action(batch["next_obs_all"])
         critic_loss = core.update_critic(
             self._critic_input(batch["state"], batch["obs"], batch["joint_action"], agent),
             self._critic_input(batch["next_state"], batch["next_obs"], next_joint, agent),
