@@ -145,16 +145,16 @@ def run_episode(
     agents = env.possible_agents
     gamma = learner.config.gamma
     weights = np.array(env.config.weights)
-    uses_state = learner.uses_global_state
+    central = learner.centralised
     obs, infos = env.reset(seed=seed)
     if observer is not None:
         observer.reset(env, infos, episode)
-    state = env.state() if uses_state else None
+    state = env.state() if central else None
     pending: dict[int, _Pending] = {}
     ret, steps, losses = 0.0, 0, []
     while env.agents:
         actions = learner.act(obs, explore=True)
-        joint = np.stack([actions[a] for a in agents])
+        joint = np.stack([actions[a] for a in agents]) if central else None
         for i, agent in enumerate(agents):
             if not infos[agent]["busy"]:
                 pending[i] = _Pending(obs[agent], actions[agent], state, joint)
@@ -163,8 +163,8 @@ def run_episode(
         timing["env_s"] += time.perf_counter() - began
         if observer is not None:
             observer.step(env, infos)
-        next_state = env.state() if uses_state else None
-        next_all = np.stack([next_obs[a] for a in agents])
+        next_state = env.state() if central else None
+        next_all = np.stack([next_obs[a] for a in agents]) if central else None
         for i, agent in enumerate(agents):
             vector = infos[agent]["reward_vector"]
             ret += float(vector @ weights)

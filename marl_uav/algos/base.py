@@ -42,18 +42,20 @@ class Transition:
     reward: np.ndarray  # (4,) discounted sum of reward vectors
     next_obs: np.ndarray
     discount: float  # gamma ** (steps until the UAV decides again)
-    state: np.ndarray | None  # global state when it acted (None for learners that do not use it)
+    # What centralised critics see (None for learners whose critic sees only the UAV's own data):
+    state: np.ndarray | None  # global state when it acted
     next_state: np.ndarray | None
-    joint_action: np.ndarray  # (N, 2) every UAV's action on the step it acted
-    next_obs_all: np.ndarray  # (N, obs_dim) every UAV's observation when it decides again
+    joint_action: np.ndarray | None  # (N, 2) every UAV's action on the step it acted
+    next_obs_all: np.ndarray | None  # (N, obs_dim) every UAV's observation when it decides again
 
 
 class Learner:
     """Base of the multi-agent DDPG learners; subclasses say what the critics see."""
 
     name = ""
-    #: Whether transitions need env.state(); the trainer skips computing it otherwise.
-    uses_global_state = True
+    #: Whether transitions need the global state, the joint action and every UAV's next
+    #: observation (a centralised critic); the trainer skips computing them otherwise.
+    centralised = True
 
     def __init__(self, spec: EnvSpec, config: DDPGConfig, seed: int) -> None:
         self.spec, self.config = spec, config

@@ -14,7 +14,7 @@ from marl_uav.algos.base import Learner, Transition
 
 class MODDPG(Learner):
     name = "moddpg"
-    uses_global_state = False
+    centralised = False
 
     def _critic_dim(self) -> int:
         return self.spec.obs_dim + 2
