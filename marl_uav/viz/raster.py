@@ -25,17 +25,21 @@ UAV_RADIUS_PX = 5
 HOVER_RING_PX = 8
 
 
+def pixels_per_m(area_m: tuple[float, float], size_px: int) -> float:
+    """The frame's scale: the area's longer side spans ``size_px`` less the margins."""
+    return (size_px - 2 * MARGIN_PX) / max(area_m)
+
+
 def frame_shape(area_m: tuple[float, float], size_px: int) -> tuple[int, int]:
     """(height, width) in pixels of a frame whose longer side is ``size_px``."""
     width_m, height_m = area_m
-    scale = (size_px - 2 * MARGIN_PX) / max(width_m, height_m)
+    scale = pixels_per_m(area_m, size_px)
     return round(height_m * scale) + 2 * MARGIN_PX, round(width_m * scale) + 2 * MARGIN_PX
 
 
 def world_to_pixel(xy_m: NDArray[np.float64], area_m: tuple[float, float], size_px: int) -> NDArray[np.float64]:
     """(..., 2) positions in metres -> (..., 2) (column, row) pixel coordinates, y = 0 on the top row."""
-    scale = (size_px - 2 * MARGIN_PX) / max(area_m)
-    return MARGIN_PX + np.asarray(xy_m, dtype=np.float64) * scale
+    return MARGIN_PX + np.asarray(xy_m, dtype=np.float64) * pixels_per_m(area_m, size_px)
 
 
 def draw_frame(scene: Scene, size_px: int = 512) -> NDArray[np.uint8]:
@@ -45,7 +49,7 @@ def draw_frame(scene: Scene, size_px: int = 512) -> NDArray[np.uint8]:
     height_px, width_px = frame_shape(scene.area_m, size_px)
     img = np.empty((height_px, width_px, 3), np.uint8)
     img[:] = BACKGROUND
-    scale = (size_px - 2 * MARGIN_PX) / max(scene.area_m)
+    scale = pixels_per_m(scene.area_m, size_px)
     (x0, y0), (x1, y1) = world_to_pixel(np.array([[0.0, 0.0], scene.area_m]), scene.area_m, size_px).round().astype(int)
     img[y0 : y1 + 1, [x0, x1]] = BORDER
     img[[y0, y1], x0 : x1 + 1] = BORDER

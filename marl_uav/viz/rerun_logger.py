@@ -232,7 +232,8 @@ class RerunLogger:
         n = len(self.agents)
         self._global_step += 1
         self._episode = episode
-        self._when = (self._global_step, env.mission_time_s, episode)
+        scene = scene_of(env)
+        self._when = (self._global_step, scene.mission_time_s, episode)
         steps = int(np.ceil(self.config.mission_s / self.config.slot_s)) + 1  # every step advances >= one slot
         self._trail = np.empty((steps + 1, n, 2))  # a new array each episode: buffered rows hold views of it
         self._trail[0] = env.uav_positions_m
@@ -241,7 +242,7 @@ class RerunLogger:
         self._charging = [np.empty(0, np.int64)] * n
         self._counts = self._uav_counts(env)
         self._return = 0.0
-        self._log_map(scene_of(env))
+        self._log_map(scene)
         self._log_text(f"episode {episode} starts", "INFO")
 
     def step(self, env: UAVNetworkEnv, infos: Infos) -> None:
@@ -249,8 +250,8 @@ class RerunLogger:
         if self._episode is None:
             raise RuntimeError("RerunLogger.step() before reset()")
         self._global_step += 1
-        self._when = (self._global_step, env.mission_time_s, self._episode)
         scene = scene_of(env)
+        self._when = (self._global_step, scene.mission_time_s, self._episode)
         counts = self._uav_counts(env)
         self._log_events(env, infos, counts)
         self._trail[self._trail_len] = scene.uav_xy_m
@@ -307,7 +308,7 @@ class RerunLogger:
         rows["buffers"].add(when, 1, values=scene.buffer_fill[None, :])
 
     def _log_events(self, env: UAVNetworkEnv, infos: Infos, counts: dict[str, np.ndarray]) -> None:
-        t = env.mission_time_s
+        t = self._when[1]
         busy_now = env.busy.tolist()
         hover_end = env.hover_end_s.tolist()
         for i, agent in enumerate(self.agents):
@@ -354,7 +355,7 @@ class RerunLogger:
         hover_end = env.hover_end_s.tolist()
         for i, agent in enumerate(self.agents):
             if self._hovering[i] is not None:
-                self._log_text(f"t={env.mission_time_s:.1f} s the mission ends during {agent}'s hover over device "
+                self._log_text(f"t={self._when[1]:.1f} s the mission ends during {agent}'s hover over device "
                                f"{self._hovering[i]} (its upload would end at t={hover_end[i]:.1f} s)", "INFO")
         for name, value in zip(EPISODE_SERIES, (self._return, team["served"], team["mean_flight_power_w"])):
             self._rows[f"episodes/{name}"].add(self._when, 1, scalars=np.array([value]))
