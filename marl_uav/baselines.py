@@ -4,6 +4,8 @@
   instead of overshooting: **P_Vmax** (V_max), **P_V_ME** (max-endurance speed) and **V_MR**
   (max-range speed). It reads only each agent's observation, so it works for any N.
 - :class:`RandomPolicy` samples uniformly from the action box.
+- :func:`speed_sweep` runs the straight line at many cruise speeds and keeps each speed's summed
+  reward vector, so its return under any weights follows without running it again.
 
 ``python -m marl_uav.baselines --policy vmax --episodes 3`` runs episodes and prints the SPEC
 section 4 metrics (mean and standard deviation over episodes).
@@ -118,6 +120,36 @@ def evaluate(
         for agent, metrics in summary["per_uav"].items():
             per_uav[agent].append(metrics)
     return {"team": mean_std(teams), "per_uav": {a: mean_std(m) for a, m in per_uav.items()}}
+
+
+class RewardTotals:
+    """An episode observer that keeps each episode's summed team reward vector (all UAVs, 4 components)."""
+
+    def __init__(self) -> None:
+        self.episodes: list[NDArray[np.float64]] = []
+
+    def reset(self, env: UAVNetworkEnv, infos: dict[str, dict[str, Any]], episode: int) -> None:
+        self.episodes.append(np.zeros(4))
+
+    def step(self, env: UAVNetworkEnv, infos: dict[str, dict[str, Any]]) -> None:
+        self.episodes[-1] += sum(info["reward_vector"] for info in infos.values())
+
+
+def sweep_speeds_mps(config: EnvConfig, step_mps: float = 0.5) -> list[float]:
+    """Cruise speeds step_mps, 2 step_mps, ..., V_max, plus V_ME and V_MR."""
+    grid = np.arange(step_mps, config.max_speed_mps + step_mps / 2, step_mps).tolist()
+    return sorted({*grid, baseline_speed_mps("vme", config), baseline_speed_mps("vmr", config)})
+
+
+def speed_sweep(env: UAVNetworkEnv, speeds_mps: list[float], episodes: int, seed: int = 0) -> list[dict]:
+    """The straight line at each speed over the same seeds: per speed, ``speed_mps``, ``team`` (mean and std of
+    the team metrics, as :func:`evaluate`) and ``reward_vector`` (the mean summed reward vector, shape (4,))."""
+    points = []
+    for speed in speeds_mps:
+        totals = RewardTotals()
+        result = evaluate(env, StraightLinePolicy(speed, env.config), episodes, seed, totals)
+        points.append({"speed_mps": speed, "team": result["team"], "reward_vector": np.mean(totals.episodes, axis=0)})
+    return points
 
 
 def format_table(result: dict, title: str) -> str:

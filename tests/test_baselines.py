@@ -3,7 +3,16 @@
 import numpy as np
 import pytest
 
-from marl_uav.baselines import RandomPolicy, StraightLinePolicy, baseline_speed_mps, evaluate, main, make_baseline
+from marl_uav.baselines import (
+    RandomPolicy,
+    StraightLinePolicy,
+    baseline_speed_mps,
+    evaluate,
+    main,
+    make_baseline,
+    speed_sweep,
+    sweep_speeds_mps,
+)
 from marl_uav.config import EnvConfig
 from marl_uav.envs import UAVNetworkEnv
 
@@ -63,3 +72,22 @@ def test_cli_prints_the_metric_table(capsys):
     main(["--policy", "vmax", "--episodes", "1", "--config", "configs/paper_static.yaml"])
     out = capsys.readouterr().out
     assert "served" in out and "mean_flight_power_w" in out
+
+
+def test_speed_sweep_return_is_weights_dot_summed_reward_vector():
+    env = UAVNetworkEnv("configs/paper_static.yaml", mission_s=120.0)
+    points = speed_sweep(env, [6.0, 14.0], episodes=2, seed=5)
+    for point in points:
+        assert point["reward_vector"] @ np.array(env.config.weights) == pytest.approx(point["team"]["return"][0])
+        # r_ec = -P(v) per 1-s slot and no move is rejected: its sum is minus the flight energy in J
+        # (to float32 precision, that of the reward vector).
+        assert point["reward_vector"][2] == pytest.approx(-point["team"]["flight_energy_j"][0], rel=1e-6)
+    assert points[1]["team"]["served"][0] > points[0]["team"]["served"][0]
+
+
+def test_sweep_speeds_cover_the_grid_and_the_two_named_speeds():
+    cfg = EnvConfig()
+    speeds = sweep_speeds_mps(cfg, step_mps=5.0)
+    assert speeds[:1] == [5.0] and speeds[-1] == 20.0
+    assert baseline_speed_mps("vme", cfg) in speeds and baseline_speed_mps("vmr", cfg) in speeds
+    assert len(speeds) == 6
