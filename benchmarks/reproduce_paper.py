@@ -6,9 +6,10 @@
 
 Trains (or resumes, if ``--out`` holds a run) with ``marl_uav.train``, then writes
 ``docs/results.md`` (or ``--report``): last-100-episode means of the training episodes, the final
-policy without exploration, P_Vmax, P_V_ME and V_MR on the same config, Yu et al.'s figures, the
-physical bounds, the training-curve PNGs and the speed of the run (ms per learning step, env
-steps/s, wall-clock time).
+policy without exploration, P_Vmax, P_V_ME, V_MR and the best constant speed of a 0.5-m/s sweep of
+the straight-line policy on the same config, Yu et al.'s figures, where the goal (at least 40 served
+at no more than 156 W) lies on that sweep, the physical bounds, the training-curve PNGs and the
+speed of the run (ms per learning step, env steps/s, wall-clock time).
 """
 
 from __future__ import annotations
@@ -19,14 +20,14 @@ import shutil
 import time
 from pathlib import Path
 
-
-from marl_uav.baselines import evaluate, make_baseline
+from marl_uav.baselines import baseline_speed_mps, evaluate, speed_sweep, sweep_speeds_mps
 from marl_uav.envs import UAVNetworkEnv
-from marl_uav.evaluate import YU_TRAINED, physical_bounds
+from marl_uav.evaluate import GOAL_FLIGHT_POWER_W, GOAL_SERVED, YU_TRAINED, meets_goal, physical_bounds
 from marl_uav.plot import plot_run
 from marl_uav.train import CHECKPOINT, load_experiment, load_trained, train
 
 ROOT = Path(__file__).resolve().parent.parent
+EVAL_SEED = 10_000  # evaluation episodes use seeds 10000, 10001, ...
 COLUMNS = [
     ("served", "served", 1), ("sum_rate", "sum rate (bit/s/Hz)", 1), ("mean_hover_rate_mbps", "hover rate (Mbit/s)", 3),
     ("mean_flight_power_w", "flight power (W)", 1), ("hover_time_s", "hover time (s)", 1),
@@ -50,6 +51,42 @@ def exploration_note(policy: dict[str, tuple[float, float]], training: dict[str,
                      f"{training['rejected_moves']:.1f} in training, say where: in some episodes the deterministic "
                      "actor keeps asking for moves out of the area, where the training noise gave it other moves.")
     return [*lines, ""]
+
+
+def standing(means: dict[str, dict[str, float]], sweep: dict[float, dict], best_speed: float) -> list[str]:
+    """Where the learner stands against the best straight line, and where the goal lies on the speed sweep."""
+    best = means["best_line"]
+
+    def gap(ret: float) -> str:
+        return f"{100 * (ret - best['return']) / abs(best['return']):+.1f} %"
+
+    def goal(values: dict[str, float], verbs: tuple[str, str]) -> str:
+        return verbs[0] if meets_goal(values["served"], values["mean_flight_power_w"]) else verbs[1]
+
+    policy, training = means["policy"], means["training"]
+    lines = [
+        f"At these weights the best straight line flies at **{best_speed:.1f} m/s** and returns {best['return']:.0f} "
+        f"({best['served']:.1f} served at {best['mean_flight_power_w']:.1f} W; "
+        "[speed-frontier.md](speed-frontier.md) plots every speed on the static config). "
+        f"The final MODDPG policy returns {policy['return']:.0f} ({gap(policy['return'])}), serving "
+        f"{policy['served']:.1f} devices at {policy['mean_flight_power_w']:.1f} W; the noisy policy of the last 100 "
+        f"training episodes returned {training['return']:.0f} ({gap(training['return'])}). "
+        f"Yu et al.'s trained learner served {YU_TRAINED['served']} at {YU_TRAINED['mean_flight_power_w']:.0f} W.",
+        "",
+        f"Goal (at least {GOAL_SERVED:.0f} served at no more than {GOAL_FLIGHT_POWER_W:.0f} W): the final policy "
+        f"{goal(policy, ('meets', 'misses'))} it and the last 100 training episodes {goal(training, ('meet', 'miss'))} it.",
+    ]
+    reach = [v for v, p in sweep.items() if meets_goal(p["team"]["served"][0], p["team"]["mean_flight_power_w"][0])]
+    if not reach:
+        lines[-1] += " No straight-line speed meets it."
+    elif best_speed in reach:
+        lines[-1] += " The best straight line meets it: a return-maximiser is pulled into the goal."
+    else:
+        returns = [sweep[v]["team"]["return"][0] for v in reach]
+        lines[-1] += (f" Straight lines at {min(reach):.1f}-{max(reach):.1f} m/s meet it but return "
+                      f"{gap(max(returns))} to {gap(min(returns))} against the best one: a learner that maximises "
+                      "this return is pulled away from the goal.")
+    return lines
 
 
 def row(name: str, values: dict[str, float]) -> str:
@@ -76,11 +113,15 @@ def main() -> None:
 
     _, learner, _ = load_trained(args.out)
     env = UAVNetworkEnv(experiment.env)
-    results = {"policy": evaluate(env, lambda obs: learner.act(obs, explore=False), args.eval_episodes, seed=10_000)}
+    results = {"policy": evaluate(env, lambda obs: learner.act(obs, explore=False), args.eval_episodes, seed=EVAL_SEED)}
+    sweep = {p["speed_mps"]: p for p in speed_sweep(env, sweep_speeds_mps(env.config), args.eval_episodes, EVAL_SEED)}
     for name in ("vmax", "vme", "vmr"):
-        results[name] = evaluate(env, make_baseline(name, env.config), args.eval_episodes, seed=10_000)
+        results[name] = sweep[baseline_speed_mps(name, env.config)]
+    best_speed = max(sweep, key=lambda v: sweep[v]["team"]["return"][0])
+    results["best_line"] = sweep[best_speed]
     means = {name: {k: m for k, (m, _) in r["team"].items()} for name, r in results.items()}
     train_means, done = summary["last_100_mean"], summary["episodes"]  # the trainer's own last-100 means
+    means["training"] = train_means
 
     images = args.report.parent / "img"
     images.mkdir(parents=True, exist_ok=True)
@@ -92,35 +133,28 @@ def main() -> None:
         pictures.append(target.relative_to(args.report.parent))
 
     bounds = physical_bounds(experiment.env)
-    best = max(("vmax", "vme", "vmr"), key=lambda n: means[n]["return"])
     lines = [
         f"# Results: MODDPG on `{args.config.relative_to(ROOT) if args.config.is_relative_to(ROOT) else args.config}`",
         "",
         f"Written by `benchmarks/reproduce_paper.py` after {done} training episodes"
         + ("" if done >= 1600 else " (**a shortened run: the paper trains 1600**)") + ".",
-        f"Weights w = {list(experiment.env.weights)}; {args.eval_episodes} evaluation episodes (seeds 10000+) for the",
+        f"Weights w = {list(experiment.env.weights)}; {args.eval_episodes} evaluation episodes (seeds {EVAL_SEED}+) for the",
         "final policy (no exploration) and the straight-line baselines.",
         "",
         "| | " + " | ".join(label for _, label, _ in COLUMNS) + " |",
         "|---|" + "---|" * len(COLUMNS),
         row("MODDPG, last 100 training episodes", train_means),
         row("MODDPG, final policy", means["policy"]),
-        row("P_Vmax (20 m/s)", means["vmax"]),
-        row("P_V_ME (10.2 m/s)", means["vme"]),
-        row("V_MR (18.3 m/s)", means["vmr"]),
+        row(f"P_Vmax ({baseline_speed_mps('vmax', env.config):.1f} m/s)", means["vmax"]),
+        row(f"P_V_ME ({baseline_speed_mps('vme', env.config):.1f} m/s)", means["vme"]),
+        row(f"V_MR ({baseline_speed_mps('vmr', env.config):.1f} m/s)", means["vmr"]),
+        row(f"best straight line ({best_speed:.1f} m/s, of a 0.5-m/s sweep)", means["best_line"]),
         row("Yu et al., trained logs (static devices)", {**YU_TRAINED, "return": None}),
         "",
         f"Bounds: no hover beats {bounds['mean_hover_rate_mbps']:.3f} Mbit/s (straight overhead) and no flight "
         f"averages under {bounds['mean_flight_power_w']:.1f} W (P(V_ME)).",
         "",
-        f"At these weights the best straight-line baseline is **{best}** (return {means[best]['return']:.0f}); the "
-        f"final MODDPG policy returns {means['policy']['return']:.0f} "
-        f"({100 * (means['policy']['return'] - means[best]['return']) / abs(means[best]['return']):+.1f} %). "
-        f"It serves {means['policy']['served']:.1f} devices at {means['policy']['mean_flight_power_w']:.1f} W, "
-        f"where Yu et al.'s trained learner served {YU_TRAINED['served']} at {YU_TRAINED['mean_flight_power_w']:.0f} W. "
-        "With w_ec = 5 a watt saved over a 600-s mission is worth about 2,800 in return, about two hovers, so the "
-        "slow, frugal V_ME flight beats the faster ones (V_MR, the closest to Yu et al.'s operating point, "
-        f"returns {means['vmr']['return']:.0f}); a learner that maximises this return is pulled towards V_ME.",
+        *standing(means, sweep, best_speed),
         "",
         *exploration_note(results["policy"]["team"], train_means),
         "## Speed",

@@ -27,9 +27,9 @@ import numpy as np
 from marl_uav.baselines import baseline_speed_mps, speed_sweep, sweep_speeds_mps
 from marl_uav.config import resolve_env_config
 from marl_uav.envs import UAVNetworkEnv
+from marl_uav.evaluate import GOAL_FLIGHT_POWER_W, GOAL_SERVED, meets_goal
 
 ROOT = Path(__file__).resolve().parent.parent
-GOAL_SERVED, GOAL_POWER_W = 40.0, 156.0  # Yu et al.'s trained operating point (SPEC section 5)
 EVAL_SEED = 10_000  # the evaluation seeds of reproduce_paper.py
 
 
@@ -43,10 +43,6 @@ def sweep(env: UAVNetworkEnv, speeds_mps: list[float], episodes: int) -> dict[st
         points.append((served, power, point["reward_vector"]))
     return {"speed": np.array(speeds_mps), "served": np.array([p[0] for p in points]),
             "power": np.array([p[1] for p in points]), "rewards": np.array([p[2] for p in points])}
-
-
-def meets_goal(served: np.ndarray, power_w: np.ndarray) -> np.ndarray:
-    return (served >= GOAL_SERVED) & (power_w <= GOAL_POWER_W)
 
 
 def best_speed_by_w_ec(points: dict[str, np.ndarray], weights: np.ndarray, w_ec_values: np.ndarray) -> list[int]:
@@ -94,8 +90,8 @@ def plot(points: dict[str, np.ndarray], returns: np.ndarray, marked: dict[str, f
                        edgecolors=np.where(goal, "red", "none"), linewidths=1.5)
     right.plot(points["power"][best], points["served"][best], "*", ms=14, color="tab:orange")
     right.axhline(GOAL_SERVED, color="red", ls="--", lw=1)
-    right.axvline(GOAL_POWER_W, color="red", ls="--", lw=1)
-    right.annotate(f"goal: >= {GOAL_SERVED:.0f} served at <= {GOAL_POWER_W:.0f} W", (0.02, 0.97),
+    right.axvline(GOAL_FLIGHT_POWER_W, color="red", ls="--", lw=1)
+    right.annotate(f"goal: >= {GOAL_SERVED:.0f} served at <= {GOAL_FLIGHT_POWER_W:.0f} W", (0.02, 0.97),
                    xycoords="axes fraction", color="red", fontsize=8, va="top")
     right.set(xlabel="mean flight power (W)", ylabel="served devices", title="Served against flight power")
     fig.colorbar(sc, ax=right, label="cruise speed (m/s)")
@@ -140,7 +136,7 @@ def main() -> None:
         "Written by `benchmarks/speed_frontier.py`: the straight-line policy (fly at the target, stop on it) at",
         f"each cruise speed, {args.episodes} episodes each on the evaluation seeds {EVAL_SEED}+ of",
         f"`reproduce_paper.py`. Weights w = {weights.tolist()}. Rows that meet the paper run's goal (at least",
-        f"{GOAL_SERVED:.0f} served at no more than {GOAL_POWER_W:.0f} W) are marked.",
+        f"{GOAL_SERVED:.0f} served at no more than {GOAL_FLIGHT_POWER_W:.0f} W) are marked.",
         "",
         "| speed (m/s) | served | flight power (W) | return (w . r) | vs best | goal |",
         "|---|---|---|---|---|---|",

@@ -18,6 +18,9 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
+from numpy.typing import ArrayLike
+
 from marl_uav.baselines import BASELINES, evaluate, make_baseline
 from marl_uav.config import ConfigError, EnvConfig, resolve_env_config
 from marl_uav.envs import UAVNetworkEnv
@@ -27,6 +30,13 @@ from marl_uav.viz.cli import add_rerun_arguments, make_logger
 
 #: Yu et al.'s published code, trained logs (last 100 of 1601 episodes; SPEC section 5).
 YU_TRAINED = {"served": 40.9, "sum_rate": 209.6, "mean_flight_power_w": 156.0, "hover_time_s": 64.0, "charged_devices": 75.0}
+#: The paper run's goal, Yu et al.'s operating point rounded: at least 40 served at no more than 156 W.
+GOAL_SERVED, GOAL_FLIGHT_POWER_W = 40.0, 156.0
+
+
+def meets_goal(served: ArrayLike, flight_power_w: ArrayLike) -> np.ndarray:
+    """Whether (mean) served devices and flight power reach the paper run's goal, elementwise."""
+    return (np.asarray(served) >= GOAL_SERVED) & (np.asarray(flight_power_w) <= GOAL_FLIGHT_POWER_W)
 
 
 def physical_bounds(config: EnvConfig) -> dict[str, float]:
