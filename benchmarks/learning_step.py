@@ -1,0 +1,143 @@
+"""How long one MODDPG learning step takes, and how much of it the matrix products alone need.
+
+    python benchmarks/learning_step.py                       # paper networks, replay of random flights
+    python benchmarks/learning_step.py --run runs/paper-static --blocks 7
+
+A learning step is one critic update, one actor update and the soft target update of the paper's
+networks (batch 64). The script times, in alternating blocks of ``--steps`` steps so that a busy
+or throttled machine slows every variant alike:
+
+- the learner's update with 1 and with 2 torch threads;
+- the matrix products of one update alone, on 1 and 2 threads: their shapes are recorded once with
+  the profiler and replayed as bare ``torch.mm``/``torch.addmm`` calls on preallocated contiguous
+  tensors. An fp32 implementation of these networks can hardly take less, so this is the floor of
+  any optimisation that leaves what is learned unchanged.
+
+Run it on an otherwise idle machine: with another process on the second core, two torch threads
+spin-wait on each other and the 2-thread figures mean nothing.
+
+It prints the median ms per step of each variant, the FLOP count of one step, and what each
+figure implies for the paper run's 891,142 learning steps (1600 episodes, ``--learning-steps``).
+``--run DIR`` times a trained run's checkpoint (its replay and optimiser state) instead of a fresh
+learner whose replay is filled by random flights.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+from torch.profiler import ProfilerActivity, profile
+
+from marl_uav.algos import Learner, Transition, make_learner
+from marl_uav.train import load_experiment, load_trained
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER_RUN_LEARNING_STEPS = 891_142  # learning steps of the 1600-episode run on paper_static.yaml
+
+
+def fresh_learner(config: Path, seed: int) -> Learner:
+    """MODDPG on ``config`` (one UAV) with its replay filled by uniformly random flights."""
+    from marl_uav.envs import UAVNetworkEnv
+
+    experiment = load_experiment(config)
+    env = UAVNetworkEnv(experiment.env)
+    learner = make_learner("moddpg", env, experiment.algo, seed)
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    while not learner.ready():
+        action = rng.uniform([0.0, -1.0], [1.0, 1.0])
+        next_obs, _, _, truncated, infos = env.step({"uav_0": action})
+        learner.store(0, Transition(obs["uav_0"], action, infos["uav_0"]["reward_vector"], next_obs["uav_0"],
+                                    experiment.algo.gamma, None, None, None, None))
+        obs = env.reset(seed=int(rng.integers(1 << 31)))[0] if truncated["uav_0"] else next_obs
+    return learner
+
+
+def matmul_replay(learner: Learner) -> tuple[Callable[[], None], float]:
+    """A function that issues the matrix products of one learning step, and their FLOP count."""
+    with profile(activities=[ProfilerActivity.CPU], record_shapes=True) as prof:
+        learner.update()
+    calls, flops = [], 0.0
+    for event in prof.events():
+        shapes = event.input_shapes
+        if event.name == "aten::mm":
+            (m, k), (_, n) = shapes[0], shapes[1]
+            a, b = torch.randn(m, k), torch.randn(k, n)
+            calls.append(lambda a=a, b=b: torch.mm(a, b))
+        elif event.name == "aten::addmm":
+            (m, k), (_, n) = shapes[1], shapes[2]
+            bias, a, b = torch.randn(n), torch.randn(m, k), torch.randn(k, n)
+            calls.append(lambda bias=bias, a=a, b=b: torch.addmm(bias, a, b))
+        else:
+            continue
+        flops += 2.0 * m * k * n
+
+    def run() -> None:
+        for call in calls:
+            call()
+
+    return run, flops
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", type=Path, default=ROOT / "configs" / "paper_static.yaml")
+    parser.add_argument("--run", type=Path, default=None, help="time this run's checkpoint instead")
+    parser.add_argument("--steps", type=int, default=200, help="learning steps per timed block")
+    parser.add_argument("--blocks", type=int, default=5, help="blocks per variant, alternating")
+    parser.add_argument("--learning-steps", type=int, default=PAPER_RUN_LEARNING_STEPS,
+                        help="learning steps of the run whose duration is projected")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    if args.steps < 1 or args.blocks < 1:
+        parser.error(f"--steps {args.steps} and --blocks {args.blocks}: both must be >= 1")
+
+    torch.set_flush_denormal(True)
+    torch.set_num_threads(1)
+    learner = load_trained(args.run)[1] if args.run else fresh_learner(args.config, args.seed)
+    for _ in range(20):
+        learner.update()
+    replay, flops = matmul_replay(learner)
+
+    def on_threads(threads: int, work: Callable[[], object]) -> Callable[[], None]:
+        def step() -> None:
+            torch.set_num_threads(threads)
+            work()
+        return step
+
+    variants = {
+        "update, 1 thread": on_threads(1, learner.update),
+        "update, 2 threads": on_threads(2, learner.update),
+        "matrix products alone, 1 thread": on_threads(1, replay),
+        "matrix products alone, 2 threads": on_threads(2, replay),
+    }
+    times: dict[str, list[float]] = {name: [] for name in variants}
+    for block in range(args.blocks):
+        for name, step in variants.items():
+            began = time.perf_counter()
+            for _ in range(args.steps):
+                step()
+            times[name].append(1e3 * (time.perf_counter() - began) / args.steps)
+        print(f"block {block + 1}/{args.blocks}: " + ", ".join(f"{n} {t[-1]:.2f} ms" for n, t in times.items()))
+
+    base = statistics.median(times["update, 1 thread"])
+    source = f"checkpoint of {args.run}" if args.run else f"fresh learner on {args.config.name}"
+    print(f"\n{source}; {flops / 1e6:.0f} MFLOP of matrix products per learning step; "
+          f"medians of {args.blocks} blocks of {args.steps} steps")
+    print(f"{'variant':<34}{'ms/step':>9}{'vs 1 thread':>13}{'GFLOP/s':>9}{'run (min)':>11}")
+    for name, values in times.items():
+        ms = statistics.median(values)
+        print(f"{name:<36}{ms:>9.2f}{ms / base:>13.2f}{flops / ms / 1e6:>9.1f}"
+              f"{ms * args.learning_steps / 6e4:>11.1f}")
+    print(f"(run: {args.learning_steps:,} learning steps at that pace, env and acting not counted; "
+          f"30 min would need {30 * 6e4 / args.learning_steps:.2f} ms/step)")
+
+
+if __name__ == "__main__":
+    main()
