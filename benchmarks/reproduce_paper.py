@@ -24,7 +24,7 @@ from marl_uav.baselines import baseline_speed_mps, evaluate, speed_sweep, sweep_
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.evaluate import GOAL_FLIGHT_POWER_W, GOAL_SERVED, YU_TRAINED, meets_goal, physical_bounds
 from marl_uav.plot import plot_run
-from marl_uav.train import CHECKPOINT, load_experiment, load_trained, train
+from marl_uav.train import BEST_CHECKPOINT, CHECKPOINT, load_experiment, load_trained, train
 
 ROOT = Path(__file__).resolve().parent.parent
 EVAL_SEED = 10_000  # evaluation episodes use seeds 10000, 10001, ...
@@ -55,23 +55,30 @@ def exploration_note(policy: dict[str, tuple[float, float]], training: dict[str,
 
 def standing(means: dict[str, dict[str, float]], sweep: dict[float, dict], best_speed: float) -> list[str]:
     """Where the learner stands against the best straight line, and where the goal lies on the speed sweep."""
-    best = means["best_line"]
+    line = means["best_line"]
 
     def gap(ret: float) -> str:
-        return f"{100 * (ret - best['return']) / abs(best['return']):+.1f} %"
+        return f"{100 * (ret - line['return']) / abs(line['return']):+.1f} %"
 
     def goal(values: dict[str, float], verbs: tuple[str, str]) -> str:
         return verbs[0] if meets_goal(values["served"], values["mean_flight_power_w"]) else verbs[1]
 
     policy, training = means["policy"], means["training"]
     lines = [
-        f"At these weights the best straight line flies at **{best_speed:.1f} m/s** and returns {best['return']:.0f} "
-        f"({best['served']:.1f} served at {best['mean_flight_power_w']:.1f} W; "
+        f"At these weights the best straight line flies at **{best_speed:.1f} m/s** and returns {line['return']:.0f} "
+        f"({line['served']:.1f} served at {line['mean_flight_power_w']:.1f} W; "
         "[speed-frontier.md](speed-frontier.md) plots every speed on the static config). "
         f"The final MODDPG policy returns {policy['return']:.0f} ({gap(policy['return'])}), serving "
         f"{policy['served']:.1f} devices at {policy['mean_flight_power_w']:.1f} W; the noisy policy of the last 100 "
         f"training episodes returned {training['return']:.0f} ({gap(training['return'])}). "
         f"Yu et al.'s trained learner served {YU_TRAINED['served']} at {YU_TRAINED['mean_flight_power_w']:.0f} W.",
+    ]
+    chosen = means.get("best_checkpoint")
+    if chosen is not None:
+        lines[0] += (f" The checkpoint that did best in the trainer's validation episodes (seeds 20000+) returns "
+                     f"{chosen['return']:.0f} here ({gap(chosen['return'])}), serving {chosen['served']:.1f} at "
+                     f"{chosen['mean_flight_power_w']:.1f} W, and {goal(chosen, ('meets', 'misses'))} the goal.")
+    lines += [
         "",
         f"Goal (at least {GOAL_SERVED:.0f} served at no more than {GOAL_FLIGHT_POWER_W:.0f} W): the final policy "
         f"{goal(policy, ('meets', 'misses'))} it and the last 100 training episodes {goal(training, ('meet', 'miss'))} it.",
@@ -111,9 +118,14 @@ def main() -> None:
     summary = train(experiment, args.out, resume=resume)
     print(f"trained in {time.perf_counter() - began:.0f} s")
 
-    _, learner, _ = load_trained(args.out)
     env = UAVNetworkEnv(experiment.env)
-    results = {"policy": evaluate(env, lambda obs: learner.act(obs, explore=False), args.eval_episodes, seed=EVAL_SEED)}
+    results, trained_episodes = {}, {}
+    for which, key in (("latest", "policy"), ("best", "best_checkpoint")):
+        if which == "best" and not (args.out / BEST_CHECKPOINT).is_file():
+            continue  # a run trained without validation
+        _, learner, checkpoint = load_trained(args.out, which)
+        results[key] = evaluate(env, lambda obs: learner.act(obs, explore=False), args.eval_episodes, seed=EVAL_SEED)
+        trained_episodes[key] = checkpoint["episodes_done"]
     sweep = {p["speed_mps"]: p for p in speed_sweep(env, sweep_speeds_mps(env.config), args.eval_episodes, EVAL_SEED)}
     for name in ("vmax", "vme", "vmr"):
         results[name] = sweep[baseline_speed_mps(name, env.config)]
@@ -145,6 +157,8 @@ def main() -> None:
         "|---|" + "---|" * len(COLUMNS),
         row("MODDPG, last 100 training episodes", train_means),
         row("MODDPG, final policy", means["policy"]),
+        *([row(f"MODDPG, best validated checkpoint ({trained_episodes['best_checkpoint']} episodes)",
+               means["best_checkpoint"])] if "best_checkpoint" in means else []),
         row(f"P_Vmax ({baseline_speed_mps('vmax', env.config):.1f} m/s)", means["vmax"]),
         row(f"P_V_ME ({baseline_speed_mps('vme', env.config):.1f} m/s)", means["vme"]),
         row(f"V_MR ({baseline_speed_mps('vmr', env.config):.1f} m/s)", means["vmr"]),

@@ -4,7 +4,8 @@
     python -m marl_uav.evaluate --baseline vmax --config configs/paper_static.yaml --json
     python -m marl_uav.evaluate --baseline vmr --config configs/multi_uav.yaml --rerun save vmr.rrd
 
-A run is evaluated from ``checkpoints/latest.pt`` with deterministic actions (no exploration).
+A run is evaluated from ``checkpoints/latest.pt`` (or, with ``--checkpoint best``, the one that did
+best in the trainer's validation episodes) with deterministic actions (no exploration).
 Episodes use seeds ``--seed``, ``--seed + 1``, ... (default 10000, away from the training seeds'
 streams). The table gives mean +- std over episodes, Yu et al.'s trained figures (SPEC section 5)
 and the physical bounds: no hover beats the rate straight overhead, no flight beats P(V_ME).
@@ -66,6 +67,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--baseline", choices=BASELINES, help="evaluate a baseline instead of a run")
     parser.add_argument("--config", type=Path, help="env config of a baseline (default: paper defaults)")
     parser.add_argument("--uavs", type=int, help="override num_uavs of a baseline's config")
+    parser.add_argument("--checkpoint", choices=["latest", "best"], default="latest",
+                        help="a run's last checkpoint, or its best by validation return")
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--seed", type=int, default=10_000)
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
@@ -82,10 +85,11 @@ def main(argv: list[str] | None = None) -> int:
         else:
             if args.config or args.uavs:
                 raise ConfigError("a run is evaluated on its own config.yaml; drop --config and --uavs")
-            experiment, learner, checkpoint = load_trained(args.run_dir)
+            experiment, learner, checkpoint = load_trained(args.run_dir, args.checkpoint)
             config = experiment.env
             policy = lambda obs: learner.act(obs, explore=False)  # noqa: E731
-            title = f"{experiment.algorithm} from {args.run_dir} ({checkpoint['episodes_done']} episodes trained)"
+            title = (f"{experiment.algorithm} from {args.run_dir}, {args.checkpoint} checkpoint "
+                     f"({checkpoint['episodes_done']} episodes trained)")
         env = UAVNetworkEnv(config)
         if args.rerun:
             logger = make_logger(args.rerun, config, f"evaluate {args.run_dir or args.baseline}")

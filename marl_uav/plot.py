@@ -4,7 +4,8 @@
 
 Writes ``return_and_losses.png`` (return, critic and actor loss), ``objectives.png`` (sum rate,
 harvested energy, mean flight power) and ``served.png`` into ``RUN_DIR/plots`` (or ``--out``),
-each with the raw curve faint and its moving average. Needs matplotlib (``pip install -e .[plot]``).
+each with the raw curve faint and its moving average, and the trainer's validation means of the
+noiseless policy (``eval.csv``) as points where the run has them. Needs matplotlib (``pip install -e .[plot]``).
 """
 
 from __future__ import annotations
@@ -35,6 +36,11 @@ def moving_average(values: np.ndarray, window: int) -> np.ndarray:
     return out
 
 
+def _read_csv(path: Path) -> list[dict[str, str]]:
+    with path.open() as fh:
+        return list(csv.DictReader(fh))
+
+
 def plot_run(run_dir: Path, out_dir: Path | None = None, window: int = 50) -> list[Path]:
     """Write the training-curve PNGs of ``run_dir``; return their paths."""
     try:
@@ -47,10 +53,10 @@ def plot_run(run_dir: Path, out_dir: Path | None = None, window: int = 50) -> li
     metrics = run_dir / "metrics.csv"
     if not metrics.is_file():
         raise SystemExit(f"no metrics.csv in {run_dir}")
-    with metrics.open() as fh:
-        rows = list(csv.DictReader(fh))
+    rows = _read_csv(metrics)
     if not rows:
         raise SystemExit(f"{metrics} has no episodes yet")
+    validation = _read_csv(run_dir / "eval.csv") if (run_dir / "eval.csv").is_file() else []
     episode = np.array([int(r["episode"]) for r in rows])
     out_dir = out_dir or run_dir / "plots"
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -62,6 +68,9 @@ def plot_run(run_dir: Path, out_dir: Path | None = None, window: int = 50) -> li
             ax.plot(episode, values, color="tab:blue", alpha=0.25, linewidth=0.8)
             ax.plot(episode, moving_average(values, window), color="tab:blue", linewidth=1.8,
                     label=f"moving average ({window})")
+            if validation and key in validation[0]:
+                ax.plot([int(r["episode"]) for r in validation], [float(r[key]) for r in validation], "o", ms=3.5,
+                        color="tab:orange", label="validation, no noise")
             ax.set_ylabel(label)
             ax.grid(alpha=0.3)
         axes[0, 0].legend(loc="best", fontsize="small")

@@ -9,6 +9,11 @@ A run directory holds ``config.yaml`` (the resolved experiment: ``env``, ``algo`
 sections, loadable with ``--config``), ``metrics.csv`` (one row of SPEC section 4 metrics per
 episode, flushed as it goes), ``summary.json`` and ``checkpoints/latest.pt`` (written atomically
 after every ``checkpoint_every`` episodes; model, optimisers, replay, noise and RNG states).
+Every ``eval_every`` episodes the noiseless policy plays ``eval_episodes`` validation episodes
+(seeds 20000+, apart from the 10000+ of :mod:`marl_uav.evaluate` so that the choice does not grade
+itself) on an env of its own; their means go to ``eval.csv`` and the best by return is kept in
+``checkpoints/best.pt``. Validation draws nothing from the training's generators, so what is
+learned is the same with it or without it.
 ``--resume`` continues from the checkpoint to the same result as an uninterrupted run; Ctrl-C
 stops cleanly and keeps the last checkpoint. ``--rerun spawn | save PATH.rrd | connect [URL]``
 logs every ``--rerun-every``-th episode to Rerun (:mod:`marl_uav.viz.rerun_logger`); the logger
@@ -33,7 +38,7 @@ import torch
 import yaml
 
 from marl_uav.algos import DDPGConfig, Learner, Transition, make_learner
-from marl_uav.baselines import EpisodeObserver
+from marl_uav.baselines import EpisodeObserver, evaluate
 from marl_uav.config import (
     ConfigError, EnvConfig, Validated, field_names, from_mapping, param, parse_value, read_sections, to_plain,
 )
@@ -42,6 +47,8 @@ from marl_uav.viz.cli import add_rerun_arguments, make_logger
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "paper.yaml"
 CHECKPOINT = Path("checkpoints") / "latest.pt"
+BEST_CHECKPOINT = Path("checkpoints") / "best.pt"
+VALIDATION_SEED = 20_000  # validation episodes use seeds 20000, 20001, ...
 CHECKPOINT_FORMAT = 1
 
 
@@ -53,12 +60,17 @@ class TrainConfig(Validated):
     episodes: int = param(1600, "", "episodes to train (the paper's 1600)")
     seed: int = param(0, "", "seed of the run: episode seeds and the learner's generators derive from it")
     checkpoint_every: int = param(1, "episodes", "write checkpoints/latest.pt after this many episodes")
+    eval_every: int = param(50, "episodes", "validate the noiseless policy after this many episodes; the best "
+                            "goes to checkpoints/best.pt (0 = never)")
+    eval_episodes: int = param(5, "", "validation episodes per evaluation (seeds 20000+)")
     torch_threads: int = param(1, "", "torch.set_num_threads; 1 measured fastest for the paper's networks on 2 cores")
     flush_denormal: bool = param(True, "", "treat float32 denormals as 0: late in training Adam's second moments "
                                  "fall into that range and make each update 2.6x slower (measured)")
 
     def _rules(self) -> list[tuple[str, bool, str]]:
-        return [(n, getattr(self, n) >= 1, "must be >= 1") for n in ("episodes", "checkpoint_every", "torch_threads")]
+        rules = [(n, getattr(self, n) >= 1, "must be >= 1") for n in ("episodes", "checkpoint_every", "torch_threads",
+                                                                      "eval_episodes")]
+        return [*rules, ("eval_every", self.eval_every >= 0, "must be >= 0")]
 
 
 @dataclass(frozen=True)
@@ -124,6 +136,7 @@ METRIC_COLUMNS = (
     "harvested_per_hover_uj", "charged_devices", "rejected_moves", "near_collisions", "overflow", "packets_lost",
 )
 COLUMNS = ("episode", "steps", "learning_steps", "return", "critic_loss", "actor_loss", "noise_sigma", "wall_s", *METRIC_COLUMNS)
+EVAL_COLUMNS = ("episode", "learning_steps", "return", *METRIC_COLUMNS)  # episode: the last one trained before it
 
 
 class _Pending:
@@ -204,10 +217,15 @@ def save_checkpoint(path: Path, payload: dict) -> None:
     os.replace(tmp, path)
 
 
-def load_checkpoint(run_dir: Path) -> dict:
-    path = run_dir / CHECKPOINT
+def load_checkpoint(run_dir: Path, which: str = "latest") -> dict:
+    """The run's ``latest`` checkpoint, or its ``best`` by validation return."""
+    if which not in ("latest", "best"):
+        raise ConfigError(f"checkpoint {which!r}: choose 'latest' or 'best'")
+    path = run_dir / (CHECKPOINT if which == "latest" else BEST_CHECKPOINT)
     if not path.is_file():
-        raise ConfigError(f"no checkpoint at {path}: the run stopped before its first episode ended")
+        reason = ("the run stopped before its first episode ended" if which == "latest" else
+                  "the run has not been validated yet (train.eval_every)")
+        raise ConfigError(f"no checkpoint at {path}: {reason}")
     return torch.load(path, weights_only=True)
 
 
@@ -221,21 +239,43 @@ def check_compatible(checkpoint: dict, experiment: Experiment, where: Path) -> N
         )
 
 
-def load_trained(run_dir: Path) -> tuple[Experiment, Learner, dict]:
-    """The experiment of ``run_dir``, its learner restored from the latest checkpoint, and the checkpoint."""
+def load_trained(run_dir: Path, which: str = "latest") -> tuple[Experiment, Learner, dict]:
+    """The experiment of ``run_dir``, its learner restored from a checkpoint (``latest`` or ``best``), and the
+    checkpoint."""
     experiment = load_experiment(run_dir / "config.yaml")
-    checkpoint = load_checkpoint(run_dir)
+    checkpoint = load_checkpoint(run_dir, which)
     check_compatible(checkpoint, experiment, run_dir)
     learner = make_learner(experiment.algorithm, UAVNetworkEnv(experiment.env), experiment.algo, experiment.train.seed)
     learner.load_state_dict(checkpoint["learner"])
     return experiment, learner, checkpoint
 
 
-def _read_rows(path: Path, keep: int) -> list[dict[str, str]]:
-    if not path.is_file():
-        return []
-    with path.open() as fh:
-        return [row for row in csv.DictReader(fh) if int(row["episode"]) < keep]
+class _CsvLog:
+    """A CSV file of one row per event, flushed per row; on resume it keeps the rows of episodes < ``keep``."""
+
+    def __init__(self, path: Path, columns: tuple[str, ...], keep: int) -> None:
+        kept = []
+        if path.is_file():
+            with path.open() as fh:
+                kept = [row for row in csv.DictReader(fh) if int(row["episode"]) < keep]
+        self._file = path.open("w", newline="")
+        self._writer = csv.DictWriter(self._file, fieldnames=columns)
+        self._writer.writeheader()
+        self._writer.writerows(kept)
+        self._file.flush()
+
+    def write(self, row: dict) -> None:
+        self._writer.writerow(row)
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def validate(env: UAVNetworkEnv, learner: Learner, episodes: int) -> dict[str, float]:
+    """Mean team metrics and return of the noiseless policy over the validation seeds."""
+    result = evaluate(env, lambda obs: learner.act(obs, explore=False), episodes, seed=VALIDATION_SEED)
+    return {k: mean for k, (mean, _) in result["team"].items()}
 
 
 def train(
@@ -253,26 +293,29 @@ def train(
     env = UAVNetworkEnv(experiment.env)
     learner = make_learner(experiment.algorithm, env, experiment.algo, experiment.train.seed)
     timing = {"env_s": 0.0, "update_s": 0.0, "updates": 0, "env_steps": 0, "wall_s": 0.0}
-    start = 0
+    start, best = 0, None
     if resume:
         checkpoint = load_checkpoint(run_dir)
         check_compatible(checkpoint, experiment, run_dir)
         learner.load_state_dict(checkpoint["learner"])
         timing.update(checkpoint["timing"])
-        start = int(checkpoint["episodes_done"])
+        start, best = int(checkpoint["episodes_done"]), checkpoint.get("best_validation")
     else:
         run_dir.mkdir(parents=True, exist_ok=True)
         with (run_dir / "config.yaml").open("w") as fh:
             yaml.safe_dump(experiment.to_dict(), fh, sort_keys=False)
-    rows = _read_rows(run_dir / "metrics.csv", keep=start)
-    csv_file = (run_dir / "metrics.csv").open("w", newline="")
-    writer = csv.DictWriter(csv_file, fieldnames=COLUMNS)
-    writer.writeheader()
-    writer.writerows(rows)
-    csv_file.flush()
+    every = experiment.train.eval_every
+    metrics = _CsvLog(run_dir / "metrics.csv", COLUMNS, keep=start)
+    validation = _CsvLog(run_dir / "eval.csv", EVAL_COLUMNS, keep=start) if every else None
+    validation_env = UAVNetworkEnv(experiment.env) if every else None
     episodes = experiment.train.episodes
     bar = _Progress(episodes, start, progress)
     episode = start
+
+    def payload(done: int) -> dict:
+        return {"format": CHECKPOINT_FORMAT, "algo": experiment.algorithm, "num_uavs": experiment.env.num_uavs,
+                "episodes_done": done, "learner": learner.state_dict(), "timing": dict(timing), "best_validation": best}
+
     try:
         for episode in range(start, episodes):
             began = time.perf_counter()
@@ -281,14 +324,18 @@ def train(
             timing["wall_s"] += time.perf_counter() - began
             row = {"episode": episode, "learning_steps": learner.learning_steps, "noise_sigma": learner.noise.sigma,
                    "wall_s": timing["wall_s"], **result}
-            writer.writerow(row)
-            csv_file.flush()
+            metrics.write(row)
             done = episode + 1
+            if every and done % every == 0:
+                scores = {"episode": episode, "learning_steps": learner.learning_steps,
+                          **validate(validation_env, learner, experiment.train.eval_episodes)}
+                scores = {k: scores[k] for k in EVAL_COLUMNS}
+                validation.write(scores)
+                if best is None or scores["return"] > best["return"]:
+                    best = scores
+                    save_checkpoint(run_dir / BEST_CHECKPOINT, payload(done))
             if done % experiment.train.checkpoint_every == 0 or done == episodes:
-                save_checkpoint(run_dir / CHECKPOINT, {
-                    "format": CHECKPOINT_FORMAT, "algo": experiment.algorithm, "num_uavs": experiment.env.num_uavs,
-                    "episodes_done": done, "learner": learner.state_dict(), "timing": dict(timing),
-                })
+                save_checkpoint(run_dir / CHECKPOINT, payload(done))
             bar.update(row)
     except KeyboardInterrupt:
         bar.close()
@@ -296,14 +343,16 @@ def train(
               f"Continue with: python -m marl_uav.train --resume {run_dir}", file=sys.stderr)
         raise
     finally:
-        csv_file.close()
+        metrics.close()
+        if validation is not None:
+            validation.close()
     bar.close()
-    summary = _summary(run_dir, experiment, timing)
+    summary = _summary(run_dir, experiment, timing, best)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
 
 
-def _summary(run_dir: Path, experiment: Experiment, timing: dict) -> dict:
+def _summary(run_dir: Path, experiment: Experiment, timing: dict, best: dict | None) -> dict:
     with (run_dir / "metrics.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     last = rows[-100:]
@@ -312,6 +361,7 @@ def _summary(run_dir: Path, experiment: Experiment, timing: dict) -> dict:
         "num_uavs": experiment.env.num_uavs,
         "episodes": len(rows),
         "last_100_mean": {k: float(np.mean([float(r[k]) for r in last])) for k in ("return", *METRIC_COLUMNS)},
+        "best_validation": best,  # the validation means of checkpoints/best.pt (None without validation)
         "wall_s": timing["wall_s"],
         "ms_per_update": 1e3 * timing["update_s"] / timing["updates"] if timing["updates"] else None,
         "env_steps_per_s": timing["env_steps"] / timing["env_s"] if timing["env_s"] else None,

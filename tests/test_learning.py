@@ -51,8 +51,8 @@ def small(tmp_path) -> Path:
     return path
 
 
-def rows(run_dir: Path) -> list[dict]:
-    with (run_dir / "metrics.csv").open() as fh:
+def rows(run_dir: Path, name: str = "metrics.csv") -> list[dict]:
+    with (run_dir / name).open() as fh:
         return [{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(fh)]
 
 
@@ -93,19 +93,49 @@ def test_the_same_seed_gives_the_same_first_episodes(small, tmp_path):
     assert rows(tmp_path / "a") != rows(tmp_path / "c")
 
 
+def assert_same_weights(a: Path, b: Path) -> None:
+    first, second = (torch.load(path, weights_only=True) for path in (a, b))
+    for x, y in zip(first["learner"]["cores"], second["learner"]["cores"], strict=True):
+        for key in x["modules"]:
+            assert torch.equal(x["modules"][key], y["modules"][key]), key
+
+
 @pytest.mark.parametrize("sets", [["num_uavs=1"], ["num_uavs=2", "share_parameters=true", "twin_critics=true",
                                                     "target_noise=0.2", "policy_delay=2", "grad_clip_norm=10"]])
 def test_resume_equals_an_uninterrupted_run(small, tmp_path, sets):
-    sets = [*sets, "algo.learning_starts=100", "algo.batch_size=32"]
+    sets = [*sets, "algo.learning_starts=100", "algo.batch_size=32", "train.eval_every=1", "train.eval_episodes=1"]
     train(load_experiment(small, sets, episodes=4), tmp_path / "whole", progress=False)
     train(load_experiment(small, sets, episodes=2), tmp_path / "split", progress=False)
     train(load_experiment(tmp_path / "split" / "config.yaml", episodes=4), tmp_path / "split", resume=True, progress=False)
     assert rows(tmp_path / "whole") == rows(tmp_path / "split")
-    whole = torch.load(tmp_path / "whole" / "checkpoints" / "latest.pt", weights_only=True)
-    split = torch.load(tmp_path / "split" / "checkpoints" / "latest.pt", weights_only=True)
-    for a, b in zip(whole["learner"]["cores"], split["learner"]["cores"]):
-        for key in a["modules"]:
-            assert torch.equal(a["modules"][key], b["modules"][key]), key
+    assert rows(tmp_path / "whole", "eval.csv") == rows(tmp_path / "split", "eval.csv")
+    for name in ("latest.pt", "best.pt"):
+        assert_same_weights(tmp_path / "whole" / "checkpoints" / name, tmp_path / "split" / "checkpoints" / name)
+
+
+def test_validation_keeps_the_best_policy_and_changes_nothing_learned(small, tmp_path, capsys):
+    sets = ["algo.learning_starts=100", "algo.batch_size=32", "train.eval_episodes=2"]
+    train(load_experiment(small, [*sets, "train.eval_every=0"], episodes=4), tmp_path / "plain", progress=False)
+    summary = train(load_experiment(small, [*sets, "train.eval_every=1"], episodes=4), tmp_path / "checked",
+                    progress=False)
+    assert rows(tmp_path / "plain") == rows(tmp_path / "checked")  # validation draws from no training generator
+    assert_same_weights(tmp_path / "plain" / "checkpoints" / "latest.pt", tmp_path / "checked" / "checkpoints" / "latest.pt")
+    assert not (tmp_path / "plain" / "eval.csv").exists()
+
+    validation = rows(tmp_path / "checked", "eval.csv")
+    assert [int(r["episode"]) for r in validation] == [0, 1, 2, 3]
+    returns = [float(r["return"]) for r in validation]
+    best = int(np.argmax(returns))
+    assert summary["best_validation"]["return"] == pytest.approx(max(returns))
+    experiment, learner, checkpoint = load_trained(tmp_path / "checked", "best")
+    assert checkpoint["episodes_done"] == best + 1
+    again = train_cli.validate(UAVNetworkEnv(experiment.env), learner, 2)  # the same policy on the same seeds
+    assert again["return"] == pytest.approx(max(returns)) and again["served"] == float(validation[best]["served"])
+
+    assert evaluate_cli.main([str(tmp_path / "checked"), "--checkpoint", "best", "--episodes", "1"]) == 0
+    assert f"best checkpoint ({best + 1} episodes trained)" in capsys.readouterr().out
+    assert evaluate_cli.main([str(tmp_path / "plain"), "--checkpoint", "best", "--episodes", "1"]) == 2
+    assert "not been validated" in capsys.readouterr().err
 
 
 def test_ctrl_c_keeps_the_last_checkpoint_and_the_run_resumes(small, tmp_path, monkeypatch, capsys):
@@ -154,10 +184,11 @@ def test_hovering_uavs_store_no_transitions_and_folded_slots_are_discounted():
 
 def test_cli_train_evaluate_plot_end_to_end(small, tmp_path, capsys):
     run = tmp_path / "run"
-    assert train_cli.main(["--config", str(small), "--episodes", "2", "--out", str(run), "--no-progress"]) == 0
+    argv = ["--config", str(small), "--episodes", "2", "--out", str(run), "--no-progress", "--set", "eval_every=1"]
+    assert train_cli.main(argv) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["episodes"] == 2 and out["algo"] == "moddpg"
-    for name in ("config.yaml", "metrics.csv", "summary.json", "checkpoints/latest.pt"):
+    for name in ("config.yaml", "metrics.csv", "eval.csv", "summary.json", "checkpoints/latest.pt", "checkpoints/best.pt"):
         assert (run / name).is_file(), name
     assert evaluate_cli.main([str(run), "--episodes", "1", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
@@ -184,6 +215,7 @@ def test_default_algorithm_follows_the_number_of_uavs():
         (["--set", "batch_size"], "key=value"),
         (["--config", "no/such.yaml"], "not found"),
         (["--episodes", "0"], "episodes"),
+        (["--set", "eval_every=-1"], "eval_every"),
     ],
 )
 def test_train_cli_errors_are_clear(argv, message, tmp_path, capsys):
