@@ -16,11 +16,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shutil
 import time
 from pathlib import Path
+from typing import Callable
+
+import numpy as np
 
 from marl_uav.baselines import baseline_speed_mps, evaluate, speed_sweep, sweep_speeds_mps
+from marl_uav.config import EnvConfig
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.evaluate import GOAL_FLIGHT_POWER_W, GOAL_SERVED, YU_TRAINED, meets_goal, physical_bounds
 from marl_uav.plot import plot_run
@@ -96,6 +101,35 @@ def standing(means: dict[str, dict[str, float]], sweep: dict[float, dict], best_
     return lines
 
 
+class FlightRecorder:
+    """A policy wrapper that keeps, for each UAV step begun more than ``FAR_M`` from the target, the commanded
+    speed and how far the commanded heading is from the target's direction (the straight line's is 0)."""
+
+    FAR_M = 20.0  # nearer than this a policy may rightly slow down or turn to land on the target
+
+    def __init__(self, policy: Callable, config: EnvConfig) -> None:
+        self._policy, self._config = policy, config
+        self.speeds_mps: list[float] = []
+        self.heading_errors_deg: list[float] = []
+
+    def __call__(self, observations: dict) -> dict:
+        actions = self._policy(observations)
+        cfg = self._config
+        for agent, obs in observations.items():
+            dx, dy = float(obs[0]) * cfg.area_width_m, float(obs[1]) * cfg.area_height_m
+            if math.hypot(dx, dy) > self.FAR_M:
+                speed, yaw = actions[agent]
+                error = (yaw * math.pi - math.atan2(dy, dx) + math.pi) % (2 * math.pi) - math.pi
+                self.speeds_mps.append(float(speed) * cfg.max_speed_mps)
+                self.heading_errors_deg.append(abs(math.degrees(error)))
+        return actions
+
+    def row(self, name: str) -> str:
+        errors = np.array(self.heading_errors_deg)
+        return (f"| {name} | {np.mean(self.speeds_mps):.1f} | {errors.mean():.1f} | {np.median(errors):.1f} | "
+                f"{100 * np.mean(errors > 30):.0f} % |")
+
+
 def row(name: str, values: dict[str, float]) -> str:
     cells = [f"{values[k]:.{d}f}" if values.get(k) is not None else "-" for k, _, d in COLUMNS]
     return f"| {name} | " + " | ".join(cells) + " |"
@@ -119,12 +153,13 @@ def main() -> None:
     print(f"trained in {time.perf_counter() - began:.0f} s")
 
     env = UAVNetworkEnv(experiment.env)
-    results, trained_episodes = {}, {}
+    results, trained_episodes, flights = {}, {}, {}
     for which, key in (("latest", "policy"), ("best", "best_checkpoint")):
         if which == "best" and not (args.out / BEST_CHECKPOINT).is_file():
             continue  # a run trained without validation
         _, learner, checkpoint = load_trained(args.out, which)
-        results[key] = evaluate(env, lambda obs: learner.act(obs, explore=False), args.eval_episodes, seed=EVAL_SEED)
+        flights[key] = FlightRecorder(lambda obs, learner=learner: learner.act(obs, explore=False), env.config)
+        results[key] = evaluate(env, flights[key], args.eval_episodes, seed=EVAL_SEED)
         trained_episodes[key] = checkpoint["episodes_done"]
     sweep = {p["speed_mps"]: p for p in speed_sweep(env, sweep_speeds_mps(env.config), args.eval_episodes, EVAL_SEED)}
     for name in ("vmax", "vme", "vmr"):
@@ -157,7 +192,7 @@ def main() -> None:
         "|---|" + "---|" * len(COLUMNS),
         row("MODDPG, last 100 training episodes", train_means),
         row("MODDPG, final policy", means["policy"]),
-        *([row(f"MODDPG, best validated checkpoint ({trained_episodes['best_checkpoint']} episodes)",
+        *([row(f"MODDPG, best validated checkpoint (after {trained_episodes['best_checkpoint']} episodes)",
                means["best_checkpoint"])] if "best_checkpoint" in means else []),
         row(f"P_Vmax ({baseline_speed_mps('vmax', env.config):.1f} m/s)", means["vmax"]),
         row(f"P_V_ME ({baseline_speed_mps('vme', env.config):.1f} m/s)", means["vme"]),
@@ -169,6 +204,14 @@ def main() -> None:
         f"averages under {bounds['mean_flight_power_w']:.1f} W (P(V_ME)).",
         "",
         *standing(means, sweep, best_speed),
+        "",
+        f"How the learner flies, on the steps it begins more than {FlightRecorder.FAR_M:.0f} m from its target "
+        f"(the straight line flies at its speed with no heading error; the best one at {best_speed:.1f} m/s):",
+        "",
+        "| | commanded speed (m/s) | heading error, mean (deg) | median (deg) | steps more than 30 deg off |",
+        "|---|---|---|---|---|",
+        flights["policy"].row("MODDPG, final policy"),
+        *([flights["best_checkpoint"].row("MODDPG, best validated checkpoint")] if "best_checkpoint" in flights else []),
         "",
         *exploration_note(results["policy"]["team"], train_means),
         "## Speed",
