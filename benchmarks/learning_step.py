@@ -130,10 +130,10 @@ def main() -> None:
     source = f"checkpoint of {args.run}" if args.run else f"fresh learner on {args.config.name}"
     print(f"\n{source}; {flops / 1e6:.0f} MFLOP of matrix products per learning step; "
           f"medians of {args.blocks} blocks of {args.steps} steps")
-    print(f"{'variant':<34}{'ms/step':>9}{'vs 1 thread':>13}{'GFLOP/s':>9}{'run (min)':>11}")
+    print(f"{'variant':<34}{'ms/step':>9}{'vs update, 1 thread':>21}{'GFLOP/s':>9}{'run (min)':>11}")
     for name, values in times.items():
         ms = statistics.median(values)
-        print(f"{name:<36}{ms:>9.2f}{ms / base:>13.2f}{flops / ms / 1e6:>9.1f}"
+        print(f"{name:<36}{ms:>9.2f}{ms / base:>21.2f}{flops / ms / 1e6:>9.1f}"
               f"{ms * args.learning_steps / 6e4:>11.1f}")
     print(f"(run: {args.learning_steps:,} learning steps at that pace, env and acting not counted; "
           f"30 min would need {30 * 6e4 / args.learning_steps:.2f} ms/step)")

@@ -27,12 +27,13 @@ import numpy as np
 from marl_uav.baselines import baseline_speed_mps, evaluate, speed_sweep, sweep_speeds_mps
 from marl_uav.config import EnvConfig
 from marl_uav.envs import UAVNetworkEnv
-from marl_uav.evaluate import GOAL_FLIGHT_POWER_W, GOAL_SERVED, YU_TRAINED, meets_goal, physical_bounds
+from marl_uav.evaluate import (
+    EVALUATION_SEED, GOAL_FLIGHT_POWER_W, GOAL_SERVED, YU_TRAINED, meets_goal, physical_bounds,
+)
 from marl_uav.plot import plot_run
-from marl_uav.train import BEST_CHECKPOINT, CHECKPOINT, load_experiment, load_trained, train
+from marl_uav.train import BEST_CHECKPOINT, CHECKPOINT, VALIDATION_SEED, load_experiment, load_trained, train
 
 ROOT = Path(__file__).resolve().parent.parent
-EVAL_SEED = 10_000  # evaluation episodes use seeds 10000, 10001, ...
 COLUMNS = [
     ("served", "served", 1), ("sum_rate", "sum rate (bit/s/Hz)", 1), ("mean_hover_rate_mbps", "hover rate (Mbit/s)", 3),
     ("mean_flight_power_w", "flight power (W)", 1), ("hover_time_s", "hover time (s)", 1),
@@ -80,7 +81,7 @@ def standing(means: dict[str, dict[str, float]], sweep: dict[float, dict], best_
     ]
     chosen = means.get("best_checkpoint")
     if chosen is not None:
-        lines[0] += (f" The checkpoint that did best in the trainer's validation episodes (seeds 20000+) returns "
+        lines[0] += (f" The checkpoint that did best in the trainer's validation episodes (seeds {VALIDATION_SEED}+) returns "
                      f"{chosen['return']:.0f} here ({gap(chosen['return'])}), serving {chosen['served']:.1f} at "
                      f"{chosen['mean_flight_power_w']:.1f} W, and {goal(chosen, ('meets', 'misses'))} the goal.")
     lines += [
@@ -95,7 +96,7 @@ def standing(means: dict[str, dict[str, float]], sweep: dict[float, dict], best_
         lines[-1] += " The best straight line meets it: a return-maximiser is pulled into the goal."
     else:
         returns = [sweep[v]["team"]["return"][0] for v in reach]
-        lines[-1] += (f" Straight lines at {min(reach):.1f}-{max(reach):.1f} m/s meet it but return "
+        lines[-1] += (f" Straight lines at {', '.join(f'{v:g}' for v in reach)} m/s meet it but return "
                       f"{gap(max(returns))} to {gap(min(returns))} against the best one: a learner that maximises "
                       "this return is pulled away from the goal.")
     return lines
@@ -126,6 +127,8 @@ class FlightRecorder:
 
     def row(self, name: str) -> str:
         errors = np.array(self.heading_errors_deg)
+        if not len(errors):
+            return f"| {name} | - | - | - | - |"
         return (f"| {name} | {np.mean(self.speeds_mps):.1f} | {errors.mean():.1f} | {np.median(errors):.1f} | "
                 f"{100 * np.mean(errors > 30):.0f} % |")
 
@@ -147,7 +150,9 @@ def main() -> None:
     args = parser.parse_args()
 
     resume = (args.out / CHECKPOINT).is_file()
-    experiment = load_experiment(args.out / "config.yaml" if resume else args.config, episodes=args.episodes, seed=args.seed)
+    # A resumed run keeps its own seed (its config.yaml); --seed names the seed of a new run.
+    experiment = load_experiment(args.out / "config.yaml" if resume else args.config, episodes=args.episodes,
+                                 seed=None if resume else args.seed)
     began = time.perf_counter()
     summary = train(experiment, args.out, resume=resume)
     print(f"trained in {time.perf_counter() - began:.0f} s")
@@ -159,9 +164,9 @@ def main() -> None:
             continue  # a run trained without validation
         _, learner, checkpoint = load_trained(args.out, which)
         flights[key] = FlightRecorder(lambda obs, learner=learner: learner.act(obs, explore=False), env.config)
-        results[key] = evaluate(env, flights[key], args.eval_episodes, seed=EVAL_SEED)
+        results[key] = evaluate(env, flights[key], args.eval_episodes, seed=EVALUATION_SEED)
         trained_episodes[key] = checkpoint["episodes_done"]
-    sweep = {p["speed_mps"]: p for p in speed_sweep(env, sweep_speeds_mps(env.config), args.eval_episodes, EVAL_SEED)}
+    sweep = {p["speed_mps"]: p for p in speed_sweep(env, sweep_speeds_mps(env.config), args.eval_episodes, EVALUATION_SEED)}
     for name in ("vmax", "vme", "vmr"):
         results[name] = sweep[baseline_speed_mps(name, env.config)]
     best_speed = max(sweep, key=lambda v: sweep[v]["team"]["return"][0])
@@ -185,7 +190,7 @@ def main() -> None:
         "",
         f"Written by `benchmarks/reproduce_paper.py` after {done} training episodes"
         + ("" if done >= 1600 else " (**a shortened run: the paper trains 1600**)") + ".",
-        f"Weights w = {list(experiment.env.weights)}; {args.eval_episodes} evaluation episodes (seeds {EVAL_SEED}+) for the",
+        f"Weights w = {list(experiment.env.weights)}; {args.eval_episodes} evaluation episodes (seeds {EVALUATION_SEED}+) for the",
         "final policy (no exploration) and the straight-line baselines.",
         "",
         "| | " + " | ".join(label for _, label, _ in COLUMNS) + " |",

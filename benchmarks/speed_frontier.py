@@ -5,7 +5,7 @@
 
 The UAV's only choices are its speed and heading, and the env picks the targets, so flying straight
 at the target at a constant speed v is the natural family of policies: P_V_ME and V_MR are two of
-its members. For v = 0.5, 1, ..., 20 m/s (and V_ME, V_MR) this script runs the straight-line policy on
+its members. For v = 0.5, 1, ... m/s up to V_max (and V_ME, V_MR) this script runs the straight-line policy on
 the same evaluation seeds as ``reproduce_paper.py`` and records each episode's *summed reward
 vector*. Any weights w then give each speed's return w . R without running it again, which answers
 two questions about the paper run's goal (at least 40 served at no more than 156 W):
@@ -27,17 +27,16 @@ import numpy as np
 from marl_uav.baselines import baseline_speed_mps, speed_sweep, sweep_speeds_mps
 from marl_uav.config import resolve_env_config
 from marl_uav.envs import UAVNetworkEnv
-from marl_uav.evaluate import GOAL_FLIGHT_POWER_W, GOAL_SERVED, meets_goal
+from marl_uav.evaluate import EVALUATION_SEED, GOAL_FLIGHT_POWER_W, GOAL_SERVED, meets_goal
 
 ROOT = Path(__file__).resolve().parent.parent
-EVAL_SEED = 10_000  # the evaluation seeds of reproduce_paper.py
 
 
 def sweep(env: UAVNetworkEnv, speeds_mps: list[float], episodes: int) -> dict[str, np.ndarray]:
     """Per speed: mean served, mean flight power and the mean summed reward vector (4,)."""
     points = []
     for speed in speeds_mps:
-        (point,) = speed_sweep(env, [speed], episodes, seed=EVAL_SEED)
+        (point,) = speed_sweep(env, [speed], episodes, seed=EVALUATION_SEED)
         served, power = point["team"]["served"][0], point["team"]["mean_flight_power_w"][0]
         print(f"  {speed:5.2f} m/s: {served:5.1f} served at {power:6.1f} W")
         points.append((served, power, point["reward_vector"]))
@@ -134,7 +133,7 @@ def main() -> None:
         f"# Which operating point the reward favours (`{shown}`)",
         "",
         "Written by `benchmarks/speed_frontier.py`: the straight-line policy (fly at the target, stop on it) at",
-        f"each cruise speed, {args.episodes} episodes each on the evaluation seeds {EVAL_SEED}+ of",
+        f"each cruise speed, {args.episodes} episodes each on the evaluation seeds {EVALUATION_SEED}+ of",
         f"`reproduce_paper.py`. Weights w = {weights.tolist()}. Rows that meet the paper run's goal (at least",
         f"{GOAL_SERVED:.0f} served at no more than {GOAL_FLIGHT_POWER_W:.0f} W) are marked.",
         "",

@@ -136,9 +136,13 @@ class RewardTotals:
 
 
 def sweep_speeds_mps(config: EnvConfig, step_mps: float = 0.5) -> list[float]:
-    """Cruise speeds step_mps, 2 step_mps, ..., V_max, plus V_ME and V_MR."""
-    grid = np.arange(step_mps, config.max_speed_mps + step_mps / 2, step_mps).tolist()
-    return sorted({*grid, baseline_speed_mps("vme", config), baseline_speed_mps("vmr", config)})
+    """Cruise speeds step_mps, 2 step_mps, ... up to V_max, plus V_max itself, V_ME and V_MR."""
+    if step_mps <= 0:
+        raise ValueError(f"step_mps = {step_mps}: must be > 0")
+    steps = int(math.floor(config.max_speed_mps / step_mps + 1e-9))
+    grid = [round(k * step_mps, 9) for k in range(1, steps + 1)]
+    named = [baseline_speed_mps(name, config) for name in ("vmax", "vme", "vmr")]
+    return sorted({*grid, *named})
 
 
 def speed_sweep(env: UAVNetworkEnv, speeds_mps: list[float], episodes: int, seed: int = 0) -> list[dict]:

@@ -31,6 +31,8 @@ from marl_uav.viz.cli import add_rerun_arguments, make_logger
 
 #: Yu et al.'s published code, trained logs (last 100 of 1601 episodes; SPEC section 5).
 YU_TRAINED = {"served": 40.9, "sum_rate": 209.6, "mean_flight_power_w": 156.0, "hover_time_s": 64.0, "charged_devices": 75.0}
+#: Evaluation episodes use seeds EVALUATION_SEED, +1, ... (the trainer validates on 20000+).
+EVALUATION_SEED = 10_000
 #: The paper run's goal, Yu et al.'s operating point rounded: at least 40 served at no more than 156 W.
 GOAL_SERVED, GOAL_FLIGHT_POWER_W = 40.0, 156.0
 
@@ -70,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--checkpoint", choices=["latest", "best"], default="latest",
                         help="a run's last checkpoint, or its best by validation return")
     parser.add_argument("--episodes", type=int, default=10)
-    parser.add_argument("--seed", type=int, default=10_000)
+    parser.add_argument("--seed", type=int, default=EVALUATION_SEED)
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     add_rerun_arguments(parser, training=False)
     args = parser.parse_args(argv)
@@ -78,6 +80,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if (args.run_dir is None) == (args.baseline is None):
             raise ConfigError("give either RUN_DIR or --baseline NAME")
+        if args.baseline and args.checkpoint != "latest":
+            raise ConfigError("--checkpoint picks a run's checkpoint; a baseline has none")
         if args.baseline:
             config = resolve_env_config(args.config, **({"num_uavs": args.uavs} if args.uavs else {}))
             policy = make_baseline(args.baseline, config, args.seed)

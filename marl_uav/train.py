@@ -230,13 +230,17 @@ def load_checkpoint(run_dir: Path, which: str = "latest") -> dict:
 
 
 def check_compatible(checkpoint: dict, experiment: Experiment, where: Path) -> None:
-    """A checkpoint must match the experiment's algorithm and number of UAVs."""
+    """A checkpoint must match the experiment's algorithm, number of UAVs and seed."""
     algo, n = checkpoint["algo"], checkpoint["num_uavs"]
     if algo != experiment.algorithm or n != experiment.env.num_uavs:
         raise ConfigError(
             f"{where}: checkpoint is for {algo} with {n} UAV(s), but the run asks for "
             f"{experiment.algorithm} with {experiment.env.num_uavs}"
         )
+    seed = checkpoint.get("seed", experiment.train.seed)  # checkpoints before the seed was saved have none
+    if seed != experiment.train.seed:
+        raise ConfigError(f"{where}: checkpoint was trained with seed {seed}, but the run asks for seed "
+                          f"{experiment.train.seed}; a resumed run keeps its seed")
 
 
 def load_trained(run_dir: Path, which: str = "latest") -> tuple[Experiment, Learner, dict]:
@@ -248,6 +252,14 @@ def load_trained(run_dir: Path, which: str = "latest") -> tuple[Experiment, Lear
     learner = make_learner(experiment.algorithm, UAVNetworkEnv(experiment.env), experiment.algo, experiment.train.seed)
     learner.load_state_dict(checkpoint["learner"])
     return experiment, learner, checkpoint
+
+
+def _drop_best_ahead_of(run_dir: Path, start: int) -> None:
+    """Remove a best.pt written after the checkpoint a resume starts from (an interrupt between the two
+    writes): its episodes are replayed, and the replay writes it again if it is still the best."""
+    path = run_dir / BEST_CHECKPOINT
+    if path.is_file() and int(torch.load(path, weights_only=True)["episodes_done"]) > start:
+        path.unlink()
 
 
 class _CsvLog:
@@ -300,13 +312,16 @@ def train(
         learner.load_state_dict(checkpoint["learner"])
         timing.update(checkpoint["timing"])
         start, best = int(checkpoint["episodes_done"]), checkpoint.get("best_validation")
+        _drop_best_ahead_of(run_dir, start)
     else:
         run_dir.mkdir(parents=True, exist_ok=True)
         with (run_dir / "config.yaml").open("w") as fh:
             yaml.safe_dump(experiment.to_dict(), fh, sort_keys=False)
     every = experiment.train.eval_every
     metrics = _CsvLog(run_dir / "metrics.csv", COLUMNS, keep=start)
-    validation = _CsvLog(run_dir / "eval.csv", EVAL_COLUMNS, keep=start) if every else None
+    # Opened also when validation is now off, so that rows of episodes this resume replays are dropped.
+    keep_log = every or (run_dir / "eval.csv").is_file()
+    validation = _CsvLog(run_dir / "eval.csv", EVAL_COLUMNS, keep=start) if keep_log else None
     validation_env = UAVNetworkEnv(experiment.env) if every else None
     episodes = experiment.train.episodes
     bar = _Progress(episodes, start, progress)
@@ -314,7 +329,8 @@ def train(
 
     def payload(done: int) -> dict:
         return {"format": CHECKPOINT_FORMAT, "algo": experiment.algorithm, "num_uavs": experiment.env.num_uavs,
-                "episodes_done": done, "learner": learner.state_dict(), "timing": dict(timing), "best_validation": best}
+                "seed": experiment.train.seed, "episodes_done": done, "learner": learner.state_dict(),
+                "timing": dict(timing), "best_validation": best}
 
     try:
         for episode in range(start, episodes):
@@ -325,16 +341,17 @@ def train(
             row = {"episode": episode, "learning_steps": learner.learning_steps, "noise_sigma": learner.noise.sigma,
                    "wall_s": timing["wall_s"], **result}
             metrics.write(row)
-            done = episode + 1
+            done, improved = episode + 1, False
             if every and done % every == 0:
                 scores = {"episode": episode, "learning_steps": learner.learning_steps,
                           **validate(validation_env, learner, experiment.train.eval_episodes)}
                 scores = {k: scores[k] for k in EVAL_COLUMNS}
                 validation.write(scores)
                 if best is None or scores["return"] > best["return"]:
-                    best = scores
+                    best, improved = scores, True
                     save_checkpoint(run_dir / BEST_CHECKPOINT, payload(done))
-            if done % experiment.train.checkpoint_every == 0 or done == episodes:
+            # latest.pt follows every new best.pt, so that a resume never starts behind the best it knows of.
+            if improved or done % experiment.train.checkpoint_every == 0 or done == episodes:
                 save_checkpoint(run_dir / CHECKPOINT, payload(done))
             bar.update(row)
     except KeyboardInterrupt:

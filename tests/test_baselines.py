@@ -91,3 +91,6 @@ def test_sweep_speeds_cover_the_grid_and_the_two_named_speeds():
     assert speeds[:1] == [5.0] and speeds[-1] == 20.0
     assert baseline_speed_mps("vme", cfg) in speeds and baseline_speed_mps("vmr", cfg) in speeds
     assert len(speeds) == 6
+    # A V_max off the grid is its last speed, and no speed exceeds it (17.3 = 3 x 5 + 2.3).
+    slower = EnvConfig(max_speed_mps=17.3)
+    assert sweep_speeds_mps(slower, 5.0)[-1] == 17.3 and max(sweep_speeds_mps(slower, 0.1)) == 17.3

@@ -113,6 +113,33 @@ def test_resume_equals_an_uninterrupted_run(small, tmp_path, sets):
         assert_same_weights(tmp_path / "whole" / "checkpoints" / name, tmp_path / "split" / "checkpoints" / name)
 
 
+def test_an_interrupt_between_best_and_latest_checkpoints_resumes_to_the_same_run(small, tmp_path, monkeypatch):
+    # Every validation is made to improve on the last, so best.pt is written after every episode;
+    # the interrupt falls after best.pt of episode 3 is written and before latest.pt is.
+    real_validate, real_save = train_cli.validate, train_cli.save_checkpoint
+    monkeypatch.setattr(train_cli, "validate", lambda env, learner, episodes: {
+        **real_validate(env, learner, episodes), "return": float(learner.learning_steps)})
+    sets = ["algo.learning_starts=100", "algo.batch_size=32", "train.eval_every=1", "train.eval_episodes=1"]
+    train(load_experiment(small, sets, episodes=5), tmp_path / "whole", progress=False)
+
+    def interrupted(path: Path, payload: dict) -> None:
+        if path.name == "latest.pt" and payload["episodes_done"] == 3:
+            raise KeyboardInterrupt
+        real_save(path, payload)
+
+    monkeypatch.setattr(train_cli, "save_checkpoint", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        train(load_experiment(small, sets, episodes=5), tmp_path / "split", progress=False)
+    monkeypatch.setattr(train_cli, "save_checkpoint", real_save)
+    split = tmp_path / "split"
+    assert torch.load(split / "checkpoints" / "best.pt", weights_only=True)["episodes_done"] == 3
+    assert [int(r["episode"]) for r in rows(split, "eval.csv")] == [0, 1, 2]  # episode 2 is replayed on resume
+    train(load_experiment(split / "config.yaml", episodes=5), split, resume=True, progress=False)
+    assert rows(tmp_path / "whole") == rows(split)
+    assert rows(tmp_path / "whole", "eval.csv") == rows(split, "eval.csv")
+    assert_same_weights(tmp_path / "whole" / "checkpoints" / "best.pt", split / "checkpoints" / "best.pt")
+
+
 def test_validation_keeps_the_best_policy_and_changes_nothing_learned(small, tmp_path, capsys):
     sets = ["algo.learning_starts=100", "algo.batch_size=32", "train.eval_episodes=2"]
     train(load_experiment(small, [*sets, "train.eval_every=0"], episodes=4), tmp_path / "plain", progress=False)
@@ -136,6 +163,8 @@ def test_validation_keeps_the_best_policy_and_changes_nothing_learned(small, tmp
     assert f"best checkpoint ({best + 1} episodes trained)" in capsys.readouterr().out
     assert evaluate_cli.main([str(tmp_path / "plain"), "--checkpoint", "best", "--episodes", "1"]) == 2
     assert "not been validated" in capsys.readouterr().err
+    assert evaluate_cli.main(["--baseline", "vme", "--checkpoint", "best"]) == 2
+    assert "a baseline has none" in capsys.readouterr().err
 
 
 def test_ctrl_c_keeps_the_last_checkpoint_and_the_run_resumes(small, tmp_path, monkeypatch, capsys):
@@ -231,6 +260,8 @@ def test_a_checkpoint_for_another_setup_is_refused(small, tmp_path, capsys):
     assert "checkpoint is for moddpg with 1 UAV" in capsys.readouterr().err
     assert train_cli.main(["--resume", str(run), "--algo", "maddpg", "--no-progress"]) == 2
     assert "maddpg" in capsys.readouterr().err
+    assert train_cli.main(["--resume", str(run), "--seed", "5", "--no-progress"]) == 2
+    assert "trained with seed 0, but the run asks for seed 5" in capsys.readouterr().err
     text = (run / "config.yaml").read_text().replace("num_uavs: 1", "num_uavs: 2")
     (run / "config.yaml").write_text(text)
     assert evaluate_cli.main([str(run), "--episodes", "1"]) == 2
