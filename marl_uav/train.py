@@ -63,7 +63,8 @@ class TrainConfig(Validated):
     eval_every: int = param(50, "episodes", "validate the noiseless policy after this many episodes; the best "
                             "goes to checkpoints/best.pt (0 = never)")
     eval_episodes: int = param(5, "", "validation episodes per evaluation (seeds 20000+)")
-    torch_threads: int = param(1, "", "torch.set_num_threads; 1 measured fastest for the paper's networks on 2 cores")
+    torch_threads: int = param(1, "", "torch.set_num_threads; 2 is 16 % faster on an idle 2-core machine, "
+                               "many times slower beside any other work (docs/learning.md)")
     flush_denormal: bool = param(True, "", "treat float32 denormals as 0: late in training Adam's second moments "
                                  "fall into that range and make each update 2.6x slower (measured)")
 
