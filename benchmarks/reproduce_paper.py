@@ -104,14 +104,18 @@ def standing(means: dict[str, dict[str, float]], sweep: dict[float, dict], best_
 
 class FlightRecorder:
     """A policy wrapper that keeps, for each UAV step begun more than ``FAR_M`` from the target, the commanded
-    speed and how far the commanded heading is from the target's direction (the straight line's is 0)."""
+    speed, how far the commanded heading is from the target's direction (the straight line's is 0) and
+    whether that direction lies within ``SEAM_DEG`` of +-180 deg, where the paper's tanh yaw jumps from
+    +1 to -1."""
 
     FAR_M = 20.0  # nearer than this a policy may rightly slow down or turn to land on the target
+    SEAM_DEG = 45.0
 
     def __init__(self, policy: Callable, config: EnvConfig) -> None:
         self._policy, self._config = policy, config
         self.speeds_mps: list[float] = []
         self.heading_errors_deg: list[float] = []
+        self.near_seam: list[bool] = []
 
     def __call__(self, observations: dict) -> dict:
         actions = self._policy(observations)
@@ -123,14 +127,16 @@ class FlightRecorder:
                 error = (yaw * math.pi - math.atan2(dy, dx) + math.pi) % (2 * math.pi) - math.pi
                 self.speeds_mps.append(float(speed) * cfg.max_speed_mps)
                 self.heading_errors_deg.append(abs(math.degrees(error)))
+                self.near_seam.append(abs(math.degrees(math.atan2(dy, dx))) > 180.0 - self.SEAM_DEG)
         return actions
 
     def row(self, name: str) -> str:
-        errors = np.array(self.heading_errors_deg)
+        errors, seam = np.array(self.heading_errors_deg), np.array(self.near_seam, dtype=bool)
         if not len(errors):
-            return f"| {name} | - | - | - | - |"
+            return f"| {name} | - | - | - | - | - |"
+        at_seam = f"{errors[seam].mean():.1f} ({100 * seam.mean():.0f} % of steps)" if seam.any() else "-"
         return (f"| {name} | {np.mean(self.speeds_mps):.1f} | {errors.mean():.1f} | {np.median(errors):.1f} | "
-                f"{100 * np.mean(errors > 30):.0f} % |")
+                f"{100 * np.mean(errors > 30):.0f} % | {at_seam} |")
 
 
 def row(name: str, values: dict[str, float]) -> str:
@@ -213,8 +219,9 @@ def main() -> None:
         f"How the learner flies, on the steps it begins more than {FlightRecorder.FAR_M:.0f} m from its target "
         f"(the straight line flies at its speed with no heading error; the best one at {best_speed:.1f} m/s):",
         "",
-        "| | commanded speed (m/s) | heading error, mean (deg) | median (deg) | steps more than 30 deg off |",
-        "|---|---|---|---|---|",
+        "| | commanded speed (m/s) | heading error, mean (deg) | median (deg) | steps more than 30 deg off "
+        f"| mean error, target within {FlightRecorder.SEAM_DEG:.0f} deg of 180 deg |",
+        "|---|---|---|---|---|---|",
         flights["policy"].row("MODDPG, final policy"),
         *([flights["best_checkpoint"].row("MODDPG, best validated checkpoint")] if "best_checkpoint" in flights else []),
         "",

@@ -12,6 +12,8 @@ from marl_uav import evaluate as evaluate_cli
 from marl_uav import plot as plot_cli
 from marl_uav import train as train_cli
 from marl_uav.algos import DDPGConfig, make_learner
+from marl_uav.algos.ddpg import ExplorationNoise
+from marl_uav.algos.networks import decode_action, encode_action
 from marl_uav.baselines import evaluate, make_baseline
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.train import load_experiment, load_trained, run_episode, train
@@ -67,9 +69,10 @@ def random_return(config_path: Path, sets=(), episodes: int = 5) -> float:
     return evaluate(env, make_baseline("random", env.config), episodes, seed=10_000)["team"]["return"][0]
 
 
-def test_moddpg_beats_random_on_a_small_map(small, tmp_path):
+@pytest.mark.parametrize("yaw_encoding", ["angle", "vector"])
+def test_moddpg_beats_random_on_a_small_map(small, tmp_path, yaw_encoding):
     run = tmp_path / "moddpg"
-    train(load_experiment(small, episodes=40), run, progress=False)
+    train(load_experiment(small, [f"algo.yaw_encoding={yaw_encoding}"], episodes=40), run, progress=False)
     learned, chance = greedy_return(run), random_return(small)
     assert learned > chance + 400, (learned, chance)  # random scores about -780 here
 
@@ -101,7 +104,8 @@ def assert_same_weights(a: Path, b: Path) -> None:
 
 
 @pytest.mark.parametrize("sets", [["num_uavs=1"], ["num_uavs=2", "share_parameters=true", "twin_critics=true",
-                                                    "target_noise=0.2", "policy_delay=2", "grad_clip_norm=10"]])
+                                                    "target_noise=0.2", "policy_delay=2", "grad_clip_norm=10"],
+                                  ["num_uavs=2", "yaw_encoding=vector", "target_noise=0.2"]])
 def test_resume_equals_an_uninterrupted_run(small, tmp_path, sets):
     sets = [*sets, "algo.learning_starts=100", "algo.batch_size=32", "train.eval_every=1", "train.eval_episodes=1"]
     train(load_experiment(small, sets, episodes=4), tmp_path / "whole", progress=False)
@@ -283,3 +287,41 @@ def test_shared_maddpg_target_actions_in_one_pass_equal_one_pass_per_uav():
     per_uav = torch.stack([learner.cores[0].target_action(learner.policy_input(next_obs_all[:, j], j), learner.generator)
                            for j in range(3)], dim=1)
     torch.testing.assert_close(learner._next_joint_action(next_obs_all), per_uav)
+
+
+def test_vector_yaw_encoding_is_cos_and_sin_of_the_yaw_and_decodes_back():
+    # yaw fractions 0, 1/2, 1 and -1/2 are 0, 90, 180 and -90 deg.
+    env_actions = torch.tensor([[0.2, 0.0], [0.5, 0.5], [1.0, 1.0], [0.0, -0.5]])
+    encoded = encode_action(env_actions, "vector")
+    expected = torch.tensor([[0.2, 1.0, 0.0], [0.5, 0.0, 1.0], [1.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+    torch.testing.assert_close(encoded, expected, atol=1e-6, rtol=0)
+    decoded = decode_action(encoded, "vector")
+    torch.testing.assert_close(decoded[[0, 1, 3]], env_actions[[0, 1, 3]], atol=1e-6, rtol=0)
+    assert abs(decoded[2, 1]) == pytest.approx(1.0)  # 180 deg is +1 or -1, the same heading
+    assert encode_action(env_actions, "angle") is env_actions
+
+
+def test_vector_actor_outputs_a_unit_direction_and_acts_inside_the_box():
+    env = UAVNetworkEnv()
+    config = DDPGConfig(yaw_encoding="vector", actor_hidden=(16,), actor_head=8, critic_hidden=(16,))
+    learner = make_learner("moddpg", env, config, seed=0)
+    obs = torch.randn(50, learner.spec.obs_dim, generator=torch.Generator().manual_seed(2))
+    output = learner.cores[0].actor(obs)
+    assert output.shape == (50, 3)
+    torch.testing.assert_close(output[:, 1:].norm(dim=1), torch.ones(50))
+    observations, _ = env.reset(seed=0)
+    action = learner.act(observations, explore=False)["uav_0"]
+    assert env.action_space("uav_0").contains(action.astype(np.float32))
+
+
+def test_exploration_wraps_the_yaw_with_the_vector_encoding_and_clips_it_with_the_angle():
+    near_180_deg = np.tile([0.5, 0.95], (2000, 1))
+    for encoding in ("angle", "vector"):
+        noise = ExplorationNoise(DDPGConfig(noise_sigma=0.2, yaw_encoding=encoding))
+        yaw = noise.perturb(near_180_deg, np.random.default_rng(0))[:, 1]
+        assert yaw.min() >= -1.0 and yaw.max() <= 1.0
+        if encoding == "angle":
+            assert np.mean(yaw == 1.0) > 0.3  # the noise past 180 deg piles up on the box's edge
+        else:
+            assert np.mean(yaw == 1.0) == 0.0
+            assert np.mean(yaw < -0.5) > 0.3  # ... and goes on round the circle here

@@ -15,6 +15,7 @@ import numpy as np
 import torch
 
 from marl_uav.algos.ddpg import DDPGConfig, DDPGCore, ExplorationNoise
+from marl_uav.algos.networks import ACTION_DIM
 from marl_uav.algos.replay import ReplayBuffer
 
 
@@ -45,7 +46,7 @@ class Transition:
     # What centralised critics see (None for learners whose critic sees only the UAV's own data):
     state: np.ndarray | None  # global state when it acted
     next_state: np.ndarray | None
-    joint_action: np.ndarray | None  # (N, 2) every UAV's action on the step it acted
+    joint_action: np.ndarray | None  # (N, 2) every UAV's env action on the step it acted
     next_obs_all: np.ndarray | None  # (N, obs_dim) every UAV's observation when it decides again
 
 
@@ -65,6 +66,7 @@ class Learner:
         self.rng = np.random.default_rng(noise_seed)  # exploration noise and replay sampling
         self.generator = torch.Generator().manual_seed(int(torch_seed.generate_state(1)[0]))
         self.noise = ExplorationNoise(config)
+        self.action_dim = ACTION_DIM[config.yaw_encoding]  # an action as actors output it, critics see it
         self.learning_steps = 0
         self.shared = self._shares_parameters()
         units = 1 if self.shared else self.num_agents
@@ -106,9 +108,10 @@ class Learner:
         """Each agent's action for its observation, with exploration noise when ``explore``."""
         obs = torch.from_numpy(np.stack([observations[a] for a in self.spec.agents]))
         if self.shared:
-            actions = self.cores[0].actor(self.policy_input(obs, torch.arange(self.num_agents))).numpy()
+            core = self.cores[0]
+            actions = core.env_action(core.actor(self.policy_input(obs, torch.arange(self.num_agents)))).numpy()
         else:
-            actions = np.stack([core.actor(obs[i : i + 1])[0].numpy() for i, core in enumerate(self.cores)])
+            actions = np.stack([core.env_action(core.actor(obs[i : i + 1]))[0].numpy() for i, core in enumerate(self.cores)])
         actions = actions.astype(np.float64)
         if explore:
             actions = self.noise.perturb(actions, self.rng)

@@ -16,7 +16,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from marl_uav.algos.networks import Actor, Critic
+from marl_uav.algos.networks import ACTION_DIM, Actor, Critic, YawEncoding, decode_action, encode_action
 from marl_uav.config import Validated, param
 
 ACTION_LOW = torch.tensor([0.0, -1.0])
@@ -39,6 +39,8 @@ class DDPGConfig(Validated):
     noise_floor: float = param(0.1, "", "lowest noise std")
     actor_hidden: tuple[int, ...] = param((400, 300), "units", "actor trunk widths")
     actor_head: int = param(300, "units", "width of each of the actor's two heads")
+    yaw_encoding: YawEncoding = param("angle", "", "actor's yaw: 'angle' (paper: tanh, a fraction of pi) or "
+                                      "'vector' (unit (cos, sin), no seam at +-180 deg)")
     critic_hidden: tuple[int, ...] = param((400, 300), "units", "critic widths")
     twin_critics: bool = param(False, "", "TD3: two critics, bootstrap from the smaller")
     target_noise: float = param(0.0, "", "TD3: std of target-policy smoothing noise (0 = off)")
@@ -71,32 +73,51 @@ class DDPGConfig(Validated):
         return self.learning_starts or self.buffer_size
 
 
+def limit_action(env_action: torch.Tensor, encoding: YawEncoding) -> torch.Tensor:
+    """A perturbed env action brought back into the box: clipped (paper), or with the vector
+    encoding the yaw wrapped around the circle, which has no edge there."""
+    if encoding == "angle":
+        return torch.max(torch.min(env_action, ACTION_HIGH), ACTION_LOW)
+    yaw = torch.remainder(env_action[..., 1:] + 1.0, 2.0) - 1.0
+    return torch.cat([env_action[..., :1].clamp(0.0, 1.0), yaw], dim=-1)
+
+
 class ExplorationNoise:
-    """Gaussian noise N(0, sigma^2) on each action component; sigma decays per learning step."""
+    """Gaussian noise N(0, sigma^2) on each component of the env action; sigma decays per learning
+    step. The noise is the same for both yaw encodings; only where it is brought back differs."""
 
     def __init__(self, config: DDPGConfig) -> None:
         self.sigma = config.noise_sigma
         self._decay, self._floor = config.noise_decay, config.noise_floor
+        self._encoding = config.yaw_encoding
 
-    def perturb(self, action: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        noisy = action + rng.normal(0.0, self.sigma, size=action.shape)
-        return np.clip(noisy, ACTION_LOW.numpy(), ACTION_HIGH.numpy())
+    def perturb(self, env_action: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        noisy = env_action + rng.normal(0.0, self.sigma, size=env_action.shape)
+        if self._encoding == "angle":
+            return np.clip(noisy, ACTION_LOW.numpy(), ACTION_HIGH.numpy())
+        return limit_action(torch.from_numpy(noisy), self._encoding).numpy()
 
     def step(self) -> None:
         self.sigma = max(self.sigma * self._decay, self._floor)
 
 
 class DDPGCore(nn.Module):
-    """One actor, its critic(s), their targets and optimisers, and the DDPG/TD3 updates."""
+    """One actor, its critic(s), their targets and optimisers, and the DDPG/TD3 updates.
+
+    Actions inside the core are as the actor outputs them (``action_dim`` wide, see
+    :func:`~marl_uav.algos.networks.encode_action`); :meth:`critic_action` and :meth:`env_action`
+    translate from and to the env's actions, which the replay stores.
+    """
 
     def __init__(self, obs_dim: int, critic_input_dim: int, config: DDPGConfig, generator: torch.Generator) -> None:
         super().__init__()
         self.config = config
-        self.actor = Actor(obs_dim, config.actor_hidden, config.actor_head, generator)
+        self.action_dim = ACTION_DIM[config.yaw_encoding]
+        self.actor = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding)
         self.critics = nn.ModuleList(
             Critic(critic_input_dim, config.critic_hidden, generator) for _ in range(2 if config.twin_critics else 1)
         )
-        self.actor_target = Actor(obs_dim, config.actor_hidden, config.actor_head, generator)
+        self.actor_target = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding)
         self.critics_target = nn.ModuleList(
             Critic(critic_input_dim, config.critic_hidden, generator) for _ in self.critics
         )
@@ -108,14 +129,23 @@ class DDPGCore(nn.Module):
         self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr, fused=True)
         self.critic_updates = 0
 
+    def critic_action(self, env_action: torch.Tensor) -> torch.Tensor:
+        """Env actions (..., 2), e.g. from the replay, as the critic sees them."""
+        return encode_action(env_action, self.config.yaw_encoding)
+
+    def env_action(self, action: torch.Tensor) -> torch.Tensor:
+        """The env action (..., 2) of an actor output."""
+        return decode_action(action, self.config.yaw_encoding)
+
     @torch.no_grad()
     def target_action(self, next_obs: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
-        """mu'(next_obs), with TD3's clipped smoothing noise when ``target_noise`` > 0."""
+        """mu'(next_obs), with TD3's clipped smoothing noise (on the env action) when ``target_noise`` > 0."""
         action = self.actor_target(next_obs)
         if self.config.target_noise > 0:
-            noise = torch.randn(action.shape, generator=generator) * self.config.target_noise
+            env_action = self.env_action(action)
+            noise = torch.randn(env_action.shape, generator=generator) * self.config.target_noise
             clip = self.config.target_noise_clip
-            action = torch.max(torch.min(action + noise.clamp(-clip, clip), ACTION_HIGH), ACTION_LOW)
+            action = self.critic_action(limit_action(env_action + noise.clamp(-clip, clip), self.config.yaw_encoding))
         return action
 
     def update_critic(

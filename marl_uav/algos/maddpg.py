@@ -24,7 +24,7 @@ class MADDPG(Learner):
         return self.config.share_parameters
 
     def _critic_dim(self) -> int:
-        return self.spec.state_dim + self.spec.obs_dim + 2 * self.num_agents + (self.num_agents if self.shared else 0)
+        return self.spec.state_dim + self.spec.obs_dim + self.action_dim * self.num_agents + (self.num_agents if self.shared else 0)
 
     def _buffer_fields(self) -> dict[str, tuple[int, ...]]:
         n, obs, state = self.num_agents, self.spec.obs_dim, self.spec.state_dim
@@ -47,12 +47,12 @@ class MADDPG(Learner):
         return torch.cat(parts, dim=1)
 
     def _next_joint_action(self, next_obs_all: torch.Tensor) -> torch.Tensor:
-        """(B, N, 2) every UAV's target action on its next observation: one actor pass when shared."""
+        """(B, N, A) every UAV's target action on its next observation: one actor pass when shared."""
         batch, n = next_obs_all.shape[:2]
         if self.shared:
             ids = torch.arange(n).repeat(batch)
             flat = self.policy_input(next_obs_all.reshape(batch * n, -1), ids)
-            return self.cores[0].target_action(flat, self.generator).reshape(batch, n, 2)
+            return self.cores[0].target_action(flat, self.generator).reshape(batch, n, self.action_dim)
         return torch.stack([core.target_action(next_obs_all[:, j], self.generator) for j, core in enumerate(self.cores)],
                            dim=1)
 
@@ -60,15 +60,16 @@ class MADDPG(Learner):
         core = self.cores[unit]
         agent = batch["agent"].long()
         next_joint = self._next_joint_action(batch["next_obs_all"])
+        joint = core.critic_action(batch["joint_action"])
         critic_loss = core.update_critic(
-            self._critic_input(batch["state"], batch["obs"], batch["joint_action"], agent),
+            self._critic_input(batch["state"], batch["obs"], joint, agent),
             self._critic_input(batch["next_state"], batch["next_obs"], next_joint, agent),
             self.scalarise(batch["reward"]),
             batch["discount"],
         )
         if not core.actor_due():
             return critic_loss, None
-        joint = batch["joint_action"].clone()
+        joint = joint.clone()
         joint[torch.arange(len(agent)), agent] = core.actor(self.policy_input(batch["obs"], agent))
         actor_loss = core.update_actor(self._critic_input(batch["state"], batch["obs"], joint, agent))
         core.update_targets()

@@ -17,7 +17,7 @@ class MODDPG(Learner):
     centralised = False
 
     def _critic_dim(self) -> int:
-        return self.spec.obs_dim + 2
+        return self.spec.obs_dim + self.action_dim
 
     def _buffer_fields(self) -> dict[str, tuple[int, ...]]:
         obs = (self.spec.obs_dim,)
@@ -31,7 +31,7 @@ class MODDPG(Learner):
         obs, next_obs = batch["obs"], batch["next_obs"]
         next_action = core.target_action(next_obs, self.generator)
         critic_loss = core.update_critic(
-            torch.cat([obs, batch["action"]], dim=1),
+            torch.cat([obs, core.critic_action(batch["action"])], dim=1),
             torch.cat([next_obs, next_action], dim=1),
             self.scalarise(batch["reward"]),
             batch["discount"],

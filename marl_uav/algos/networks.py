@@ -1,17 +1,44 @@
 """Actor and critic networks of Algorithm 1 (thesis section 4.3 and Table 5.1).
 
 Actor: obs -> 400 -> 300, then two heads of 300 units, one for the speed (sigmoid, in [0, 1]) and
-one for the yaw (tanh, in [-1, 1]): its output is an action of the env's box. Critic: its input
--> 400 -> 300 -> 1. ReLU everywhere; weights from a normal truncated at two standard deviations
+one for the yaw. The paper's yaw head is one tanh unit, the yaw as a fraction of pi, so the actor's
+output is an action of the env's box. With the ``"vector"`` yaw encoding the yaw head has two
+linear units normalised to (cos theta, sin theta): a target behind the UAV (theta near +-180 deg)
+no longer asks a continuous network for a jump from +1 to -1. :func:`encode_action` and
+:func:`decode_action` translate between the env's actions and what the actor outputs and the
+critic sees. Critic: its input -> 400 -> 300 -> 1. ReLU everywhere; weights from a normal truncated at two standard deviations
 with std sqrt(2 / fan_in) (He), biases 0.001, as the thesis says.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import torch
 from torch import nn
+from torch.nn import functional as F
+
+YawEncoding = Literal["angle", "vector"]
+#: Width of an action as the actor outputs it and the critic sees it, per yaw encoding.
+ACTION_DIM: dict[str, int] = {"angle": 2, "vector": 3}
+
+
+def encode_action(env_action: torch.Tensor, encoding: YawEncoding) -> torch.Tensor:
+    """Env actions ``(..., 2)`` [speed, yaw / pi] as the critic sees them: unchanged, or
+    [speed, cos yaw, sin yaw] with the vector encoding."""
+    if encoding == "angle":
+        return env_action
+    yaw = env_action[..., 1:] * math.pi
+    return torch.cat([env_action[..., :1], torch.cos(yaw), torch.sin(yaw)], dim=-1)
+
+
+def decode_action(action: torch.Tensor, encoding: YawEncoding) -> torch.Tensor:
+    """The inverse of :func:`encode_action`: the env action ``(..., 2)`` of an actor output."""
+    if encoding == "angle":
+        return action
+    yaw = torch.atan2(action[..., 2:], action[..., 1:2]) / math.pi
+    return torch.cat([action[..., :1], yaw], dim=-1)
 
 
 def he_init_(layer: nn.Linear, generator: torch.Generator) -> nn.Linear:
@@ -33,17 +60,24 @@ def mlp(sizes: list[int], generator: torch.Generator) -> nn.Sequential:
 
 
 class Actor(nn.Module):
-    """Deterministic policy mu(obs) -> [speed fraction in [0, 1], yaw fraction in [-1, 1]]."""
+    """Deterministic policy mu(obs) -> [speed fraction in [0, 1], yaw fraction in [-1, 1]], or
+    [speed fraction, cos yaw, sin yaw] with the vector yaw encoding."""
 
-    def __init__(self, obs_dim: int, hidden: tuple[int, ...], head: int, generator: torch.Generator) -> None:
+    def __init__(
+        self, obs_dim: int, hidden: tuple[int, ...], head: int, generator: torch.Generator,
+        yaw_encoding: YawEncoding = "angle",
+    ) -> None:
         super().__init__()
+        self.yaw_encoding = yaw_encoding
         self.trunk = nn.Sequential(mlp([obs_dim, *hidden], generator), nn.ReLU())
         self.speed = mlp([hidden[-1], head, 1], generator)
-        self.yaw = mlp([hidden[-1], head, 1], generator)
+        self.yaw = mlp([hidden[-1], head, ACTION_DIM[yaw_encoding] - 1], generator)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         z = self.trunk(obs)
-        return torch.cat([torch.sigmoid(self.speed(z)), torch.tanh(self.yaw(z))], dim=-1)
+        yaw = self.yaw(z)
+        yaw = torch.tanh(yaw) if self.yaw_encoding == "angle" else F.normalize(yaw, dim=-1, eps=1e-6)
+        return torch.cat([torch.sigmoid(self.speed(z)), yaw], dim=-1)
 
 
 class Critic(nn.Module):
