@@ -15,6 +15,10 @@ two questions about the paper run's goal (at least 40 served at no more than 156
 - as w_ec (the weight of flight power) varies with the others fixed, where does the return-maximising
   speed first meet the goal?
 
+The learners maximise a *discounted* return (gamma of the config's ``algo`` section, 0.9 in the paper),
+whose optimum could lie elsewhere; so each speed also gets the discounted return-to-go
+sum_k gamma^k w . r_{t+k} averaged over every step t of its episodes, the value a critic learns.
+
 It writes a markdown report (default ``docs/speed-frontier.md``) and a PNG beside it in ``img/``.
 """
 
@@ -24,39 +28,69 @@ import argparse
 from pathlib import Path
 import numpy as np
 
-from marl_uav.baselines import baseline_speed_mps, speed_sweep, sweep_speeds_mps
-from marl_uav.config import resolve_env_config
+from marl_uav.baselines import StraightLinePolicy, baseline_speed_mps, evaluate, sweep_speeds_mps
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.evaluate import EVALUATION_SEED, GOAL_FLIGHT_POWER_W, GOAL_SERVED, meets_goal
+from marl_uav.train import load_experiment
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def sweep(env: UAVNetworkEnv, speeds_mps: list[float], episodes: int) -> dict[str, np.ndarray]:
-    """Per speed: mean served, mean flight power and the mean summed reward vector (4,)."""
+class StepRewards:
+    """An episode observer that keeps every step's team reward vector (all UAVs summed), per episode."""
+
+    def __init__(self) -> None:
+        self.episodes: list[list[np.ndarray]] = []
+
+    def reset(self, env: UAVNetworkEnv, infos: dict, episode: int) -> None:
+        self.episodes.append([])
+
+    def step(self, env: UAVNetworkEnv, infos: dict) -> None:
+        self.episodes[-1].append(sum(info["reward_vector"] for info in infos.values()))
+
+    def summed(self) -> np.ndarray:
+        """The mean over episodes of the summed reward vector, (4,)."""
+        return np.mean([np.sum(steps, axis=0) for steps in self.episodes], axis=0)
+
+    def discounted(self, gamma: float) -> np.ndarray:
+        """The mean over all steps t of the return-to-go vector sum_k gamma^k r_{t+k}, (4,)."""
+        to_go = []
+        for steps in self.episodes:
+            g = np.zeros(4)
+            for r in reversed(steps):
+                g = r + gamma * g
+                to_go.append(g)
+        return np.mean(to_go, axis=0)
+
+
+def sweep(env: UAVNetworkEnv, speeds_mps: list[float], episodes: int, gamma: float) -> dict[str, np.ndarray]:
+    """Per speed: mean served, mean flight power, the mean summed reward vector (4,) and the mean
+    discounted return-to-go vector (4,)."""
     points = []
     for speed in speeds_mps:
-        (point,) = speed_sweep(env, [speed], episodes, seed=EVALUATION_SEED)
-        served, power = point["team"]["served"][0], point["team"]["mean_flight_power_w"][0]
+        rewards = StepRewards()
+        team = evaluate(env, StraightLinePolicy(speed, env.config), episodes, EVALUATION_SEED, rewards)["team"]
+        served, power = team["served"][0], team["mean_flight_power_w"][0]
         print(f"  {speed:5.2f} m/s: {served:5.1f} served at {power:6.1f} W")
-        points.append((served, power, point["reward_vector"]))
-    return {"speed": np.array(speeds_mps), "served": np.array([p[0] for p in points]),
-            "power": np.array([p[1] for p in points]), "rewards": np.array([p[2] for p in points])}
+        points.append((served, power, rewards.summed(), rewards.discounted(gamma)))
+    return {"speed": np.array(speeds_mps), **{key: np.array([p[i] for p in points]) for i, key in
+                                              enumerate(("served", "power", "rewards", "discounted"))}}
 
 
-def best_speed_by_w_ec(points: dict[str, np.ndarray], weights: np.ndarray, w_ec_values: np.ndarray) -> list[int]:
-    """For each w_ec (other weights as given), the index of the speed with the highest return."""
+def best_speed_by_w_ec(rewards: np.ndarray, weights: np.ndarray, w_ec_values: np.ndarray) -> list[int]:
+    """For each w_ec (other weights as given), the index of the speed whose reward vector (a row of
+    ``rewards``) scores highest."""
     best = []
     for w_ec in w_ec_values:
         w = weights.copy()
         w[2] = w_ec
-        best.append(int(np.argmax(points["rewards"] @ w)))
+        best.append(int(np.argmax(rewards @ w)))
     return best
 
 
-def runs_of(values: np.ndarray, labels: list[int]) -> list[tuple[float, float, int]]:
+def runs_of(values: np.ndarray, labels: list) -> list[tuple[float, float, object]]:
     """Consecutive values with the same label merged: (first value, last value, label)."""
-    merged: list[tuple[float, float, int]] = []
+    merged: list[tuple[float, float, object]] = []
     for value, label in zip(values.tolist(), labels):
         if merged and merged[-1][2] == label:
             merged[-1] = (merged[-1][0], value, label)
@@ -108,19 +142,23 @@ def main() -> None:
     if args.episodes < 1:
         parser.error(f"--episodes {args.episodes}: must be >= 1")
 
-    config = resolve_env_config(args.config)
+    experiment = load_experiment(args.config)
+    config, gamma = experiment.env, experiment.algo.gamma
     env = UAVNetworkEnv(config)
     marked = {name.upper(): baseline_speed_mps(name, config) for name in ("vme", "vmr")}
     speeds = sweep_speeds_mps(config)
     print(f"{len(speeds)} speeds x {args.episodes} episodes on {args.config}")
-    points = sweep(env, speeds, args.episodes)
+    points = sweep(env, speeds, args.episodes, gamma)
 
     weights = np.array(config.weights, dtype=float)
     returns = points["rewards"] @ weights
     goal = meets_goal(points["served"], points["power"])
     best = int(np.argmax(returns))
+    values = points["discounted"] @ weights
+    best_value = int(np.argmax(values))
     w_ec_values = np.round(np.arange(0.0, 10.01, 0.25), 2)
-    best_by_w_ec = best_speed_by_w_ec(points, weights, w_ec_values)
+    best_by_w_ec = best_speed_by_w_ec(points["rewards"], weights, w_ec_values)
+    best_value_by_w_ec = best_speed_by_w_ec(points["discounted"], weights, w_ec_values)
 
     images = args.report.parent / "img"
     images.mkdir(parents=True, exist_ok=True)
@@ -137,20 +175,28 @@ def main() -> None:
         f"`reproduce_paper.py`. Weights w = {weights.tolist()}. Rows that meet the paper run's goal (at least",
         f"{GOAL_SERVED:.0f} served at no more than {GOAL_FLIGHT_POWER_W:.0f} W) are marked.",
         "",
-        "| speed (m/s) | served | flight power (W) | return (w . r) | vs best | goal |",
-        "|---|---|---|---|---|---|",
+        f"The last two columns are the discounted return-to-go (gamma = {gamma:g}, the learner's objective)",
+        "averaged over every step of the episodes, and its gap to the best speed's.",
+        "",
+        "| speed (m/s) | served | flight power (W) | return (w . r) | vs best | goal | discounted value | vs best |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for i, speed in enumerate(points["speed"]):
         label = f"{speed:.1f}" + (f" ({names[speed]})" if speed in names else "")
         gap = 100 * (returns[i] - returns[best]) / abs(returns[best])
+        value_gap = 100 * (values[i] - values[best_value]) / abs(values[best_value])
         lines.append(f"| {label} | {points['served'][i]:.1f} | {points['power'][i]:.1f} | {returns[i]:.0f} | "
-                     f"{gap:+.1f} % | {'yes' if goal[i] else ''} |")
+                     f"{gap:+.1f} % | {'yes' if goal[i] else ''} | {values[i]:.1f} | {value_gap:+.1f} % |")
     lines += ["", f"![speed frontier](img/{picture.name})", ""]
 
     best_goal = int(np.flatnonzero(goal)[np.argmax(returns[goal])]) if goal.any() else None
     lines.append(
         f"At w = {weights.tolist()} the return is highest at **{points['speed'][best]:.1f} m/s**: "
         f"{points['served'][best]:.1f} served at {points['power'][best]:.1f} W."
+    )
+    lines.append(
+        f"The discounted value (gamma = {gamma:g}) is highest at {points['speed'][best_value]:.1f} m/s; the speeds "
+        f"within 2 % of that are {', '.join(f'{v:g}' for v in points['speed'][values >= values[best_value] - 0.02 * abs(values[best_value])])} m/s."
     )
     if best_goal is None:
         lines.append("No straight-line speed meets the goal.")
@@ -164,11 +210,12 @@ def main() -> None:
                "the return-maximiser meets the goal.")
         )
     lines += ["", "As w_ec varies (w_dc, w_eh and w_aux as above), the return-maximising speed:", "",
-              "| w_ec | best speed (m/s) | served | flight power (W) | goal |", "|---|---|---|---|---|"]
-    for low, high, i in runs_of(w_ec_values, best_by_w_ec):
+              "| w_ec | best speed (m/s) | served | flight power (W) | goal | best speed by discounted value (m/s) |",
+              "|---|---|---|---|---|---|"]
+    for low, high, (i, j) in runs_of(w_ec_values, list(zip(best_by_w_ec, best_value_by_w_ec))):
         span = f"{low:g}" if low == high else f"{low:g} to {high:g}"
         lines.append(f"| {span} | {points['speed'][i]:.1f} | {points['served'][i]:.1f} | {points['power'][i]:.1f} | "
-                     f"{'yes' if goal[i] else ''} |")
+                     f"{'yes' if goal[i] else ''} | {points['speed'][j]:.1f} |")
     args.report.write_text("\n".join(lines) + "\n")
     print(f"wrote {args.report} and {picture}")
 
