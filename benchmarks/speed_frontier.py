@@ -17,7 +17,11 @@ two questions about the paper run's goal (at least 40 served at no more than 156
 
 The learners maximise a *discounted* return (gamma of the config's ``algo`` section, 0.9 in the paper),
 whose optimum could lie elsewhere; so each speed also gets the discounted return-to-go
-sum_k gamma^k w . r_{t+k} averaged over every step t of its episodes, the value a critic learns.
+sum_k gamma^k w . r_{t+k} averaged over the steps t of its episodes, the value a critic learns. The
+trainer bootstraps through the time limit, so a critic's value has no end of episode in it; the
+average therefore leaves out the last steps of each episode, where the discount weight of the
+steps cut off by the time limit is still 1 % or more. (For N = 1: with more UAVs each UAV's value
+would need its own transitions, so the script refuses them.)
 
 It writes a markdown report (default ``docs/speed-frontier.md``) and a PNG beside it in ``img/``.
 """
@@ -25,7 +29,9 @@ It writes a markdown report (default ``docs/speed-frontier.md``) and a PNG besid
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
+
 import numpy as np
 
 from marl_uav.baselines import StraightLinePolicy, baseline_speed_mps, evaluate, sweep_speeds_mps
@@ -49,17 +55,20 @@ class StepRewards:
         self.episodes[-1].append(sum(info["reward_vector"] for info in infos.values()))
 
     def summed(self) -> np.ndarray:
-        """The mean over episodes of the summed reward vector, (4,)."""
-        return np.mean([np.sum(steps, axis=0) for steps in self.episodes], axis=0)
+        """The mean over episodes of the summed reward vector, (4,), summed in float64."""
+        return np.mean([np.sum(steps, axis=0, dtype=np.float64) for steps in self.episodes], axis=0)
 
     def discounted(self, gamma: float) -> np.ndarray:
-        """The mean over all steps t of the return-to-go vector sum_k gamma^k r_{t+k}, (4,)."""
+        """The mean return-to-go vector sum_k gamma^k r_{t+k}, (4,), over the steps t at least
+        log(0.01) / log(gamma) steps before their episode's end (the time limit cuts off < 1 %)."""
+        cut = math.ceil(math.log(0.01) / math.log(gamma))
         to_go = []
         for steps in self.episodes:
             g = np.zeros(4)
-            for r in reversed(steps):
+            for k, r in enumerate(reversed(steps)):
                 g = r + gamma * g
-                to_go.append(g)
+                if k >= cut:
+                    to_go.append(g)
         return np.mean(to_go, axis=0)
 
 
@@ -144,6 +153,8 @@ def main() -> None:
 
     experiment = load_experiment(args.config)
     config, gamma = experiment.env, experiment.algo.gamma
+    if config.num_uavs != 1:
+        parser.error(f"{args.config} has num_uavs = {config.num_uavs}: the discounted values are for one UAV")
     env = UAVNetworkEnv(config)
     marked = {name.upper(): baseline_speed_mps(name, config) for name in ("vme", "vmr")}
     speeds = sweep_speeds_mps(config)
@@ -176,7 +187,8 @@ def main() -> None:
         f"{GOAL_SERVED:.0f} served at no more than {GOAL_FLIGHT_POWER_W:.0f} W) are marked.",
         "",
         f"The last two columns are the discounted return-to-go (gamma = {gamma:g}, the learner's objective)",
-        "averaged over every step of the episodes, and its gap to the best speed's.",
+        "averaged over the steps of the episodes (all but the last few, which the time limit cuts short),",
+        "and its gap to the best speed's.",
         "",
         "| speed (m/s) | served | flight power (W) | return (w . r) | vs best | goal | discounted value | vs best |",
         "|---|---|---|---|---|---|---|---|",
@@ -194,9 +206,10 @@ def main() -> None:
         f"At w = {weights.tolist()} the return is highest at **{points['speed'][best]:.1f} m/s**: "
         f"{points['served'][best]:.1f} served at {points['power'][best]:.1f} W."
     )
+    near_best = points["speed"][values >= values[best_value] - 0.02 * abs(values[best_value])]
     lines.append(
         f"The discounted value (gamma = {gamma:g}) is highest at {points['speed'][best_value]:.1f} m/s; the speeds "
-        f"within 2 % of that are {', '.join(f'{v:g}' for v in points['speed'][values >= values[best_value] - 0.02 * abs(values[best_value])])} m/s."
+        f"within 2 % of that are {', '.join(f'{v:.1f}' for v in near_best)} m/s."
     )
     if best_goal is None:
         lines.append("No straight-line speed meets the goal.")

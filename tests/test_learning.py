@@ -103,9 +103,14 @@ def assert_same_weights(a: Path, b: Path) -> None:
             assert torch.equal(x["modules"][key], y["modules"][key]), key
 
 
-@pytest.mark.parametrize("sets", [["num_uavs=1"], ["num_uavs=2", "share_parameters=true", "twin_critics=true",
-                                                    "target_noise=0.2", "policy_delay=2", "grad_clip_norm=10"],
-                                  ["num_uavs=2", "yaw_encoding=vector", "target_noise=0.2"]])
+@pytest.mark.parametrize("sets", [
+    pytest.param(["num_uavs=1"], id="moddpg"),
+    pytest.param(["num_uavs=2", "share_parameters=true", "twin_critics=true", "target_noise=0.2", "policy_delay=2",
+                  "grad_clip_norm=10"], id="maddpg-shared-td3"),
+    pytest.param(["num_uavs=2", "yaw_encoding=vector", "target_noise=0.2"], id="maddpg-vector"),
+    pytest.param(["num_uavs=2", "yaw_encoding=vector", "share_parameters=true", "target_noise=0.2"],
+                 id="maddpg-shared-vector"),
+])
 def test_resume_equals_an_uninterrupted_run(small, tmp_path, sets):
     sets = [*sets, "algo.learning_starts=100", "algo.batch_size=32", "train.eval_every=1", "train.eval_episodes=1"]
     train(load_experiment(small, sets, episodes=4), tmp_path / "whole", progress=False)
