@@ -3,11 +3,12 @@
 Actor: obs -> 400 -> 300, then two heads of 300 units, one for the speed (sigmoid, in [0, 1]) and
 one for the yaw. The paper's yaw head is one tanh unit, the yaw as a fraction of pi, so the actor's
 output is an action of the env's box. With the ``"vector"`` yaw encoding the yaw head has two
-linear units normalised to (cos theta, sin theta): a target behind the UAV (theta near +-180 deg)
-no longer asks a continuous network for a jump from +1 to -1. :func:`encode_action` and
+linear units normalised to (cos theta, sin theta): a target due west of the UAV (theta near
++-180 deg) no longer asks a continuous network for a jump from +1 to -1. :func:`encode_action` and
 :func:`decode_action` translate between the env's actions and what the actor outputs and the
-critic sees. Critic: its input -> 400 -> 300 -> 1. ReLU everywhere; weights from a normal truncated at two standard deviations
-with std sqrt(2 / fan_in) (He), biases 0.001, as the thesis says.
+critic sees. Critic: its input -> 400 -> 300 -> 1. ReLU everywhere; weights from a normal
+truncated at two standard deviations with std sqrt(2 / fan_in) (He), biases 0.001, as the thesis
+says.
 """
 
 from __future__ import annotations
