@@ -124,10 +124,11 @@ class FlightRecorder:
             dx, dy = float(obs[0]) * cfg.area_width_m, float(obs[1]) * cfg.area_height_m
             if math.hypot(dx, dy) > self.FAR_M:
                 speed, yaw = actions[agent]
-                error = (yaw * math.pi - math.atan2(dy, dx) + math.pi) % (2 * math.pi) - math.pi
+                bearing = math.atan2(dy, dx)
+                error = (yaw * math.pi - bearing + math.pi) % (2 * math.pi) - math.pi
                 self.speeds_mps.append(float(speed) * cfg.max_speed_mps)
                 self.heading_errors_deg.append(abs(math.degrees(error)))
-                self.near_seam.append(abs(math.degrees(math.atan2(dy, dx))) > 180.0 - self.SEAM_DEG)
+                self.near_seam.append(abs(math.degrees(bearing)) > 180.0 - self.SEAM_DEG)
         return actions
 
     def row(self, name: str) -> str:

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from marl_uav.baselines import StraightLinePolicy, baseline_speed_mps, evaluate, sweep_speeds_mps
+from marl_uav.baselines import RewardTotals, StraightLinePolicy, baseline_speed_mps, evaluate, sweep_speeds_mps
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.evaluate import EVALUATION_SEED, GOAL_FLIGHT_POWER_W, GOAL_SERVED, meets_goal
 from marl_uav.train import load_experiment
@@ -42,28 +42,27 @@ from marl_uav.train import load_experiment
 ROOT = Path(__file__).resolve().parent.parent
 
 
-class StepRewards:
-    """An episode observer that keeps every step's team reward vector (all UAVs summed), per episode."""
+class StepRewards(RewardTotals):
+    """:class:`~marl_uav.baselines.RewardTotals` that also keeps every step's team reward vector."""
 
     def __init__(self) -> None:
-        self.episodes: list[list[np.ndarray]] = []
+        super().__init__()
+        self.steps: list[list[np.ndarray]] = []
 
     def reset(self, env: UAVNetworkEnv, infos: dict, episode: int) -> None:
-        self.episodes.append([])
+        super().reset(env, infos, episode)
+        self.steps.append([])
 
     def step(self, env: UAVNetworkEnv, infos: dict) -> None:
-        self.episodes[-1].append(sum(info["reward_vector"] for info in infos.values()))
-
-    def summed(self) -> np.ndarray:
-        """The mean over episodes of the summed reward vector, (4,), summed in float64."""
-        return np.mean([np.sum(steps, axis=0, dtype=np.float64) for steps in self.episodes], axis=0)
+        super().step(env, infos)
+        self.steps[-1].append(sum(info["reward_vector"] for info in infos.values()))
 
     def discounted(self, gamma: float) -> np.ndarray:
         """The mean return-to-go vector sum_k gamma^k r_{t+k}, (4,), over the steps t at least
         log(0.01) / log(gamma) steps before their episode's end (the time limit cuts off < 1 %)."""
         cut = math.ceil(math.log(0.01) / math.log(gamma))
         to_go = []
-        for steps in self.episodes:
+        for steps in self.steps:
             g = np.zeros(4)
             for k, r in enumerate(reversed(steps)):
                 g = r + gamma * g
@@ -81,7 +80,7 @@ def sweep(env: UAVNetworkEnv, speeds_mps: list[float], episodes: int, gamma: flo
         team = evaluate(env, StraightLinePolicy(speed, env.config), episodes, EVALUATION_SEED, rewards)["team"]
         served, power = team["served"][0], team["mean_flight_power_w"][0]
         print(f"  {speed:5.2f} m/s: {served:5.1f} served at {power:6.1f} W")
-        points.append((served, power, rewards.summed(), rewards.discounted(gamma)))
+        points.append((served, power, np.mean(rewards.episodes, axis=0), rewards.discounted(gamma)))
     return {"speed": np.array(speeds_mps), **{key: np.array([p[i] for p in points]) for i, key in
                                               enumerate(("served", "power", "rewards", "discounted"))}}
 

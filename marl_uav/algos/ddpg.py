@@ -16,7 +16,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from marl_uav.algos.networks import ACTION_DIM, Actor, Critic, YawEncoding, decode_action, encode_action
+from marl_uav.algos.networks import Actor, Critic, YawEncoding, decode_action, encode_action
 from marl_uav.config import Validated, param
 
 ACTION_LOW = torch.tensor([0.0, -1.0])
@@ -104,7 +104,7 @@ class ExplorationNoise:
 class DDPGCore(nn.Module):
     """One actor, its critic(s), their targets and optimisers, and the DDPG/TD3 updates.
 
-    Actions inside the core are as the actor outputs them (``action_dim`` wide, see
+    Actions inside the core are as the actor outputs them (see
     :func:`~marl_uav.algos.networks.encode_action`); :meth:`critic_action` and :meth:`env_action`
     translate from and to the env's actions, which the replay stores.
     """
@@ -112,7 +112,6 @@ class DDPGCore(nn.Module):
     def __init__(self, obs_dim: int, critic_input_dim: int, config: DDPGConfig, generator: torch.Generator) -> None:
         super().__init__()
         self.config = config
-        self.action_dim = ACTION_DIM[config.yaw_encoding]
         self.actor = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding)
         self.critics = nn.ModuleList(
             Critic(critic_input_dim, config.critic_hidden, generator) for _ in range(2 if config.twin_critics else 1)
