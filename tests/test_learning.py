@@ -12,7 +12,7 @@ from marl_uav import evaluate as evaluate_cli
 from marl_uav import plot as plot_cli
 from marl_uav import train as train_cli
 from marl_uav.algos import DDPGConfig, make_learner
-from marl_uav.algos.ddpg import ExplorationNoise
+from marl_uav.algos.ddpg import ExplorationNoise, adam_step
 from marl_uav.algos.networks import decode_action, encode_action
 from marl_uav.baselines import evaluate, make_baseline
 from marl_uav.envs import UAVNetworkEnv
@@ -330,3 +330,34 @@ def test_exploration_wraps_the_yaw_with_the_vector_encoding_and_clips_it_with_th
         else:
             assert np.mean(yaw == 1.0) == 0.0
             assert np.mean(yaw < -0.5) > 0.3  # ... and goes on round the circle here
+
+
+def test_adam_step_is_torch_adam_bit_for_bit():
+    generator = torch.Generator().manual_seed(3)
+    nets = [torch.nn.Linear(5, 4), torch.nn.Linear(5, 4)]
+    nets[1].load_state_dict(nets[0].state_dict())
+    optimizers = [torch.optim.Adam(net.parameters(), lr=1e-3, fused=True) for net in nets]
+    for _ in range(5):
+        x = torch.randn(8, 5, generator=generator)
+        for net, optimizer in zip(nets, optimizers):
+            optimizer.zero_grad()
+            net(x).square().mean().backward()
+        optimizers[0].step()
+        adam_step(optimizers[1])
+    for a, b in zip(nets[0].parameters(), nets[1].parameters(), strict=True):
+        assert torch.equal(a, b)
+        for key in ("step", "exp_avg", "exp_avg_sq"):
+            assert torch.equal(optimizers[0].state[a][key], optimizers[1].state[b][key])
+
+
+def test_the_actor_step_changes_the_actor_only():
+    learner = make_learner("moddpg", UAVNetworkEnv(), DDPGConfig(actor_hidden=(16,), actor_head=8, critic_hidden=(16,)),
+                           seed=0)
+    core = learner.cores[0]
+    before = {name: p.clone() for name, p in core.named_parameters()}
+    obs = torch.randn(32, learner.spec.obs_dim, generator=torch.Generator().manual_seed(4))
+    core.update_actor(torch.cat([obs, core.actor(obs)], dim=1))
+    for name, p in core.named_parameters():
+        assert torch.equal(p, before[name]) != name.startswith("actor."), name
+        if name.startswith("critics."):
+            assert p.grad is None and p.requires_grad, name

@@ -82,6 +82,27 @@ def limit_action(env_action: torch.Tensor, encoding: YawEncoding) -> torch.Tenso
     return torch.cat([env_action[..., :1].clamp(0.0, 1.0), yaw], dim=-1)
 
 
+def adam_step(optimizer: torch.optim.Adam) -> None:
+    """``optimizer.step()`` of a fused, one-group CPU Adam without the Python bookkeeping around its
+    kernels, which cost about a twentieth of a learning step: the same two kernels that
+    ``torch.optim.Adam`` calls, on its own state, so results and checkpoints are unchanged."""
+    group = optimizer.param_groups[0]
+    params = group["params"]
+    states = [optimizer.state[p] for p in params]
+    grads = [p.grad for p in params]
+    if any(g is None for g in grads) or any(not s for s in states):  # Adam creates its state on the first step
+        optimizer.step()
+        return
+    steps = [s["step"] for s in states]
+    torch._foreach_add_(steps, 1)
+    beta1, beta2 = group["betas"]
+    torch._fused_adam_(
+        params, grads, [s["exp_avg"] for s in states], [s["exp_avg_sq"] for s in states], [], steps,
+        amsgrad=False, lr=group["lr"], beta1=beta1, beta2=beta2, weight_decay=group["weight_decay"],
+        eps=group["eps"], maximize=False, grad_scale=None, found_inf=None,
+    )
+
+
 class ExplorationNoise:
     """Gaussian noise N(0, sigma^2) on each component of the env action; sigma decays per learning
     step. The noise is the same for both yaw encodings; only where it is brought back differs."""
@@ -127,6 +148,13 @@ class DDPGCore(nn.Module):
         self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, fused=True)
         self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr, fused=True)
         self.critic_updates = 0
+        # Parameter lists, gathered once: walking the module tree for them took a tenth of a step.
+        self._actor_params = list(self.actor.parameters())
+        self._critic_params = list(self.critics.parameters())
+        self._soft_update_pairs = (
+            [*self.actor_target.parameters(), *self.critics_target.parameters()],
+            self._actor_params + self._critic_params,
+        )
 
     def critic_action(self, env_action: torch.Tensor) -> torch.Tensor:
         """Env actions (..., 2), e.g. from the replay, as the critic sees them."""
@@ -155,7 +183,7 @@ class DDPGCore(nn.Module):
             next_q = functools.reduce(torch.minimum, (c(next_critic_input) for c in self.critics_target))
             target = reward + discount * next_q
         loss = sum(F.mse_loss(c(critic_input), target) for c in self.critics)
-        self._step(self.critic_optimizer, loss, self.critics)
+        self._step(self.critic_optimizer, loss, self._critic_params)
         self.critic_updates += 1
         return loss.item()
 
@@ -165,26 +193,24 @@ class DDPGCore(nn.Module):
 
     def update_actor(self, critic_input_with_own_action: torch.Tensor) -> float:
         """One step on -Q(input, mu(obs)), the input built by the caller from the actor's output."""
-        critic = self.critics[0]
-        critic.requires_grad_(False)  # the actor step needs dQ/da only, not the critic's weight gradients
-        loss = -critic(critic_input_with_own_action).mean()
-        self._step(self.actor_optimizer, loss, self.actor)
-        critic.requires_grad_(True)
+        loss = -self.critics[0](critic_input_with_own_action).mean()
+        self._step(self.actor_optimizer, loss, self._actor_params)  # dQ/da only, no critic weight gradients
         return loss.item()
 
     @torch.no_grad()
     def update_targets(self) -> None:
         """Soft update theta' <- (1 - tau) theta' + tau theta of every target network."""
-        sources = [*self.actor.parameters(), *self.critics.parameters()]
-        targets = [*self.actor_target.parameters(), *self.critics_target.parameters()]
+        targets, sources = self._soft_update_pairs
         torch._foreach_lerp_(targets, sources, self.config.tau)
 
-    def _step(self, optimizer: torch.optim.Optimizer, loss: torch.Tensor, module: nn.Module) -> None:
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
+    def _step(self, optimizer: torch.optim.Adam, loss: torch.Tensor, params: list[torch.Tensor]) -> None:
+        """Gradients of ``loss`` for ``params`` only (backward stops there), then one Adam step."""
+        for p in params:
+            p.grad = None
+        loss.backward(inputs=params)
         if self.config.grad_clip_norm > 0:
-            nn.utils.clip_grad_norm_(module.parameters(), self.config.grad_clip_norm, foreach=True)
-        optimizer.step()
+            nn.utils.clip_grad_norm_(params, self.config.grad_clip_norm, foreach=True)
+        adam_step(optimizer)
 
     def full_state(self) -> dict:
         """Networks and optimisers, for checkpoints."""
