@@ -2,10 +2,10 @@
 
     python benchmarks/reproduce_paper.py                       # 1600 episodes on paper_static.yaml
     python benchmarks/reproduce_paper.py --config configs/paper.yaml --out runs/paper-mobile
-    python benchmarks/reproduce_paper.py --episodes 400        # a shorter run, reported as such
+    python benchmarks/reproduce_paper.py --episodes 400 --out runs/short --report runs/short/results.md
 
-Trains (or resumes, if ``--out`` holds a run) with ``marl_uav.train``, then writes
-``docs/results.md`` (or ``--report``): last-100-episode means of the training episodes, the final
+Trains (or resumes, if ``--out`` holds a run of the same config and seed) with ``marl_uav.train``,
+then writes ``docs/results.md`` (or ``--report``): last-100-episode means of the training episodes, the final
 policy without exploration, P_Vmax, P_V_ME, V_MR and the best constant speed of a 0.5-m/s sweep of
 the straight-line policy on the same config, Yu et al.'s figures, where the goal (at least 40 served
 at no more than 156 W) lies on that sweep, the physical bounds, the training-curve PNGs and the
@@ -25,7 +25,7 @@ from typing import Callable
 import numpy as np
 
 from marl_uav.baselines import baseline_speed_mps, evaluate, speed_sweep, sweep_speeds_mps
-from marl_uav.config import EnvConfig
+from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.evaluate import (
     EVALUATION_SEED, GOAL_FLIGHT_POWER_W, GOAL_SERVED, YU_TRAINED, meets_goal, physical_bounds,
@@ -157,11 +157,12 @@ def main() -> None:
     args = parser.parse_args()
 
     resume = (args.out / CHECKPOINT).is_file()
-    # A resumed run keeps its own seed (its config.yaml); --seed names the seed of a new run.
-    experiment = load_experiment(args.out / "config.yaml" if resume else args.config, episodes=args.episodes,
-                                 seed=None if resume else args.seed)
+    experiment = load_experiment(args.config, episodes=args.episodes, seed=args.seed)
     began = time.perf_counter()
-    summary = train(experiment, args.out, resume=resume)
+    try:  # a resume refuses a run of another config or seed, and more episodes than asked for
+        summary = train(experiment, args.out, resume=resume)
+    except ConfigError as exc:
+        raise SystemExit(f"error: {exc}") from None
     print(f"trained in {time.perf_counter() - began:.0f} s")
 
     env = UAVNetworkEnv(experiment.env)

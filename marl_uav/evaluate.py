@@ -7,8 +7,8 @@
 A run is evaluated from ``checkpoints/latest.pt`` (or, with ``--checkpoint best``, the one that did
 best in the trainer's validation episodes) with deterministic actions (no exploration).
 Episodes use seeds ``--seed``, ``--seed + 1``, ... (default 10000, away from the training seeds'
-streams). The table gives mean +- std over episodes, Yu et al.'s trained figures (SPEC section 5)
-and the physical bounds: no hover beats the rate straight overhead, no flight beats P(V_ME).
+streams). The table gives mean +- std over episodes, the reference figures of SPEC section 5 (Yu et al.'s
+trained logs, the thesis' Table 5.3) and the physical bounds: no hover beats the rate straight overhead, no flight beats P(V_ME).
 """
 
 from __future__ import annotations
@@ -31,6 +31,12 @@ from marl_uav.viz.cli import add_rerun_arguments, make_logger
 
 #: Yu et al.'s published code, trained logs (last 100 of 1601 episodes; SPEC section 5).
 YU_TRAINED = {"served": 40.9, "sum_rate": 209.6, "mean_flight_power_w": 156.0, "hover_time_s": 64.0, "charged_devices": 75.0}
+#: Thesis Table 5.3 (mobile devices, SODR and SOEC weights; SPEC section 5). Their rates exceed the
+#: hover-rate bound and the SOEC power lies below the least flight power: compare with the bounds.
+THESIS_TABLE_5_3 = {
+    "SODR": {"mean_hover_rate_mbps": 10.7, "mean_flight_power_w": 165.7},
+    "SOEC": {"mean_hover_rate_mbps": 6.48, "mean_flight_power_w": 120.76},
+}
 #: Evaluation episodes use seeds EVALUATION_SEED, +1, ... (the trainer validates on 20000+).
 EVALUATION_SEED = 10_000
 #: The paper run's goal, Yu et al.'s operating point rounded: at least 40 served at no more than 156 W.
@@ -53,13 +59,15 @@ def physical_bounds(config: EnvConfig) -> dict[str, float]:
 
 
 def format_report(result: dict, title: str, bounds: dict[str, float]) -> str:
-    lines = [title, f"{'metric':<26}{'mean':>13}{'std':>11}{'Yu et al.*':>11}  bound"]
+    references = {"Yu et al.*": YU_TRAINED, **{f"{name}**": figures for name, figures in THESIS_TABLE_5_3.items()}}
+    lines = [title, f"{'metric':<26}{'mean':>13}{'std':>11}" + "".join(f"{name:>12}" for name in references) + "  bound"]
     for key, (mean, std) in result["team"].items():
-        ref = YU_TRAINED.get(key)
+        refs = "".join(f"{'' if key not in figures else f'{figures[key]:.2f}':>12}" for figures in references.values())
         bound = {"mean_hover_rate_mbps": "<= ", "mean_flight_power_w": ">= "}.get(key, "")
         bound = f"{bound}{bounds[key]:.3f}" if key in bounds else ""
-        lines.append(f"{key:<26}{mean:>13.3f}{std:>11.3f}{'' if ref is None else f'{ref:>11.1f}':>11}  {bound}")
+        lines.append(f"{key:<26}{mean:>13.3f}{std:>11.3f}{refs}  {bound}")
     lines.append("* Yu et al.'s trained logs: static devices, w = [100, 100, 5, 1] (configs/paper_static.yaml)")
+    lines.append("** thesis Table 5.3: mobile devices, SODR and SOEC weights (configs/sodr.yaml, configs/soec.yaml)")
     return "\n".join(lines)
 
 
@@ -71,8 +79,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--uavs", type=int, help="override num_uavs of a baseline's config")
     parser.add_argument("--checkpoint", choices=["latest", "best"], default="latest",
                         help="a run's last checkpoint, or its best by validation return")
-    parser.add_argument("--episodes", type=int, default=10)
-    parser.add_argument("--seed", type=int, default=EVALUATION_SEED)
+    parser.add_argument("--episodes", type=int, default=10, help="evaluation episodes (default 10)")
+    parser.add_argument("--seed", type=int, default=EVALUATION_SEED,
+                        help=f"seed of the first episode; the others follow it (default {EVALUATION_SEED})")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     add_rerun_arguments(parser, training=False)
     args = parser.parse_args(argv)
@@ -83,11 +92,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.baseline and args.checkpoint != "latest":
             raise ConfigError("--checkpoint picks a run's checkpoint; a baseline has none")
         if args.baseline:
-            config = resolve_env_config(args.config, **({"num_uavs": args.uavs} if args.uavs else {}))
+            config = resolve_env_config(args.config, **({"num_uavs": args.uavs} if args.uavs is not None else {}))
             policy = make_baseline(args.baseline, config, args.seed)
             title = f"baseline {args.baseline} on {args.config or 'paper defaults'}"
         else:
-            if args.config or args.uavs:
+            if args.config or args.uavs is not None:
                 raise ConfigError("a run is evaluated on its own config.yaml; drop --config and --uavs")
             experiment, learner, checkpoint = load_trained(args.run_dir, args.checkpoint)
             config = experiment.env
@@ -110,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         clean = lambda v: None if isinstance(v, float) and math.isnan(v) else v  # noqa: E731
         payload = {"title": title, "team": {k: [clean(m), clean(s)] for k, (m, s) in result["team"].items()},
                    "per_uav": {a: {k: [m, s] for k, (m, s) in r.items()} for a, r in result["per_uav"].items()},
-                   "reference_yu_et_al": YU_TRAINED, "bounds": bounds}
+                   "reference_yu_et_al": YU_TRAINED, "reference_thesis_table_5_3": THESIS_TABLE_5_3, "bounds": bounds}
         print(json.dumps(payload, indent=2))
     else:
         print(format_report(result, title, bounds))

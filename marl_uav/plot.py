@@ -43,6 +43,8 @@ def _read_csv(path: Path) -> list[dict[str, str]]:
 
 def plot_run(run_dir: Path, out_dir: Path | None = None, window: int = 50) -> list[Path]:
     """Write the training-curve PNGs of ``run_dir``; return their paths."""
+    if window < 1:
+        raise SystemExit(f"window = {window}: the moving average needs at least 1 episode")
     try:
         import matplotlib
 
@@ -85,7 +87,7 @@ def plot_run(run_dir: Path, out_dir: Path | None = None, window: int = 50) -> li
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m marl_uav.plot", description=__doc__.split("\n")[0])
-    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("run_dir", type=Path, help="a run directory of marl_uav.train")
     parser.add_argument("--window", type=int, default=50, help="moving-average window in episodes")
     parser.add_argument("--out", type=Path, help="folder for the PNGs (default RUN_DIR/plots)")
     args = parser.parse_args(argv)

@@ -14,8 +14,9 @@ Every ``eval_every`` episodes the noiseless policy plays ``eval_episodes`` valid
 itself) on an env of its own; their means go to ``eval.csv`` and the best by return is kept in
 ``checkpoints/best.pt``. Validation draws nothing from the training's generators, so what is
 learned is the same with it or without it.
-``--resume`` continues from the checkpoint to the same result as an uninterrupted run; Ctrl-C
-stops cleanly and keeps the last checkpoint. ``--rerun spawn | save PATH.rrd | connect [URL]``
+``--resume`` continues from the checkpoint to the same result as an uninterrupted run, and may
+only change ``train.episodes`` (to extend the run), ``checkpoint_every`` and ``torch_threads``;
+Ctrl-C stops cleanly with the checkpoint of the last finished episode in ``latest.pt``. ``--rerun spawn | save PATH.rrd | connect [URL]``
 logs every ``--rerun-every``-th episode to Rerun (:mod:`marl_uav.viz.rerun_logger`); the logger
 only reads the env, so what is learned is the same with it or without it.
 """
@@ -23,6 +24,7 @@ only reads the env, so what is learned is the same with it or without it.
 from __future__ import annotations
 
 import argparse
+import copy
 import csv
 import json
 import math
@@ -82,6 +84,11 @@ class Experiment:
     algo: DDPGConfig
     train: TrainConfig
 
+    def __post_init__(self) -> None:
+        if self.algo.share_parameters and self.algorithm != "maddpg":
+            raise ConfigError(f"algo.share_parameters = true with {self.algorithm}: parameter sharing is an option of "
+                              "MADDPG; MODDPG gives each UAV its own actor and critic (set train.algo=maddpg)")
+
     @property
     def algorithm(self) -> str:
         if self.train.algo != "auto":
@@ -116,6 +123,9 @@ def _parse_set(item: str) -> tuple[str, str, Any]:
         if section not in SECTION_TYPES:
             raise ConfigError(f"--set {item!r}: unknown section {section!r}; sections are {list(SECTION_TYPES)}")
         candidates = [section] if key in field_names(SECTION_TYPES[section]) else []
+        elsewhere = [f"{s}.{key}" for s, cls in SECTION_TYPES.items() if s != section and key in field_names(cls)]
+        if not candidates and elsewhere:
+            raise ConfigError(f"--set {item!r}: {key!r} is not a field of {section}; did you mean {' or '.join(elsewhere)}?")
     else:
         key = name
         candidates = [s for s, cls in SECTION_TYPES.items() if key in field_names(cls)]
@@ -218,6 +228,14 @@ def save_checkpoint(path: Path, payload: dict) -> None:
     os.replace(tmp, path)
 
 
+def _write_config(path: Path, experiment: Experiment) -> None:
+    """The resolved experiment as YAML, atomically (a resume may extend ``train.episodes``)."""
+    tmp = path.with_suffix(".tmp")
+    with tmp.open("w") as fh:
+        yaml.safe_dump(experiment.to_dict(), fh, sort_keys=False)
+    os.replace(tmp, path)
+
+
 def load_checkpoint(run_dir: Path, which: str = "latest") -> dict:
     """The run's ``latest`` checkpoint, or its ``best`` by validation return."""
     if which not in ("latest", "best"):
@@ -227,7 +245,11 @@ def load_checkpoint(run_dir: Path, which: str = "latest") -> dict:
         reason = ("the run stopped before its first episode ended" if which == "latest" else
                   "the run has not been validated yet (train.eval_every)")
         raise ConfigError(f"no checkpoint at {path}: {reason}")
-    return torch.load(path, weights_only=True)
+    checkpoint = torch.load(path, weights_only=True)
+    if checkpoint.get("format") != CHECKPOINT_FORMAT:
+        raise ConfigError(f"{path}: checkpoint format {checkpoint.get('format')!r}; this version of marl_uav "
+                          f"reads format {CHECKPOINT_FORMAT}")
+    return checkpoint
 
 
 def check_compatible(checkpoint: dict, experiment: Experiment, where: Path) -> None:
@@ -242,6 +264,27 @@ def check_compatible(checkpoint: dict, experiment: Experiment, where: Path) -> N
     if seed != experiment.train.seed:
         raise ConfigError(f"{where}: checkpoint was trained with seed {seed}, but the run asks for seed "
                           f"{experiment.train.seed}; a resumed run keeps its seed")
+
+
+#: Train fields a resume may change: they decide how long and how a run is driven, not what it learns.
+RESUMABLE_CHANGES = ("episodes", "checkpoint_every", "torch_threads")
+
+
+def check_same_run(stored: Experiment, experiment: Experiment, where: Path, episodes_done: int) -> None:
+    """A resume continues the stored run: only :data:`RESUMABLE_CHANGES` may differ, and not below
+    what is already trained."""
+    old, new = stored.to_dict(), experiment.to_dict()
+    old["train"]["algo"], new["train"]["algo"] = stored.algorithm, experiment.algorithm  # 'auto' is what it resolves to
+    changed = [f"{section}.{key} = {new[section][key]!r} (the run has {old[section][key]!r})"
+               for section in old for key in old[section]
+               if old[section][key] != new[section][key] and not (section == "train" and key in RESUMABLE_CHANGES)]
+    if changed:
+        raise ConfigError(f"{where}: a resume continues the run as it was configured, but it would change "
+                          f"{'; '.join(changed)}. Only train.{', train.'.join(RESUMABLE_CHANGES)} may change; "
+                          "start a new run for the rest")
+    if experiment.train.episodes < episodes_done:
+        raise ConfigError(f"{where}: episodes = {experiment.train.episodes}, but the run has already trained "
+                          f"{episodes_done}")
 
 
 def load_trained(run_dir: Path, which: str = "latest") -> tuple[Experiment, Learner, dict]:
@@ -310,14 +353,13 @@ def train(
     if resume:
         checkpoint = load_checkpoint(run_dir)
         check_compatible(checkpoint, experiment, run_dir)
+        start, best = int(checkpoint["episodes_done"]), checkpoint.get("best_validation")
+        check_same_run(load_experiment(run_dir / "config.yaml"), experiment, run_dir, start)
         learner.load_state_dict(checkpoint["learner"])
         timing.update(checkpoint["timing"])
-        start, best = int(checkpoint["episodes_done"]), checkpoint.get("best_validation")
         _drop_best_ahead_of(run_dir, start)
-    else:
-        run_dir.mkdir(parents=True, exist_ok=True)
-        with (run_dir / "config.yaml").open("w") as fh:
-            yaml.safe_dump(experiment.to_dict(), fh, sort_keys=False)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    _write_config(run_dir / "config.yaml", experiment)
     every = experiment.train.eval_every
     metrics = _CsvLog(run_dir / "metrics.csv", COLUMNS, keep=start)
     # Opened also when validation is now off, so that rows of episodes this resume replays are dropped.
@@ -326,7 +368,8 @@ def train(
     validation_env = UAVNetworkEnv(experiment.env) if every else None
     episodes = experiment.train.episodes
     bar = _Progress(episodes, start, progress)
-    episode = start
+    episode, saved = start, start  # saved: episodes done in checkpoints/latest.pt
+    unsaved: dict | None = None  # with checkpoint_every > 1, a copy of the last finished episode's checkpoint
 
     def payload(done: int) -> dict:
         return {"format": CHECKPOINT_FORMAT, "algo": experiment.algorithm, "num_uavs": experiment.env.num_uavs,
@@ -354,11 +397,21 @@ def train(
             # latest.pt follows every new best.pt, so that a resume never starts behind the best it knows of.
             if improved or done % experiment.train.checkpoint_every == 0 or done == episodes:
                 save_checkpoint(run_dir / CHECKPOINT, payload(done))
+                saved, unsaved = done, None
+            else:
+                unsaved = copy.deepcopy(payload(done))  # for Ctrl-C: a few ms, against seconds for an episode
             bar.update(row)
     except KeyboardInterrupt:
         bar.close()
-        print(f"\ninterrupted in episode {episode}; {run_dir / CHECKPOINT} holds the last finished checkpoint. "
-              f"Continue with: python -m marl_uav.train --resume {run_dir}", file=sys.stderr)
+        if unsaved is not None:
+            save_checkpoint(run_dir / CHECKPOINT, unsaved)
+            saved = unsaved["episodes_done"]
+        if saved == 0:
+            print(f"\ninterrupted in episode {episode}, before the first one ended; there is nothing to resume",
+                  file=sys.stderr)
+        else:
+            print(f"\ninterrupted in episode {episode}; {run_dir / CHECKPOINT} holds the {saved} episodes "
+                  f"finished. Continue with: python -m marl_uav.train --resume {run_dir}", file=sys.stderr)
         raise
     finally:
         metrics.close()
@@ -388,7 +441,7 @@ def _summary(run_dir: Path, experiment: Experiment, timing: dict, best: dict | N
 
 
 class _Progress:
-    """A tqdm bar with served devices, flight power and return (silent when off or without a tty)."""
+    """A tqdm bar on stderr with served devices, flight power, return and time left (none when off)."""
 
     def __init__(self, total: int, initial: int, enabled: bool) -> None:
         self._bar = None
@@ -427,7 +480,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_rerun_arguments(parser, training=True)
     args = parser.parse_args(argv)
-    sets = args.sets + ([f"env.num_uavs={args.uavs}"] if args.uavs else [])
+    sets = args.sets + ([f"env.num_uavs={args.uavs}"] if args.uavs is not None else [])
     logger = None
     try:
         if args.resume and (args.config or args.out):

@@ -176,7 +176,9 @@ def test_validation_keeps_the_best_policy_and_changes_nothing_learned(small, tmp
     assert "a baseline has none" in capsys.readouterr().err
 
 
-def test_ctrl_c_keeps_the_last_checkpoint_and_the_run_resumes(small, tmp_path, monkeypatch, capsys):
+@pytest.mark.parametrize("checkpoint_every", [1, 3])
+def test_ctrl_c_saves_the_last_finished_episode_and_the_run_resumes(small, tmp_path, monkeypatch, capsys,
+                                                                     checkpoint_every):
     run = tmp_path / "run"
     calls = {"n": 0}
     real = train_cli.run_episode
@@ -188,13 +190,36 @@ def test_ctrl_c_keeps_the_last_checkpoint_and_the_run_resumes(small, tmp_path, m
         return real(*args, **kwargs)
 
     monkeypatch.setattr(train_cli, "run_episode", interrupted)
-    code = train_cli.main(["--config", str(small), "--episodes", "5", "--out", str(run), "--no-progress"])
-    assert code == 130 and "--resume" in capsys.readouterr().err
+    code = train_cli.main(["--config", str(small), "--episodes", "5", "--out", str(run), "--no-progress",
+                           "--set", f"checkpoint_every={checkpoint_every}"])
+    assert code == 130 and "holds the 2 episodes finished" in capsys.readouterr().err
     assert torch.load(run / "checkpoints" / "latest.pt", weights_only=True)["episodes_done"] == 2
     assert len(rows(run)) == 2
     monkeypatch.setattr(train_cli, "run_episode", real)
     assert train_cli.main(["--resume", str(run), "--no-progress"]) == 0
     assert [int(r["episode"]) for r in rows(run)] == [0, 1, 2, 3, 4]
+
+
+def test_a_resume_may_extend_the_run_but_not_change_what_it_learns(small, tmp_path, capsys):
+    run = tmp_path / "run"
+    assert train_cli.main(["--config", str(small), "--episodes", "2", "--out", str(run), "--no-progress"]) == 0
+    capsys.readouterr()
+    assert train_cli.main(["--resume", str(run), "--set", "algo.gamma=0.5", "--no-progress"]) == 2
+    assert "algo.gamma = 0.5 (the run has 0.9)" in capsys.readouterr().err
+    assert train_cli.main(["--resume", str(run), "--episodes", "1", "--no-progress"]) == 2
+    assert "already trained 2" in capsys.readouterr().err
+    assert train_cli.main(["--resume", str(run), "--algo", "moddpg", "--episodes", "3", "--no-progress"]) == 0
+    assert load_experiment(run / "config.yaml").train.episodes == 3
+    assert [int(r["episode"]) for r in rows(run)] == [0, 1, 2]
+
+
+def test_a_checkpoint_of_another_format_is_refused(small, tmp_path):
+    run = tmp_path / "run"
+    assert train_cli.main(["--config", str(small), "--episodes", "1", "--out", str(run), "--no-progress"]) == 0
+    path = run / "checkpoints" / "latest.pt"
+    torch.save({**torch.load(path, weights_only=True), "format": 0}, path)
+    with pytest.raises(train_cli.ConfigError, match="checkpoint format 0"):
+        load_trained(run)
 
 
 def test_hovering_uavs_store_no_transitions_and_folded_slots_are_discounted():
@@ -232,8 +257,11 @@ def test_cli_train_evaluate_plot_end_to_end(small, tmp_path, capsys):
     report = json.loads(capsys.readouterr().out)
     assert "served" in report["team"] and report["bounds"]["mean_hover_rate_mbps"] == pytest.approx(5.6758, rel=1e-4)
     assert evaluate_cli.main(["--baseline", "vme", "--config", str(small), "--episodes", "1"]) == 0
-    assert "mean_flight_power_w" in capsys.readouterr().out
+    table = capsys.readouterr().out
+    assert "mean_flight_power_w" in table and "165.70" in table and "120.76" in table  # thesis Table 5.3 beside it
     assert plot_cli.main([str(run), "--window", "2"]) == 0
+    with pytest.raises(SystemExit, match="window = 0"):
+        plot_cli.main([str(run), "--window", "0"])
     for name in ("return_and_losses.png", "objectives.png", "served.png"):
         assert (run / "plots" / name).stat().st_size > 1000
 
@@ -254,6 +282,9 @@ def test_default_algorithm_follows_the_number_of_uavs():
         (["--config", "no/such.yaml"], "not found"),
         (["--episodes", "0"], "episodes"),
         (["--set", "eval_every=-1"], "eval_every"),
+        (["--uavs", "0"], "num_uavs"),
+        (["--set", "algo.num_uavs=2"], "did you mean env.num_uavs"),
+        (["--set", "share_parameters=true"], "parameter sharing is an option of MADDPG"),
     ],
 )
 def test_train_cli_errors_are_clear(argv, message, tmp_path, capsys):

@@ -125,7 +125,8 @@ class Learner:
         return all(b.size >= self.config.warmup for b in self.buffers)
 
     def update(self) -> dict[str, float] | None:
-        """``updates_per_step`` learning steps on every unit; None while the replay warms up."""
+        """One learning step (one per env step): ``updates_per_step`` gradient updates of every unit, then
+        one noise decay; the mean losses, or None while the replay warms up."""
         if not self.ready():
             return None
         critic, actor = [], []

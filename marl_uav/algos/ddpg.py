@@ -35,7 +35,8 @@ class DDPGConfig(Validated):
     tau: float = param(0.001, "", "soft target update rate")
     learning_starts: int = param(0, "transitions", "replay size before learning; 0 = when the replay is full (paper)")
     noise_sigma: float = param(2.0, "", "initial std of the Gaussian exploration noise on actions")
-    noise_decay: float = param(0.9999, "", "noise std is multiplied by this after each learning step")
+    noise_decay: float = param(0.9999, "", "noise std is multiplied by this after each learning step (env step "
+                                "that learns), however many updates it makes")
     noise_floor: float = param(0.1, "", "lowest noise std")
     actor_hidden: tuple[int, ...] = param((400, 300), "units", "actor trunk widths")
     actor_head: int = param(300, "units", "width of each of the actor's two heads")
@@ -47,7 +48,8 @@ class DDPGConfig(Validated):
     target_noise_clip: float = param(0.5, "", "TD3: smoothing noise is clipped to +- this")
     policy_delay: int = param(1, "updates", "TD3: update actor and targets every this many critic updates")
     grad_clip_norm: float = param(0.0, "", "clip gradient norms to this (0 = off)")
-    updates_per_step: int = param(1, "", "learning steps per env step (update-to-data ratio)")
+    updates_per_step: int = param(1, "", "gradient updates of each network per learning step, i.e. per env step "
+                                  "(update-to-data ratio)")
     share_parameters: bool = param(False, "", "MADDPG: one actor and critic for all UAVs, fed a one-hot id")
 
     def _rules(self) -> list[tuple[str, bool, str]]:
