@@ -11,7 +11,9 @@ or throttled machine slows every variant alike:
 - the matrix products of one update alone, on 1 and 2 threads: their shapes are recorded once with
   the profiler and replayed as bare ``torch.mm``/``torch.addmm`` calls on preallocated contiguous
   tensors. An fp32 implementation of these networks can hardly take less, so this is the floor of
-  any optimisation that leaves what is learned unchanged.
+  any optimisation that leaves what is learned unchanged;
+- the update of the same learner with 8 units in every layer: its arithmetic is negligible, so it
+  measures what a step costs in Python, dispatch, autograd and optimiser bookkeeping.
 
 Run it on an otherwise idle machine: with another process on the second core, two torch threads
 spin-wait on each other and the 2-thread figures mean nothing.
@@ -25,6 +27,7 @@ learner whose replay is filled by random flights.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import time
 from pathlib import Path
@@ -41,13 +44,17 @@ ROOT = Path(__file__).resolve().parent.parent
 PAPER_RUN_LEARNING_STEPS = 891_142  # learning steps of the 1600-episode run on paper_static.yaml
 
 
-def fresh_learner(config: Path, seed: int) -> Learner:
-    """MODDPG on ``config`` (one UAV) with its replay filled by uniformly random flights."""
+def fresh_learner(config: Path, seed: int, width: int | None = None) -> Learner:
+    """MODDPG on ``config`` (one UAV) with its replay filled by uniformly random flights; with
+    ``width``, every layer of its networks has that many units instead of the paper's."""
     from marl_uav.envs import UAVNetworkEnv
 
     experiment = load_experiment(config)
+    algo = experiment.algo
+    if width is not None:
+        algo = dataclasses.replace(algo, actor_hidden=(width, width), actor_head=width, critic_hidden=(width, width))
     env = UAVNetworkEnv(experiment.env)
-    learner = make_learner("moddpg", env, experiment.algo, seed)
+    learner = make_learner("moddpg", env, algo, seed)
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
     while not learner.ready():
@@ -104,6 +111,9 @@ def main() -> None:
     for _ in range(20):
         learner.update()
     replay, flops = matmul_replay(learner)
+    small = fresh_learner(args.config, args.seed, width=8)
+    for _ in range(20):
+        small.update()
 
     def on_threads(threads: int, work: Callable[[], object]) -> Callable[[], None]:
         def step() -> None:
@@ -116,6 +126,7 @@ def main() -> None:
         "update, 2 threads": on_threads(2, learner.update),
         "matrix products alone, 1 thread": on_threads(1, replay),
         "matrix products alone, 2 threads": on_threads(2, replay),
+        "8-unit networks, 1 thread": on_threads(1, small.update),
     }
     times: dict[str, list[float]] = {name: [] for name in variants}
     for block in range(args.blocks):

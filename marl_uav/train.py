@@ -7,7 +7,7 @@
 
 A run directory holds ``config.yaml`` (the resolved experiment: ``env``, ``algo`` and ``train``
 sections, loadable with ``--config``), ``metrics.csv`` (one row of SPEC section 4 metrics per
-episode, flushed as it goes), ``summary.json`` and ``checkpoints/latest.pt`` (written atomically
+episode, the team's and, with N > 1, each UAV's as ``uav_i.served`` etc.; flushed as it goes), ``summary.json`` and ``checkpoints/latest.pt`` (written atomically
 after every ``checkpoint_every`` episodes; model, optimisers, replay, noise and RNG states).
 Every ``eval_every`` episodes the noiseless policy plays ``eval_episodes`` validation episodes
 (seeds 20000+, apart from the 10000+ of :mod:`marl_uav.evaluate` so that the choice does not grade
@@ -147,6 +147,16 @@ METRIC_COLUMNS = (
     "harvested_per_hover_uj", "charged_devices", "rejected_moves", "near_collisions", "overflow", "packets_lost",
 )
 COLUMNS = ("episode", "steps", "learning_steps", "return", "critic_loss", "actor_loss", "noise_sigma", "wall_s", *METRIC_COLUMNS)
+
+
+#: The metrics each UAV has of its own; overflow and packets lost are the devices', the team's only.
+UAV_METRIC_COLUMNS = tuple(k for k in METRIC_COLUMNS if k not in ("overflow", "packets_lost"))
+
+
+def metrics_columns(agents: list[str]) -> tuple[str, ...]:
+    """Columns of metrics.csv: the team's metrics, and with more than one UAV each UAV's as ``uav_i.metric``."""
+    per_uav = [f"{agent}.{key}" for agent in agents for key in UAV_METRIC_COLUMNS] if len(agents) > 1 else []
+    return (*COLUMNS, *per_uav)
 EVAL_COLUMNS = ("episode", "learning_steps", "return", *METRIC_COLUMNS)  # episode: the last one trained before it
 
 
@@ -210,13 +220,16 @@ def run_episode(
         obs, state = next_obs, next_state
         steps += 1
     timing["env_steps"] += steps
-    team = infos[agents[0]]["episode"]["team"]
+    summary = infos[agents[0]]["episode"]
+    team = summary["team"]
+    per_uav = {f"{a}.{k}": summary["per_uav"][a][k] for a in agents for k in UAV_METRIC_COLUMNS} if len(agents) > 1 else {}
     return {
         "steps": steps,
         "return": ret,
         "critic_loss": float(np.mean([l["critic_loss"] for l in losses])) if losses else math.nan,
         "actor_loss": float(np.nanmean([l["actor_loss"] for l in losses])) if losses else math.nan,
         **{k: team[k] for k in METRIC_COLUMNS},
+        **per_uav,
     }
 
 
@@ -361,7 +374,7 @@ def train(
     run_dir.mkdir(parents=True, exist_ok=True)
     _write_config(run_dir / "config.yaml", experiment)
     every = experiment.train.eval_every
-    metrics = _CsvLog(run_dir / "metrics.csv", COLUMNS, keep=start)
+    metrics = _CsvLog(run_dir / "metrics.csv", metrics_columns(env.possible_agents), keep=start)
     # Opened also when validation is now off, so that rows of episodes this resume replays are dropped.
     keep_log = every or (run_dir / "eval.csv").is_file()
     validation = _CsvLog(run_dir / "eval.csv", EVAL_COLUMNS, keep=start) if keep_log else None
