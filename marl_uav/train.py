@@ -300,6 +300,15 @@ def check_same_run(stored: Experiment, experiment: Experiment, where: Path, epis
                           f"{episodes_done}")
 
 
+def restore(learner: Learner, checkpoint: dict, where: Path) -> None:
+    """Load the checkpoint's learner state; networks of other sizes are a clear error, not a traceback."""
+    try:
+        learner.load_state_dict(checkpoint["learner"])
+    except RuntimeError as exc:
+        raise ConfigError(f"{where}: the checkpoint does not fit the networks of config.yaml (was it edited?): "
+                          f"{str(exc).splitlines()[0]}") from exc
+
+
 def load_trained(run_dir: Path, which: str = "latest") -> tuple[Experiment, Learner, dict]:
     """The experiment of ``run_dir``, its learner restored from a checkpoint (``latest`` or ``best``), and the
     checkpoint."""
@@ -307,7 +316,7 @@ def load_trained(run_dir: Path, which: str = "latest") -> tuple[Experiment, Lear
     checkpoint = load_checkpoint(run_dir, which)
     check_compatible(checkpoint, experiment, run_dir)
     learner = make_learner(experiment.algorithm, UAVNetworkEnv(experiment.env), experiment.algo, experiment.train.seed)
-    learner.load_state_dict(checkpoint["learner"])
+    restore(learner, checkpoint, run_dir)
     return experiment, learner, checkpoint
 
 
@@ -368,7 +377,7 @@ def train(
         check_compatible(checkpoint, experiment, run_dir)
         start, best = int(checkpoint["episodes_done"]), checkpoint.get("best_validation")
         check_same_run(load_experiment(run_dir / "config.yaml"), experiment, run_dir, start)
-        learner.load_state_dict(checkpoint["learner"])
+        restore(learner, checkpoint, run_dir)
         timing.update(checkpoint["timing"])
         _drop_best_ahead_of(run_dir, start)
     run_dir.mkdir(parents=True, exist_ok=True)

@@ -306,10 +306,13 @@ def test_a_checkpoint_for_another_setup_is_refused(small, tmp_path, capsys):
     assert "maddpg" in capsys.readouterr().err
     assert train_cli.main(["--resume", str(run), "--seed", "5", "--no-progress"]) == 2
     assert "trained with seed 0, but the run asks for seed 5" in capsys.readouterr().err
-    text = (run / "config.yaml").read_text().replace("num_uavs: 1", "num_uavs: 2")
-    (run / "config.yaml").write_text(text)
+    original = (run / "config.yaml").read_text()
+    (run / "config.yaml").write_text(original.replace("num_uavs: 1", "num_uavs: 2"))
     assert evaluate_cli.main([str(run), "--episodes", "1"]) == 2
     assert "checkpoint is for moddpg with 1 UAV" in capsys.readouterr().err
+    (run / "config.yaml").write_text(original.replace("yaw_encoding: angle", "yaw_encoding: vector"))
+    assert evaluate_cli.main([str(run), "--episodes", "1"]) == 2
+    assert "does not fit the networks of config.yaml" in capsys.readouterr().err
 
 
 def test_a_non_empty_out_dir_is_refused(small, tmp_path, capsys):
