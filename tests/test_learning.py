@@ -84,6 +84,7 @@ def test_maddpg_beats_random_with_two_uavs(small, tmp_path):
     train(experiment, run, progress=False)
     learned, chance = greedy_return(run), random_return(small, ["num_uavs=2"])
     assert learned > chance + 400, (learned, chance)  # random scores about -1500 here
+    assert plot_cli.main([str(run)]) == 0  # with each UAV's curves
     for row in rows(run):  # each UAV's metrics beside the team's, and they add up
         assert float(row["served"]) == float(row["uav_0.served"]) + float(row["uav_1.served"])
         assert float(row["flight_energy_j"]) == pytest.approx(float(row["uav_0.flight_energy_j"])
