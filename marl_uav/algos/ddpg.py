@@ -92,7 +92,8 @@ def adam_step(optimizer: torch.optim.Adam) -> None:
     params = group["params"]
     states = [optimizer.state[p] for p in params]
     grads = [p.grad for p in params]
-    if any(g is None for g in grads) or any(not s for s in states):  # Adam creates its state on the first step
+    plain = group["fused"] and not (group["amsgrad"] or group["maximize"] or group["decoupled_weight_decay"])
+    if not plain or any(g is None for g in grads) or any(not s for s in states):  # the first step creates the state
         optimizer.step()
         return
     steps = [s["step"] for s in states]
