@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import csv
 import itertools
+import math
 import sys
 from pathlib import Path
 
@@ -29,6 +30,11 @@ FIGURES = {
 
 #: Colours of the UAVs' own curves: apart from the team's blue and the validation points' orange.
 UAV_COLORS = ("tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
+
+
+def _number(cell: str) -> float:
+    """A CSV cell as a float; empty (e.g. a per-UAV column in rows written before it existed) is NaN."""
+    return float(cell) if cell != "" else math.nan
 
 
 def moving_average(values: np.ndarray, window: int) -> np.ndarray:
@@ -72,13 +78,13 @@ def plot_run(run_dir: Path, out_dir: Path | None = None, window: int = 50) -> li
     for name, panels in FIGURES.items():
         fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.6 * len(panels)), sharex=True, squeeze=False)
         for ax, (key, label) in zip(axes[:, 0], panels):
-            values = np.array([float(r[key]) for r in rows])
+            values = np.array([_number(r[key]) for r in rows])
             uavs = sorted((c.split(".")[0] for c in rows[0] if c.endswith(f".{key}")), key=lambda u: int(u.split("_")[-1]))
             ax.plot(episode, values, color="tab:blue", alpha=0.25, linewidth=0.8)
             ax.plot(episode, moving_average(values, window), color="tab:blue", linewidth=1.8,
                     label=f"{'team, ' if uavs else ''}moving average ({window})")
             for uav, color in zip(uavs, itertools.cycle(UAV_COLORS)):  # N > 1: each UAV's moving average
-                ax.plot(episode, moving_average(np.array([float(r[f"{uav}.{key}"]) for r in rows]), window),
+                ax.plot(episode, moving_average(np.array([_number(r[f"{uav}.{key}"]) for r in rows]), window),
                         color=color, linewidth=0.9, linestyle="--", label=f"{uav}, moving average")
             if validation and key in validation[0]:
                 ax.plot([int(r["episode"]) for r in validation], [float(r[key]) for r in validation], "o", ms=3.5,

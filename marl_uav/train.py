@@ -15,10 +15,11 @@ itself) on an env of its own; their means go to ``eval.csv`` and the best by ret
 ``checkpoints/best.pt``. Validation draws nothing from the training's generators, so what is
 learned is the same with it or without it.
 ``--resume`` continues from the checkpoint to the same result as an uninterrupted run, and may
-only change ``train.episodes`` (to extend the run), ``checkpoint_every`` and ``torch_threads``;
-Ctrl-C stops cleanly with the checkpoint of the last finished episode in ``latest.pt``. ``--rerun spawn | save PATH.rrd | connect [URL]``
-logs every ``--rerun-every``-th episode to Rerun (:mod:`marl_uav.viz.rerun_logger`); the logger
-only reads the env, so what is learned is the same with it or without it.
+only change ``train.episodes`` (to extend the run), ``checkpoint_every``, ``eval_every``,
+``eval_episodes`` and ``torch_threads``; Ctrl-C stops cleanly with the checkpoint of the last
+finished episode in ``latest.pt``. ``--rerun spawn | save PATH.rrd | connect [URL]`` logs every
+``--rerun-every``-th episode to Rerun (:mod:`marl_uav.viz.rerun_logger`); the logger only reads
+the env, so what is learned is the same with it or without it.
 """
 
 from __future__ import annotations
@@ -279,8 +280,9 @@ def check_compatible(checkpoint: dict, experiment: Experiment, where: Path) -> N
                           f"{experiment.train.seed}; a resumed run keeps its seed")
 
 
-#: Train fields a resume may change: they decide how long and how a run is driven, not what it learns.
-RESUMABLE_CHANGES = ("episodes", "checkpoint_every", "torch_threads")
+#: Train fields a resume may change: how long a run is, how often it is saved and validated, and on
+#: how many threads; none of them changes what it learns.
+RESUMABLE_CHANGES = ("episodes", "checkpoint_every", "eval_every", "eval_episodes", "torch_threads")
 
 
 def check_same_run(stored: Experiment, experiment: Experiment, where: Path, episodes_done: int) -> None:
@@ -390,7 +392,7 @@ def train(
     validation_env = UAVNetworkEnv(experiment.env) if every else None
     episodes = experiment.train.episodes
     bar = _Progress(episodes, start, progress)
-    episode, saved = start, start  # saved: episodes done in checkpoints/latest.pt
+    episode = start
     unsaved: dict | None = None  # with checkpoint_every > 1, a copy of the last finished episode's checkpoint
 
     def payload(done: int) -> dict:
@@ -418,8 +420,8 @@ def train(
                     save_checkpoint(run_dir / BEST_CHECKPOINT, payload(done))
             # latest.pt follows every new best.pt, so that a resume never starts behind the best it knows of.
             if improved or done % experiment.train.checkpoint_every == 0 or done == episodes:
+                unsaved = None  # cleared first: an interrupt during the write must not put an older copy back
                 save_checkpoint(run_dir / CHECKPOINT, payload(done))
-                saved, unsaved = done, None
             else:
                 unsaved = copy.deepcopy(payload(done))  # for Ctrl-C: a few ms, against seconds for an episode
             bar.update(row)
@@ -427,7 +429,7 @@ def train(
         bar.close()
         if unsaved is not None:
             save_checkpoint(run_dir / CHECKPOINT, unsaved)
-            saved = unsaved["episodes_done"]
+        saved = int(load_checkpoint(run_dir)["episodes_done"]) if (run_dir / CHECKPOINT).is_file() else 0
         if saved == 0:
             print(f"\ninterrupted in episode {episode}, before the first one ended; there is nothing to resume",
                   file=sys.stderr)

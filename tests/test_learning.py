@@ -271,6 +271,19 @@ def test_cli_train_evaluate_plot_end_to_end(small, tmp_path, capsys):
         assert (run / "plots" / name).stat().st_size > 1000
 
 
+def test_plots_of_a_resumed_run_skip_per_uav_cells_written_before_the_columns_existed(tmp_path):
+    columns = ["episode", "return", "critic_loss", "actor_loss", "sum_rate", "harvested_energy_uj",
+               "mean_flight_power_w", "served", "uav_0.served", "uav_1.served"]
+    old_row = dict.fromkeys(columns, "1.0") | {"episode": "0", "uav_0.served": "", "uav_1.served": ""}
+    new_row = dict.fromkeys(columns, "2.0") | {"episode": "1"}
+    with (tmp_path / "metrics.csv").open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows([old_row, new_row])
+    assert plot_cli.main([str(tmp_path)]) == 0
+    assert (tmp_path / "plots" / "served.png").is_file()
+
+
 def test_default_algorithm_follows_the_number_of_uavs():
     assert load_experiment(CONFIGS / "paper.yaml").algorithm == "moddpg"
     assert load_experiment(CONFIGS / "multi_uav.yaml").algorithm == "maddpg"
