@@ -144,8 +144,8 @@ def main() -> None:
     print(f"{'variant':<34}{'ms/step':>9}{'vs update, 1 thread':>21}{'GFLOP/s':>9}{'run (min)':>11}")
     for name, values in times.items():
         ms = statistics.median(values)
-        print(f"{name:<36}{ms:>9.2f}{ms / base:>21.2f}{flops / ms / 1e6:>9.1f}"
-              f"{ms * args.learning_steps / 6e4:>11.1f}")
+        gflops = "-" if name.startswith("8-unit") else f"{flops / ms / 1e6:.1f}"  # not the paper's products
+        print(f"{name:<36}{ms:>9.2f}{ms / base:>21.2f}{gflops:>9}{ms * args.learning_steps / 6e4:>11.1f}")
     print(f"(run: {args.learning_steps:,} learning steps at that pace, env and acting not counted; "
           f"30 min would need {30 * 6e4 / args.learning_steps:.2f} ms/step)")
 
