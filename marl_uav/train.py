@@ -7,8 +7,9 @@
 
 A run directory holds ``config.yaml`` (the resolved experiment: ``env``, ``algo`` and ``train``
 sections, loadable with ``--config``), ``metrics.csv`` (one row of SPEC section 4 metrics per
-episode, the team's and, with N > 1, each UAV's as ``uav_i.served`` etc.; flushed as it goes), ``summary.json`` and ``checkpoints/latest.pt`` (written atomically
-after every ``checkpoint_every`` episodes; model, optimisers, replay, noise and RNG states).
+episode, the team's and, with N > 1, each UAV's as ``uav_i.served`` etc.; flushed as it goes),
+``summary.json`` and ``checkpoints/latest.pt`` (written atomically after every
+``checkpoint_every`` episodes; model, optimisers, replay, noise and RNG states).
 Every ``eval_every`` episodes the noiseless policy plays ``eval_episodes`` validation episodes
 (seeds 20000+, apart from the 10000+ of :mod:`marl_uav.evaluate` so that the choice does not grade
 itself) on an env of its own; their means go to ``eval.csv`` and the best by return is kept in
