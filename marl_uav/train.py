@@ -35,7 +35,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Callable, Literal
 
 import numpy as np
 import torch
@@ -235,20 +235,22 @@ def run_episode(
     }
 
 
-def save_checkpoint(path: Path, payload: dict) -> None:
-    """Write ``payload`` atomically: a temporary file in the same folder, then a rename."""
+def _write_atomically(path: Path, write: Callable[[Path], None]) -> None:
+    """``write`` to a temporary file in the same folder, then rename it to ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
-    torch.save(payload, tmp)
+    write(tmp)
     os.replace(tmp, path)
+
+
+def save_checkpoint(path: Path, payload: dict) -> None:
+    """Write ``payload`` atomically."""
+    _write_atomically(path, lambda tmp: torch.save(payload, tmp))
 
 
 def _write_config(path: Path, experiment: Experiment) -> None:
     """The resolved experiment as YAML, atomically (a resume may extend ``train.episodes``)."""
-    tmp = path.with_suffix(".tmp")
-    with tmp.open("w") as fh:
-        yaml.safe_dump(experiment.to_dict(), fh, sort_keys=False)
-    os.replace(tmp, path)
+    _write_atomically(path, lambda tmp: tmp.write_text(yaml.safe_dump(experiment.to_dict(), sort_keys=False)))
 
 
 def load_checkpoint(run_dir: Path, which: str = "latest") -> dict:

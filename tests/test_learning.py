@@ -336,6 +336,11 @@ def test_a_non_empty_out_dir_is_refused(small, tmp_path, capsys):
     assert "not empty" in capsys.readouterr().err
 
 
+def test_parameter_sharing_is_refused_by_a_learner_without_it():
+    with pytest.raises(ValueError, match="share_parameters=True with moddpg"):
+        make_learner("moddpg", UAVNetworkEnv(num_uavs=2), DDPGConfig(share_parameters=True), seed=0)
+
+
 def test_shared_maddpg_target_actions_in_one_pass_equal_one_pass_per_uav():
     env = UAVNetworkEnv(num_uavs=3)
     config = DDPGConfig(share_parameters=True, actor_hidden=(32,), actor_head=16, critic_hidden=(32,))

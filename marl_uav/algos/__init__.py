@@ -12,8 +12,6 @@ def make_learner(name: str, env, config: DDPGConfig, seed: int) -> Learner:
     """The learner ``name`` ('moddpg' or 'maddpg') for ``env``'s agents and spaces."""
     if name not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {name!r}; choose from {sorted(ALGORITHMS)}")
-    if config.share_parameters and name != "maddpg":
-        raise ValueError(f"share_parameters=True with {name!r}: parameter sharing is an option of 'maddpg'")
     return ALGORITHMS[name](EnvSpec.of(env), config, seed)
 
 

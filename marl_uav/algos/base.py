@@ -69,6 +69,8 @@ class Learner:
         self.action_dim = ACTION_DIM[config.yaw_encoding]  # an action as actors output it, critics see it
         self.learning_steps = 0
         self.shared = self._shares_parameters()
+        if config.share_parameters and not self.shared:
+            raise ValueError(f"share_parameters=True with {self.name}: this learner has no parameter sharing")
         units = 1 if self.shared else self.num_agents
         self.cores = [DDPGCore(self._policy_dim(), self._critic_dim(), config, self.generator) for _ in range(units)]
         self.buffers = [ReplayBuffer(config.buffer_size, self._buffer_fields()) for _ in range(units)]
