@@ -147,12 +147,16 @@ def row(name: str, values: dict[str, float]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--config", type=Path, default=ROOT / "configs" / "paper_static.yaml")
-    parser.add_argument("--episodes", type=int, default=1600)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=ROOT / "runs" / "paper-static")
-    parser.add_argument("--report", type=Path, default=ROOT / "docs" / "results.md")
-    parser.add_argument("--eval-episodes", type=int, default=30)
+    parser.add_argument("--config", type=Path, default=ROOT / "configs" / "paper_static.yaml",
+                        help="experiment YAML (default: Yu et al.'s setting, configs/paper_static.yaml)")
+    parser.add_argument("--episodes", type=int, default=1600, help="training episodes (default: the paper's 1600)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the training run (default: 0)")
+    parser.add_argument("--out", type=Path, default=ROOT / "runs" / "paper-static",
+                        help="run directory; a run already there with the same config and seed is resumed")
+    parser.add_argument("--report", type=Path, default=ROOT / "docs" / "results.md",
+                        help="Markdown report to write; the PNGs go to img/ beside it")
+    parser.add_argument("--eval-episodes", type=int, default=30,
+                        help="evaluation episodes (seeds 10000+) of each policy and baseline speed")
     parser.add_argument("--note", default="", help="conditions of the run, printed under Speed (e.g. a shared machine)")
     args = parser.parse_args()
 
