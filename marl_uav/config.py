@@ -31,7 +31,15 @@ Interference = Literal["none", "co_channel"]
 
 
 class ConfigError(ValueError):
-    """A configuration value that cannot be used; the message names key, value and source."""
+    """A configuration value that cannot be used; the message names key, value and source.
+
+    ``field`` is the name of the field at fault, when one is (so that a caller can name where that
+    field's value came from: a file, or a ``--set`` on the command line).
+    """
+
+    def __init__(self, message: str, field: str | None = None) -> None:
+        super().__init__(message)
+        self.field = field
 
 
 def param(default: Any, unit: str, doc: str) -> Any:
@@ -49,7 +57,7 @@ class Validated:
             object.__setattr__(self, f.name, _coerce(f.name, getattr(self, f.name), hints[f.name]))
         for name, ok, rule in self._rules():
             if not ok:
-                raise ConfigError(f"{name} = {getattr(self, name)!r}: {rule}")
+                raise ConfigError(f"{name} = {getattr(self, name)!r}: {rule}", name)
 
     def _rules(self) -> list[tuple[str, bool, str]]:
         return []
@@ -79,16 +87,19 @@ def _reject_unknown(cls: type, values: Mapping[str, Any], source: str, section: 
                           f"{cls.__name__}; see docs/config.md")
 
 
-def from_mapping(cls: type, values: Mapping[str, Any], source: str, section: str = ""):
+def from_mapping(cls: type, values: Mapping[str, Any], source: str, section: str = "",
+                 origins: Mapping[str, str] | None = None):
     """Validate a mapping of field names into the config dataclass ``cls``.
 
-    Errors name ``source`` (a file) and, for unknown keys, the YAML ``section`` they sit in.
+    Errors name ``source`` (a file) and, for unknown keys, the YAML ``section`` they sit in; a bad
+    value of a field in ``origins`` names that origin instead (e.g. ``--set num_devices=0``).
     """
     _reject_unknown(cls, values, source, section)
     try:
         return cls(**values)
     except ConfigError as exc:
-        raise ConfigError(f"{source}: {exc}") from None
+        origin = (origins or {}).get(exc.field, source)
+        raise ConfigError(f"{origin}: {exc}", exc.field) from None
 
 
 @dataclass(frozen=True)
@@ -244,29 +255,29 @@ def _coerce(name: str, value: Any, hint: Any) -> Any:
     if origin is Literal:
         choices = typing.get_args(hint)
         if value not in choices:
-            raise ConfigError(f"{name} = {value!r}: must be one of {list(choices)}")
+            raise ConfigError(f"{name} = {value!r}: must be one of {list(choices)}", name)
         return value
     if origin is tuple:
         args = typing.get_args(hint)
         if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{name} = {value!r}: must be a list")
+            raise ConfigError(f"{name} = {value!r}: must be a list", name)
         if args[-1] is not Ellipsis and len(value) != len(args):
-            raise ConfigError(f"{name} = {value!r}: must be a list of exactly {len(args)} numbers")
+            raise ConfigError(f"{name} = {value!r}: must be a list of exactly {len(args)} numbers", name)
         elements = args[:1] * len(value) if args[-1] is Ellipsis else args
         return tuple(_coerce(name, v, t) for v, t in zip(value, elements))
     if hint is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{name} = {value!r}: must be true or false")
+            raise ConfigError(f"{name} = {value!r}: must be true or false", name)
         return value
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{name} = {value!r}: must be an integer")
+            raise ConfigError(f"{name} = {value!r}: must be an integer", name)
         return value
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{name} = {value!r}: must be a number")
+            raise ConfigError(f"{name} = {value!r}: must be a number", name)
         if not math.isfinite(value):
-            raise ConfigError(f"{name} = {value!r}: must be finite")
+            raise ConfigError(f"{name} = {value!r}: must be finite", name)
         return float(value)
     raise TypeError(f"no coercion for the type {hint!r} of {name}")  # pragma: no cover
 

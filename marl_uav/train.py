@@ -31,11 +31,12 @@ import csv
 import json
 import math
 import os
+import pickle
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Literal
+from typing import Any, Callable, Literal, Mapping, Sequence
 
 import numpy as np
 import torch
@@ -67,7 +68,7 @@ class TrainConfig(Validated):
     eval_every: int = param(50, "episodes", "validate the noiseless policy after this many episodes; the best "
                             "goes to checkpoints/best.pt (0 = never)")
     eval_episodes: int = param(5, "", "validation episodes per evaluation (seeds 20000+)")
-    torch_threads: int = param(1, "", "torch.set_num_threads; 2 is 16 % faster on an idle 2-core machine, "
+    torch_threads: int = param(1, "", "torch.set_num_threads; 2 is 9 to 15 % faster on an idle 2-core machine, "
                                "many times slower beside any other work (docs/learning.md)")
     flush_denormal: bool = param(True, "", "treat float32 denormals as 0: late in training Adam's second moments "
                                  "fall into that range and make each update 2.6x slower (measured)")
@@ -104,14 +105,37 @@ class Experiment:
 SECTION_TYPES = {"env": EnvConfig, "algo": DDPGConfig, "train": TrainConfig}
 
 
-def load_experiment(path: str | Path, sets: list[str] = (), **train_overrides: Any) -> Experiment:
-    """Read the experiment in ``path``, apply ``--set key=value`` strings and train overrides."""
+def load_experiment(
+    path: str | Path, sets: Sequence[str] = (), *, uavs: int | None = None, **train_overrides: Any
+) -> Experiment:
+    """Read the experiment in ``path``, apply ``--set key=value`` strings, ``uavs`` (env.num_uavs) and
+    train overrides (``episodes=...``, as the CLI flags of the same names).
+
+    A bad value names where it came from: the file, the ``--set`` item or the flag.
+    """
     sections = read_sections(path)
-    for item in sets:
-        section, key, value = _parse_set(item)
+    origins: dict[str, dict[str, str]] = {name: {} for name in SECTION_TYPES}
+
+    def override(section: str, key: str, value: Any, origin: str) -> None:
         sections[section][key] = value
-    sections["train"].update({k: v for k, v in train_overrides.items() if v is not None})
-    return Experiment(**{name: from_mapping(cls, sections[name], str(path), name) for name, cls in SECTION_TYPES.items()})
+        origins[section][key] = origin
+
+    for item in sets:
+        override(*_parse_set(item), f"--set {item}")
+    if uavs is not None:
+        override("env", "num_uavs", uavs, f"--uavs {uavs}")
+    for key, value in train_overrides.items():
+        if value is not None:
+            override("train", key, value, f"--{key} {value}")
+    return experiment_from_sections(sections, str(path), origins)
+
+
+def experiment_from_sections(
+    sections: Mapping[str, Mapping[str, Any]], source: str, origins: Mapping[str, Mapping[str, str]] | None = None
+) -> Experiment:
+    """Validate the ``env``, ``algo`` and ``train`` mappings into an :class:`Experiment`; errors name ``source``."""
+    return Experiment(**{name: from_mapping(cls, sections[name], source, name, (origins or {}).get(name))
+                         for name, cls in SECTION_TYPES.items()})
 
 
 def _parse_set(item: str) -> tuple[str, str, Any]:
@@ -119,7 +143,9 @@ def _parse_set(item: str) -> tuple[str, str, Any]:
     if "=" not in item:
         raise ConfigError(f"--set {item!r}: expected key=value")
     name, raw = item.split("=", 1)
-    value = parse_value(raw) if raw else None
+    if not raw.strip():
+        raise ConfigError(f"--set {item!r}: needs a value after '='")
+    value = parse_value(raw)
     if "." in name:
         section, key = name.split(".", 1)
         if section not in SECTION_TYPES:
@@ -262,11 +288,19 @@ def load_checkpoint(run_dir: Path, which: str = "latest") -> dict:
         reason = ("the run stopped before its first episode ended" if which == "latest" else
                   "the run has not been validated yet (train.eval_every)")
         raise ConfigError(f"no checkpoint at {path}: {reason}")
-    checkpoint = torch.load(path, weights_only=True)
+    checkpoint = _read_checkpoint(path)
     if checkpoint.get("format") != CHECKPOINT_FORMAT:
         raise ConfigError(f"{path}: checkpoint format {checkpoint.get('format')!r}; this version of marl_uav "
                           f"reads format {CHECKPOINT_FORMAT}")
     return checkpoint
+
+
+def _read_checkpoint(path: Path) -> dict:
+    """``torch.load(path, weights_only=True)``; a file that is not a checkpoint is a ConfigError."""
+    try:
+        return torch.load(path, weights_only=True)
+    except (RuntimeError, EOFError, pickle.UnpicklingError) as exc:
+        raise ConfigError(f"{path}: cannot be read as a checkpoint ({str(exc).splitlines()[0]})") from exc
 
 
 def check_compatible(checkpoint: dict, experiment: Experiment, where: Path) -> None:
@@ -288,18 +322,29 @@ def check_compatible(checkpoint: dict, experiment: Experiment, where: Path) -> N
 RESUMABLE_CHANGES = ("episodes", "checkpoint_every", "eval_every", "eval_episodes", "torch_threads")
 
 
-def check_same_run(stored: Experiment, experiment: Experiment, where: Path, episodes_done: int) -> None:
-    """A resume continues the stored run: only :data:`RESUMABLE_CHANGES` may differ, and not below
-    what is already trained."""
+def trained_experiment(checkpoint: dict, run_dir: Path) -> Experiment:
+    """The experiment the checkpoint was trained with (older checkpoints did not store it: then config.yaml's)."""
+    if "experiment" not in checkpoint:
+        return load_experiment(run_dir / "config.yaml")
+    return experiment_from_sections(checkpoint["experiment"], f"{run_dir} (the checkpoint's experiment)")
+
+
+def check_same_run(checkpoint: dict, experiment: Experiment, where: Path) -> None:
+    """``experiment`` (config.yaml and any ``--set``) is the run the checkpoint was trained with: only
+    :data:`RESUMABLE_CHANGES` may differ, and ``train.episodes`` not below what is already trained.
+
+    This also catches a hand edit of config.yaml after the checkpoint was written."""
+    stored = trained_experiment(checkpoint, where)
     old, new = stored.to_dict(), experiment.to_dict()
     old["train"]["algo"], new["train"]["algo"] = stored.algorithm, experiment.algorithm  # 'auto' is what it resolves to
     changed = [f"{section}.{key} = {new[section][key]!r} (the run has {old[section][key]!r})"
                for section in old for key in old[section]
                if old[section][key] != new[section][key] and not (section == "train" and key in RESUMABLE_CHANGES)]
     if changed:
-        raise ConfigError(f"{where}: a resume continues the run as it was configured, but it would change "
-                          f"{'; '.join(changed)}. Only train.{', train.'.join(RESUMABLE_CHANGES)} may change; "
-                          "start a new run for the rest")
+        raise ConfigError(f"{where}: the checkpoint continues the run as it was trained, but config.yaml and --set "
+                          f"would change {'; '.join(changed)}. Only train.{', train.'.join(RESUMABLE_CHANGES)} may "
+                          "change; start a new run for the rest")
+    episodes_done = int(checkpoint["episodes_done"])
     if experiment.train.episodes < episodes_done:
         raise ConfigError(f"{where}: episodes = {experiment.train.episodes}, but the run has already trained "
                           f"{episodes_done}")
@@ -309,7 +354,7 @@ def restore(learner: Learner, checkpoint: dict, where: Path) -> None:
     """Load the checkpoint's learner state; networks of other sizes are a clear error, not a traceback."""
     try:
         learner.load_state_dict(checkpoint["learner"])
-    except RuntimeError as exc:
+    except (RuntimeError, ValueError, KeyError) as exc:
         raise ConfigError(f"{where}: the checkpoint does not fit the networks of config.yaml (was it edited?): "
                           f"{str(exc).splitlines()[0]}") from exc
 
@@ -320,6 +365,7 @@ def load_trained(run_dir: Path, which: str = "latest") -> tuple[Experiment, Lear
     experiment = load_experiment(run_dir / "config.yaml")
     checkpoint = load_checkpoint(run_dir, which)
     check_compatible(checkpoint, experiment, run_dir)
+    check_same_run(checkpoint, experiment, run_dir)
     learner = make_learner(experiment.algorithm, UAVNetworkEnv(experiment.env), experiment.algo, experiment.train.seed)
     restore(learner, checkpoint, run_dir)
     return experiment, learner, checkpoint
@@ -329,23 +375,29 @@ def _drop_best_ahead_of(run_dir: Path, start: int) -> None:
     """Remove a best.pt written after the checkpoint a resume starts from (an interrupt between the two
     writes): its episodes are replayed, and the replay writes it again if it is still the best."""
     path = run_dir / BEST_CHECKPOINT
-    if path.is_file() and int(torch.load(path, weights_only=True)["episodes_done"]) > start:
+    if path.is_file() and int(_read_checkpoint(path)["episodes_done"]) > start:
         path.unlink()
 
 
 class _CsvLog:
-    """A CSV file of one row per event, flushed per row; on resume it keeps the rows of episodes < ``keep``."""
+    """A CSV file of one row per event, flushed per row; on resume it keeps the rows of episodes < ``keep``
+    (rewritten atomically, so that an interrupt then cannot lose the run's history)."""
 
     def __init__(self, path: Path, columns: tuple[str, ...], keep: int) -> None:
         kept = []
         if path.is_file():
             with path.open() as fh:
                 kept = [row for row in csv.DictReader(fh) if int(row["episode"]) < keep]
-        self._file = path.open("w", newline="")
+
+        def write_kept(tmp: Path) -> None:
+            with tmp.open("w", newline="") as fh:
+                writer = csv.DictWriter(fh, fieldnames=columns)
+                writer.writeheader()
+                writer.writerows(kept)
+
+        _write_atomically(path, write_kept)
+        self._file = path.open("a", newline="")
         self._writer = csv.DictWriter(self._file, fieldnames=columns)
-        self._writer.writeheader()
-        self._writer.writerows(kept)
-        self._file.flush()
 
     def write(self, row: dict) -> None:
         self._writer.writerow(row)
@@ -368,6 +420,8 @@ def train(
     """Train ``experiment`` into ``run_dir`` (continuing its checkpoint if ``resume``); return the summary.
 
     ``observer`` (e.g. a Rerun logger) watches every ``observe_every``-th episode; it only reads.
+    torch's thread count and denormal flushing are set for the whole process (``train.torch_threads``,
+    ``train.flush_denormal``) and stay so after the run.
     """
     if observe_every < 1:
         raise ConfigError(f"observe_every = {observe_every}: must be >= 1")
@@ -381,7 +435,7 @@ def train(
         checkpoint = load_checkpoint(run_dir)
         check_compatible(checkpoint, experiment, run_dir)
         start, best = int(checkpoint["episodes_done"]), checkpoint.get("best_validation")
-        check_same_run(load_experiment(run_dir / "config.yaml"), experiment, run_dir, start)
+        check_same_run(checkpoint, experiment, run_dir)
         restore(learner, checkpoint, run_dir)
         timing.update(checkpoint["timing"])
         _drop_best_ahead_of(run_dir, start)
@@ -400,7 +454,8 @@ def train(
 
     def payload(done: int) -> dict:
         return {"format": CHECKPOINT_FORMAT, "algo": experiment.algorithm, "num_uavs": experiment.env.num_uavs,
-                "seed": experiment.train.seed, "episodes_done": done, "learner": learner.state_dict(),
+                "seed": experiment.train.seed, "episodes_done": done, "experiment": experiment.to_dict(),
+                "learner": learner.state_dict(),
                 "timing": dict(timing), "best_validation": best}
 
     try:
@@ -507,13 +562,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_rerun_arguments(parser, training=True)
     args = parser.parse_args(argv)
-    sets = args.sets + ([f"env.num_uavs={args.uavs}"] if args.uavs is not None else [])
     logger = None
     try:
         if args.resume and (args.config or args.out):
             raise ConfigError("--resume uses the run's own config.yaml and directory; drop --config and --out")
         source = args.resume / "config.yaml" if args.resume else args.config or DEFAULT_CONFIG
-        experiment = load_experiment(source, sets, algo=args.algo, episodes=args.episodes, seed=args.seed)
+        experiment = load_experiment(source, args.sets, uavs=args.uavs, algo=args.algo, episodes=args.episodes,
+                                     seed=args.seed)
         run_dir = args.resume or args.out or default_run_dir(experiment)
         if not args.resume and run_dir.exists() and any(run_dir.iterdir()):
             raise ConfigError(f"{run_dir} exists and is not empty; pick another --out or --resume it")

@@ -297,6 +297,10 @@ def test_default_algorithm_follows_the_number_of_uavs():
         (["--set", "num_drones=3"], "num_drones"),
         (["--set", "algo.gamma=1.5"], "gamma"),
         (["--set", "batch_size"], "key=value"),
+        (["--set", "num_devices="], "--set 'num_devices=': needs a value"),
+        (["--set", "num_devices=0"], "--set num_devices=0: num_devices = 0: must be >= 1"),
+        (["--uavs", "200"], "--uavs 200: num_uavs = 200: must be <= num_devices"),
+        (["--episodes", "0"], "--episodes 0: episodes = 0"),
         (["--config", "no/such.yaml"], "not found"),
         (["--episodes", "0"], "episodes"),
         (["--set", "eval_every=-1"], "eval_every"),
@@ -326,7 +330,47 @@ def test_a_checkpoint_for_another_setup_is_refused(small, tmp_path, capsys):
     assert "checkpoint is for moddpg with 1 UAV" in capsys.readouterr().err
     (run / "config.yaml").write_text(original.replace("yaw_encoding: angle", "yaw_encoding: vector"))
     assert evaluate_cli.main([str(run), "--episodes", "1"]) == 2
+    assert "algo.yaw_encoding = 'vector' (the run has 'angle')" in capsys.readouterr().err
+
+
+def test_a_config_yaml_edited_after_the_checkpoint_is_refused_by_resume_and_evaluate(small, tmp_path, capsys):
+    run = tmp_path / "run"
+    assert train_cli.main(["--config", str(small), "--episodes", "1", "--out", str(run), "--no-progress"]) == 0
+    text = (run / "config.yaml").read_text()
+    assert "gamma: 0.9\n" in text
+    (run / "config.yaml").write_text(text.replace("gamma: 0.9\n", "gamma: 0.5\n"))
+    capsys.readouterr()
+    assert train_cli.main(["--resume", str(run), "--episodes", "2", "--no-progress"]) == 2
+    assert "algo.gamma = 0.5 (the run has 0.9)" in capsys.readouterr().err
+    assert evaluate_cli.main([str(run), "--episodes", "1"]) == 2
+    assert "algo.gamma = 0.5 (the run has 0.9)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("edit", [("yaw_encoding: angle", "yaw_encoding: vector"),
+                                  ("train:\n  algo: auto", "train:\n  algo: maddpg")])
+def test_a_checkpoint_that_does_not_fit_the_networks_is_a_clear_error(small, tmp_path, capsys, edit):
+    run = tmp_path / "run"
+    assert train_cli.main(["--config", str(small), "--episodes", "1", "--out", str(run), "--no-progress"]) == 0
+    path = run / "checkpoints" / "latest.pt"
+    checkpoint = torch.load(path, weights_only=True)
+    del checkpoint["experiment"]  # as written before checkpoints stored their experiment: config.yaml is trusted
+    torch.save({**checkpoint, "algo": "maddpg"} if "maddpg" in edit[1] else checkpoint, path)
+    text = (run / "config.yaml").read_text()
+    assert edit[0] in text
+    (run / "config.yaml").write_text(text.replace(*edit))
+    capsys.readouterr()
+    assert evaluate_cli.main([str(run), "--episodes", "1"]) == 2
     assert "does not fit the networks of config.yaml" in capsys.readouterr().err
+
+
+def test_a_truncated_checkpoint_is_a_clear_error(small, tmp_path, capsys):
+    run = tmp_path / "run"
+    assert train_cli.main(["--config", str(small), "--episodes", "1", "--out", str(run), "--no-progress"]) == 0
+    path = run / "checkpoints" / "latest.pt"
+    path.write_bytes(path.read_bytes()[:1000])
+    capsys.readouterr()
+    assert train_cli.main(["--resume", str(run), "--episodes", "2", "--no-progress"]) == 2
+    assert "cannot be read as a checkpoint" in capsys.readouterr().err
 
 
 def test_a_non_empty_out_dir_is_refused(small, tmp_path, capsys):
