@@ -20,8 +20,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 from marl_uav.baselines import make_baseline, run_episode
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.viz.cli import RerunSink
@@ -32,12 +30,9 @@ CONFIG = Path(__file__).resolve().parent.parent / "configs" / "multi_uav.yaml"
 
 def bare(env: UAVNetworkEnv, policy, seed: int) -> None:
     """run_episode's loop without the observer hooks: the time that logging off is compared to."""
-    weights = np.array(env.config.weights)
     obs, _ = env.reset(seed=seed)
-    ret = 0.0
     while env.agents:
-        obs, _, _, _, infos = env.step(policy(obs))
-        ret += float(sum(info["reward_vector"] @ weights for info in infos.values()))
+        obs = env.step(policy(obs))[0]
 
 
 def main() -> None:

@@ -91,19 +91,16 @@ def make_baseline(name: str, config: EnvConfig, seed: int = 0) -> Policy:
 def run_episode(
     env: UAVNetworkEnv, policy: Policy, seed: int, observer: EpisodeObserver | None = None, episode: int = 0
 ) -> tuple[dict, float]:
-    """Run one episode (shown to ``observer`` as number ``episode``); return its metrics and team return."""
+    """Run one episode (shown to ``observer`` as number ``episode``); return its metrics (the env's
+    ``infos[agent]["episode"]``)."""
     obs, infos = env.reset(seed=seed)
     if observer is not None:
         observer.reset(env, infos, episode)
-    ret = 0.0
-    weights = np.array(env.config.weights)
     while env.agents:
         obs, _, _, _, infos = env.step(policy(obs))
         if observer is not None:
             observer.step(env, infos)
-        ret += float(sum(info["reward_vector"] @ weights for info in infos.values()))
-    summary = next(iter(infos.values()))["episode"]
-    return summary, ret
+    return next(iter(infos.values()))["episode"]
 
 
 def evaluate(
@@ -115,8 +112,8 @@ def evaluate(
         raise ValueError(f"episodes = {episodes}: must be >= 1")
     teams, per_uav = [], {a: [] for a in env.possible_agents}
     for k in range(episodes):
-        summary, ret = run_episode(env, policy, seed + k, observer, episode=k)
-        teams.append({**summary["team"], "return": ret})
+        summary = run_episode(env, policy, seed + k, observer, episode=k)
+        teams.append(summary["team"])
         for agent, metrics in summary["per_uav"].items():
             per_uav[agent].append(metrics)
     return {"team": mean_std(teams), "per_uav": {a: mean_std(m) for a, m in per_uav.items()}}

@@ -16,8 +16,17 @@ import numpy as np
 PER_UAV_FIELDS = (
     "served", "sum_rate", "rate_sum_bps", "data_bits", "flight_time_s", "hover_time_s",
     "flight_energy_j", "hover_energy_j", "harvested_energy_uj", "charged_devices",
-    "rejected_moves", "near_collisions",
+    "rejected_moves", "near_collisions", "return",
 )
+
+#: What each UAV's summary reports (SPEC section 4, and the return: the sum of its own w . r).
+UAV_METRICS = (
+    "served", "sum_rate", "mean_hover_rate_mbps", "data_collected_mbit", "flight_time_s", "hover_time_s",
+    "flight_energy_j", "hover_energy_j", "mean_flight_power_w", "mean_power_w", "harvested_energy_uj",
+    "harvested_per_hover_uj", "charged_devices", "rejected_moves", "near_collisions", "return",
+)
+#: What the team's summary reports: every UAV's metric over all UAVs, and the devices' overflow and lost packets.
+TEAM_METRICS = (*UAV_METRICS, "overflow", "packets_lost")
 
 
 @dataclass
@@ -34,15 +43,15 @@ class EpisodeStats:
         self.per_uav = {name: [0.0] * self.num_uavs for name in PER_UAV_FIELDS}
 
     def summary(self, agents: list[str]) -> dict[str, dict]:
-        """SPEC section 4 metrics: ``{"per_uav": {agent: {...}}, "team": {...}}``."""
+        """``{"per_uav": {agent: {UAV_METRICS}}, "team": {TEAM_METRICS, mission_time_s}}``."""
         per_uav = {
             agent: _derive({k: v[i] for k, v in self.per_uav.items()}, self.mission_time_s)
             for i, agent in enumerate(agents)
         }
         team = _derive({k: float(sum(v)) for k, v in self.per_uav.items()}, self.mission_time_s * self.num_uavs)
-        team["mission_time_s"] = self.mission_time_s
         team["overflow"] = self.overflow
         team["packets_lost"] = self.packets_lost
+        team["mission_time_s"] = self.mission_time_s
         return {"per_uav": per_uav, "team": team}
 
 
@@ -66,6 +75,7 @@ def _derive(t: dict[str, float], uav_time_s: float) -> dict[str, float]:
         "charged_devices": t["charged_devices"],
         "rejected_moves": t["rejected_moves"],
         "near_collisions": t["near_collisions"],
+        "return": t["return"],
     }
 
 

@@ -49,6 +49,7 @@ from marl_uav.config import (
     ConfigError, EnvConfig, Validated, field_names, from_mapping, param, parse_value, read_sections, to_plain,
 )
 from marl_uav.envs import UAVNetworkEnv
+from marl_uav.metrics import TEAM_METRICS, UAV_METRICS
 from marl_uav.viz.cli import add_rerun_arguments, make_logger
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "paper.yaml"
@@ -170,23 +171,14 @@ def episode_seed(run_seed: int, episode: int) -> int:
     return int(np.random.SeedSequence([run_seed, episode]).generate_state(1)[0])
 
 
-METRIC_COLUMNS = (
-    "served", "sum_rate", "mean_hover_rate_mbps", "data_collected_mbit", "flight_time_s", "hover_time_s",
-    "flight_energy_j", "hover_energy_j", "mean_flight_power_w", "mean_power_w", "harvested_energy_uj",
-    "harvested_per_hover_uj", "charged_devices", "rejected_moves", "near_collisions", "overflow", "packets_lost",
-)
-COLUMNS = ("episode", "steps", "learning_steps", "return", "critic_loss", "actor_loss", "noise_sigma", "wall_s", *METRIC_COLUMNS)
-
-
-#: The metrics each UAV has of its own; overflow and packets lost are the devices', the team's only.
-UAV_METRIC_COLUMNS = tuple(k for k in METRIC_COLUMNS if k not in ("overflow", "packets_lost"))
+COLUMNS = ("episode", "steps", "learning_steps", "critic_loss", "actor_loss", "noise_sigma", "wall_s", *TEAM_METRICS)
+EVAL_COLUMNS = ("episode", "learning_steps", *TEAM_METRICS)  # episode: the last one trained before it
 
 
 def metrics_columns(agents: list[str]) -> tuple[str, ...]:
     """Columns of metrics.csv: the team's metrics, and with more than one UAV each UAV's as ``uav_i.metric``."""
-    per_uav = [f"{agent}.{key}" for agent in agents for key in UAV_METRIC_COLUMNS] if len(agents) > 1 else []
+    per_uav = [f"{agent}.{key}" for agent in agents for key in UAV_METRICS] if len(agents) > 1 else []
     return (*COLUMNS, *per_uav)
-EVAL_COLUMNS = ("episode", "learning_steps", "return", *METRIC_COLUMNS)  # episode: the last one trained before it
 
 
 class _Pending:
@@ -207,14 +199,13 @@ def run_episode(
     """One training episode: act with exploration, store transitions, learn every step."""
     agents = env.possible_agents
     gamma = learner.config.gamma
-    weights = np.array(env.config.weights)
     central = learner.centralised
     obs, infos = env.reset(seed=seed)
     if observer is not None:
         observer.reset(env, infos, episode)
     state = env.state() if central else None
     pending: dict[int, _Pending] = {}
-    ret, steps, losses = 0.0, 0, []
+    steps, losses = 0, []
     while env.agents:
         actions = learner.act(obs, explore=True)
         joint = np.stack([actions[a] for a in agents]) if central else None
@@ -229,12 +220,10 @@ def run_episode(
         next_state = env.state() if central else None
         next_all = np.stack([next_obs[a] for a in agents]) if central else None
         for i, agent in enumerate(agents):
-            vector = infos[agent]["reward_vector"]
-            ret += float(vector @ weights)
             if i not in pending:
                 continue
             p = pending[i]
-            p.reward += p.discount * vector
+            p.reward += p.discount * infos[agent]["reward_vector"]
             p.discount *= gamma
             if not infos[agent]["busy"] or truncations[agent]:
                 learner.store(i, Transition(p.obs, p.action, p.reward, next_obs[agent], p.discount, p.state,
@@ -251,13 +240,12 @@ def run_episode(
     timing["env_steps"] += steps
     summary = infos[agents[0]]["episode"]
     team = summary["team"]
-    per_uav = {f"{a}.{k}": summary["per_uav"][a][k] for a in agents for k in UAV_METRIC_COLUMNS} if len(agents) > 1 else {}
+    per_uav = {f"{a}.{k}": summary["per_uav"][a][k] for a in agents for k in UAV_METRICS} if len(agents) > 1 else {}
     return {
         "steps": steps,
-        "return": ret,
         "critic_loss": float(np.mean([l["critic_loss"] for l in losses])) if losses else math.nan,
         "actor_loss": float(np.nanmean([l["actor_loss"] for l in losses])) if losses else math.nan,
-        **{k: team[k] for k in METRIC_COLUMNS},
+        **{k: team[k] for k in TEAM_METRICS},
         **per_uav,
     }
 
@@ -514,7 +502,7 @@ def _summary(run_dir: Path, experiment: Experiment, timing: dict, best: dict | N
         "algo": experiment.algorithm,
         "num_uavs": experiment.env.num_uavs,
         "episodes": len(rows),
-        "last_100_mean": {k: float(np.mean([float(r[k]) for r in last])) for k in ("return", *METRIC_COLUMNS)},
+        "last_100_mean": {k: float(np.mean([float(r[k]) for r in last])) for k in TEAM_METRICS},
         "best_validation": best,  # the validation means of checkpoints/best.pt (None without validation)
         "wall_s": timing["wall_s"],
         "ms_per_update": 1e3 * timing["update_s"] / timing["updates"] if timing["updates"] else None,

@@ -9,6 +9,7 @@ from pettingzoo.test.state_test import state_test
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from marl_uav.envs import UAVNetworkEnv
+from marl_uav.metrics import TEAM_METRICS, UAV_METRICS
 
 
 def random_actions(env, rng):
@@ -147,8 +148,8 @@ def test_last_step_carries_episode_metrics_and_truncates_everyone():
     episode = info["uav_0"]["episode"]
     assert set(episode["per_uav"]) == {"uav_0", "uav_1"}
     assert episode["team"]["mission_time_s"] >= 30.0
-    for key in ("served", "sum_rate", "mean_flight_power_w", "harvested_energy_uj", "overflow", "packets_lost"):
-        assert key in episode["team"]
+    assert tuple(episode["team"]) == (*TEAM_METRICS, "mission_time_s")
+    assert all(tuple(metrics) == UAV_METRICS for metrics in episode["per_uav"].values())
     assert all("episode" not in step[3]["uav_0"] for step in trace[1:-1])
 
 

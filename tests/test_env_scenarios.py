@@ -183,6 +183,27 @@ def test_team_reward_gives_everyone_the_sum():
         assert r_team["uav_0"] == pytest.approx(sum(r_alone.values()), rel=1e-9)
 
 
+@pytest.mark.parametrize("team_reward", [False, True])
+def test_episode_return_sums_each_uavs_own_reward_also_under_team_reward(team_reward):
+    alone, env = UAVNetworkEnv(num_uavs=3, mission_s=60.0), UAVNetworkEnv(num_uavs=3, mission_s=60.0,
+                                                                             team_reward=team_reward)
+    alone.reset(seed=3)
+    env.reset(seed=3)
+    rng = np.random.default_rng(1)
+    own = dict.fromkeys(alone.agents, 0.0)
+    while env.agents:
+        actions = {a: rng.uniform([0, -1], [1, 1]) for a in env.agents}
+        _, r_alone, _, _, _ = alone.step(actions)
+        _, _, _, _, infos = env.step(actions)
+        for agent, reward in r_alone.items():
+            own[agent] += reward
+    episode = infos["uav_0"]["episode"]
+    for agent, total in own.items():
+        assert episode["per_uav"][agent]["return"] == pytest.approx(total, rel=1e-12)
+    # The team's return is the team reward counted once, not once per UAV that receives it.
+    assert episode["team"]["return"] == pytest.approx(sum(own.values()), rel=1e-12)
+
+
 def test_mobile_devices_move_every_interval_within_their_step_and_others_stay():
     env = UAVNetworkEnv(mobile_devices=30)
     env.reset(seed=0)

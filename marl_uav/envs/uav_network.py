@@ -56,7 +56,8 @@ Info (per agent)
     ``reward_vector`` (float32, (4,)), ``target`` (device index), ``busy`` (it will ignore its
     next action), ``hover`` (``{"device", "rate_bps", "duration_s", "charged"}`` on the step its
     hover starts, ``charged`` being the indices of the devices it charges; else None), and on the
-    last step ``episode``: SPEC section 4 metrics,
+    last step ``episode``: SPEC section 4 metrics and the episode's ``return`` (the sum of the UAV's
+    own ``w . r``; the team's is the sum over UAVs, not inflated by ``team_reward``),
     ``{"per_uav": {agent: {...}}, "team": {...}}``.
 
 Arguments
@@ -336,6 +337,10 @@ class UAVNetworkEnv(ParallelEnv):
         for i in range(n):
             if not busy[i]:
                 rows[i][3] -= overflow_penalty
+        w_dc, w_eh, w_ec, w_aux = cfg.weights
+        returns = self.stats.per_uav["return"]  # each UAV's own w . r, also under team_reward
+        for i, r in enumerate(rows):
+            returns[i] += w_dc * r[0] + w_eh * r[1] + w_ec * r[2] + w_aux * r[3]
         if cfg.team_reward:
             rows = [[sum(col) for col in zip(*rows)]] * n
         agents = self.agents
@@ -343,7 +348,6 @@ class UAVNetworkEnv(ParallelEnv):
         if self.vector_reward:
             rewards = dict(zip(agents, vectors))
         else:
-            w_dc, w_eh, w_ec, w_aux = cfg.weights
             rewards = {a: w_dc * r[0] + w_eh * r[1] + w_ec * r[2] + w_aux * r[3] for a, r in zip(agents, rows)}
         infos = {
             a: {"reward_vector": vectors[i], "target": self._target[i], "busy": self._busy[i], "hover": hovers[i]}
