@@ -1,6 +1,6 @@
 """The paper run: MODDPG on Yu et al.'s setting, beside their trained logs and the baselines.
 
-    python benchmarks/reproduce_paper.py                       # 1600 episodes on paper_static.yaml
+    python benchmarks/reproduce_paper.py --frontier docs/speed-frontier.md   # 1600 episodes on paper_static.yaml
     python benchmarks/reproduce_paper.py --config configs/paper.yaml --out runs/paper-mobile
     python benchmarks/reproduce_paper.py --episodes 400 --out runs/short --report runs/short/results.md
 
@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import shutil
 import time
 from pathlib import Path
@@ -59,8 +60,10 @@ def exploration_note(policy: dict[str, tuple[float, float]], training: dict[str,
     return [*lines, ""]
 
 
-def standing(means: dict[str, dict[str, float]], sweep: dict[float, dict], best_speed: float) -> list[str]:
-    """Where the learner stands against the best straight line, and where the goal lies on the speed sweep."""
+def standing(means: dict[str, dict[str, float]], sweep: dict[float, dict], best_speed: float, algo_name: str,
+             frontier: str) -> list[str]:
+    """Where the learner stands against the best straight line, and where the goal lies on the speed sweep;
+    ``frontier`` says where every speed of the sweep is tabulated."""
     line = means["best_line"]
 
     def gap(ret: float) -> str:
@@ -72,9 +75,8 @@ def standing(means: dict[str, dict[str, float]], sweep: dict[float, dict], best_
     policy, training = means["policy"], means["training"]
     lines = [
         f"At these weights the best straight line flies at **{best_speed:.1f} m/s** and returns {line['return']:.0f} "
-        f"({line['served']:.1f} served at {line['mean_flight_power_w']:.1f} W; "
-        "[speed-frontier.md](speed-frontier.md) plots every speed on the static config). "
-        f"The final MODDPG policy returns {policy['return']:.0f} ({gap(policy['return'])}), serving "
+        f"({line['served']:.1f} served at {line['mean_flight_power_w']:.1f} W; {frontier}). "
+        f"The final {algo_name} policy returns {policy['return']:.0f} ({gap(policy['return'])}), serving "
         f"{policy['served']:.1f} devices at {policy['mean_flight_power_w']:.1f} W; the noisy policy of the last 100 "
         f"training episodes returned {training['return']:.0f} ({gap(training['return'])}). "
         f"Yu et al.'s trained learner served {YU_TRAINED['served']} at {YU_TRAINED['mean_flight_power_w']:.0f} W.",
@@ -157,6 +159,8 @@ def main() -> None:
                         help="Markdown report to write; the PNGs go to img/ beside it")
     parser.add_argument("--eval-episodes", type=int, default=30,
                         help="evaluation episodes (seeds 10000+) of each policy and baseline speed")
+    parser.add_argument("--frontier", type=Path,
+                        help="the speed_frontier.py report of the same config, to link from the report")
     parser.add_argument("--note", default="", help="conditions of the run, printed under Speed (e.g. a shared machine)")
     args = parser.parse_args()
 
@@ -197,8 +201,15 @@ def main() -> None:
         pictures.append(target.relative_to(args.report.parent))
 
     bounds = physical_bounds(experiment.env)
+    algo_name = experiment.algorithm.upper()
+    config_name = args.config.relative_to(ROOT) if args.config.is_relative_to(ROOT) else args.config
+    if args.frontier is not None:
+        where = Path(os.path.relpath(args.frontier, args.report.parent)).as_posix()
+        frontier = f"[{args.frontier.name}]({where}) tabulates every speed"
+    else:
+        frontier = f"`python benchmarks/speed_frontier.py --config {config_name}` tabulates every speed"
     lines = [
-        f"# Results: MODDPG on `{args.config.relative_to(ROOT) if args.config.is_relative_to(ROOT) else args.config}`",
+        f"# Results: {algo_name} on `{config_name}`",
         "",
         f"Written by `benchmarks/reproduce_paper.py` after {done} training episodes"
         + ("" if done >= 1600 else " (**a shortened run: the paper trains 1600**)") + ".",
@@ -207,9 +218,9 @@ def main() -> None:
         "",
         "| | " + " | ".join(label for _, label, _ in COLUMNS) + " |",
         "|---|" + "---|" * len(COLUMNS),
-        row("MODDPG, last 100 training episodes", train_means),
-        row("MODDPG, final policy", means["policy"]),
-        *([row(f"MODDPG, best validated checkpoint (after {trained_episodes['best_checkpoint']} episodes)",
+        row(f"{algo_name}, last 100 training episodes", train_means),
+        row(f"{algo_name}, final policy", means["policy"]),
+        *([row(f"{algo_name}, best validated checkpoint (after {trained_episodes['best_checkpoint']} episodes)",
                means["best_checkpoint"])] if "best_checkpoint" in means else []),
         row(f"P_Vmax ({baseline_speed_mps('vmax', env.config):.1f} m/s)", means["vmax"]),
         row(f"P_V_ME ({baseline_speed_mps('vme', env.config):.1f} m/s)", means["vme"]),
@@ -220,7 +231,7 @@ def main() -> None:
         f"Bounds: no hover beats {bounds['mean_hover_rate_mbps']:.3f} Mbit/s (straight overhead) and no flight "
         f"averages under {bounds['mean_flight_power_w']:.1f} W (P(V_ME)).",
         "",
-        *standing(means, sweep, best_speed),
+        *standing(means, sweep, best_speed, algo_name, frontier),
         "",
         f"How the learner flies, on the steps it begins more than {FlightRecorder.FAR_M:.0f} m from its target "
         f"(the straight line flies at its speed with no heading error; the best one at {best_speed:.1f} m/s):",
@@ -228,8 +239,8 @@ def main() -> None:
         "| | commanded speed (m/s) | heading error, mean (deg) | median (deg) | steps more than 30 deg off "
         f"| mean error, target within {FlightRecorder.SEAM_DEG:.0f} deg of 180 deg |",
         "|---|---|---|---|---|---|",
-        flights["policy"].row("MODDPG, final policy"),
-        *([flights["best_checkpoint"].row("MODDPG, best validated checkpoint")] if "best_checkpoint" in flights else []),
+        flights["policy"].row(f"{algo_name}, final policy"),
+        *([flights["best_checkpoint"].row(f"{algo_name}, best validated checkpoint")] if "best_checkpoint" in flights else []),
         "",
         *exploration_note(results["policy"]["team"], train_means),
         "## Speed",
