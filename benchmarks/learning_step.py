@@ -71,15 +71,17 @@ def matmul_replay(learner: Learner) -> tuple[Callable[[], None], float]:
     with profile(activities=[ProfilerActivity.CPU], record_shapes=True) as prof:
         learner.update()
     calls, flops = [], 0.0
+    rng = torch.Generator().manual_seed(0)  # the operands' values do not matter, only their shapes
     for event in prof.events():
         shapes = event.input_shapes
         if event.name == "aten::mm":
             (m, k), (_, n) = shapes[0], shapes[1]
-            a, b = torch.randn(m, k), torch.randn(k, n)
+            a, b = torch.randn(m, k, generator=rng), torch.randn(k, n, generator=rng)
             calls.append(lambda a=a, b=b: torch.mm(a, b))
         elif event.name == "aten::addmm":
             (m, k), (_, n) = shapes[1], shapes[2]
-            bias, a, b = torch.randn(n), torch.randn(m, k), torch.randn(k, n)
+            bias, a, b = (torch.randn(n, generator=rng), torch.randn(m, k, generator=rng),
+                          torch.randn(k, n, generator=rng))
             calls.append(lambda bias=bias, a=a, b=b: torch.addmm(bias, a, b))
         else:
             continue

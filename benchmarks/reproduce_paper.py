@@ -119,7 +119,7 @@ class FlightRecorder:
         self.heading_errors_deg: list[float] = []
         self.near_seam: list[bool] = []
 
-    def __call__(self, observations: dict) -> dict:
+    def __call__(self, observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         actions = self._policy(observations)
         cfg = self._config
         for agent, obs in observations.items():

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -116,8 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     bounds = physical_bounds(config)
     title += f", N = {config.num_uavs}, {args.episodes} episode(s) from seed {args.seed}"
     if args.json:
-        clean = lambda v: None if isinstance(v, float) and math.isnan(v) else v  # noqa: E731
-        payload = {"title": title, "team": {k: [clean(m), clean(s)] for k, (m, s) in result["team"].items()},
+        payload = {"title": title, "team": {k: [m, s] for k, (m, s) in result["team"].items()},
                    "per_uav": {a: {k: [m, s] for k, (m, s) in r.items()} for a, r in result["per_uav"].items()},
                    "reference_yu_et_al": YU_TRAINED, "reference_thesis_table_5_3": THESIS_TABLE_5_3, "bounds": bounds}
         print(json.dumps(payload, indent=2))

@@ -186,7 +186,8 @@ class _Pending:
 
     __slots__ = ("obs", "action", "state", "joint_action", "reward", "discount")
 
-    def __init__(self, obs, action, state, joint_action) -> None:
+    def __init__(self, obs: np.ndarray, action: np.ndarray, state: np.ndarray | None,
+                 joint_action: np.ndarray | None) -> None:
         self.obs, self.action, self.state, self.joint_action = obs, action, state, joint_action
         self.reward = np.zeros(4)
         self.discount = 1.0

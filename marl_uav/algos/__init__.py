@@ -1,5 +1,7 @@
 """Learners: MODDPG and MADDPG on one DDPG core (with TD3's options)."""
 
+from pettingzoo import ParallelEnv
+
 from marl_uav.algos.base import EnvSpec, Learner, Transition
 from marl_uav.algos.ddpg import DDPGConfig, DDPGCore
 from marl_uav.algos.maddpg import MADDPG
@@ -8,7 +10,7 @@ from marl_uav.algos.moddpg import MODDPG
 ALGORITHMS: dict[str, type[Learner]] = {"moddpg": MODDPG, "maddpg": MADDPG}
 
 
-def make_learner(name: str, env, config: DDPGConfig, seed: int) -> Learner:
+def make_learner(name: str, env: ParallelEnv, config: DDPGConfig, seed: int) -> Learner:
     """The learner ``name`` ('moddpg' or 'maddpg') for ``env``'s agents and spaces."""
     if name not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {name!r}; choose from {sorted(ALGORITHMS)}")

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from pettingzoo import ParallelEnv
 
 from marl_uav.algos.ddpg import DDPGConfig, DDPGCore, ExplorationNoise
 from marl_uav.algos.networks import ACTION_DIM
@@ -29,7 +30,8 @@ class EnvSpec:
     weights: tuple[float, ...]
 
     @classmethod
-    def of(cls, env) -> EnvSpec:
+    def of(cls, env: ParallelEnv) -> EnvSpec:
+        """The spec of a PettingZoo env that also has ``state_space`` and ``config.weights`` (UAVNetworkEnv)."""
         agents = tuple(env.possible_agents)
         return cls(agents, env.observation_space(agents[0]).shape[0], env.state_space.shape[0], tuple(env.config.weights))
 
