@@ -32,7 +32,9 @@ from marl_uav.evaluate import (
     EVALUATION_SEED, GOAL_FLIGHT_POWER_W, GOAL_SERVED, YU_TRAINED, meets_goal, physical_bounds,
 )
 from marl_uav.plot import plot_run
-from marl_uav.train import BEST_CHECKPOINT, CHECKPOINT, VALIDATION_SEED, load_experiment, load_trained, train
+from marl_uav.checkpoint import BEST_CHECKPOINT, CHECKPOINT, load_trained
+from marl_uav.experiment import load_experiment
+from marl_uav.train import VALIDATION_SEED, train
 
 ROOT = Path(__file__).resolve().parent.parent
 COLUMNS = [

@@ -293,7 +293,7 @@ _Loader.add_implicit_resolver(
     list("-+0123456789."),
 )
 
-#: Sections a YAML file may hold: the env here, the learner and the run in marl_uav.train.
+#: Sections a YAML file may hold: the env here, the learner and the run in marl_uav.experiment.
 SECTIONS = ("env", "algo", "train")
 
 

@@ -31,139 +31,31 @@ import copy
 import csv
 import json
 import math
-import os
-import pickle
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Literal, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import torch
 import yaml
 
-from marl_uav.algos import DDPGConfig, Learner, Transition, make_learner
+from marl_uav.algos import Learner, Transition, make_learner
 from marl_uav.baselines import EpisodeObserver, evaluate
-from marl_uav.config import (
-    ConfigError, EnvConfig, Validated, field_names, from_mapping, param, parse_value, read_sections, to_plain,
+from marl_uav.checkpoint import (
+    BEST_CHECKPOINT, CHECKPOINT, CHECKPOINT_FORMAT, check_compatible, check_same_run, drop_best_ahead_of,
+    load_checkpoint, restore, save_checkpoint, write_atomically,
 )
+from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv
+from marl_uav.experiment import Experiment, load_experiment
 from marl_uav.metrics import TEAM_METRICS, UAV_METRICS
 from marl_uav.viz.cli import add_rerun_arguments, make_logger
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "paper.yaml"
-CHECKPOINT = Path("checkpoints") / "latest.pt"
-BEST_CHECKPOINT = Path("checkpoints") / "best.pt"
 VALIDATION_SEED = 20_000  # validation episodes use seeds 20000, 20001, ...
-CHECKPOINT_FORMAT = 1
 
 
-@dataclass(frozen=True)
-class TrainConfig(Validated):
-    """How a run is driven (the learner's hyperparameters are in DDPGConfig)."""
-
-    algo: Literal["auto", "moddpg", "maddpg"] = param("auto", "", "'auto': MODDPG for one UAV, MADDPG for more")
-    episodes: int = param(1600, "", "episodes to train (the paper's 1600)")
-    seed: int = param(0, "", "seed of the run: episode seeds and the learner's generators derive from it")
-    checkpoint_every: int = param(1, "episodes", "write checkpoints/latest.pt after this many episodes")
-    eval_every: int = param(50, "episodes", "validate the noiseless policy after this many episodes; the best "
-                            "goes to checkpoints/best.pt (0 = never)")
-    eval_episodes: int = param(5, "", "validation episodes per evaluation (seeds 20000+)")
-    torch_threads: int = param(1, "", "torch.set_num_threads; 2 is 9 to 15 % faster on an idle 2-core machine, "
-                               "many times slower beside any other work (docs/learning.md)")
-    flush_denormal: bool = param(True, "", "treat float32 denormals as 0: late in training Adam's second moments "
-                                 "fall into that range and make each update 2.6x slower (measured)")
-
-    def _rules(self) -> list[tuple[str, bool, str]]:
-        rules = [(n, getattr(self, n) >= 1, "must be >= 1") for n in ("episodes", "checkpoint_every", "torch_threads",
-                                                                      "eval_episodes")]
-        return [*rules, ("eval_every", self.eval_every >= 0, "must be >= 0")]
-
-
-@dataclass(frozen=True)
-class Experiment:
-    """The three layers of a run, each validated on its own."""
-
-    env: EnvConfig
-    algo: DDPGConfig
-    train: TrainConfig
-
-    def __post_init__(self) -> None:
-        if self.algo.share_parameters and self.algorithm != "maddpg":
-            raise ConfigError(f"algo.share_parameters = true with {self.algorithm}: parameter sharing is an option of "
-                              "MADDPG; MODDPG gives each UAV its own actor and critic (set train.algo=maddpg)")
-
-    @property
-    def algorithm(self) -> str:
-        if self.train.algo != "auto":
-            return self.train.algo
-        return "moddpg" if self.env.num_uavs == 1 else "maddpg"
-
-    def to_dict(self) -> dict[str, dict[str, Any]]:
-        return {"env": to_plain(self.env), "algo": to_plain(self.algo), "train": to_plain(self.train)}
-
-
-SECTION_TYPES = {"env": EnvConfig, "algo": DDPGConfig, "train": TrainConfig}
-
-
-def load_experiment(
-    path: str | Path, sets: Sequence[str] = (), *, uavs: int | None = None, **train_overrides: Any
-) -> Experiment:
-    """Read the experiment in ``path``, apply ``--set key=value`` strings, ``uavs`` (env.num_uavs) and
-    train overrides (``episodes=...``, as the CLI flags of the same names).
-
-    A bad value names where it came from: the file, the ``--set`` item or the flag.
-    """
-    sections = read_sections(path)
-    origins: dict[str, dict[str, str]] = {name: {} for name in SECTION_TYPES}
-
-    def override(section: str, key: str, value: Any, origin: str) -> None:
-        sections[section][key] = value
-        origins[section][key] = origin
-
-    for item in sets:
-        override(*_parse_set(item), f"--set {item}")
-    if uavs is not None:
-        override("env", "num_uavs", uavs, f"--uavs {uavs}")
-    for key, value in train_overrides.items():
-        if value is not None:
-            override("train", key, value, f"--{key} {value}")
-    return experiment_from_sections(sections, str(path), origins)
-
-
-def experiment_from_sections(
-    sections: Mapping[str, Mapping[str, Any]], source: str, origins: Mapping[str, Mapping[str, str]] | None = None
-) -> Experiment:
-    """Validate the ``env``, ``algo`` and ``train`` mappings into an :class:`Experiment`; errors name ``source``."""
-    return Experiment(**{name: from_mapping(cls, sections[name], source, name, (origins or {}).get(name))
-                         for name, cls in SECTION_TYPES.items()})
-
-
-def _parse_set(item: str) -> tuple[str, str, Any]:
-    """``[section.]key=value`` -> (section, key, YAML-parsed value); a bare key must be unique."""
-    if "=" not in item:
-        raise ConfigError(f"--set {item!r}: expected key=value")
-    name, raw = item.split("=", 1)
-    if not raw.strip():
-        raise ConfigError(f"--set {item!r}: needs a value after '='")
-    value = parse_value(raw)
-    if "." in name:
-        section, key = name.split(".", 1)
-        if section not in SECTION_TYPES:
-            raise ConfigError(f"--set {item!r}: unknown section {section!r}; sections are {list(SECTION_TYPES)}")
-        candidates = [section] if key in field_names(SECTION_TYPES[section]) else []
-        elsewhere = [f"{s}.{key}" for s, cls in SECTION_TYPES.items() if s != section and key in field_names(cls)]
-        if not candidates and elsewhere:
-            raise ConfigError(f"--set {item!r}: {key!r} is not a field of {section}; did you mean {' or '.join(elsewhere)}?")
-    else:
-        key = name
-        candidates = [s for s, cls in SECTION_TYPES.items() if key in field_names(cls)]
-    if len(candidates) != 1:
-        known = sorted(f"{s}.{f}" for s, cls in SECTION_TYPES.items() for f in field_names(cls))
-        reason = "is ambiguous" if candidates else "is not a config field"
-        raise ConfigError(f"--set {item!r}: {key!r} {reason}; fields are {known}")
-    return candidates[0], key, value
 
 
 def episode_seed(run_seed: int, episode: int) -> int:
@@ -251,122 +143,11 @@ def run_episode(
     }
 
 
-def _write_atomically(path: Path, write: Callable[[Path], None]) -> None:
-    """``write`` to a temporary file in the same folder, then rename it to ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    write(tmp)
-    os.replace(tmp, path)
-
-
-def save_checkpoint(path: Path, payload: dict) -> None:
-    """Write ``payload`` atomically."""
-    _write_atomically(path, lambda tmp: torch.save(payload, tmp))
-
-
 def _write_config(path: Path, experiment: Experiment) -> None:
     """The resolved experiment as YAML, atomically (a resume may extend ``train.episodes``)."""
-    _write_atomically(path, lambda tmp: tmp.write_text(yaml.safe_dump(experiment.to_dict(), sort_keys=False)))
+    write_atomically(path, lambda tmp: tmp.write_text(yaml.safe_dump(experiment.to_dict(), sort_keys=False)))
 
 
-def load_checkpoint(run_dir: Path, which: str = "latest") -> dict:
-    """The run's ``latest`` checkpoint, or its ``best`` by validation return."""
-    if which not in ("latest", "best"):
-        raise ConfigError(f"checkpoint {which!r}: choose 'latest' or 'best'")
-    path = run_dir / (CHECKPOINT if which == "latest" else BEST_CHECKPOINT)
-    if not path.is_file():
-        reason = ("the run stopped before its first episode ended" if which == "latest" else
-                  "the run has not been validated yet (train.eval_every)")
-        raise ConfigError(f"no checkpoint at {path}: {reason}")
-    checkpoint = _read_checkpoint(path)
-    if checkpoint.get("format") != CHECKPOINT_FORMAT:
-        raise ConfigError(f"{path}: checkpoint format {checkpoint.get('format')!r}; this version of marl_uav "
-                          f"reads format {CHECKPOINT_FORMAT}")
-    return checkpoint
-
-
-def _read_checkpoint(path: Path) -> dict:
-    """``torch.load(path, weights_only=True)``; a file that is not a checkpoint is a ConfigError."""
-    try:
-        return torch.load(path, weights_only=True)
-    except (RuntimeError, EOFError, pickle.UnpicklingError) as exc:
-        raise ConfigError(f"{path}: cannot be read as a checkpoint ({str(exc).splitlines()[0]})") from exc
-
-
-def check_compatible(checkpoint: dict, experiment: Experiment, where: Path) -> None:
-    """A checkpoint must match the experiment's algorithm, number of UAVs and seed."""
-    algo, n = checkpoint["algo"], checkpoint["num_uavs"]
-    if algo != experiment.algorithm or n != experiment.env.num_uavs:
-        raise ConfigError(
-            f"{where}: checkpoint is for {algo} with {n} UAV(s), but the run asks for "
-            f"{experiment.algorithm} with {experiment.env.num_uavs}"
-        )
-    seed = checkpoint.get("seed", experiment.train.seed)  # checkpoints before the seed was saved have none
-    if seed != experiment.train.seed:
-        raise ConfigError(f"{where}: checkpoint was trained with seed {seed}, but the run asks for seed "
-                          f"{experiment.train.seed}; a resumed run keeps its seed")
-
-
-#: Train fields a resume may change: how long a run is, how often it is saved and validated, and on
-#: how many threads; none of them changes what it learns.
-RESUMABLE_CHANGES = ("episodes", "checkpoint_every", "eval_every", "eval_episodes", "torch_threads")
-
-
-def trained_experiment(checkpoint: dict, run_dir: Path) -> Experiment:
-    """The experiment the checkpoint was trained with (older checkpoints did not store it: then config.yaml's)."""
-    if "experiment" not in checkpoint:
-        return load_experiment(run_dir / "config.yaml")
-    return experiment_from_sections(checkpoint["experiment"], f"{run_dir} (the checkpoint's experiment)")
-
-
-def check_same_run(checkpoint: dict, experiment: Experiment, where: Path) -> None:
-    """``experiment`` (config.yaml and any ``--set``) is the run the checkpoint was trained with: only
-    :data:`RESUMABLE_CHANGES` may differ, and ``train.episodes`` not below what is already trained.
-
-    This also catches a hand edit of config.yaml after the checkpoint was written."""
-    stored = trained_experiment(checkpoint, where)
-    old, new = stored.to_dict(), experiment.to_dict()
-    old["train"]["algo"], new["train"]["algo"] = stored.algorithm, experiment.algorithm  # 'auto' is what it resolves to
-    changed = [f"{section}.{key} = {new[section][key]!r} (the run has {old[section][key]!r})"
-               for section in old for key in old[section]
-               if old[section][key] != new[section][key] and not (section == "train" and key in RESUMABLE_CHANGES)]
-    if changed:
-        raise ConfigError(f"{where}: the checkpoint continues the run as it was trained, but config.yaml and --set "
-                          f"would change {'; '.join(changed)}. Only train.{', train.'.join(RESUMABLE_CHANGES)} may "
-                          "change; start a new run for the rest")
-    episodes_done = int(checkpoint["episodes_done"])
-    if experiment.train.episodes < episodes_done:
-        raise ConfigError(f"{where}: episodes = {experiment.train.episodes}, but the run has already trained "
-                          f"{episodes_done}")
-
-
-def restore(learner: Learner, checkpoint: dict, where: Path) -> None:
-    """Load the checkpoint's learner state; networks of other sizes are a clear error, not a traceback."""
-    try:
-        learner.load_state_dict(checkpoint["learner"])
-    except (RuntimeError, ValueError, KeyError) as exc:
-        raise ConfigError(f"{where}: the checkpoint does not fit the networks of config.yaml (was it edited?): "
-                          f"{str(exc).splitlines()[0]}") from exc
-
-
-def load_trained(run_dir: Path, which: str = "latest") -> tuple[Experiment, Learner, dict]:
-    """The experiment of ``run_dir``, its learner restored from a checkpoint (``latest`` or ``best``), and the
-    checkpoint."""
-    experiment = load_experiment(run_dir / "config.yaml")
-    checkpoint = load_checkpoint(run_dir, which)
-    check_compatible(checkpoint, experiment, run_dir)
-    check_same_run(checkpoint, experiment, run_dir)
-    learner = make_learner(experiment.algorithm, UAVNetworkEnv(experiment.env), experiment.algo, experiment.train.seed)
-    restore(learner, checkpoint, run_dir)
-    return experiment, learner, checkpoint
-
-
-def _drop_best_ahead_of(run_dir: Path, start: int) -> None:
-    """Remove a best.pt written after the checkpoint a resume starts from (an interrupt between the two
-    writes): its episodes are replayed, and the replay writes it again if it is still the best."""
-    path = run_dir / BEST_CHECKPOINT
-    if path.is_file() and int(_read_checkpoint(path)["episodes_done"]) > start:
-        path.unlink()
 
 
 class _CsvLog:
@@ -385,7 +166,7 @@ class _CsvLog:
                 writer.writeheader()
                 writer.writerows(kept)
 
-        _write_atomically(path, write_kept)
+        write_atomically(path, write_kept)
         self._file = path.open("a", newline="")
         self._writer = csv.DictWriter(self._file, fieldnames=columns)
 
@@ -428,7 +209,7 @@ def train(
         check_same_run(checkpoint, experiment, run_dir)
         restore(learner, checkpoint, run_dir)
         timing.update(checkpoint["timing"])
-        _drop_best_ahead_of(run_dir, start)
+        drop_best_ahead_of(run_dir, start)
     run_dir.mkdir(parents=True, exist_ok=True)
     _write_config(run_dir / "config.yaml", experiment)
     every = experiment.train.eval_every

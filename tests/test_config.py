@@ -131,7 +131,7 @@ def test_configs_are_frozen():
 @pytest.mark.parametrize("section", ["env", "algo", "train"])
 def test_docs_config_tables_are_up_to_date(section):
     from marl_uav.algos import DDPGConfig
-    from marl_uav.train import TrainConfig
+    from marl_uav.experiment import TrainConfig
 
     cls = {"env": EnvConfig, "algo": DDPGConfig, "train": TrainConfig}[section]
     docs = (CONFIGS.parent / "docs" / "config.md").read_text()

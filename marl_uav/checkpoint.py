@@ -1,0 +1,137 @@
+"""Checkpoints of a run: written atomically, read with ``weights_only=True``, checked against the run.
+
+A checkpoint (``checkpoints/latest.pt``, and ``checkpoints/best.pt`` for the best validated policy)
+holds the learner's networks, optimisers, replay, noise and generator states, the episodes done, the
+trainer's timing and the resolved experiment it was trained with.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+from pathlib import Path
+from typing import Callable
+
+import torch
+
+from marl_uav.algos import Learner, make_learner
+from marl_uav.config import ConfigError
+from marl_uav.envs import UAVNetworkEnv
+from marl_uav.experiment import Experiment, experiment_from_sections, load_experiment
+
+CHECKPOINT = Path("checkpoints") / "latest.pt"
+BEST_CHECKPOINT = Path("checkpoints") / "best.pt"
+CHECKPOINT_FORMAT = 1
+
+
+def write_atomically(path: Path, write: Callable[[Path], None]) -> None:
+    """``write`` to a temporary file in the same folder, then rename it to ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def save_checkpoint(path: Path, payload: dict) -> None:
+    """Write ``payload`` atomically."""
+    write_atomically(path, lambda tmp: torch.save(payload, tmp))
+
+
+def load_checkpoint(run_dir: Path, which: str = "latest") -> dict:
+    """The run's ``latest`` checkpoint, or its ``best`` by validation return."""
+    if which not in ("latest", "best"):
+        raise ConfigError(f"checkpoint {which!r}: choose 'latest' or 'best'")
+    path = run_dir / (CHECKPOINT if which == "latest" else BEST_CHECKPOINT)
+    if not path.is_file():
+        reason = ("the run stopped before its first episode ended" if which == "latest" else
+                  "the run has not been validated yet (train.eval_every)")
+        raise ConfigError(f"no checkpoint at {path}: {reason}")
+    checkpoint = _read_checkpoint(path)
+    if checkpoint.get("format") != CHECKPOINT_FORMAT:
+        raise ConfigError(f"{path}: checkpoint format {checkpoint.get('format')!r}; this version of marl_uav "
+                          f"reads format {CHECKPOINT_FORMAT}")
+    return checkpoint
+
+
+def _read_checkpoint(path: Path) -> dict:
+    """``torch.load(path, weights_only=True)``; a file that is not a checkpoint is a ConfigError."""
+    try:
+        return torch.load(path, weights_only=True)
+    except (RuntimeError, EOFError, pickle.UnpicklingError) as exc:
+        raise ConfigError(f"{path}: cannot be read as a checkpoint ({str(exc).splitlines()[0]})") from exc
+
+
+def check_compatible(checkpoint: dict, experiment: Experiment, where: Path) -> None:
+    """A checkpoint must match the experiment's algorithm, number of UAVs and seed."""
+    algo, n = checkpoint["algo"], checkpoint["num_uavs"]
+    if algo != experiment.algorithm or n != experiment.env.num_uavs:
+        raise ConfigError(
+            f"{where}: checkpoint is for {algo} with {n} UAV(s), but the run asks for "
+            f"{experiment.algorithm} with {experiment.env.num_uavs}"
+        )
+    seed = checkpoint.get("seed", experiment.train.seed)  # checkpoints before the seed was saved have none
+    if seed != experiment.train.seed:
+        raise ConfigError(f"{where}: checkpoint was trained with seed {seed}, but the run asks for seed "
+                          f"{experiment.train.seed}; a resumed run keeps its seed")
+
+
+#: Train fields a resume may change: how long a run is, how often it is saved and validated, and on
+#: how many threads; none of them changes what it learns.
+RESUMABLE_CHANGES = ("episodes", "checkpoint_every", "eval_every", "eval_episodes", "torch_threads")
+
+
+def trained_experiment(checkpoint: dict, run_dir: Path) -> Experiment:
+    """The experiment the checkpoint was trained with (older checkpoints did not store it: then config.yaml's)."""
+    if "experiment" not in checkpoint:
+        return load_experiment(run_dir / "config.yaml")
+    return experiment_from_sections(checkpoint["experiment"], f"{run_dir} (the checkpoint's experiment)")
+
+
+def check_same_run(checkpoint: dict, experiment: Experiment, where: Path) -> None:
+    """``experiment`` (config.yaml and any ``--set``) is the run the checkpoint was trained with: only
+    :data:`RESUMABLE_CHANGES` may differ, and ``train.episodes`` not below what is already trained.
+
+    This also catches a hand edit of config.yaml after the checkpoint was written."""
+    stored = trained_experiment(checkpoint, where)
+    old, new = stored.to_dict(), experiment.to_dict()
+    old["train"]["algo"], new["train"]["algo"] = stored.algorithm, experiment.algorithm  # 'auto' is what it resolves to
+    changed = [f"{section}.{key} = {new[section][key]!r} (the run has {old[section][key]!r})"
+               for section in old for key in old[section]
+               if old[section][key] != new[section][key] and not (section == "train" and key in RESUMABLE_CHANGES)]
+    if changed:
+        raise ConfigError(f"{where}: the checkpoint continues the run as it was trained, but config.yaml and --set "
+                          f"would change {'; '.join(changed)}. Only train.{', train.'.join(RESUMABLE_CHANGES)} may "
+                          "change; start a new run for the rest")
+    episodes_done = int(checkpoint["episodes_done"])
+    if experiment.train.episodes < episodes_done:
+        raise ConfigError(f"{where}: episodes = {experiment.train.episodes}, but the run has already trained "
+                          f"{episodes_done}")
+
+
+def restore(learner: Learner, checkpoint: dict, where: Path) -> None:
+    """Load the checkpoint's learner state; networks of other sizes are a clear error, not a traceback."""
+    try:
+        learner.load_state_dict(checkpoint["learner"])
+    except (RuntimeError, ValueError, KeyError) as exc:
+        raise ConfigError(f"{where}: the checkpoint does not fit the networks of config.yaml (was it edited?): "
+                          f"{str(exc).splitlines()[0]}") from exc
+
+
+def load_trained(run_dir: Path, which: str = "latest") -> tuple[Experiment, Learner, dict]:
+    """The experiment of ``run_dir``, its learner restored from a checkpoint (``latest`` or ``best``), and the
+    checkpoint."""
+    experiment = load_experiment(run_dir / "config.yaml")
+    checkpoint = load_checkpoint(run_dir, which)
+    check_compatible(checkpoint, experiment, run_dir)
+    check_same_run(checkpoint, experiment, run_dir)
+    learner = make_learner(experiment.algorithm, UAVNetworkEnv(experiment.env), experiment.algo, experiment.train.seed)
+    restore(learner, checkpoint, run_dir)
+    return experiment, learner, checkpoint
+
+
+def drop_best_ahead_of(run_dir: Path, start: int) -> None:
+    """Remove a best.pt written after the checkpoint a resume starts from (an interrupt between the two
+    writes): its episodes are replayed, and the replay writes it again if it is still the best."""
+    path = run_dir / BEST_CHECKPOINT
+    if path.is_file() and int(_read_checkpoint(path)["episodes_done"]) > start:
+        path.unlink()
