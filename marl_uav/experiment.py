@@ -25,7 +25,8 @@ class TrainConfig(Validated):
     checkpoint_every: int = param(1, "episodes", "write checkpoints/latest.pt after this many episodes")
     eval_every: int = param(50, "episodes", "validate the noiseless policy after this many episodes; the best "
                             "goes to checkpoints/best.pt (0 = never)")
-    eval_episodes: int = param(5, "", "validation episodes per evaluation (seeds 20000+)")
+    eval_episodes: int = param(20, "", "validation episodes per evaluation (seeds 20000+); 5 picked a policy that "
+                               "stalls at the border in 3 episodes of 20 (docs/learning.md)")
     torch_threads: int = param(1, "", "torch.set_num_threads; 2 is 9 to 15 % faster on an idle 2-core machine, "
                                "many times slower beside any other work (docs/learning.md)")
     flush_denormal: bool = param(True, "", "treat float32 denormals as 0: late in training Adam's second moments "
