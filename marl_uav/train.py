@@ -56,8 +56,6 @@ DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "paper.yam
 VALIDATION_SEED = 20_000  # validation episodes use seeds 20000, 20001, ...
 
 
-
-
 def episode_seed(run_seed: int, episode: int) -> int:
     """The env seed of episode ``episode`` of a run: independent streams per episode."""
     return int(np.random.SeedSequence([run_seed, episode]).generate_state(1)[0])
@@ -146,8 +144,6 @@ def run_episode(
 def _write_config(path: Path, experiment: Experiment) -> None:
     """The resolved experiment as YAML, atomically (a resume may extend ``train.episodes``)."""
     write_atomically(path, lambda tmp: tmp.write_text(yaml.safe_dump(experiment.to_dict(), sort_keys=False)))
-
-
 
 
 class _CsvLog:
