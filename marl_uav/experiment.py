@@ -12,7 +12,9 @@ from pathlib import Path
 from typing import Any, Literal, Mapping, Sequence
 
 from marl_uav.algos import DDPGConfig
-from marl_uav.config import ConfigError, EnvConfig, Validated, field_names, from_mapping, param, parse_value, read_sections, to_plain
+from marl_uav.config import (
+    ConfigError, EnvConfig, Validated, field_names, from_mapping, param, parse_value, read_sections, to_plain,
+)
 
 
 @dataclass(frozen=True)
