@@ -338,17 +338,17 @@ class UAVNetworkEnv(ParallelEnv):
             if not busy[i]:
                 rows[i][3] -= overflow_penalty
         w_dc, w_eh, w_ec, w_aux = cfg.weights
-        returns = self.stats.per_uav["return"]  # each UAV's own w . r, also under team_reward
-        for i, r in enumerate(rows):
-            returns[i] += w_dc * r[0] + w_eh * r[1] + w_ec * r[2] + w_aux * r[3]
+        scalars = [w_dc * r[0] + w_eh * r[1] + w_ec * r[2] + w_aux * r[3] for r in rows]  # each UAV's own w . r
+        returns = self.stats.per_uav["return"]
+        for i, value in enumerate(scalars):
+            returns[i] += value
         if cfg.team_reward:
             rows = [[sum(col) for col in zip(*rows)]] * n
+            team = rows[0]
+            scalars = [w_dc * team[0] + w_eh * team[1] + w_ec * team[2] + w_aux * team[3]] * n
         agents = self.agents
         obs, vectors = self._observe(rows)
-        if self.vector_reward:
-            rewards = dict(zip(agents, vectors))
-        else:
-            rewards = {a: w_dc * r[0] + w_eh * r[1] + w_ec * r[2] + w_aux * r[3] for a, r in zip(agents, rows)}
+        rewards = dict(zip(agents, vectors if self.vector_reward else scalars))
         infos = {
             a: {"reward_vector": vectors[i], "target": self._target[i], "busy": self._busy[i], "hover": hovers[i]}
             for i, a in enumerate(agents)
