@@ -26,14 +26,14 @@ from typing import Callable
 import numpy as np
 
 from marl_uav.baselines import baseline_speed_mps, evaluate, speed_sweep, sweep_speeds_mps
+from marl_uav.checkpoint import BEST_CHECKPOINT, CHECKPOINT, load_trained
 from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.evaluate import (
     EVALUATION_SEED, GOAL_FLIGHT_POWER_W, GOAL_SERVED, YU_TRAINED, meets_goal, physical_bounds,
 )
-from marl_uav.plot import plot_run
-from marl_uav.checkpoint import BEST_CHECKPOINT, CHECKPOINT, load_trained
 from marl_uav.experiment import load_experiment
+from marl_uav.plot import plot_run
 from marl_uav.train import VALIDATION_SEED, train
 
 ROOT = Path(__file__).resolve().parent.parent

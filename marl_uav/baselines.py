@@ -90,7 +90,7 @@ def make_baseline(name: str, config: EnvConfig, seed: int = 0) -> Policy:
 
 def run_episode(
     env: UAVNetworkEnv, policy: Policy, seed: int, observer: EpisodeObserver | None = None, episode: int = 0
-) -> tuple[dict, float]:
+) -> dict:
     """Run one episode (shown to ``observer`` as number ``episode``); return its metrics (the env's
     ``infos[agent]["episode"]``)."""
     obs, infos = env.reset(seed=seed)

@@ -22,10 +22,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from marl_uav.baselines import BASELINES, evaluate, make_baseline
+from marl_uav.checkpoint import load_trained
 from marl_uav.config import ConfigError, EnvConfig, resolve_env_config
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.physics import channel_gain, max_endurance_speed_mps, propulsion_power_w, uplink_rate_bps
-from marl_uav.checkpoint import load_trained
 from marl_uav.viz.cli import add_rerun_arguments, make_logger
 
 #: Yu et al.'s published code, trained logs (last 100 of 1601 episodes; SPEC section 5).

@@ -15,8 +15,8 @@ from marl_uav.algos import DDPGConfig, make_learner
 from marl_uav.algos.ddpg import ExplorationNoise, adam_step
 from marl_uav.algos.networks import decode_action, encode_action
 from marl_uav.baselines import evaluate, make_baseline
-from marl_uav.envs import UAVNetworkEnv
 from marl_uav.checkpoint import load_trained
+from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment import load_experiment
 from marl_uav.train import run_episode, train
 
