@@ -19,15 +19,6 @@ PER_UAV_FIELDS = (
     "rejected_moves", "near_collisions", "return",
 )
 
-#: What each UAV's summary reports (SPEC section 4, and the return: the sum of its own w . r).
-UAV_METRICS = (
-    "served", "sum_rate", "mean_hover_rate_mbps", "data_collected_mbit", "flight_time_s", "hover_time_s",
-    "flight_energy_j", "hover_energy_j", "mean_flight_power_w", "mean_power_w", "harvested_energy_uj",
-    "harvested_per_hover_uj", "charged_devices", "rejected_moves", "near_collisions", "return",
-)
-#: What the team's summary reports: every UAV's metric over all UAVs, and the devices' overflow and lost packets.
-TEAM_METRICS = (*UAV_METRICS, "overflow", "packets_lost")
-
 
 @dataclass
 class EpisodeStats:
@@ -77,6 +68,12 @@ def _derive(t: dict[str, float], uav_time_s: float) -> dict[str, float]:
         "near_collisions": t["near_collisions"],
         "return": t["return"],
     }
+
+
+#: What each UAV's summary reports (SPEC section 4, and the return: the sum of its own w . r).
+UAV_METRICS = tuple(_derive(dict.fromkeys(PER_UAV_FIELDS, 0.0), 0.0))
+#: What the team's summary reports: every UAV's metric over all UAVs, and the devices' overflow and lost packets.
+TEAM_METRICS = (*UAV_METRICS, "overflow", "packets_lost")
 
 
 def mean_std(episodes: list[dict[str, float]]) -> dict[str, tuple[float, float]]:
