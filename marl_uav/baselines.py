@@ -7,20 +7,19 @@
 - :func:`speed_sweep` runs the straight line at many cruise speeds and keeps each speed's summed
   reward vector, so its return under any weights follows without running it again.
 
-``python -m marl_uav.baselines --policy vmax --episodes 3`` runs episodes and prints the SPEC
-section 4 metrics (mean and standard deviation over episodes).
+``python -m marl_uav.evaluate --baseline vmax --episodes 3`` runs a baseline and prints the SPEC
+section 4 metrics (mean and standard deviation over episodes) beside the reference figures.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from marl_uav.config import EnvConfig, resolve_env_config
+from marl_uav.config import EnvConfig
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.metrics import mean_std
 from marl_uav.physics import max_endurance_speed_mps, max_range_speed_mps
@@ -151,31 +150,3 @@ def speed_sweep(env: UAVNetworkEnv, speeds_mps: list[float], episodes: int, seed
         result = evaluate(env, StraightLinePolicy(speed, env.config), episodes, seed, totals)
         points.append({"speed_mps": speed, "team": result["team"], "reward_vector": np.mean(totals.episodes, axis=0)})
     return points
-
-
-def format_table(result: dict, title: str) -> str:
-    """A plain-text table of the team metrics (mean +- std)."""
-    lines = [title, f"{'metric':<26}{'mean':>14}{'std':>12}"]
-    for key, (mean, std) in result["team"].items():
-        lines.append(f"{key:<26}{mean:>14.3f}{std:>12.3f}")
-    return "\n".join(lines)
-
-
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m marl_uav.baselines", description=__doc__.split("\n")[0])
-    parser.add_argument("--policy", choices=BASELINES, default="vmax")
-    parser.add_argument("--config", default=None, help="YAML config (default: paper defaults)")
-    parser.add_argument("--uavs", type=int, default=None, help="override num_uavs")
-    parser.add_argument("--episodes", type=int, default=1)
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args(argv)
-    overrides = {} if args.uavs is None else {"num_uavs": args.uavs}
-    config = resolve_env_config(args.config, **overrides)
-    env = UAVNetworkEnv(config)
-    result = evaluate(env, make_baseline(args.policy, config, args.seed), args.episodes, args.seed)
-    print(format_table(result, f"{args.policy} on {args.config or 'paper defaults'}, "
-                               f"N = {config.num_uavs}, {args.episodes} episode(s), seed {args.seed}"))
-
-
-if __name__ == "__main__":
-    main()

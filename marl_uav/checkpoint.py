@@ -46,19 +46,29 @@ def load_checkpoint(run_dir: Path, which: str = "latest") -> dict:
         reason = ("the run stopped before its first episode ended" if which == "latest" else
                   "the run has not been validated yet (train.eval_every)")
         raise ConfigError(f"no checkpoint at {path}: {reason}")
-    checkpoint = _read_checkpoint(path)
-    if checkpoint.get("format") != CHECKPOINT_FORMAT:
-        raise ConfigError(f"{path}: checkpoint format {checkpoint.get('format')!r}; this version of marl_uav "
-                          f"reads format {CHECKPOINT_FORMAT}")
-    return checkpoint
+    return _read_checkpoint(path)
+
+
+#: What every checkpoint of CHECKPOINT_FORMAT holds (``seed``, ``experiment`` and ``best_validation`` came later
+#: or may be None).
+_REQUIRED = ("algo", "num_uavs", "episodes_done", "learner", "timing")
 
 
 def _read_checkpoint(path: Path) -> dict:
-    """``torch.load(path, weights_only=True)``; a file that is not a checkpoint is a ConfigError."""
+    """``torch.load(path, weights_only=True)``; a file that is not a checkpoint of this format is a ConfigError."""
     try:
-        return torch.load(path, weights_only=True)
+        checkpoint = torch.load(path, weights_only=True)
     except (RuntimeError, EOFError, pickle.UnpicklingError) as exc:
         raise ConfigError(f"{path}: cannot be read as a checkpoint ({str(exc).splitlines()[0]})") from exc
+    if not isinstance(checkpoint, dict):
+        raise ConfigError(f"{path}: holds a {type(checkpoint).__name__}, not a marl_uav checkpoint")
+    if checkpoint.get("format") != CHECKPOINT_FORMAT:
+        raise ConfigError(f"{path}: checkpoint format {checkpoint.get('format')!r}; this version of marl_uav "
+                          f"reads format {CHECKPOINT_FORMAT}")
+    missing = [key for key in _REQUIRED if key not in checkpoint]
+    if missing:
+        raise ConfigError(f"{path}: not a whole checkpoint, it lacks {', '.join(missing)}")
+    return checkpoint
 
 
 def check_compatible(checkpoint: dict, experiment: Experiment, where: Path) -> None:

@@ -86,6 +86,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logger = None
     try:
+        if args.episodes < 1:
+            raise ConfigError(f"--episodes {args.episodes}: must be >= 1")
+        if args.seed < 0:
+            raise ConfigError(f"--seed {args.seed}: must be >= 0")
         if (args.run_dir is None) == (args.baseline is None):
             raise ConfigError("give either RUN_DIR or --baseline NAME")
         if args.baseline and args.checkpoint != "latest":

@@ -37,7 +37,7 @@ class TrainConfig(Validated):
     def _rules(self) -> list[tuple[str, bool, str]]:
         rules = [(n, getattr(self, n) >= 1, "must be >= 1") for n in ("episodes", "checkpoint_every", "torch_threads",
                                                                       "eval_episodes")]
-        return [*rules, ("eval_every", self.eval_every >= 0, "must be >= 0")]
+        return [*rules, *[(n, getattr(self, n) >= 0, "must be >= 0") for n in ("eval_every", "seed")]]
 
 
 @dataclass(frozen=True)

@@ -337,6 +337,8 @@ def main(argv: list[str] | None = None) -> int:
         experiment = load_experiment(source, args.sets, uavs=args.uavs, algo=args.algo, episodes=args.episodes,
                                      seed=args.seed)
         run_dir = args.resume or args.out or default_run_dir(experiment)
+        if not args.resume and run_dir.exists() and not run_dir.is_dir():
+            raise ConfigError(f"--out {run_dir}: is a file, not a directory")
         if not args.resume and run_dir.exists() and any(run_dir.iterdir()):
             raise ConfigError(f"{run_dir} exists and is not empty; pick another --out or --resume it")
         if args.rerun_every < 1:

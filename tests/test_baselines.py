@@ -8,7 +8,6 @@ from marl_uav.baselines import (
     StraightLinePolicy,
     baseline_speed_mps,
     evaluate,
-    main,
     make_baseline,
     speed_sweep,
     sweep_speeds_mps,
@@ -66,12 +65,6 @@ def test_evaluate_rejects_zero_episodes():
     env = UAVNetworkEnv()
     with pytest.raises(ValueError, match="episodes = 0"):
         evaluate(env, make_baseline("vmax", env.config), episodes=0)
-
-
-def test_cli_prints_the_metric_table(capsys):
-    main(["--policy", "vmax", "--episodes", "1", "--config", "configs/paper_static.yaml"])
-    out = capsys.readouterr().out
-    assert "served" in out and "mean_flight_power_w" in out
 
 
 def test_speed_sweep_return_is_weights_dot_summed_reward_vector():

@@ -290,7 +290,19 @@ def test_default_algorithm_follows_the_number_of_uavs():
     assert load_experiment(CONFIGS / "paper.yaml").algorithm == "moddpg"
     assert load_experiment(CONFIGS / "multi_uav.yaml").algorithm == "maddpg"
     assert load_experiment(CONFIGS / "paper.yaml", ["train.algo=maddpg"]).algorithm == "maddpg"
-    assert load_experiment(CONFIGS / "paper.yaml").algo == DDPGConfig()  # the paper's hyperparameters
+    assert load_experiment(CONFIGS / "paper.yaml").algo == DDPGConfig()
+
+
+def test_the_learner_defaults_are_the_papers_algorithm_1():
+    config = DDPGConfig()
+    assert (config.gamma, config.buffer_size, config.batch_size, config.actor_lr, config.critic_lr, config.tau) == (
+        0.9, 8000, 64, 1e-3, 1e-3, 0.001)
+    assert (config.noise_sigma, config.noise_decay, config.noise_floor, config.warmup) == (2.0, 0.9999, 0.1, 8000)
+    assert (config.actor_hidden, config.actor_head, config.critic_hidden, config.yaw_encoding) == (
+        (400, 300), 300, (400, 300), "angle")
+    td3_off = (config.twin_critics, config.target_noise, config.policy_delay, config.grad_clip_norm,
+               config.updates_per_step, config.share_parameters)
+    assert td3_off == (False, 0.0, 1, 0.0, 1, False)
 
 
 @pytest.mark.parametrize(
@@ -304,7 +316,8 @@ def test_default_algorithm_follows_the_number_of_uavs():
         (["--uavs", "200"], "--uavs 200: num_uavs = 200: must be <= num_devices"),
         (["--episodes", "0"], "--episodes 0: episodes = 0"),
         (["--config", "no/such.yaml"], "not found"),
-        (["--episodes", "0"], "episodes"),
+        (["--seed", "-1"], "--seed -1: seed = -1: must be >= 0"),
+        (["--set", "algo.noise_floor=3"], "noise_floor = 3.0: must be <= noise_sigma (2.0)"),
         (["--set", "eval_every=-1"], "eval_every"),
         (["--uavs", "0"], "num_uavs"),
         (["--set", "algo.num_uavs=2"], "did you mean env.num_uavs"),
@@ -323,7 +336,7 @@ def test_a_checkpoint_for_another_setup_is_refused(small, tmp_path, capsys):
     assert train_cli.main(["--resume", str(run), "--uavs", "2", "--no-progress"]) == 2
     assert "checkpoint is for moddpg with 1 UAV" in capsys.readouterr().err
     assert train_cli.main(["--resume", str(run), "--algo", "maddpg", "--no-progress"]) == 2
-    assert "maddpg" in capsys.readouterr().err
+    assert "checkpoint is for moddpg with 1 UAV(s), but the run asks for maddpg with 1" in capsys.readouterr().err
     assert train_cli.main(["--resume", str(run), "--seed", "5", "--no-progress"]) == 2
     assert "trained with seed 0, but the run asks for seed 5" in capsys.readouterr().err
     original = (run / "config.yaml").read_text()
@@ -375,11 +388,38 @@ def test_a_truncated_checkpoint_is_a_clear_error(small, tmp_path, capsys):
     assert "cannot be read as a checkpoint" in capsys.readouterr().err
 
 
-def test_a_non_empty_out_dir_is_refused(small, tmp_path, capsys):
+def test_a_file_that_holds_no_checkpoint_is_a_clear_error(small, tmp_path, capsys):
+    run = tmp_path / "run"
+    assert train_cli.main(["--config", str(small), "--episodes", "1", "--out", str(run), "--no-progress"]) == 0
+    path = run / "checkpoints" / "latest.pt"
+    checkpoint = torch.load(path, weights_only=True)
+    capsys.readouterr()
+    torch.save(torch.zeros(3), path)
+    assert train_cli.main(["--resume", str(run), "--episodes", "2", "--no-progress"]) == 2
+    assert "holds a Tensor, not a marl_uav checkpoint" in capsys.readouterr().err
+    del checkpoint["learner"]
+    torch.save(checkpoint, path)
+    assert evaluate_cli.main([str(run), "--episodes", "1"]) == 2
+    assert "not a whole checkpoint, it lacks learner" in capsys.readouterr().err
+
+
+def test_a_non_empty_out_dir_or_a_file_is_refused(small, tmp_path, capsys):
     (tmp_path / "r").mkdir()
     (tmp_path / "r" / "x").write_text("")
     assert train_cli.main(["--config", str(small), "--out", str(tmp_path / "r"), "--no-progress"]) == 2
     assert "not empty" in capsys.readouterr().err
+    assert train_cli.main(["--config", str(small), "--out", str(tmp_path / "r" / "x"), "--no-progress"]) == 2
+    assert "is a file, not a directory" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--baseline", "vme", "--seed", "-1"], "--seed -1: must be >= 0"),
+    (["--baseline", "vme", "--episodes", "0"], "--episodes 0: must be >= 1"),
+    (["--baseline", "vme", "--config", "no/such.yaml"], "not found"),
+])
+def test_evaluate_cli_errors_are_clear(argv, message, capsys):
+    assert evaluate_cli.main(argv) == 2
+    assert message in capsys.readouterr().err
 
 
 def test_parameter_sharing_is_refused_by_a_learner_without_it():

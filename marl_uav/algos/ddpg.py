@@ -62,6 +62,8 @@ class DDPGConfig(Validated):
             ("gamma", self.gamma < 1, "must be < 1: episodes are truncated, never terminated"),
             ("tau", self.tau <= 1, "must be <= 1"),
             ("noise_decay", 0 < self.noise_decay <= 1, "must be in (0, 1]"),
+            ("noise_floor", self.noise_floor <= self.noise_sigma, f"must be <= noise_sigma ({self.noise_sigma}): "
+             "the noise decays down to its floor"),
             ("learning_starts", self.learning_starts <= self.buffer_size, "must be <= buffer_size"),
             ("batch_size", self.batch_size <= self.buffer_size, "must be <= buffer_size"),
             ("actor_hidden", len(self.actor_hidden) >= 1 and min(self.actor_hidden) > 0, "must be one or more widths > 0"),
