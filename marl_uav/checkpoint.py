@@ -25,11 +25,24 @@ CHECKPOINT_FORMAT = 1
 
 
 def write_atomically(path: Path, write: Callable[[Path], None]) -> None:
-    """``write`` to a temporary file in the same folder, then rename it to ``path``."""
+    """``write`` to a temporary file in the same folder, flush it to disk, then rename it to ``path``: a crash
+    or an interrupt at any moment leaves the old file or the new one, never a part of either, and no temporary
+    file behind."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
-    write(tmp)
-    os.replace(tmp, path)
+    try:
+        write(tmp)
+        with tmp.open("rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    folder = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(folder)  # the rename itself
+    finally:
+        os.close(folder)
 
 
 def save_checkpoint(path: Path, payload: dict) -> None:
@@ -139,9 +152,13 @@ def load_trained(run_dir: Path, which: str = "latest") -> tuple[Experiment, Lear
     return experiment, learner, checkpoint
 
 
-def drop_best_ahead_of(run_dir: Path, start: int) -> None:
-    """Remove a best.pt written after the checkpoint a resume starts from (an interrupt between the two
-    writes): its episodes are replayed, and the replay writes it again if it is still the best."""
+def restore_best(run_dir: Path, checkpoint: dict) -> None:
+    """Write best.pt again if the checkpoint a resume starts from is the best validated one and best.pt does not
+    hold it. The trainer writes a new best to latest.pt first and then, the same state, to best.pt, so an
+    interrupt between the two writes leaves the best in latest.pt only."""
+    best, done = checkpoint.get("best_validation"), int(checkpoint["episodes_done"])
+    if best is None or int(best["episode"]) + 1 != done:
+        return
     path = run_dir / BEST_CHECKPOINT
-    if path.is_file() and int(_read_checkpoint(path)["episodes_done"]) > start:
-        path.unlink()
+    if not path.is_file() or int(_read_checkpoint(path)["episodes_done"]) != done:
+        save_checkpoint(path, checkpoint)

@@ -43,8 +43,8 @@ import yaml
 from marl_uav.algos import Learner, Transition, make_learner
 from marl_uav.baselines import EpisodeObserver, evaluate
 from marl_uav.checkpoint import (
-    BEST_CHECKPOINT, CHECKPOINT, CHECKPOINT_FORMAT, check_compatible, check_same_run, drop_best_ahead_of,
-    load_checkpoint, restore, save_checkpoint, write_atomically,
+    BEST_CHECKPOINT, CHECKPOINT, CHECKPOINT_FORMAT, check_compatible, check_same_run, load_checkpoint, restore,
+    restore_best, save_checkpoint, write_atomically,
 )
 from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv
@@ -205,7 +205,7 @@ def train(
         check_same_run(checkpoint, experiment, run_dir)
         restore(learner, checkpoint, run_dir)
         timing.update(checkpoint["timing"])
-        drop_best_ahead_of(run_dir, start)
+        restore_best(run_dir, checkpoint)
     run_dir.mkdir(parents=True, exist_ok=True)
     _write_config(run_dir / "config.yaml", experiment)
     every = experiment.train.eval_every
@@ -242,11 +242,14 @@ def train(
                 validation.write(scores)
                 if best is None or scores["return"] > best["return"]:
                     best, improved = scores, True
-                    save_checkpoint(run_dir / BEST_CHECKPOINT, payload(done))
-            # latest.pt follows every new best.pt, so that a resume never starts behind the best it knows of.
+            # A new best is written to latest.pt and then to best.pt, so that a resume never starts behind the best
+            # it knows of, and can write best.pt again from latest.pt if the interrupt fell between the two.
             if improved or done % experiment.train.checkpoint_every == 0 or done == episodes:
                 unsaved = None  # cleared first: an interrupt during the write must not put an older copy back
-                save_checkpoint(run_dir / CHECKPOINT, payload(done))
+                state = payload(done)
+                save_checkpoint(run_dir / CHECKPOINT, state)
+                if improved:
+                    save_checkpoint(run_dir / BEST_CHECKPOINT, state)
             else:
                 unsaved = copy.deepcopy(payload(done))  # for Ctrl-C: a few ms, against seconds for an episode
             bar.update(row)

@@ -15,7 +15,7 @@ from marl_uav.algos import DDPGConfig, make_learner
 from marl_uav.algos.ddpg import ExplorationNoise, adam_step
 from marl_uav.algos.networks import decode_action, encode_action
 from marl_uav.baselines import evaluate, make_baseline
-from marl_uav.checkpoint import load_trained
+from marl_uav.checkpoint import load_trained, write_atomically
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment import load_experiment
 from marl_uav.train import run_episode, train
@@ -129,9 +129,23 @@ def test_resume_equals_an_uninterrupted_run(small, tmp_path, sets):
         assert_same_weights(tmp_path / "whole" / "checkpoints" / name, tmp_path / "split" / "checkpoints" / name)
 
 
-def test_an_interrupt_between_best_and_latest_checkpoints_resumes_to_the_same_run(small, tmp_path, monkeypatch):
+def test_an_interrupted_atomic_write_keeps_the_old_file_and_leaves_no_temporary(tmp_path):
+    path = tmp_path / "checkpoints" / "latest.pt"
+    write_atomically(path, lambda tmp: tmp.write_text("old"))
+
+    def half_written(tmp: Path) -> None:
+        tmp.write_text("ne")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        write_atomically(path, half_written)
+    assert path.read_text() == "old"
+    assert list(path.parent.iterdir()) == [path]
+
+
+def test_an_interrupt_between_latest_and_best_checkpoints_resumes_to_the_same_run(small, tmp_path, monkeypatch):
     # Every validation is made to improve on the last, so best.pt is written after every episode;
-    # the interrupt falls after best.pt of episode 3 is written and before latest.pt is.
+    # the interrupt falls after latest.pt of episode 3 is written and before best.pt is.
     real_validate, real_save = train_cli.validate, train_cli.save_checkpoint
     monkeypatch.setattr(train_cli, "validate", lambda env, learner, episodes: {
         **real_validate(env, learner, episodes), "return": float(learner.learning_steps)})
@@ -139,7 +153,7 @@ def test_an_interrupt_between_best_and_latest_checkpoints_resumes_to_the_same_ru
     train(load_experiment(small, sets, episodes=5), tmp_path / "whole", progress=False)
 
     def interrupted(path: Path, payload: dict) -> None:
-        if path.name == "latest.pt" and payload["episodes_done"] == 3:
+        if path.name == "best.pt" and payload["episodes_done"] == 3:
             raise KeyboardInterrupt
         real_save(path, payload)
 
@@ -148,8 +162,10 @@ def test_an_interrupt_between_best_and_latest_checkpoints_resumes_to_the_same_ru
         train(load_experiment(small, sets, episodes=5), tmp_path / "split", progress=False)
     monkeypatch.setattr(train_cli, "save_checkpoint", real_save)
     split = tmp_path / "split"
-    assert torch.load(split / "checkpoints" / "best.pt", weights_only=True)["episodes_done"] == 3
-    assert [int(r["episode"]) for r in rows(split, "eval.csv")] == [0, 1, 2]  # episode 2 is replayed on resume
+    assert torch.load(split / "checkpoints" / "latest.pt", weights_only=True)["episodes_done"] == 3
+    assert torch.load(split / "checkpoints" / "best.pt", weights_only=True)["episodes_done"] == 2
+    train(load_experiment(split / "config.yaml", episodes=3), split, resume=True, progress=False)
+    assert torch.load(split / "checkpoints" / "best.pt", weights_only=True)["episodes_done"] == 3  # from latest.pt
     train(load_experiment(split / "config.yaml", episodes=5), split, resume=True, progress=False)
     assert rows(tmp_path / "whole") == rows(split)
     assert rows(tmp_path / "whole", "eval.csv") == rows(split, "eval.csv")
