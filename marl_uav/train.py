@@ -19,7 +19,7 @@ learned is the same with it or without it.
 only change ``train.episodes`` (to extend the run), ``checkpoint_every``, ``eval_every``,
 ``eval_episodes`` and ``torch_threads`` (config.yaml is checked against the experiment stored in the
 checkpoint, so a hand edit is refused too); Ctrl-C stops cleanly with the checkpoint of the last
-finished episode in ``latest.pt``. ``--rerun spawn | save PATH.rrd | connect [URL]`` logs every
+finished episode in ``latest.pt``, and so does SIGTERM (a scheduler ending the job). ``--rerun spawn | save PATH.rrd | connect [URL]`` logs every
 ``--rerun-every``-th episode to Rerun (:mod:`marl_uav.viz.rerun_logger`); the logger only reads
 the env, so what is learned is the same with it or without it.
 """
@@ -31,6 +31,7 @@ import copy
 import csv
 import json
 import math
+import signal
 import sys
 import time
 from pathlib import Path
@@ -313,6 +314,14 @@ class _Progress:
             self._bar.close()
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Ctrl-C would be, so that the trainer saves and stops the same way."""
+
+
+def _raise_terminated(signum: int, frame: Any) -> None:
+    raise Terminated
+
+
 def default_run_dir(experiment: Experiment) -> Path:
     stamp = time.strftime("%Y%m%d-%H%M%S")
     return Path("runs") / f"{stamp}-{experiment.algorithm}-n{experiment.env.num_uavs}"
@@ -333,6 +342,7 @@ def main(argv: list[str] | None = None) -> int:
     add_rerun_arguments(parser, training=True)
     args = parser.parse_args(argv)
     logger = None
+    previous_sigterm = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         if args.resume and (args.config or args.out):
             raise ConfigError("--resume uses the run's own config.yaml and directory; drop --config and --out")
@@ -353,9 +363,12 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except Terminated:
+        return 128 + signal.SIGTERM
     except KeyboardInterrupt:
         return 130
     finally:
+        signal.signal(signal.SIGTERM, previous_sigterm)
         if logger is not None:
             logger.close()
     print(json.dumps({"run_dir": str(run_dir), **summary}, indent=2))

@@ -2,6 +2,8 @@
 
 import csv
 import json
+import os
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -199,23 +201,33 @@ def test_validation_keeps_the_best_policy_and_changes_nothing_learned(small, tmp
     assert "a baseline has none" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("checkpoint_every", [1, 3])
-def test_ctrl_c_saves_the_last_finished_episode_and_the_run_resumes(small, tmp_path, monkeypatch, capsys,
-                                                                     checkpoint_every):
+def send_sigterm() -> None:
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
+def press_ctrl_c() -> None:
+    raise KeyboardInterrupt
+
+
+@pytest.mark.parametrize("checkpoint_every, stop, code", [(1, press_ctrl_c, 130), (3, press_ctrl_c, 130),
+                                                          (3, send_sigterm, 143)])
+def test_ctrl_c_or_sigterm_saves_the_last_finished_episode_and_the_run_resumes(small, tmp_path, monkeypatch, capsys,
+                                                                               checkpoint_every, stop, code):
     run = tmp_path / "run"
     calls = {"n": 0}
-    real = train_cli.run_episode
+    real, handler = train_cli.run_episode, signal.getsignal(signal.SIGTERM)
 
     def interrupted(*args, **kwargs):
         calls["n"] += 1
         if calls["n"] == 3:
-            raise KeyboardInterrupt
+            stop()
         return real(*args, **kwargs)
 
     monkeypatch.setattr(train_cli, "run_episode", interrupted)
-    code = train_cli.main(["--config", str(small), "--episodes", "5", "--out", str(run), "--no-progress",
-                           "--set", f"checkpoint_every={checkpoint_every}"])
-    assert code == 130 and "holds the 2 episodes finished" in capsys.readouterr().err
+    assert train_cli.main(["--config", str(small), "--episodes", "5", "--out", str(run), "--no-progress",
+                           "--set", f"checkpoint_every={checkpoint_every}"]) == code
+    assert "holds the 2 episodes finished" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGTERM) is handler  # the CLI's handler is gone again
     assert torch.load(run / "checkpoints" / "latest.pt", weights_only=True)["episodes_done"] == 2
     assert len(rows(run)) == 2
     monkeypatch.setattr(train_cli, "run_episode", real)
