@@ -13,7 +13,7 @@ import torch
 from marl_uav import evaluate as evaluate_cli
 from marl_uav import plot as plot_cli
 from marl_uav import train as train_cli
-from marl_uav.algos import DDPGConfig, make_learner
+from marl_uav.algos import DDPGConfig, Learner, Transition, make_learner
 from marl_uav.algos.ddpg import ExplorationNoise, adam_step
 from marl_uav.algos.networks import decode_action, encode_action
 from marl_uav.baselines import evaluate, make_baseline
@@ -532,3 +532,66 @@ def test_the_actor_step_changes_the_actor_only():
         assert torch.equal(p, before[name]) != name.startswith("actor."), name
         if name.startswith("critics."):
             assert p.grad is None and p.requires_grad, name
+
+
+TINY = dict(actor_hidden=(16,), actor_head=8, critic_hidden=(16,), buffer_size=64, batch_size=8)
+
+
+def filled_learner(**options) -> Learner:
+    """A MODDPG learner on the paper's env whose replay is full of random transitions."""
+    env = UAVNetworkEnv()
+    learner = make_learner("moddpg", env, DDPGConfig(**TINY, **options), seed=0)
+    rng = np.random.default_rng(1)
+    dim = learner.spec.obs_dim
+    for _ in range(64):
+        learner.store(0, Transition(rng.normal(size=dim), rng.uniform(0, 1, 2), rng.normal(size=4),
+                                    rng.normal(size=dim), 0.9, None, None, None, None))
+    return learner
+
+
+def test_policy_delay_updates_actor_and_targets_every_kth_critic_update_and_noise_once_per_step(monkeypatch):
+    learner = filled_learner(policy_delay=3, updates_per_step=2, noise_sigma=1.0, noise_decay=0.5, noise_floor=0.0)
+    core = learner.cores[0]
+    calls = {"actor": 0, "targets": 0}
+    for name in calls:
+        method = getattr(core, f"update_{name}")
+        monkeypatch.setattr(core, f"update_{name}",
+                            lambda *a, _m=method, _n=name: (calls.__setitem__(_n, calls[_n] + 1), _m(*a))[1])
+    for _ in range(3):
+        learner.update()
+    assert core.critic_updates == 6  # two gradient updates per learning step
+    assert calls == {"actor": 2, "targets": 2}  # after critic updates 3 and 6
+    assert learner.learning_steps == 3 and learner.noise.sigma == 0.125  # one decay per learning step
+
+
+def test_twin_critics_bootstrap_from_the_smaller_target_and_train_on_the_summed_loss():
+    core = filled_learner(twin_critics=True).cores[0]
+    for critic, q in [*zip(core.critics, (0.0, 0.0)), *zip(core.critics_target, (5.0, 2.0))]:
+        last = critic.net[-1]
+        with torch.no_grad():
+            last.weight.zero_()
+            last.bias.fill_(q)
+    inputs = torch.zeros(4, core.critics[0].net[0].in_features)
+    # y = r + discount * min(5, 2) = 1 + 0.5 * 2 = 2; each online critic says 0: loss (0 - 2)^2 per critic, summed.
+    loss = core.update_critic(inputs, inputs, torch.ones(4), torch.full((4,), 0.5))
+    assert loss == pytest.approx(8.0)
+
+
+def test_gradient_clipping_limits_the_norm_of_each_step():
+    learner = filled_learner(grad_clip_norm=1e-3)
+    learner.update()
+    core = learner.cores[0]
+    for params in (core._critic_params, core._actor_params):
+        norm = torch.linalg.vector_norm(torch.stack([p.grad.norm() for p in params]))
+        assert norm == pytest.approx(1e-3, rel=1e-4)  # the raw gradients are far larger
+
+
+def test_the_last_transition_of_an_episode_bootstraps_through_the_truncation():
+    env = UAVNetworkEnv(num_devices=5, mobile_devices=0, area_width_m=60.0, area_height_m=60.0,
+                        start_box_m=(10.0, 50.0), mission_s=30.0)
+    learner = make_learner("moddpg", env, DDPGConfig(**{**TINY, "buffer_size": 5000}), seed=0)
+    timing = {"env_s": 0.0, "update_s": 0.0, "updates": 0, "env_steps": 0}
+    result = run_episode(env, learner, seed=0, timing=timing)
+    buffer = learner.buffers[0]
+    assert buffer.size == result["steps"]  # N = 1: one transition per step, the truncated one included
+    assert buffer.data["discount"][buffer.size - 1] == pytest.approx(0.9)  # gamma, not 0: no terminal mask

@@ -97,9 +97,6 @@ class Learner:
     def _policy_dim(self) -> int:
         return self.spec.obs_dim + (self.num_agents if self.shared else 0)
 
-    def core(self, agent: int) -> DDPGCore:
-        return self.cores[0 if self.shared else agent]
-
     def policy_input(self, obs: torch.Tensor, agent: torch.Tensor | int) -> torch.Tensor:
         """The actor's input: the observation, plus the agent's one-hot id when parameters are shared."""
         if not self.shared:

@@ -43,11 +43,13 @@ class DDPGConfig(Validated):
     yaw_encoding: YawEncoding = param("angle", "", "actor's yaw: 'angle' (paper: tanh, a fraction of pi) or "
                                       "'vector' (unit (cos, sin), no seam at +-180 deg)")
     critic_hidden: tuple[int, ...] = param((400, 300), "units", "critic widths")
-    twin_critics: bool = param(False, "", "TD3: two critics, bootstrap from the smaller")
+    twin_critics: bool = param(False, "", "TD3: two critics, bootstrap from the smaller; they train on the sum of "
+                               "their TD losses (logged as critic_loss) with one optimiser, as in TD3")
     target_noise: float = param(0.0, "", "TD3: std of target-policy smoothing noise (0 = off)")
     target_noise_clip: float = param(0.5, "", "TD3: smoothing noise is clipped to +- this")
     policy_delay: int = param(1, "updates", "TD3: update actor and targets every this many critic updates")
-    grad_clip_norm: float = param(0.0, "", "clip gradient norms to this (0 = off)")
+    grad_clip_norm: float = param(0.0, "", "clip the gradient norm of the actor, and of the critics (both together "
+                                  "with twin_critics), to this (0 = off)")
     updates_per_step: int = param(1, "", "gradient updates of each network per learning step, i.e. per env step "
                                   "(update-to-data ratio)")
     share_parameters: bool = param(False, "", "MADDPG: one actor and critic for all UAVs, fed a one-hot id")
@@ -94,7 +96,8 @@ def adam_step(optimizer: torch.optim.Adam) -> None:
     params = group["params"]
     states = [optimizer.state[p] for p in params]
     grads = [p.grad for p in params]
-    plain = group["fused"] and not (group["amsgrad"] or group["maximize"] or group["decoupled_weight_decay"])
+    # Options this shortcut does not implement (``decoupled_weight_decay`` is absent from older torch) go through step().
+    plain = group.get("fused") and not (group["amsgrad"] or group["maximize"] or group.get("decoupled_weight_decay"))
     if not plain or any(g is None for g in grads) or any(not s for s in states):  # the first step creates the state
         optimizer.step()
         return

@@ -82,7 +82,8 @@ class Actor(nn.Module):
 
 
 class Critic(nn.Module):
-    """Action value Q(input) -> scalar; the input is [obs, action] or [state, joint action]."""
+    """Action value Q(input) -> scalar; the input is [obs, action] (MODDPG) or [state, own obs, joint action]
+    with the one-hot id when shared (MADDPG)."""
 
     def __init__(self, input_dim: int, hidden: tuple[int, ...], generator: torch.Generator) -> None:
         super().__init__()
