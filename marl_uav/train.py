@@ -18,10 +18,10 @@ learned is the same with it or without it.
 ``--resume`` continues from the checkpoint to the same result as an uninterrupted run, and may
 only change ``train.episodes`` (to extend the run), ``checkpoint_every``, ``eval_every``,
 ``eval_episodes`` and ``torch_threads`` (config.yaml is checked against the experiment stored in the
-checkpoint, so a hand edit is refused too); Ctrl-C stops cleanly with the checkpoint of the last
-finished episode in ``latest.pt``, and so does SIGTERM (a scheduler ending the job). ``--rerun spawn | save PATH.rrd | connect [URL]`` logs every
-``--rerun-every``-th episode to Rerun (:mod:`marl_uav.viz.rerun_logger`); the logger only reads
-the env, so what is learned is the same with it or without it.
+checkpoint, so a hand edit is refused too); Ctrl-C, and SIGTERM from a job scheduler, stop cleanly
+with the checkpoint of the last finished episode in ``latest.pt``. ``--rerun spawn | save PATH.rrd |
+connect [URL]`` logs every ``--rerun-every``-th episode to Rerun (:mod:`marl_uav.viz.rerun_logger`);
+the logger only reads the env, so what is learned is the same with it or without it.
 """
 
 from __future__ import annotations
