@@ -12,6 +12,10 @@ or throttled machine slows every variant alike:
   the profiler and replayed as bare ``torch.mm``/``torch.addmm`` calls on preallocated contiguous
   tensors. An fp32 implementation of these networks can hardly take less, so this is the floor of
   any optimisation that leaves what is learned unchanged;
+- the two Adam steps and the soft target update of one step alone, on 1 and 2 threads, on a copy of
+  the learner's networks and optimiser state: PyTorch's fused kernels, bound by memory traffic over
+  the 0.43 million parameters, their moments and targets. With the matrix products this is most of
+  the arithmetic of a step, whatever is done to the Python around it;
 - the update of the same learner with 8 units in every layer: its arithmetic is negligible, so it
   measures what a step costs in Python, dispatch, autograd and optimiser bookkeeping.
 
@@ -27,6 +31,7 @@ learner whose replay is filled by random flights.
 from __future__ import annotations
 
 import argparse
+import copy
 import dataclasses
 import statistics
 import time
@@ -38,6 +43,7 @@ import torch
 from torch.profiler import ProfilerActivity, profile
 
 from marl_uav.algos import Learner, Transition, make_learner
+from marl_uav.algos.ddpg import adam_step
 from marl_uav.checkpoint import load_trained
 from marl_uav.experiment import load_experiment
 
@@ -95,6 +101,22 @@ def matmul_replay(learner: Learner) -> tuple[Callable[[], None], float]:
     return run, flops
 
 
+def optimiser_replay(learner: Learner) -> Callable[[], None]:
+    """A function that makes the two Adam steps and the soft target update of one learning step, on a copy of
+    the learner's first core (networks, targets and optimiser state) with fixed small gradients."""
+    core = copy.deepcopy(learner.cores[0])
+    generator = torch.Generator().manual_seed(0)
+    for p in [*core.actor.parameters(), *core.critics.parameters()]:
+        p.grad = torch.randn(p.shape, generator=generator) * 1e-3
+
+    def run() -> None:
+        adam_step(core.actor_optimizer)
+        adam_step(core.critic_optimizer)
+        core.update_targets()
+
+    return run
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", type=Path, default=ROOT / "configs" / "paper_static.yaml")
@@ -114,6 +136,7 @@ def main() -> None:
     for _ in range(20):
         learner.update()
     replay, flops = matmul_replay(learner)
+    optimiser = optimiser_replay(learner)
     small = fresh_learner(args.config, args.seed, width=8)
     for _ in range(20):
         small.update()
@@ -129,6 +152,8 @@ def main() -> None:
         "update, 2 threads": on_threads(2, learner.update),
         "matrix products alone, 1 thread": on_threads(1, replay),
         "matrix products alone, 2 threads": on_threads(2, replay),
+        "Adam and soft update alone, 1 thread": on_threads(1, optimiser),
+        "Adam and soft update alone, 2 threads": on_threads(2, optimiser),
         "8-unit networks, 1 thread": on_threads(1, small.update),
     }
     times: dict[str, list[float]] = {name: [] for name in variants}
@@ -144,11 +169,11 @@ def main() -> None:
     source = f"checkpoint of {args.run}" if args.run else f"fresh learner on {args.config.name}"
     print(f"\n{source}; {flops / 1e6:.0f} MFLOP of matrix products per learning step; "
           f"medians of {args.blocks} blocks of {args.steps} steps")
-    print(f"{'variant':<34}{'ms/step':>9}{'vs update, 1 thread':>21}{'GFLOP/s':>9}{'run (min)':>11}")
+    print(f"{'variant':<39}{'ms/step':>9}{'vs update, 1 thread':>21}{'GFLOP/s':>9}{'run (min)':>11}")
     for name, values in times.items():
         ms = statistics.median(values)
-        gflops = "-" if name.startswith("8-unit") else f"{flops / ms / 1e6:.1f}"  # not the paper's products
-        print(f"{name:<36}{ms:>9.2f}{ms / base:>21.2f}{gflops:>9}{ms * args.learning_steps / 6e4:>11.1f}")
+        gflops = f"{flops / ms / 1e6:.1f}" if name.startswith(("update", "matrix")) else "-"  # the paper's products
+        print(f"{name:<39}{ms:>9.2f}{ms / base:>21.2f}{gflops:>9}{ms * args.learning_steps / 6e4:>11.1f}")
     print(f"(run: {args.learning_steps:,} learning steps at that pace, env and acting not counted; "
           f"30 min would need {30 * 6e4 / args.learning_steps:.2f} ms/step)")
 
