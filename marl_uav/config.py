@@ -21,7 +21,7 @@ import re
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, Mapping
+from typing import Any, Literal, Mapping, Self
 
 import yaml
 
@@ -62,7 +62,7 @@ class Validated:
     def _rules(self) -> list[tuple[str, bool, str]]:
         return []
 
-    def replace(self, **overrides: Any):
+    def replace(self, **overrides: Any) -> Self:
         """A copy with ``overrides`` applied and validated; unknown names are a ConfigError."""
         _reject_unknown(type(self), overrides, "overrides")
         return dataclasses.replace(self, **overrides)  # type: ignore[type-var]
