@@ -344,8 +344,7 @@ class UAVNetworkEnv(ParallelEnv):
             returns[i] += value
         if cfg.team_reward:
             rows = [[sum(col) for col in zip(*rows)]] * n
-            team = rows[0]
-            scalars = [w_dc * team[0] + w_eh * team[1] + w_ec * team[2] + w_aux * team[3]] * n
+            scalars = [sum(scalars)] * n  # w . (the summed vector) is the sum of each UAV's w . r
         agents = self.agents
         obs, vectors = self._observe(rows)
         rewards = dict(zip(agents, vectors if self.vector_reward else scalars))
