@@ -111,10 +111,12 @@ def trained_experiment(checkpoint: dict, run_dir: Path) -> Experiment:
 
 
 def check_same_run(checkpoint: dict, experiment: Experiment, where: Path) -> None:
-    """``experiment`` (config.yaml and any ``--set``) is the run the checkpoint was trained with: only
-    :data:`RESUMABLE_CHANGES` may differ, and ``train.episodes`` not below what is already trained.
+    """``experiment`` (config.yaml and any ``--set``) is the run the checkpoint was trained with: the same
+    algorithm, number of UAVs and seed (:func:`check_compatible`), only :data:`RESUMABLE_CHANGES` may differ, and
+    ``train.episodes`` not below what is already trained.
 
     This also catches a hand edit of config.yaml after the checkpoint was written."""
+    check_compatible(checkpoint, experiment, where)
     stored = trained_experiment(checkpoint, where)
     old, new = stored.to_dict(), experiment.to_dict()
     old["train"]["algo"], new["train"]["algo"] = stored.algorithm, experiment.algorithm  # 'auto' is what it resolves to
@@ -145,7 +147,6 @@ def load_trained(run_dir: Path, which: str = "latest") -> tuple[Experiment, Lear
     checkpoint."""
     experiment = load_experiment(run_dir / "config.yaml")
     checkpoint = load_checkpoint(run_dir, which)
-    check_compatible(checkpoint, experiment, run_dir)
     check_same_run(checkpoint, experiment, run_dir)
     learner = make_learner(experiment.algorithm, UAVNetworkEnv(experiment.env), experiment.algo, experiment.train.seed)
     restore(learner, checkpoint, run_dir)

@@ -44,8 +44,8 @@ import yaml
 from marl_uav.algos import Learner, Transition, make_learner
 from marl_uav.baselines import EpisodeObserver, evaluate
 from marl_uav.checkpoint import (
-    BEST_CHECKPOINT, CHECKPOINT, CHECKPOINT_FORMAT, check_compatible, check_same_run, load_checkpoint, restore,
-    restore_best, save_checkpoint, write_atomically,
+    BEST_CHECKPOINT, CHECKPOINT, CHECKPOINT_FORMAT, check_same_run, load_checkpoint, restore, restore_best,
+    save_checkpoint, write_atomically,
 )
 from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv
@@ -201,9 +201,8 @@ def train(
     start, best = 0, None
     if resume:
         checkpoint = load_checkpoint(run_dir)
-        check_compatible(checkpoint, experiment, run_dir)
-        start, best = int(checkpoint["episodes_done"]), checkpoint.get("best_validation")
         check_same_run(checkpoint, experiment, run_dir)
+        start, best = int(checkpoint["episodes_done"]), checkpoint.get("best_validation")
         restore(learner, checkpoint, run_dir)
         timing.update(checkpoint["timing"])
         restore_best(run_dir, checkpoint)
@@ -217,7 +216,7 @@ def train(
     validation_env = UAVNetworkEnv(experiment.env) if every else None
     episodes = experiment.train.episodes
     bar = _Progress(episodes, start, progress)
-    episode = start
+    episode, saved = start, start  # saved: the episodes latest.pt holds
     unsaved: dict | None = None  # with checkpoint_every > 1, a copy of the last finished episode's checkpoint
 
     def payload(done: int) -> dict:
@@ -249,6 +248,7 @@ def train(
                 unsaved = None  # cleared first: an interrupt during the write must not put an older copy back
                 state = payload(done)
                 save_checkpoint(run_dir / CHECKPOINT, state)
+                saved = done
                 if improved:
                     save_checkpoint(run_dir / BEST_CHECKPOINT, state)
             else:
@@ -258,7 +258,7 @@ def train(
         bar.close()
         if unsaved is not None:
             save_checkpoint(run_dir / CHECKPOINT, unsaved)
-        saved = int(load_checkpoint(run_dir)["episodes_done"]) if (run_dir / CHECKPOINT).is_file() else 0
+            saved = unsaved["episodes_done"]
         if saved == 0:
             print(f"\ninterrupted in episode {episode}, before the first one ended; there is nothing to resume",
                   file=sys.stderr)
