@@ -235,6 +235,17 @@ def test_ctrl_c_or_sigterm_saves_the_last_finished_episode_and_the_run_resumes(s
     assert [int(r["episode"]) for r in rows(run)] == [0, 1, 2, 3, 4]
 
 
+def test_ctrl_c_in_the_first_episode_says_there_is_nothing_to_resume(small, tmp_path, monkeypatch, capsys):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(train_cli, "run_episode", interrupted)
+    run = tmp_path / "run"
+    assert train_cli.main(["--config", str(small), "--episodes", "2", "--out", str(run), "--no-progress"]) == 130
+    assert "before the first one ended; there is nothing to resume" in capsys.readouterr().err
+    assert not (run / "checkpoints" / "latest.pt").exists()
+
+
 def test_a_resume_may_extend_the_run_but_not_change_what_it_learns(small, tmp_path, capsys):
     run = tmp_path / "run"
     assert train_cli.main(["--config", str(small), "--episodes", "2", "--out", str(run), "--no-progress"]) == 0
@@ -553,10 +564,18 @@ def test_policy_delay_updates_actor_and_targets_every_kth_critic_update_and_nois
     learner = filled_learner(policy_delay=3, updates_per_step=2, noise_sigma=1.0, noise_decay=0.5, noise_floor=0.0)
     core = learner.cores[0]
     calls = {"actor": 0, "targets": 0}
-    for name in calls:
+
+    def counted(name: str):
         method = getattr(core, f"update_{name}")
-        monkeypatch.setattr(core, f"update_{name}",
-                            lambda *a, _m=method, _n=name: (calls.__setitem__(_n, calls[_n] + 1), _m(*a))[1])
+
+        def call(*args):
+            calls[name] += 1
+            return method(*args)
+
+        return call
+
+    for name in calls:
+        monkeypatch.setattr(core, f"update_{name}", counted(name))
     for _ in range(3):
         learner.update()
     assert core.critic_updates == 6  # two gradient updates per learning step
