@@ -9,6 +9,7 @@ env:
   max_speed_mps: 20.0                   # [m/s] maximum speed V_max
   slot_s: 1.0                           # [s] decision slot dt
   mission_s: 600.0                      # [s] mission length T; the episode is truncated once t >= T
+  max_cycles: null                      # [steps] also truncate after this many steps (PettingZoo's max_cycles)
   start_box_m: [100.0, 300.0]           # [m] UAVs start uniformly in [lo, hi) x [lo, hi)
   # --- Devices and traffic (eqs 3.1-3.3, section 3.4)
   num_devices: 100                      # number of IoT devices J

@@ -90,8 +90,8 @@ def make_baseline(name: str, config: EnvConfig, seed: int = 0) -> Policy:
 def run_episode(
     env: UAVNetworkEnv, policy: Policy, seed: int, observer: EpisodeObserver | None = None, episode: int = 0
 ) -> dict:
-    """Run one episode (shown to ``observer`` as number ``episode``); return its metrics (the env's
-    ``infos[agent]["episode"]``)."""
+    """Run one episode (shown to ``observer`` as number ``episode``); return its metrics
+    (``env.episode_summary()``)."""
     obs, infos = env.reset(seed=seed)
     if observer is not None:
         observer.reset(env, infos, episode)
@@ -99,7 +99,7 @@ def run_episode(
         obs, _, _, _, infos = env.step(policy(obs))
         if observer is not None:
             observer.step(env, infos)
-    return next(iter(infos.values()))["episode"]
+    return env.episode_summary()
 
 
 def evaluate(

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import warnings
 from pathlib import Path
 from typing import Callable
 
@@ -69,10 +70,23 @@ _REQUIRED = ("algo", "num_uavs", "episodes_done", "learner", "timing")
 
 def _read_checkpoint(path: Path) -> dict:
     """``torch.load(path, weights_only=True)``; a file that is not a checkpoint of this format is a ConfigError."""
+    if path.stat().st_size == 0:
+        raise ConfigError(f"{path}: is empty (0 bytes), not a checkpoint; it was truncated after it was written, "
+                          "or never written whole")
     try:
-        checkpoint = torch.load(path, weights_only=True)
-    except (RuntimeError, EOFError, pickle.UnpicklingError) as exc:
-        raise ConfigError(f"{path}: cannot be read as a checkpoint ({str(exc).splitlines()[0]})") from exc
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # torch's notes on pickle protocols of files that are no checkpoint
+            checkpoint = torch.load(path, weights_only=True)
+    except EOFError as exc:
+        raise ConfigError(f"{path}: ends too early to be a checkpoint (a truncated file)") from exc
+    except pickle.UnpicklingError as exc:
+        # torch's message advises loading with weights_only=False, which would run whatever code the file holds:
+        # that advice is not passed on.
+        raise ConfigError(f"{path}: is not a checkpoint that marl_uav wrote: it holds something other than tensors "
+                          "and plain values, or is corrupt") from exc
+    except RuntimeError as exc:
+        reason = str(exc).split(". ")[0].strip() or type(exc).__name__
+        raise ConfigError(f"{path}: is corrupt or truncated, not a readable checkpoint ({reason})") from exc
     if not isinstance(checkpoint, dict):
         raise ConfigError(f"{path}: holds a {type(checkpoint).__name__}, not a marl_uav checkpoint")
     if checkpoint.get("format") != CHECKPOINT_FORMAT:
@@ -142,9 +156,20 @@ def restore(learner: Learner, checkpoint: dict, where: Path) -> None:
                           f"{str(exc).splitlines()[0]}") from exc
 
 
+def check_run_dir(run_dir: Path) -> None:
+    """``run_dir`` must be a run directory of marl_uav.train (one with its config.yaml)."""
+    if not run_dir.exists():
+        raise ConfigError(f"{run_dir}: no such directory")
+    if not run_dir.is_dir():
+        raise ConfigError(f"{run_dir}: is a file, not a run directory of marl_uav.train")
+    if not (run_dir / "config.yaml").is_file():
+        raise ConfigError(f"{run_dir}: is not a run directory of marl_uav.train (it has no config.yaml)")
+
+
 def load_trained(run_dir: Path, which: str = "latest") -> tuple[Experiment, Learner, dict]:
     """The experiment of ``run_dir``, its learner restored from a checkpoint (``latest`` or ``best``), and the
     checkpoint."""
+    check_run_dir(run_dir)
     experiment = load_experiment(run_dir / "config.yaml")
     checkpoint = load_checkpoint(run_dir, which)
     check_same_run(checkpoint, experiment, run_dir)

@@ -18,6 +18,7 @@ import dataclasses
 import functools
 import math
 import re
+import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -114,6 +115,9 @@ class EnvConfig(Validated):
     max_speed_mps: float = param(20.0, "m/s", "maximum speed V_max")
     slot_s: float = param(1.0, "s", "decision slot dt")
     mission_s: float = param(600.0, "s", "mission length T; the episode is truncated once t >= T")
+    max_cycles: int | None = param(
+        None, "steps", "also truncate after this many steps (PettingZoo's max_cycles); null: T alone"
+    )
     start_box_m: tuple[float, float] = param(
         (100.0, 300.0), "m", "UAVs start uniformly in [lo, hi) x [lo, hi)"
     )
@@ -202,6 +206,7 @@ class EnvConfig(Validated):
         rules += [(n, getattr(self, n) >= 0, "must be >= 0") for n in non_negative]
         rules += [
             ("num_uavs", self.num_uavs >= 1, "must be >= 1"),
+            ("max_cycles", self.max_cycles is None or self.max_cycles >= 1, "must be >= 1, or null for no limit"),
             ("num_devices", self.num_devices >= 1, "must be >= 1"),
             ("num_uavs", self.num_uavs <= self.num_devices,
              f"must be <= num_devices ({self.num_devices}): targets are exclusive"),
@@ -252,6 +257,11 @@ class EnvConfig(Validated):
 def _coerce(name: str, value: Any, hint: Any) -> Any:
     """Check ``value`` against the field's type hint and return it in canonical form."""
     origin = typing.get_origin(hint)
+    if origin is types.UnionType and type(None) in typing.get_args(hint):  # an optional field: None or the type
+        if value is None:
+            return None
+        (inner,) = (t for t in typing.get_args(hint) if t is not type(None))
+        return _coerce(name, value, inner)
     if origin is Literal:
         choices = typing.get_args(hint)
         if value not in choices:

@@ -57,16 +57,24 @@ def physical_bounds(config: EnvConfig) -> dict[str, float]:
     }
 
 
-def format_report(result: dict, title: str, bounds: dict[str, float]) -> str:
+def format_report(result: dict, title: str, bounds: dict[str, float], num_uavs: int) -> str:
+    """The metrics table; with one UAV the single-UAV reference figures stand beside it (they are no yardstick
+    for a team of several)."""
     references = {"Yu et al.*": YU_TRAINED, **{f"{name}**": figures for name, figures in THESIS_TABLE_5_3.items()}}
+    if num_uavs != 1:
+        references = {}
     lines = [title, f"{'metric':<26}{'mean':>13}{'std':>11}" + "".join(f"{name:>12}" for name in references) + "  bound"]
     for key, (mean, std) in result["team"].items():
         refs = "".join(f"{'' if key not in figures else f'{figures[key]:.2f}':>12}" for figures in references.values())
         bound = {"mean_hover_rate_mbps": "<= ", "mean_flight_power_w": ">= "}.get(key, "")
         bound = f"{bound}{bounds[key]:.3f}" if key in bounds else ""
         lines.append(f"{key:<26}{mean:>13.3f}{std:>11.3f}{refs}  {bound}")
-    lines.append("* Yu et al.'s trained logs: static devices, w = [100, 100, 5, 1] (configs/paper_static.yaml)")
-    lines.append("** thesis Table 5.3: mobile devices, SODR and SOEC weights (configs/sodr.yaml, configs/soec.yaml)")
+    if references:
+        lines.append("* Yu et al.'s trained logs: static devices, w = [100, 100, 5, 1] (configs/paper_static.yaml)")
+        lines.append("** thesis Table 5.3: mobile devices, SODR and SOEC weights (configs/sodr.yaml, configs/soec.yaml)")
+    else:
+        lines.append("Team metrics (sums over the UAVs; the powers are per UAV). The single-UAV references of Yu et al. "
+                     "and the thesis are shown for N = 1 only.")
     return "\n".join(lines)
 
 
@@ -121,10 +129,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         payload = {"title": title, "team": {k: [m, s] for k, (m, s) in result["team"].items()},
                    "per_uav": {a: {k: [m, s] for k, (m, s) in r.items()} for a, r in result["per_uav"].items()},
-                   "reference_yu_et_al": YU_TRAINED, "reference_thesis_table_5_3": THESIS_TABLE_5_3, "bounds": bounds}
+                   "bounds": bounds}
+        if config.num_uavs == 1:
+            payload |= {"reference_yu_et_al": YU_TRAINED, "reference_thesis_table_5_3": THESIS_TABLE_5_3}
         print(json.dumps(payload, indent=2))
     else:
-        print(format_report(result, title, bounds))
+        print(format_report(result, title, bounds, config.num_uavs))
     return 0
 
 

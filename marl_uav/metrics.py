@@ -1,8 +1,8 @@
 """Episode metrics of SPEC section 4, accumulated per UAV while an episode runs.
 
 The env owns one :class:`EpisodeStats` per episode and adds to it as things happen; the summary
-is a plain dict of floats (``per_uav`` and ``team``), which is what ``infos[agent]["episode"]``
-holds on the last step and what the evaluation functions average.
+is a plain dict of floats (``per_uav`` and ``team``), which is what ``env.episode_summary()``
+returns and what the evaluation functions average.
 """
 
 from __future__ import annotations
@@ -26,23 +26,27 @@ class EpisodeStats:
 
     num_uavs: int
     per_uav: dict[str, list[float]] = field(init=False)
-    overflow: float = 0.0  # sum over steps of N_d, the devices with a full buffer
-    packets_lost: float = 0.0  # packets that arrived at a full buffer
-    mission_time_s: float = 0.0
+    overflow: float = 0.0  # sum over slots of mission time of N_d, the devices with a full buffer
+    packets_lost: float = 0.0  # packets that arrived at a full buffer and were then uploaded
+    near_collision_pairs: float = 0.0  # pairs of UAVs within the safety distance, summed over slots
+    team_return: float = 0.0  # sum over steps of the team's w . r, in which the shared -5 N_d counts once
 
     def __post_init__(self) -> None:
         self.per_uav = {name: [0.0] * self.num_uavs for name in PER_UAV_FIELDS}
 
-    def summary(self, agents: list[str]) -> dict[str, dict]:
-        """``{"per_uav": {agent: {UAV_METRICS}}, "team": {TEAM_METRICS, mission_time_s}}``."""
+    def summary(self, agents: list[str], mission_time_s: float, packets_lost: float) -> dict[str, dict]:
+        """``{"per_uav": {agent: {UAV_METRICS}}, "team": {TEAM_METRICS, mission_time_s}}`` at mission time
+        ``mission_time_s``, with ``packets_lost`` in total (those still in the buffers included)."""
         per_uav = {
-            agent: _derive({k: v[i] for k, v in self.per_uav.items()}, self.mission_time_s)
+            agent: _derive({k: v[i] for k, v in self.per_uav.items()}, mission_time_s)
             for i, agent in enumerate(agents)
         }
-        team = _derive({k: float(sum(v)) for k, v in self.per_uav.items()}, self.mission_time_s * self.num_uavs)
+        team = _derive({k: float(sum(v)) for k, v in self.per_uav.items()}, mission_time_s * self.num_uavs)
+        team["near_collisions"] = self.near_collision_pairs
+        team["return"] = self.team_return
         team["overflow"] = self.overflow
-        team["packets_lost"] = self.packets_lost
-        team["mission_time_s"] = self.mission_time_s
+        team["packets_lost"] = packets_lost
+        team["mission_time_s"] = mission_time_s
         return {"per_uav": per_uav, "team": team}
 
 
@@ -70,9 +74,12 @@ def _derive(t: dict[str, float], uav_time_s: float) -> dict[str, float]:
     }
 
 
-#: What each UAV's summary reports (SPEC section 4, and the return: the sum of its own w . r).
+#: What each UAV's summary reports (SPEC section 4, and the return: the sum of its own w . r; its near
+#: collisions count every other UAV it came too close to).
 UAV_METRICS = tuple(_derive(dict.fromkeys(PER_UAV_FIELDS, 0.0), 0.0))
-#: What the team's summary reports: every UAV's metric over all UAVs, and the devices' overflow and lost packets.
+#: What the team's summary reports: every UAV's metric summed over UAVs, except that near collisions count
+#: pairs and the return is the team reward's (the shared -5 N_d once a step); and the devices' overflow and
+#: lost packets.
 TEAM_METRICS = (*UAV_METRICS, "overflow", "packets_lost")
 
 

@@ -72,6 +72,9 @@ def plot_run(run_dir: Path, out_dir: Path | None = None, window: int = 50) -> li
         raise SystemExit(f"{metrics} has no episodes yet")
     validation = _read_csv(run_dir / "eval.csv") if (run_dir / "eval.csv").is_file() else []
     episode = np.array([int(r["episode"]) for r in rows])
+    # With fewer episodes than the window, every point averages all episodes so far: the legend says so.
+    average = f"moving average ({window})" if len(rows) >= window else \
+        f"running mean (only {len(rows)} episodes, fewer than the window of {window})"
     out_dir = out_dir or run_dir / "plots"
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
@@ -82,10 +85,10 @@ def plot_run(run_dir: Path, out_dir: Path | None = None, window: int = 50) -> li
             uavs = sorted((c.split(".")[0] for c in rows[0] if c.endswith(f".{key}")), key=lambda u: int(u.split("_")[-1]))
             ax.plot(episode, values, color="tab:blue", alpha=0.25, linewidth=0.8)
             ax.plot(episode, moving_average(values, window), color="tab:blue", linewidth=1.8,
-                    label=f"{'team, ' if uavs else ''}moving average ({window})")
+                    label=f"{'team, ' if uavs else ''}{average}")
             for uav, color in zip(uavs, itertools.cycle(UAV_COLORS)):  # N > 1: each UAV's moving average
                 ax.plot(episode, moving_average(np.array([_number(r[f"{uav}.{key}"]) for r in rows]), window),
-                        color=color, linewidth=0.9, linestyle="--", label=f"{uav}, moving average")
+                        color=color, linewidth=0.9, linestyle="--", label=f"{uav}, {average.split(' (')[0]}")
             if validation and key in validation[0]:
                 ax.plot([int(r["episode"]) for r in validation], [float(r[key]) for r in validation], "o", ms=3.5,
                         color="tab:orange", label="validation, no noise")

@@ -44,8 +44,8 @@ import yaml
 from marl_uav.algos import Learner, Transition, make_learner
 from marl_uav.baselines import EpisodeObserver, evaluate
 from marl_uav.checkpoint import (
-    BEST_CHECKPOINT, CHECKPOINT, CHECKPOINT_FORMAT, check_same_run, load_checkpoint, restore, restore_best,
-    save_checkpoint, write_atomically,
+    BEST_CHECKPOINT, CHECKPOINT, CHECKPOINT_FORMAT, check_run_dir, check_same_run, load_checkpoint, restore,
+    restore_best, save_checkpoint, write_atomically,
 )
 from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv
@@ -130,7 +130,7 @@ def run_episode(
         obs, state = next_obs, next_state
         steps += 1
     timing["env_steps"] += steps
-    summary = infos[agents[0]]["episode"]
+    summary = env.episode_summary()
     team = summary["team"]
     per_uav = {f"{a}.{k}": summary["per_uav"][a][k] for a in agents for k in UAV_METRICS} if len(agents) > 1 else {}
     return {
@@ -346,6 +346,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.resume and (args.config or args.out):
             raise ConfigError("--resume uses the run's own config.yaml and directory; drop --config and --out")
+        if args.resume:
+            check_run_dir(args.resume)
         source = args.resume / "config.yaml" if args.resume else args.config or DEFAULT_CONFIG
         experiment = load_experiment(source, args.sets, uavs=args.uavs, algo=args.algo, episodes=args.episodes,
                                      seed=args.seed)

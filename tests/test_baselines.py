@@ -1,8 +1,11 @@
 """Straight-line and random baselines, and the evaluator that averages SPEC section 4 metrics."""
 
+import json
+
 import numpy as np
 import pytest
 
+from marl_uav import evaluate as evaluate_cli
 from marl_uav.baselines import (
     RandomPolicy,
     StraightLinePolicy,
@@ -87,3 +90,14 @@ def test_sweep_speeds_cover_the_grid_and_the_two_named_speeds():
     # A V_max off the grid is its last speed, and no speed exceeds it (17.3 = 3 x 5 + 2.3).
     slower = EnvConfig(max_speed_mps=17.3)
     assert sweep_speeds_mps(slower, 5.0)[-1] == 17.3 and max(sweep_speeds_mps(slower, 0.1)) == 17.3
+
+
+def test_evaluate_shows_the_single_uav_references_for_one_uav_only(capsys):
+    argv = ["--baseline", "vmr", "--episodes", "1"]
+    assert evaluate_cli.main([*argv, "--uavs", "1", "--json"]) == 0
+    assert "reference_yu_et_al" in json.loads(capsys.readouterr().out)
+    assert evaluate_cli.main([*argv, "--uavs", "3", "--json"]) == 0
+    assert "reference_yu_et_al" not in json.loads(capsys.readouterr().out)
+    assert evaluate_cli.main([*argv, "--uavs", "3"]) == 0
+    table = capsys.readouterr().out
+    assert "Yu et al." not in table.splitlines()[1] and "165.70" not in table and "N = 1 only" in table

@@ -1,12 +1,10 @@
-"""The env's contract: PettingZoo API, state, determinism, vector rewards, bad input."""
+"""The env's contract: spaces, state, infos, determinism, vector rewards, bad input (PettingZoo's own tests
+of it are in test_clients.py)."""
 
 import math
 
 import numpy as np
 import pytest
-from pettingzoo.test import parallel_api_test
-from pettingzoo.test.state_test import state_test
-from pettingzoo.utils.conversions import parallel_to_aec
 
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.metrics import TEAM_METRICS, UAV_METRICS
@@ -39,17 +37,6 @@ def assert_same(a, b):
         np.testing.assert_array_equal(a, b)
     else:
         assert a == b
-
-
-@pytest.mark.filterwarnings("ignore:reset ignores unknown option")  # the test passes options={"options": 1}
-@pytest.mark.parametrize("num_uavs", [1, 3])
-def test_pettingzoo_parallel_api(num_uavs):
-    parallel_api_test(UAVNetworkEnv(num_uavs=num_uavs, mission_s=120.0), num_cycles=200)
-
-
-@pytest.mark.parametrize("num_uavs", [1, 3])
-def test_pettingzoo_state(num_uavs):
-    state_test(parallel_to_aec(UAVNetworkEnv(num_uavs=num_uavs)), UAVNetworkEnv(num_uavs=num_uavs), num_cycles=50)
 
 
 def test_metadata_and_spaces():
@@ -140,17 +127,60 @@ def test_vector_reward_contract():
             assert r_scalar[agent] == pytest.approx(float(vec.astype(np.float64) @ weights), rel=1e-5, abs=1e-3)
 
 
-def test_last_step_carries_episode_metrics_and_truncates_everyone():
+def test_the_episode_summary_is_a_method_and_every_info_has_the_same_keys():
     env = UAVNetworkEnv(num_uavs=2, mission_s=30.0)
     trace = run_episode(env, seed=0)
     _, _, trunc, info = trace[-1]
     assert all(trunc.values()) and env.agents == []
-    episode = info["uav_0"]["episode"]
+    episode = env.episode_summary()
     assert set(episode["per_uav"]) == {"uav_0", "uav_1"}
     assert episode["team"]["mission_time_s"] >= 30.0
     assert tuple(episode["team"]) == (*TEAM_METRICS, "mission_time_s")
     assert all(tuple(metrics) == UAV_METRICS for metrics in episode["per_uav"].values())
-    assert all("episode" not in step[3]["uav_0"] for step in trace[1:-1])
+    keys = ["reward_vector", "target", "busy", "hover_device", "hover_rate_bps", "hover_duration_s",
+            "hover_charged_devices"]
+    assert all(list(step[-1][agent]) == keys for step in trace for agent in ("uav_0", "uav_1"))
+
+
+def test_the_summary_grows_during_the_episode_and_stays_until_the_next_reset():
+    env = UAVNetworkEnv(mission_s=40.0)
+    env.reset(seed=0)
+    assert env.episode_summary()["team"]["flight_time_s"] == 0.0
+    env.step({"uav_0": [0.5, 0.0]})
+    assert env.episode_summary()["team"]["flight_time_s"] == 1.0
+    while env.agents:
+        env.step({"uav_0": [0.5, 0.0]})
+    final = env.episode_summary()
+    assert final == env.episode_summary() and final["team"]["mission_time_s"] >= 40.0
+    env.reset(seed=1)
+    assert env.episode_summary()["team"]["mission_time_s"] == 0.0
+    with pytest.raises(ValueError, match="before reset"):
+        UAVNetworkEnv().episode_summary()
+
+
+def test_episode_info_puts_the_summary_in_the_last_steps_infos():
+    env = UAVNetworkEnv(num_uavs=2, mission_s=30.0, episode_info=True)
+    trace = run_episode(env, seed=0)
+    assert all(step[-1]["uav_1"]["episode"] == env.episode_summary() for step in trace[-1:])
+    assert all("episode" not in step[-1]["uav_0"] for step in trace[:-1])
+
+
+def test_the_info_reward_vector_is_a_copy_of_the_reward():
+    env = UAVNetworkEnv(num_uavs=2, vector_reward=True)
+    env.reset(seed=0)
+    _, rewards, _, _, infos = env.step({"uav_0": [0.5, 0.0], "uav_1": [0.5, 1.0]})
+    before = infos["uav_0"]["reward_vector"].copy()
+    rewards["uav_0"] *= 0.0  # what MOMAland's NormalizeReward does in place
+    np.testing.assert_array_equal(infos["uav_0"]["reward_vector"], before)
+    assert before.any()
+
+
+def test_max_cycles_truncates_after_that_many_steps():
+    env = UAVNetworkEnv(num_uavs=2, max_cycles=7)
+    trace = run_episode(env, seed=0)
+    assert len(trace) == 1 + 7 and all(trace[-1][2].values())
+    assert not any(any(step[2].values()) for step in trace[1:-1])
+    assert len(run_episode(UAVNetworkEnv(num_uavs=2, max_cycles=10_000, mission_s=20.0), seed=0)) == 1 + 20
 
 
 def test_clipped_actions_act_like_the_box_edges():
@@ -184,8 +214,21 @@ def test_bad_actions_raise_naming_the_agent(actions, message):
 def test_stepping_after_the_end_is_an_error():
     env = UAVNetworkEnv(mission_s=3.0)
     run_episode(env, seed=0)
-    with pytest.raises(ValueError, match="reset"):
+    with pytest.raises(ValueError, match="after the episode ended"):
         env.step({"uav_0": [0.5, 0.0]})
+
+
+def test_stepping_before_reset_says_so():
+    with pytest.raises(ValueError, match=r"before reset\(\)"):
+        UAVNetworkEnv().step({"uav_0": [0.5, 0.0]})
+
+
+@pytest.mark.parametrize("actions", [None, [[0.5, 0.0], [0.5, 0.0]], np.zeros((2, 2))])
+def test_actions_that_are_not_a_dict_are_a_value_error(actions):
+    env = UAVNetworkEnv(num_uavs=2)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="dict of agent name -> action"):
+        env.step(actions)
 
 
 def test_bad_reset_options_are_named():
@@ -197,5 +240,5 @@ def test_bad_reset_options_are_named():
 
 
 def test_an_unsupported_render_mode_is_named():
-    with pytest.raises(ValueError, match="human"):
-        UAVNetworkEnv(render_mode="human")
+    with pytest.raises(ValueError, match="'ansi'.*'human', 'rgb_array'"):
+        UAVNetworkEnv(render_mode="ansi")

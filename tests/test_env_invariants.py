@@ -22,6 +22,7 @@ def test_invariants_over_random_episodes(num_uavs, setting):
     served_total = 0
     for seed in range(3):
         _, infos = env.reset(seed=seed)
+        info_shapes = {a: {k: np.shape(v) for k, v in info.items()} for a, info in infos.items()}
         hovers = np.zeros(num_uavs)
         previous_busy, previous_targets = np.zeros(num_uavs, bool), env.targets
         while env.agents:
@@ -36,9 +37,10 @@ def test_invariants_over_random_episodes(num_uavs, setting):
             for i, agent in enumerate(env.possible_agents):
                 assert env.observation_space(agent).contains(obs[agent])
                 assert np.isfinite(rewards[agent])
-                hovers[i] += infos[agent]["hover"] is not None
+                hovers[i] += infos[agent]["hover_device"] >= 0
+                assert {k: np.shape(v) for k, v in infos[agent].items()} == info_shapes[agent]  # fixed keys, shapes
             previous_busy, previous_targets = env.busy, targets
-        episode = infos["uav_0"]["episode"]
+        episode = env.episode_summary()
         mission = episode["team"]["mission_time_s"]
         assert mission >= cfg.mission_s
         for i, agent in enumerate(env.possible_agents):

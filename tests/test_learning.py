@@ -3,6 +3,7 @@
 import csv
 import json
 import os
+import pickle
 import signal
 from pathlib import Path
 
@@ -325,6 +326,43 @@ def test_plots_of_a_resumed_run_skip_per_uav_cells_written_before_the_columns_ex
     assert (tmp_path / "plots" / "served.png").is_file()
 
 
+def test_a_plot_of_fewer_episodes_than_the_window_says_so_in_its_legend(tmp_path, monkeypatch):
+    import matplotlib.figure
+
+    columns = ["episode", "return", "critic_loss", "actor_loss", "sum_rate", "harvested_energy_uj",
+               "mean_flight_power_w", "served"]
+    with (tmp_path / "metrics.csv").open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows([dict.fromkeys(columns, "1.0") | {"episode": str(k)} for k in range(3)])
+    legends = []
+    save = matplotlib.figure.Figure.savefig
+
+    def keep_legend(fig, *args, **kwargs):
+        legends.append([text.get_text() for text in fig.axes[0].get_legend().get_texts()])
+        return save(fig, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep_legend)
+    assert plot_cli.main([str(tmp_path), "--window", "50"]) == 0
+    assert legends[0] == ["running mean (only 3 episodes, fewer than the window of 50)"]
+    assert plot_cli.main([str(tmp_path), "--window", "3"]) == 0
+    assert legends[-1] == ["moving average (3)"]
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda path: path.mkdir(), "is not a run directory of marl_uav.train (it has no config.yaml)"),
+    (lambda path: path.write_text("x"), "is a file, not a run directory"),
+    (lambda path: None, "no such directory"),
+])
+def test_resume_or_evaluate_of_a_path_that_is_not_a_run_says_so(tmp_path, capsys, make, message):
+    path = tmp_path / "not-a-run"
+    make(path)
+    assert train_cli.main(["--resume", str(path), "--no-progress"]) == 2
+    assert f"{path}: {message}" in capsys.readouterr().err
+    assert evaluate_cli.main([str(path), "--episodes", "1"]) == 2
+    assert f"{path}: {message}" in capsys.readouterr().err
+
+
 def test_default_algorithm_follows_the_number_of_uavs():
     assert load_experiment(CONFIGS / "paper.yaml").algorithm == "moddpg"
     assert load_experiment(CONFIGS / "multi_uav.yaml").algorithm == "maddpg"
@@ -417,14 +455,24 @@ def test_a_checkpoint_that_does_not_fit_the_networks_is_a_clear_error(small, tmp
     assert "does not fit the networks of config.yaml" in capsys.readouterr().err
 
 
-def test_a_truncated_checkpoint_is_a_clear_error(small, tmp_path, capsys):
+@pytest.mark.parametrize("damage, message", [
+    (lambda data: b"", "is empty (0 bytes)"),
+    (lambda data: data[:1000], "is corrupt or truncated"),
+    (lambda data: bytes(range(256)) * 4, "is not a checkpoint that marl_uav wrote"),
+    (lambda data: pickle.dumps({"format": 1, "hook": print}), "is not a checkpoint that marl_uav wrote"),
+])
+def test_an_empty_truncated_or_corrupt_checkpoint_is_a_clear_error(small, tmp_path, capsys, damage, message):
     run = tmp_path / "run"
     assert train_cli.main(["--config", str(small), "--episodes", "1", "--out", str(run), "--no-progress"]) == 0
     path = run / "checkpoints" / "latest.pt"
-    path.write_bytes(path.read_bytes()[:1000])
+    path.write_bytes(damage(path.read_bytes()))
     capsys.readouterr()
     assert train_cli.main(["--resume", str(run), "--episodes", "2", "--no-progress"]) == 2
-    assert "cannot be read as a checkpoint" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert message in err and str(path) in err
+    assert "weights_only" not in err  # torch's advice to load untrusted code is not passed on
+    assert evaluate_cli.main([str(run), "--episodes", "1"]) == 2
+    assert message in capsys.readouterr().err
 
 
 def test_a_file_that_holds_no_checkpoint_is_a_clear_error(small, tmp_path, capsys):

@@ -1,7 +1,9 @@
 """Views: the Rerun recording says what the env did, and the rgb_array frame puts things where they are."""
 
+import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -10,17 +12,16 @@ import pytest
 import rerun as rr
 import yaml
 from pettingzoo.test import render_test
-from pettingzoo.utils.conversions import parallel_to_aec
 from rerun.chunk import RrdReader
 
 from marl_uav import evaluate as evaluate_cli
 from marl_uav import train as train_cli
 from marl_uav.baselines import make_baseline
 from marl_uav.config import ConfigError
-from marl_uav.envs import UAVNetworkEnv
-from marl_uav.viz import draw_frame, scene_of, world_to_pixel
+from marl_uav.envs import UAVNetworkEnv, env as aec_env
+from marl_uav.viz import draw_frame, rerun_logger, scene_of, world_to_pixel
 from marl_uav.viz.cli import RerunSink
-from marl_uav.viz.rerun_logger import RerunLogger, open_recording
+from marl_uav.viz.rerun_logger import RerunLogger, RerunUnavailable, flush_within, open_recording
 from marl_uav.viz.scene import FULL_COLOR, RATE_CLASS_COLORS, rate_classes, uav_colors
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
@@ -65,10 +66,9 @@ def logged(tmp_path_factory):
     while env.agents:
         obs, _, _, _, infos = env.step(policy(obs))
         logger.step(env, infos)
-        hovers += [info["hover"] for info in infos.values() if info["hover"] is not None]
+        hovers += list(env.started_hovers.values())
         truth[len(truth)] = snapshot()
     logger.close()
-    logger.rec.disconnect()
     return path, env, truth, hovers
 
 
@@ -130,8 +130,8 @@ def test_events_log_every_hover_with_its_device_rate_and_duration(logged):
     starts = [t for t in lines if "hovers over device" in t]
     assert len(hovers) > 0 and len(starts) == len(hovers)
     for line, hover in zip(starts, hovers):
-        assert f"device {hover['device']}:" in line and f"{hover['rate_bps'] / 1e6:.3f} Mbit/s" in line
-        assert f"for {hover['duration_s']:.2f} s" in line and f"charging {len(hover['charged'])} device(s)" in line
+        assert f"device {hover.device}:" in line and f"{hover.rate_bps / 1e6:.3f} Mbit/s" in line
+        assert f"for {hover.duration_s:.2f} s" in line and f"charging {len(hover.charged)} device(s)" in line
     ends = sum("ends its hover" in t for t in lines)
     unfinished = sum("the mission ends during" in t for t in lines)
     assert unfinished == int(env.busy.sum()) and ends + unfinished == len(hovers)
@@ -190,9 +190,8 @@ def test_one_uav_hovers_start_and_end_in_the_same_macro_step(tmp_path):
     while env.agents:
         obs, _, _, _, infos = env.step(policy(obs))
         logger.step(env, infos)
-        hovers += infos["uav_0"]["hover"] is not None
+        hovers += infos["uav_0"]["hover_device"] >= 0
     logger.close()
-    logger.rec.disconnect()
     lines = event_lines(path)
     assert hovers > 0 and sum("ends its hover" in t for t in lines) == hovers
 
@@ -241,7 +240,6 @@ def log_episodes(env, path: Path, policy, seeds, options=None) -> None:
             obs, _, _, _, infos = env.step(policy(obs))
             logger.step(env, infos)
     logger.close()
-    logger.rec.disconnect()
 
 
 def test_episodes_follow_each_other_on_the_step_timeline(tmp_path):
@@ -279,6 +277,8 @@ def test_step_before_reset_is_an_error():
 @pytest.mark.parametrize("words, message", [
     ([], "must be one of"), (["show"], "must be one of"), (["spawn", "x"], "takes no argument"),
     (["save"], "ending in .rrd"), (["connect", "a", "b"], "at most one URL"),
+    (["serve", "web"], "at most two ports"), (["serve", "1", "2", "3"], "at most two ports"),
+    (["serve", "70000"], "at most two ports"), (["serve", "9000", "9000"], "two different ports"),
 ])
 def test_bad_sinks_are_named(words, message):
     with pytest.raises(ConfigError, match=message):
@@ -289,6 +289,102 @@ def test_sinks_parse():
     assert RerunSink.parse(["save", "a/b.rrd"]) == RerunSink("save", "a/b.rrd")
     assert RerunSink.parse(["connect"]) == RerunSink("connect", None)
     assert RerunSink.parse(["spawn"]) == RerunSink("spawn", None)
+    assert RerunSink.parse(["serve"]).ports == (9090, 9876)
+    assert RerunSink.parse(["serve", "8000"]).ports == (8000, 9876)
+    assert RerunSink.parse(["serve", "8000", "8001"]).ports == (8000, 8001)
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@pytest.fixture
+def headless(monkeypatch):
+    """A machine without a display, as CI and cluster nodes are."""
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+
+
+@pytest.mark.parametrize("words, why", [
+    (["spawn"], "there is no display"),
+    (["connect", "rerun+http://127.0.0.1:{port}/proxy"], "no Rerun viewer listens there"),
+])
+@pytest.mark.parametrize("cli", ["train", "evaluate"])
+def test_a_sink_that_can_show_nothing_warns_once_and_the_run_finishes(tmp_path, capsys, headless, words, why, cli):
+    words = [w.format(port=free_port()) for w in words]
+    began = time.monotonic()
+    with pytest.warns(RerunUnavailable, match=why) as caught:
+        if cli == "train":
+            argv = ["--config", str(CONFIGS / "multi_uav.yaml"), "--episodes", "1", "--set", "mission_s=20",
+                    "--out", str(tmp_path / "run"), "--no-progress", "--rerun", *words]
+            assert train_cli.main(argv) == 0
+        else:
+            assert evaluate_cli.main(["--baseline", "vmr", "--episodes", "1", "--json", "--rerun", *words]) == 0
+    assert len([w for w in caught if w.category is RerunUnavailable]) == 1
+    assert ('"last_100_mean"' if cli == "train" else '"team"') in capsys.readouterr().out  # results printed
+    assert time.monotonic() - began < 30  # the connect probe waits 1 s; nothing blocks
+
+
+def test_serve_refuses_ports_in_use_before_the_run(capsys):
+    with socket.socket() as taken:
+        taken.bind(("", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        argv = ["--baseline", "vmr", "--episodes", "1", "--rerun", "serve", str(port), str(free_port())]
+        assert evaluate_cli.main(argv) == 2
+    assert f"port(s) [{port}] are in use" in capsys.readouterr().err
+
+
+class _StuckSink:
+    """A recording whose flush never gets through, as with a viewer that went away."""
+
+    def __init__(self) -> None:
+        self.timeouts: list[float] = []
+
+    def flush(self, *, timeout_sec: float) -> None:
+        self.timeouts.append(timeout_sec)
+        time.sleep(timeout_sec)
+        raise RuntimeError("Flush timed out - not all log messages were sent")
+
+
+def test_flushing_a_stuck_sink_gives_up_after_its_timeout_in_short_slices():
+    sink = _StuckSink()
+    began = time.monotonic()
+    assert flush_within(sink, 1.0) is False
+    assert 1.0 <= time.monotonic() - began < 2.0
+    assert len(sink.timeouts) >= 4 and max(sink.timeouts) <= 0.25  # Ctrl-C gets through between slices
+
+
+def test_human_render_mode_without_a_display_warns_once_and_runs(headless):
+    env = UAVNetworkEnv(SMALL, render_mode="human")
+    with pytest.warns(RerunUnavailable, match="render_mode='human': there is no display") as caught:
+        env.reset(seed=0)
+        while env.agents:
+            env.step({a: np.array([0.5, 0.0]) for a in env.agents})
+        env.reset(seed=1)
+    assert len(caught) == 1 and env.render() is None
+    env.close()
+
+
+def test_human_render_mode_logs_every_reset_and_step(tmp_path, monkeypatch):
+    path = tmp_path / "human.rrd"
+
+    def saving(sink, config, name=None, who=None):  # a viewer with a display, written to a file instead
+        return open_recording(RerunSink("save", str(path)), config, name)
+
+    monkeypatch.setattr(rerun_logger, "open_recording", saving)
+    env = UAVNetworkEnv({**SMALL, "mission_s": 10.0}, render_mode="human")
+    env.reset(seed=0)
+    steps = 0
+    while env.agents:
+        env.step({a: np.array([0.5, 0.0]) for a in env.agents})
+        steps += 1
+    assert env.render() is None
+    env.close()
+    uavs = read_entities(path)["/map/uavs"]
+    assert uavs.num_rows == 1 + steps and set(uavs.column("episode").to_pylist()) == {0}
 
 
 # ---------------------------------------------------------------------- rgb_array
@@ -335,18 +431,11 @@ def test_render_without_a_mode_warns_and_returns_none():
     env.reset(seed=0)
     with pytest.warns(UserWarning, match="render_mode"):
         assert env.render() is None
-    with pytest.raises(ValueError, match="render_mode='human'"):
-        UAVNetworkEnv(SMALL, render_mode="human")
 
 
-def test_pettingzoo_render_test_passes_through_parallel_to_aec():
-    # render_test first builds a render_mode="human" env only to read metadata["render_modes"];
-    # this env has no window, so that one is built without rendering.
-    def make(render_mode=None):
-        mode = render_mode if render_mode in UAVNetworkEnv.metadata["render_modes"] else None
-        return parallel_to_aec(UAVNetworkEnv(SMALL, render_mode=mode))
-
-    render_test(make)
+@pytest.mark.filterwarnings("ignore::marl_uav.viz.rerun_logger.RerunUnavailable")  # human mode here has no display
+def test_pettingzoo_render_test_passes_for_both_modes(headless):
+    render_test(lambda render_mode=None: aec_env(SMALL, render_mode=render_mode))
 
 
 def test_rate_classes_index_the_config_rates():

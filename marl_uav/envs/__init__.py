@@ -1,5 +1,5 @@
-"""Environments: the N-UAV PettingZoo ParallelEnv."""
+"""Environments: the N-UAV PettingZoo ParallelEnv, and PettingZoo's ``parallel_env`` / ``env`` constructors."""
 
-from marl_uav.envs.uav_network import REJECTED_MOVES_SCALE, UAVNetworkEnv
+from marl_uav.envs.uav_network import REJECTED_MOVES_SCALE, HoverStart, UAVNetworkEnv, env, parallel_env
 
-__all__ = ["REJECTED_MOVES_SCALE", "UAVNetworkEnv"]
+__all__ = ["REJECTED_MOVES_SCALE", "HoverStart", "UAVNetworkEnv", "env", "parallel_env"]

@@ -39,52 +39,66 @@ Reward
     - ``r_aux = -100 (|dx/X| + |dy/Y|) - 10 N_f - 5 N_d + 500 [hover started]
       - 100 (near collisions)``, where ``(dx, dy)`` is measured to the target of this slot.
 
-    A UAV that was hovering throughout the step acted on nothing and gets only the collision
-    term. With ``team_reward`` every UAV gets the sum of the vectors. The reward returned is the
-    scalar ``w . r`` (``weights``), or the float32 vector itself with ``vector_reward=True``
-    (MOMAland convention, with ``reward_spaces`` / ``reward_space(agent)``). ``infos[agent]``
-    always carries ``reward_vector``.
+    A UAV that was hovering throughout the step acted on nothing and gets the zero vector. With
+    ``team_reward`` every UAV gets the team's vector: the sum of the vectors, in which the shared
+    ``-5 N_d`` counts once. The reward returned is the scalar ``w . r`` (``weights``), or the float32
+    vector itself with ``vector_reward=True`` (MOMAland convention, with ``reward_spaces`` /
+    ``reward_space(agent)``). ``infos[agent]["reward_vector"]`` always holds a copy of the vector.
 
 Time and episode end
     A step is one slot for the UAVs that are free. A UAV whose hover starts becomes busy; it is
     free again at the first slot boundary after its upload ends (the rest of that slot counts as
     hover). Whenever every UAV is busy the clock jumps to the earliest hover end and that UAV is
     free at once, so with ``N = 1`` a step with a hover lasts ``dt + t_k`` (the paper's macro
-    step). There is no terminal state: every agent is *truncated* once mission time ``t >= T``.
+    step). There is no terminal state: every agent is *truncated* once mission time ``t >= T``,
+    or after ``max_cycles`` steps if that is set (PettingZoo's convention; default: T alone).
 
-Info (per agent)
+Info (per agent; every key on every step and at reset, each a number or a fixed-shape array)
     ``reward_vector`` (float32, (4,)), ``target`` (device index), ``busy`` (it will ignore its
-    next action), ``hover`` (``{"device", "rate_bps", "duration_s", "charged"}`` on the step its
-    hover starts, ``charged`` being the indices of the devices it charges; else None), and on the
-    last step ``episode``: SPEC section 4 metrics and the episode's ``return`` (the sum of the UAV's
-    own ``w . r``; the team's is the sum over UAVs, not inflated by ``team_reward``),
-    ``{"per_uav": {agent: {...}}, "team": {...}}``.
+    next action), and for a hover that starts on this step ``hover_device``, ``hover_rate_bps``,
+    ``hover_duration_s`` and ``hover_charged_devices`` (how many devices it charges); without one
+    they are -1, 0.0, 0.0 and 0. ``env.started_hovers`` holds those hovers with the indices of the
+    devices they charge.
+
+Episode metrics
+    ``env.episode_summary()``: SPEC section 4 metrics of the episode so far, complete once it has
+    ended (until the next reset): ``{"per_uav": {agent: {...}}, "team": {...}}``. Each UAV's
+    ``return`` is the sum of its own ``w . r``; the team's is the team reward's (``-5 N_d`` once a
+    step), whether or not ``team_reward`` is set, so runs with and without it compare. With
+    ``episode_info=True`` the last step's infos also carry it as ``infos[agent]["episode"]``, for
+    clients that reset on their own (SuperSuit's vector envs, RLlib); that one key exists on the last
+    step only, which TorchRL's wrapper does not accept, hence off by default.
 
 Arguments
     ``UAVNetworkEnv(config=None, *, render_mode=None, render_size_px=512, vector_reward=False,
-    **overrides)``: ``config`` is an :class:`~marl_uav.config.EnvConfig`, a mapping of its fields, a
-    YAML path or None (paper defaults); ``overrides`` set fields by name (``num_uavs=3``).
-    ``reset(seed=s)`` determines the whole episode. ``reset(options=...)`` may pin a scenario: any
-    of ``uav_positions_m`` (N, 2), ``device_positions_m`` (J, 2), ``buffers_packets`` (J,),
-    ``arrival_rates_pps`` (J,).
+    episode_info=False, **overrides)``: ``config`` is an :class:`~marl_uav.config.EnvConfig`, a
+    mapping of its fields, a YAML path or None (paper defaults); ``overrides`` set fields by name
+    (``num_uavs=3``, ``max_cycles=25``). ``reset(seed=s)`` determines the whole episode.
+    ``reset(options=...)`` may pin a scenario: any of ``uav_positions_m`` (N, 2),
+    ``device_positions_m`` (J, 2), ``buffers_packets`` (J,), ``arrival_rates_pps`` (J,).
+    :func:`marl_uav.envs.parallel_env` and :func:`marl_uav.envs.env` (AEC) build it the PettingZoo way.
 
 Rendering
     ``render_mode="rgb_array"``: ``render()`` returns the map as an (H, W, 3) uint8 array whose
-    longer side is ``render_size_px`` (:mod:`marl_uav.viz.raster`, numpy only). For interactive
-    inspection log episodes to Rerun with :class:`marl_uav.viz.rerun_logger.RerunLogger`.
+    longer side is ``render_size_px`` (:mod:`marl_uav.viz.raster`, numpy only).
+    ``render_mode="human"``: every reset and step is logged to a Rerun viewer that the first reset
+    opens; ``render()`` returns None. Without a display it warns once and shows nothing. To watch
+    training or evaluation, use their ``--rerun`` options (:mod:`marl_uav.viz.rerun_logger`).
 """
 
 from __future__ import annotations
 
 import math
 import warnings
+from dataclasses import dataclass
 from functools import partial
 from typing import Any, Mapping
 
 import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
-from pettingzoo import ParallelEnv
+from pettingzoo import AECEnv, ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
 
 from marl_uav.config import EnvConfig, resolve_env_config
 from marl_uav.metrics import EpisodeStats
@@ -115,6 +129,18 @@ _MOVE_BLOCK = 16
 _EPS_S = 1e-9
 _EPS_M = 1e-9
 _SCENARIO_SHAPES = {"uav_positions_m": "N2", "device_positions_m": "J2", "buffers_packets": "J", "arrival_rates_pps": "J"}
+#: The info of a UAV whose hover did not start on this step (every key is there on every step).
+_NO_HOVER = {"hover_device": -1, "hover_rate_bps": 0.0, "hover_duration_s": 0.0, "hover_charged_devices": 0}
+
+
+@dataclass(frozen=True)
+class HoverStart:
+    """A hover that started on the last step: the device uploading, its rate, how long, whom it charges."""
+
+    device: int
+    rate_bps: float
+    duration_s: float
+    charged: NDArray[np.int64]  # indices of the devices this hover charges (the target excluded)
 
 
 class UAVNetworkEnv(ParallelEnv):
@@ -127,7 +153,8 @@ class UAVNetworkEnv(ParallelEnv):
     (hovers, charging, interference, targeting) is vectorised over UAVs and devices.
     """
 
-    metadata = {"name": "uav_network_v0", "is_parallelizable": True, "render_modes": ["rgb_array"], "render_fps": 10}
+    metadata = {"name": "uav_network_v0", "is_parallelizable": True, "render_modes": ["human", "rgb_array"],
+                "render_fps": 10}
 
     def __init__(
         self,
@@ -136,6 +163,7 @@ class UAVNetworkEnv(ParallelEnv):
         render_mode: str | None = None,
         render_size_px: int = 512,
         vector_reward: bool = False,
+        episode_info: bool = False,
         **overrides: Any,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -146,6 +174,7 @@ class UAVNetworkEnv(ParallelEnv):
         self.render_mode = render_mode
         self.render_size_px = render_size_px
         self.vector_reward = vector_reward
+        self.episode_info = episode_info
         n, j = cfg.num_uavs, cfg.num_devices
         self.possible_agents = [f"uav_{i}" for i in range(n)]
         self.agents: list[str] = []
@@ -181,6 +210,9 @@ class UAVNetworkEnv(ParallelEnv):
         self._slot_arrivals_rates = np.empty(0)
         self._fixed_layout = self._draw_layout(np.random.default_rng(cfg.layout_seed)) if cfg.layout == "fixed" else None
         self.stats = EpisodeStats(n)
+        self._cycles = 0
+        self._started_hovers: dict[str, HoverStart] = {}
+        self._viewer = None  # render_mode="human": the Rerun viewer, opened on the first reset
 
     # ------------------------------------------------------------------ PettingZoo API
     def observation_space(self, agent: str) -> spaces.Box:
@@ -226,16 +258,20 @@ class UAVNetworkEnv(ParallelEnv):
         self._assign_targets(list(range(n)))
         self._n_full = self._count_full()
         self.stats = EpisodeStats(n)
+        self._cycles = 0
+        self._started_hovers = {}
         self.agents = list(self.possible_agents)
         obs, vectors = self._observe([[0.0] * 4] * n)
-        infos = {
-            a: {"reward_vector": vectors[i], "target": self._target[i], "busy": False, "hover": None}
-            for i, a in enumerate(self.agents)
-        }
+        infos = {a: {"reward_vector": vectors[i], "target": self._target[i], "busy": False, **_NO_HOVER}
+                 for i, a in enumerate(self.agents)}
+        if self.render_mode == "human":
+            self._show(infos, reset=True)
         return obs, infos
 
     def step(self, actions: Mapping[str, Any]):
         if not self.agents:
+            if self._rng is None:
+                raise ValueError("step() called before reset(); call reset() first")
             raise ValueError("step() called after the episode ended (all agents truncated); call reset() first")
         cfg = self.config
         n = cfg.num_uavs
@@ -299,18 +335,22 @@ class UAVNetworkEnv(ParallelEnv):
             rows.append([0.0, 0.0, -power[i], aux])
         self._pos = pos
 
-        # 4. Near collisions at the end of the slot.
+        # 4. Near collisions at the end of the slot: counted for both UAVs of a pair (and once for the team),
+        #    penalised only for the UAVs that acted in the slot (a hovering UAV cannot avoid one).
         if n > 1:
             xy = np.array(pos)
             diff = xy[:, None, :] - xy[None, :, :]
             close = ((diff * diff).sum(axis=2) < cfg.safety_distance_m ** 2) & self._offdiag
-            for i, count in enumerate(close.sum(axis=1).tolist()):
+            counts = close.sum(axis=1).tolist()
+            self.stats.near_collision_pairs += sum(counts) // 2
+            for i, count in enumerate(counts):
                 if count:
                     per_uav["near_collisions"][i] += count
-                    rows[i][3] -= cfg.aux_collision_coef * count
+                    if not busy[i]:
+                        rows[i][3] -= cfg.aux_collision_coef * count
 
         # 5. UAVs whose upload ended within the slot are free at its end; hovers start.
-        hovers: list[dict | None] = [None] * n
+        hovers: list[HoverStart | None] = [None] * n
         released = [i for i in range(n) if busy[i] and self._hover_end_s[i] <= self._t + _EPS_S] if any(busy) else []
         for i in released:
             self._busy[i] = False
@@ -320,6 +360,7 @@ class UAVNetworkEnv(ParallelEnv):
             self._assign_targets(released)
 
         # 6. Every UAV busy: jump to the earliest hover end, which frees that UAV at once.
+        slot_full, jump = self._n_full, 0.0
         if all(self._busy):
             jump = min(self._hover_end_s) - self._t
             for i in range(n):
@@ -330,39 +371,61 @@ class UAVNetworkEnv(ParallelEnv):
             for i in done:
                 self._busy[i] = False
             self._assign_targets(done)
-        self.stats.overflow += self._n_full
+        # Overflow is N_d summed over slots of mission time: the slot, then a jump of t seconds as t / dt slots.
+        self.stats.overflow += slot_full + self._n_full * jump / dt
 
-        # 7. Rewards, observations, truncation and infos.
-        overflow_penalty = cfg.aux_overflow_coef * self._n_full
+        # 7. Rewards, observations, truncation and infos. The overflow term -5 N_d goes to every UAV that acted
+        #    (at least one did: the clock never stops with every UAV busy); the team's reward counts it once.
+        shared = -cfg.aux_overflow_coef * self._n_full
+        acted = n - sum(busy)
         for i in range(n):
             if not busy[i]:
-                rows[i][3] -= overflow_penalty
+                rows[i][3] += shared
         w_dc, w_eh, w_ec, w_aux = cfg.weights
         scalars = [w_dc * r[0] + w_eh * r[1] + w_ec * r[2] + w_aux * r[3] for r in rows]  # each UAV's own w . r
-        returns = self.stats.per_uav["return"]
+        returns = per_uav["return"]
         for i, value in enumerate(scalars):
             returns[i] += value
+        team_scalar = sum(scalars) - w_aux * (acted - 1) * shared
+        self.stats.team_return += team_scalar
         if cfg.team_reward:
-            rows = [[sum(col) for col in zip(*rows)]] * n
-            scalars = [sum(scalars)] * n  # w . (the summed vector) is the sum of each UAV's w . r
+            team_row = [sum(col) for col in zip(*rows)]
+            team_row[3] -= (acted - 1) * shared
+            rows = [team_row] * n
+            scalars = [team_scalar] * n
         agents = self.agents
         obs, vectors = self._observe(rows)
         rewards = dict(zip(agents, vectors if self.vector_reward else scalars))
-        infos = {
-            a: {"reward_vector": vectors[i], "target": self._target[i], "busy": self._busy[i], "hover": hovers[i]}
-            for i, a in enumerate(agents)
-        }
-        over = self._t >= cfg.mission_s - _EPS_S
+        info_vectors = vectors.copy()  # a client that edits a reward in place must not change the info
+        self._started_hovers = {a: h for a, h in zip(agents, hovers) if h is not None}
+        infos = {}
+        for i, a in enumerate(agents):
+            hover = hovers[i]
+            infos[a] = {"reward_vector": info_vectors[i], "target": self._target[i], "busy": self._busy[i],
+                        **(_NO_HOVER if hover is None else {
+                            "hover_device": hover.device, "hover_rate_bps": hover.rate_bps,
+                            "hover_duration_s": hover.duration_s, "hover_charged_devices": len(hover.charged)})}
+        self._cycles += 1
+        over = self._t >= cfg.mission_s - _EPS_S or (cfg.max_cycles is not None and self._cycles >= cfg.max_cycles)
         terminations = dict.fromkeys(agents, False)
         truncations = dict.fromkeys(agents, over)
         if over:
-            self.stats.mission_time_s = self._t
-            self.stats.packets_lost += float(lost_packets(self._backlog, cfg.buffer_capacity_packets).sum())
-            summary = self.stats.summary(self.possible_agents)
-            for info in infos.values():
-                info["episode"] = summary
             self.agents = []
+            if self.episode_info:
+                summary = self.episode_summary()
+                for info in infos.values():
+                    info["episode"] = summary
+        if self.render_mode == "human":
+            self._show(infos, reset=False)
         return obs, rewards, terminations, truncations, infos
+
+    def episode_summary(self) -> dict[str, dict]:
+        """SPEC section 4 metrics of the episode so far: the whole episode once it has ended, until the next
+        ``reset``. ``{"per_uav": {agent: {...}}, "team": {...}}``; see :mod:`marl_uav.metrics` for the keys."""
+        if self._rng is None:
+            raise ValueError("episode_summary() called before reset()")
+        lost_now = float(lost_packets(self._backlog, self.config.buffer_capacity_packets).sum())
+        return self.stats.summary(self.possible_agents, self._t, self.stats.packets_lost + lost_now)
 
     def state(self) -> NDArray[np.float32]:
         cfg = self.config
@@ -385,16 +448,22 @@ class UAVNetworkEnv(ParallelEnv):
         ).astype(np.float32)
 
     def render(self) -> NDArray[np.uint8] | None:
-        """With ``render_mode="rgb_array"``: the map as an (H, W, 3) uint8 frame (see marl_uav.viz)."""
+        """``rgb_array``: the map as an (H, W, 3) uint8 frame (see marl_uav.viz). ``human``: None, since every
+        reset and step is already shown in the Rerun viewer."""
         if self.render_mode is None:
-            warnings.warn("render() needs render_mode='rgb_array' at construction; returning None", stacklevel=2)
+            warnings.warn("render() needs render_mode='rgb_array' or 'human' at construction; returning None",
+                          stacklevel=2)
             return None
         if self._rng is None:
             raise ValueError("render() called before reset()")
+        if self.render_mode == "human":
+            return None
         return draw_frame(scene_of(self), self.render_size_px)
 
     def close(self) -> None:
-        pass
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
 
     # ------------------------------------------------------------------ read-only views
     @property
@@ -438,11 +507,27 @@ class UAVNetworkEnv(ParallelEnv):
         return np.array(self._busy, dtype=bool)
 
     @property
+    def started_hovers(self) -> dict[str, HoverStart]:
+        """The hovers that started on the last step, by agent (empty after ``reset``)."""
+        return dict(self._started_hovers)
+
+    @property
     def hover_end_s(self) -> NDArray[np.float64]:
         """(N,) mission time at which each busy UAV's upload ends (stale for free UAVs)."""
         return np.array(self._hover_end_s)
 
     # ------------------------------------------------------------------ internals
+    def _show(self, infos: dict[str, dict[str, Any]], *, reset: bool) -> None:
+        """``render_mode="human"``: log this reset or step to the Rerun viewer, opened on the first reset."""
+        if self._viewer is None:
+            from marl_uav.viz.rerun_logger import HumanViewer  # rerun-sdk is imported only for this mode
+
+            self._viewer = HumanViewer(self.config)
+        if reset:
+            self._viewer.reset(self, infos)
+        else:
+            self._viewer.step(self, infos)
+
     def _check_agent(self, agent: str) -> str:
         if agent not in self._agent_set:
             raise ValueError(f"unknown agent {agent!r}; agents are {self.possible_agents}")
@@ -487,6 +572,9 @@ class UAVNetworkEnv(ParallelEnv):
 
     def _parse_actions(self, actions: Mapping[str, Any]) -> list[tuple[float, float]]:
         """Validate the joint action; return each agent's (speed, yaw) fractions clipped to the box."""
+        if not isinstance(actions, Mapping):
+            raise ValueError(f"actions must be a dict of agent name -> action, one per agent in "
+                             f"{self.possible_agents}, got {type(actions).__name__} {actions!r}")
         if actions.keys() != self._agent_set:
             missing = sorted(self._agent_set - set(actions))
             unknown = sorted(set(actions) - self._agent_set)
@@ -590,7 +678,7 @@ class UAVNetworkEnv(ParallelEnv):
             per_uav["data_bits"][i] += q
             per_uav["harvested_energy_uj"][i] += p_uw * t_k
             per_uav["charged_devices"][i] += n_k
-            hovers[i] = {"device": device, "rate_bps": r, "duration_s": t_k, "charged": charged_by[k]}
+            hovers[i] = HoverStart(device, r, t_k, charged_by[k])
 
     def _assign_targets(self, uavs: list[int]) -> None:
         """Give each UAV in ``uavs`` (in agent order) the untargeted device of highest priority."""
@@ -622,3 +710,15 @@ class UAVNetworkEnv(ParallelEnv):
             others = (xy[None, :, :] - xy[:, None, :]) / self._area_m  # [i, j] = position of j relative to i
             obs = np.concatenate([obs, others[self._offdiag].reshape(n, 2 * (n - 1))], axis=1, dtype=np.float32)
         return dict(zip(self.possible_agents, obs)), vectors
+
+
+def parallel_env(config: EnvConfig | Mapping[str, Any] | str | None = None, **kwargs: Any) -> UAVNetworkEnv:
+    """The env as a PettingZoo ``ParallelEnv`` (PettingZoo's constructor convention); arguments as
+    :class:`UAVNetworkEnv`'s."""
+    return UAVNetworkEnv(config, **kwargs)
+
+
+def env(config: EnvConfig | Mapping[str, Any] | str | None = None, **kwargs: Any) -> AECEnv:
+    """The env as a PettingZoo ``AECEnv``: agents act in turn, ``uav_0`` first, and a step of the
+    parallel env runs once every agent has acted."""
+    return parallel_to_aec(UAVNetworkEnv(config, **kwargs))

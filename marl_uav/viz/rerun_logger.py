@@ -1,7 +1,8 @@
 """Log episodes of :class:`~marl_uav.envs.UAVNetworkEnv` to Rerun (rerun-sdk 0.41).
 
 The logger reads the env after ``reset`` and after every ``step`` (its read-only properties, its
-``stats`` and the step's ``infos``) and computes no physics. It writes to an explicit
+``stats``, ``started_hovers`` and ``episode_summary()``, and the step's ``infos``) and computes no
+physics. It writes to an explicit
 ``rerun.RecordingStream``; :func:`open_recording` makes one for a sink (a spawned viewer, a
 ``.rrd`` file or a running viewer's gRPC URL) and sends :func:`blueprint`.
 
@@ -23,8 +24,8 @@ Entities (coordinates are the env's metres; Rerun's 2D view draws y downwards)::
                              over the step; served and harvested energy: totals so far)
     team/full_buffers, team/overflow         N_d now, and its sum over the episode's steps
     events                   text log: hover start and end, near collisions, rejected moves
-    episodes/{return,served,mean_flight_power_w}   one point per finished episode (return: the
-                             team's w . r summed over the steps, as the trainer reports it)
+    episodes/{return,served,mean_flight_power_w}   one point per finished episode (the team's
+                             metrics of env.episode_summary(), as the trainer reports them)
 
 Timelines: ``step`` (a sequence over every logged step, reset rows included, so episodes play
 one after another), ``mission_time`` (a duration in seconds, restarting each episode) and
@@ -33,6 +34,12 @@ one after another), ``mission_time`` (a duration in seconds, restarting each epi
 
 from __future__ import annotations
 
+import os
+import socket
+import sys
+import time
+import urllib.parse
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -41,7 +48,7 @@ import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
-from marl_uav.config import EnvConfig
+from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.viz.cli import RerunSink
 from marl_uav.viz.scene import FULL_COLOR, OTHER_RATE_COLOR, RATE_CLASS_COLORS, Scene, scene_of, uav_colors
 
@@ -52,6 +59,11 @@ Infos = dict[str, dict[str, Any]]
 When = tuple[int, float, int]  # (step, mission time in s, episode)
 
 APPLICATION_ID = "marl_uav"
+#: Where ``--rerun connect`` sends without a URL: a native viewer's default.
+DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
+#: How long closing a logger waits for its sink to take what is left, and the slices of that wait (s).
+CLOSE_TIMEOUT_S = 5.0
+_FLUSH_SLICE_S = 0.25
 CIRCLE_POINTS = 65
 REWARD_COMPONENTS = ("r_dc", "r_eh", "r_ec", "r_aux")
 UAV_SERIES = ("served", "power_w", "harvested_energy_uj")
@@ -89,20 +101,114 @@ def blueprint(config: EnvConfig) -> rrb.Blueprint:
     )
 
 
-def open_recording(sink: RerunSink, config: EnvConfig, name: str | None = None) -> rr.RecordingStream:
-    """A recording stream sent to ``sink``, with the default blueprint for ``config``."""
+def _no_display() -> str | None:
+    """Why no viewer window can open here, or None (only Linux without X11 or Wayland is known to lack one)."""
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return "there is no display (DISPLAY and WAYLAND_DISPLAY are unset)"
+    return None
+
+
+def _listening(host: str, port: int, wait_s: float) -> bool:
+    """Whether something accepts TCP connections on ``host:port`` within ``wait_s`` seconds."""
+    deadline = time.monotonic() + wait_s
+    while True:
+        try:
+            with socket.create_connection((host, port), timeout=0.5):
+                return True
+        except OSError:
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.1)
+
+
+def _port_taken(port: int) -> bool:
+    with socket.socket() as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(("", port))
+        except OSError:
+            return True
+    return False
+
+
+def _nothing_shown(who: str, why: str) -> None:
+    advice = ("use render_mode='rgb_array' for frames, or the --rerun options of train and evaluate"
+              if who.startswith("render_mode") else
+              "on a machine without a display use '--rerun serve' (the web viewer) or '--rerun save PATH.rrd'")
+    warnings.warn(f"{who}: {why}; nothing is shown and the run goes on without Rerun ({advice})",
+                  RerunUnavailable, stacklevel=4)
+
+
+class RerunUnavailable(UserWarning):
+    """A Rerun sink that can show nothing: the run goes on without it."""
+
+
+def open_recording(sink: RerunSink, config: EnvConfig, name: str | None = None,
+                   who: str | None = None) -> rr.RecordingStream | None:
+    """A recording stream sent to ``sink``, with the default blueprint for ``config``.
+
+    None, after a :class:`RerunUnavailable` warning, where the sink could show nothing: ``spawn`` without a
+    display, or when the viewer it starts does not listen; ``connect`` to a URL where no viewer listens. Logging
+    to such a sink would block once Rerun's send buffer is full, and its last flush would wait for ever.
+    ``serve`` prints the URL of the web viewer it serves on stderr. ``who`` names the asker in warnings
+    (default: the ``--rerun`` option).
+    """
+    who = who or f"--rerun {sink.mode}"
+    layout = blueprint(config)
+    if sink.mode == "spawn" and (why := _no_display()):
+        _nothing_shown(who, f"{why}, so no viewer window can open")
+        return None
+    if sink.mode == "connect":
+        url = sink.target or DEFAULT_CONNECT_URL
+        where = urllib.parse.urlsplit(url.replace("rerun+", "", 1))
+        if where.hostname is None or not _listening(where.hostname, where.port or 9876, wait_s=1.0):
+            _nothing_shown(f"{who} {url}", "no Rerun viewer listens there (start one with 'rerun' first)")
+            return None
+    if sink.mode == "serve":
+        taken = [port for port in sink.ports if _port_taken(port)]
+        if taken:
+            raise ConfigError(f"--rerun serve: port(s) {taken} are in use (another run serving?); give others: "
+                              "--rerun serve WEB_PORT GRPC_PORT")
     recording = rr.RecordingStream(APPLICATION_ID)
     if name:
         recording.send_recording_name(name)
-    layout = blueprint(config)
     if sink.mode == "spawn":
         recording.spawn(default_blueprint=layout)
+        if not _listening("127.0.0.1", 9876, wait_s=5.0):
+            recording.disconnect()
+            _nothing_shown(who, "the Rerun viewer it started does not listen on port 9876 (it could not open?)")
+            return None
     elif sink.mode == "save":
         Path(sink.target).parent.mkdir(parents=True, exist_ok=True)
         recording.save(sink.target, default_blueprint=layout)
+    elif sink.mode == "serve":
+        web_port, grpc_port = sink.ports
+        grpc_url = recording.serve_grpc(grpc_port=grpc_port, default_blueprint=layout)
+        rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=grpc_url)
+        print(f"Rerun web viewer: open {viewer_url(web_port, grpc_url)}\n  (on another machine, forward both ports "
+              f"first: ssh -L {web_port}:localhost:{web_port} -L {grpc_port}:localhost:{grpc_port} HOST). It is "
+              "served while the run goes on.", file=sys.stderr, flush=True)
     else:
-        recording.connect_grpc(sink.target, default_blueprint=layout)
+        recording.connect_grpc(url, default_blueprint=layout)
     return recording
+
+
+def viewer_url(web_port: int, grpc_url: str) -> str:
+    """The page of the web viewer on ``web_port`` that opens the recording served at ``grpc_url``."""
+    return f"http://localhost:{web_port}/?url={urllib.parse.quote(grpc_url, safe=':/')}"
+
+
+def flush_within(recording: rr.RecordingStream, timeout_s: float) -> bool:
+    """Flush ``recording``'s sink for at most ``timeout_s``; False if that was not enough. The wait is cut into
+    short slices, so that Ctrl-C (which Python only sees between them) always gets through."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            recording.flush(timeout_sec=min(_FLUSH_SLICE_S, max(deadline - time.monotonic(), 0.0)))
+            return True
+        except RuntimeError:  # Rerun's "flush timed out" and its "unable to connect"
+            if time.monotonic() >= deadline:
+                return False
 
 
 class _Rows:
@@ -241,7 +347,6 @@ class RerunLogger:
         self._hovering: list[int | None] = [None] * n  # device of each UAV's hover in progress
         self._charging = [np.empty(0, np.int64)] * n
         self._counts = self._uav_counts(env)
-        self._return = 0.0
         self._log_map(scene)
         self._log_text(f"episode {episode} starts", "INFO")
 
@@ -259,9 +364,8 @@ class RerunLogger:
         self._log_map(scene)
         self._log_series(env, scene, infos, counts)
         self._counts = counts
-        summary = infos[self.agents[0]].get("episode")
-        if summary is not None:
-            self._log_episode_end(env, summary["team"])
+        if not env.agents:  # the episode has ended
+            self._log_episode_end(env, env.episode_summary()["team"])
             self.flush()
         elif self._global_step % self.flush_every == 0:
             self.flush()
@@ -272,9 +376,15 @@ class RerunLogger:
             rows.send(self.rec)
 
     def close(self) -> None:
-        """Send what is buffered (a part-logged episode too) and flush the recording's sink."""
+        """Send what is buffered (a part-logged episode too), flush the recording's sink for at most
+        :data:`CLOSE_TIMEOUT_S` (warning once if the viewer did not take it all), and end the recording, which
+        stops a server that ``--rerun serve`` started."""
         self.flush()
-        self.rec.flush()
+        if not flush_within(self.rec, CLOSE_TIMEOUT_S):
+            warnings.warn(f"the Rerun sink did not take the whole recording within {CLOSE_TIMEOUT_S:g} s (the viewer "
+                          "was closed or stopped listening?): part of it was not shown", RerunUnavailable,
+                          stacklevel=2)
+        self.rec.disconnect()
 
     # ------------------------------------------------------------------ pieces
     @staticmethod
@@ -311,14 +421,15 @@ class RerunLogger:
         t = self._when[1]
         busy_now = env.busy.tolist()
         hover_end = env.hover_end_s.tolist()
+        started = env.started_hovers
         for i, agent in enumerate(self.agents):
-            hover = infos[agent]["hover"]
+            hover = started.get(agent)
             if hover is not None:
-                self._hovering[i] = hover["device"]
-                self._charging[i] = np.asarray(hover["charged"], dtype=np.int64)
+                self._hovering[i] = hover.device
+                self._charging[i] = hover.charged
                 self._log_text(
-                    f"t={t:.1f} s {agent} hovers over device {hover['device']}: {hover['rate_bps'] / 1e6:.3f} Mbit/s "
-                    f"for {hover['duration_s']:.2f} s (until t={hover_end[i]:.1f} s), charging "
+                    f"t={t:.1f} s {agent} hovers over device {hover.device}: {hover.rate_bps / 1e6:.3f} Mbit/s "
+                    f"for {hover.duration_s:.2f} s (until t={hover_end[i]:.1f} s), charging "
                     f"{len(self._charging[i])} device(s) {self._charging[i].tolist()}", "INFO")
             if self._hovering[i] is not None and not busy_now[i]:  # with N = 1 in the step the hover began
                 self._log_text(f"t={t:.1f} s {agent} ends its hover over device {self._hovering[i]} "
@@ -339,7 +450,6 @@ class RerunLogger:
         for k, name in enumerate(REWARD_COMPONENTS):
             rows[f"reward/{name}"].add(when, n, scalars=vectors[:, k])
         weighted = vectors @ np.asarray(self.config.weights)
-        self._return += float(weighted.sum())
         rows["reward/weighted"].add(when, n, scalars=weighted)
         before = self._counts
         energy_j = sum(counts[k] - before[k] for k in ("flight_energy_j", "hover_energy_j"))
@@ -357,7 +467,37 @@ class RerunLogger:
             if self._hovering[i] is not None:
                 self._log_text(f"t={self._when[1]:.1f} s the mission ends during {agent}'s hover over device "
                                f"{self._hovering[i]} (its upload would end at t={hover_end[i]:.1f} s)", "INFO")
-        for name, value in zip(EPISODE_SERIES, (self._return, team["served"], team["mean_flight_power_w"])):
-            self._rows[f"episodes/{name}"].add(self._when, 1, scalars=np.array([value]))
+        for name in EPISODE_SERIES:
+            self._rows[f"episodes/{name}"].add(self._when, 1, scalars=np.array([team[name]]))
         self._log_text(f"episode {self._episode} ends: {team['served']:.0f} served, "
-                       f"{team['mean_flight_power_w']:.1f} W mean flight power, return {self._return:.4g}", "INFO")
+                       f"{team['mean_flight_power_w']:.1f} W mean flight power, return {team['return']:.4g}", "INFO")
+
+
+class HumanViewer:
+    """``render_mode="human"`` of the env: every reset and step shown in a Rerun viewer that it spawns. Without a
+    display, or when the viewer does not start, it warns once (:class:`RerunUnavailable`) and shows nothing."""
+
+    def __init__(self, config: EnvConfig) -> None:
+        recording = open_recording(RerunSink("spawn"), config, "UAVNetworkEnv render_mode='human'",
+                                   who="render_mode='human'")
+        self._logger = None if recording is None else RerunLogger(recording, config, flush_every=1)
+        self._episode = -1
+
+    @property
+    def showing(self) -> bool:
+        """Whether a viewer receives the steps."""
+        return self._logger is not None
+
+    def reset(self, env: UAVNetworkEnv, infos: Infos) -> None:
+        self._episode += 1
+        if self._logger is not None:
+            self._logger.reset(env, infos, self._episode)
+
+    def step(self, env: UAVNetworkEnv, infos: Infos) -> None:
+        if self._logger is not None:
+            self._logger.step(env, infos)
+
+    def close(self) -> None:
+        if self._logger is not None:
+            self._logger.close()
+            self._logger = None
