@@ -53,12 +53,12 @@ env:
   # --- Reward (SPEC section 2)
   weights: [100.0, 100.0, 5.0, 1.0]     # [w_dc, w_eh, w_ec, w_aux] of the scalar reward w . r
   include_hover_energy: false           # charge hover energy in r_ec (metrics always count it)
-  team_reward: false                    # give every UAV the sum of all UAVs' reward vectors
+  team_reward: false                    # give every UAV the sum of the UAVs' reward vectors (-5 N_d once)
   aux_distance_coef: 100.0              # r_aux -= coef (|dx/X| + |dy/Y|)
   aux_rejected_coef: 10.0               # r_aux -= coef N_f
   aux_overflow_coef: 5.0                # r_aux -= coef N_d
   aux_hover_bonus: 500.0                # r_aux += bonus on a step where a hover starts
-  aux_collision_coef: 100.0             # r_aux -= coef per near collision (N > 1)
+  aux_collision_coef: 100.0             # r_aux -= coef per near collision of a UAV that acted (N > 1)
   # --- N UAVs (SPEC section 3); these defaults keep num_uavs = 1 the paper's system
   arrival_check: endpoint               # 'endpoint': slot ends within D_dc (paper); 'segment': path passes within it
   interference: none                    # 'none': orthogonal uplinks; 'co_channel': SINR over concurrent uplinks

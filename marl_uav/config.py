@@ -170,12 +170,12 @@ class EnvConfig(Validated):
         (100.0, 100.0, 5.0, 1.0), "", "[w_dc, w_eh, w_ec, w_aux] of the scalar reward w . r"
     )
     include_hover_energy: bool = param(False, "", "charge hover energy in r_ec (metrics always count it)")
-    team_reward: bool = param(False, "", "give every UAV the sum of all UAVs' reward vectors")
+    team_reward: bool = param(False, "", "give every UAV the sum of the UAVs' reward vectors (-5 N_d once)")
     aux_distance_coef: float = param(100.0, "", "r_aux -= coef (|dx/X| + |dy/Y|)")
     aux_rejected_coef: float = param(10.0, "", "r_aux -= coef N_f")
     aux_overflow_coef: float = param(5.0, "", "r_aux -= coef N_d")
     aux_hover_bonus: float = param(500.0, "", "r_aux += bonus on a step where a hover starts")
-    aux_collision_coef: float = param(100.0, "", "r_aux -= coef per near collision (N > 1)")
+    aux_collision_coef: float = param(100.0, "", "r_aux -= coef per near collision of a UAV that acted (N > 1)")
     # --- N UAVs (SPEC section 3) ------------------------------------------------------------
     arrival_check: ArrivalCheck = param(
         "endpoint", "", "'endpoint': hover if the slot ends within D_dc (paper); "

@@ -1,0 +1,28 @@
+"""The front page stays true: its example runs, and every headline figure is in the report it links."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_the_readme_example_runs_in_ten_lines(capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)  # the example opens configs/multi_uav.yaml
+    (code,) = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+    assert len(code.strip().splitlines()) <= 10
+    exec(compile(code, "README.md", "exec"), {})
+    assert re.fullmatch(r"\d+ served, \d+ W a UAV, return -?\d+\n", capsys.readouterr().out)
+
+
+@pytest.mark.parametrize("page", ["README.md", "docs/results-overview.md"])
+def test_every_figure_of_a_results_table_is_in_the_report_its_row_links(page):
+    path = ROOT / page
+    rows = [line for line in path.read_text().splitlines() if line.startswith("|") and "](" in line]
+    assert rows
+    for row in rows:
+        (link,) = re.findall(r"\]\(([^)#]+\.md)", row)
+        report = (path.parent / link).read_text()
+        for figure in re.findall(r"-?\d+\.\d+(?: %)?", row):
+            assert figure in report, f"{page}: {figure} of the row for {link} is not in {link}"
