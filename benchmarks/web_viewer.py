@@ -1,0 +1,131 @@
+"""Watch a run through ``--rerun serve`` as a user on a headless machine would, in headless Chromium.
+
+    python benchmarks/web_viewer.py --out docs/img/rerun-web-viewer.png
+
+Starts ``python -m marl_uav.evaluate --baseline vmr --config configs/multi_uav.yaml --episodes K
+--rerun serve WEB_PORT GRPC_PORT`` (the run), reads the viewer's URL from its stderr, opens it in
+headless Chromium (selenium with Debian's ``chromium`` and ``chromium-driver``; the viewer draws with
+SwiftShader's WebGL, no GPU needed), and takes a screenshot every second until the map shows the
+recording: each device rate class's colour covers at least ``MIN_PIXELS`` pixels (before any data
+arrives the viewer shows none of them). It saves that screenshot, then waits for the run to end by
+itself and checks that it exited with status 0. Exit status 0 when all of that held; 1 with the
+reason otherwise. ``tests/test_web_viewer.py`` runs it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from marl_uav.viz.scene import RATE_CLASS_COLORS  # noqa: E402
+
+#: Pixels each rate class's colour must cover (a device is a disc of 3 to 6 px radius; there are 100).
+MIN_PIXELS = 60
+#: Largest difference per channel for a pixel to count as a colour: the viewer shades its points.
+TOLERANCE = 30
+CHROMIUM_FLAGS = ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1400,850",
+                  "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--hide-scrollbars",
+                  "--force-device-scale-factor=1")
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def class_pixels(png: bytes) -> list[int]:
+    """How many pixels of the screenshot have each rate class's colour (within TOLERANCE)."""
+    from PIL import Image
+
+    pixels = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).reshape(-1, 1, 3).astype(np.int16)
+    close = (np.abs(pixels - RATE_CLASS_COLORS[:4].astype(np.int16)[None]) <= TOLERANCE).all(axis=2)
+    return close.sum(axis=0).tolist()
+
+
+def browser(chromium: str, driver: str):
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = chromium
+    for flag in CHROMIUM_FLAGS:
+        options.add_argument(flag)
+    return webdriver.Chrome(service=Service(driver), options=options)
+
+
+def watch(out: Path, episodes: int, timeout_s: float, chromium: str, driver: str) -> str | None:
+    """Run, watch and screenshot as the module docstring says; None if it all held, else what failed."""
+    web_port, grpc_port = free_port(), free_port()
+    run = subprocess.Popen(
+        [sys.executable, "-m", "marl_uav.evaluate", "--baseline", "vmr", "--config", "configs/multi_uav.yaml",
+         "--episodes", str(episodes), "--rerun", "serve", str(web_port), str(grpc_port)],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        url = None
+        for line in run.stderr:
+            if "Rerun web viewer: open " in line:
+                url = line.split("open ", 1)[1].strip()
+                break
+        if url is None:
+            return f"the run printed no viewer URL (exit status {run.wait()})"
+        print(f"viewer: {url}", flush=True)
+        page = browser(chromium, driver)
+        try:
+            began = time.monotonic()
+            page.set_page_load_timeout(timeout_s)
+            page.get(url)
+            counts: list[int] = []
+            while time.monotonic() - began < timeout_s:
+                png = page.get_screenshot_as_png()
+                counts = class_pixels(png)
+                print(f"{time.monotonic() - began:5.1f} s: pixels of the four rate classes {counts}", flush=True)
+                if min(counts) >= MIN_PIXELS:
+                    out.parent.mkdir(parents=True, exist_ok=True)
+                    out.write_bytes(png)
+                    break
+                time.sleep(1.0)
+            else:
+                return f"the map did not show the recording within {timeout_s:g} s (class pixels {counts})"
+        finally:
+            page.quit()
+        try:
+            status = run.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            return f"the run had not ended {timeout_s:g} s after the viewer showed it"
+        return None if status == 0 else f"the run exited with status {status}: {run.stderr.read()[-2000:]}"
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.wait()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--out", type=Path, default=Path("rerun-web-viewer.png"), help="where the screenshot goes")
+    parser.add_argument("--episodes", type=int, default=40,
+                        help="episodes the run evaluates: it must outlast the browser's start (default 40)")
+    parser.add_argument("--timeout", type=float, default=90.0, help="seconds to wait for each stage (default 90)")
+    parser.add_argument("--chromium", default="/usr/bin/chromium", help="the browser (Debian's chromium)")
+    parser.add_argument("--driver", default="/usr/bin/chromedriver", help="its driver (Debian's chromium-driver)")
+    args = parser.parse_args(argv)
+    failure = watch(args.out, args.episodes, args.timeout, args.chromium, args.driver)
+    if failure:
+        print(f"FAILED: {failure}", file=sys.stderr)
+        return 1
+    print(f"the web viewer showed the recording; screenshot in {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
