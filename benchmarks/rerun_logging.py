@@ -66,7 +66,6 @@ def main() -> None:
             run_episode(env, policy, 0, observer=logger)
             logger.close()
             times["on"].append(time.perf_counter() - began)
-            logger.rec.disconnect()
             sizes.append(path.stat().st_size)
     best = {k: min(v) for k, v in times.items()}
     print(f"episode: {env.config.mission_s:.0f} s mission, {steps} steps, N = {env.config.num_uavs}, "

@@ -327,6 +327,21 @@ def test_a_sink_that_can_show_nothing_warns_once_and_the_run_finishes(tmp_path, 
     assert time.monotonic() - began < 30  # the connect probe waits 1 s; nothing blocks
 
 
+def test_a_viewer_that_accepts_but_never_reads_does_not_hang_the_run():
+    # A frozen viewer: the port accepts connections, nothing reads them. Ending the stream the usual way would
+    # wait for ever (the logger abandons it instead).
+    with socket.socket() as silent:
+        silent.bind(("127.0.0.1", 0))
+        silent.listen(16)
+        url = f"rerun+http://127.0.0.1:{silent.getsockname()[1]}/proxy"
+        began = time.monotonic()
+        done = subprocess.run([sys.executable, "-m", "marl_uav.evaluate", "--baseline", "vmr", "--episodes", "1",
+                               "--json", "--rerun", "connect", url], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and '"team"' in done.stdout
+    assert "did not take the whole recording within 5 s" in done.stderr
+    assert time.monotonic() - began < 60
+
+
 def test_serve_refuses_ports_in_use_before_the_run(capsys):
     with socket.socket() as taken:
         taken.bind(("", 0))

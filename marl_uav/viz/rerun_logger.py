@@ -37,6 +37,7 @@ from __future__ import annotations
 import os
 import socket
 import sys
+import threading
 import time
 import urllib.parse
 import warnings
@@ -64,6 +65,10 @@ DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
 #: How long closing a logger waits for its sink to take what is left, and the slices of that wait (s).
 CLOSE_TIMEOUT_S = 5.0
 _FLUSH_SLICE_S = 0.25
+#: What a native viewer window needs on Linux, one of them (the check its windowing library makes).
+_DISPLAY_VARIABLES = ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET")
+#: Words of Rerun's flush errors that mean the sink is gone: waiting longer would not help.
+_SINK_GONE = ("unable to connect", "severed")
 CIRCLE_POINTS = 65
 REWARD_COMPONENTS = ("r_dc", "r_eh", "r_ec", "r_aux")
 UAV_SERIES = ("served", "power_w", "harvested_energy_uj")
@@ -103,8 +108,8 @@ def blueprint(config: EnvConfig) -> rrb.Blueprint:
 
 def _no_display() -> str | None:
     """Why no viewer window can open here, or None (only Linux without X11 or Wayland is known to lack one)."""
-    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        return "there is no display (DISPLAY and WAYLAND_DISPLAY are unset)"
+    if sys.platform.startswith("linux") and not any(os.environ.get(v) for v in _DISPLAY_VARIABLES):
+        return "there is no display (DISPLAY, WAYLAND_DISPLAY and WAYLAND_SOCKET are unset)"
     return None
 
 
@@ -206,9 +211,22 @@ def flush_within(recording: rr.RecordingStream, timeout_s: float) -> bool:
         try:
             recording.flush(timeout_sec=min(_FLUSH_SLICE_S, max(deadline - time.monotonic(), 0.0)))
             return True
-        except RuntimeError:  # Rerun's "flush timed out" and its "unable to connect"
-            if time.monotonic() >= deadline:
+        except RuntimeError as exc:  # Rerun's "flush timed out", "unable to connect", "connection severed"
+            if time.monotonic() >= deadline or any(words in str(exc) for words in _SINK_GONE):
                 return False
+
+
+def abandon(recording: rr.RecordingStream) -> None:
+    """End a recording whose sink does not take its data, without waiting for that sink.
+
+    A viewer that accepts the connection but never reads (a frozen one) makes every ending of a
+    stream wait for ever: ``disconnect()``, dropping it, and Rerun's own handler at interpreter exit.
+    So that handler is unregistered (other recordings of the process then get no flush at exit either)
+    and the stream is disconnected on a daemon thread, which the interpreter does not wait for.
+    """
+    rr.unregister_shutdown()
+    held = [recording]
+    threading.Thread(target=lambda: held.pop().disconnect(), name="rerun-abandon", daemon=True).start()
 
 
 class _Rows:
@@ -380,11 +398,14 @@ class RerunLogger:
         :data:`CLOSE_TIMEOUT_S` (warning once if the viewer did not take it all), and end the recording, which
         stops a server that ``--rerun serve`` started."""
         self.flush()
-        if not flush_within(self.rec, CLOSE_TIMEOUT_S):
-            warnings.warn(f"the Rerun sink did not take the whole recording within {CLOSE_TIMEOUT_S:g} s (the viewer "
-                          "was closed or stopped listening?): part of it was not shown", RerunUnavailable,
-                          stacklevel=2)
-        self.rec.disconnect()
+        if flush_within(self.rec, CLOSE_TIMEOUT_S):
+            self.rec.disconnect()
+            return
+        warnings.warn(f"the Rerun sink did not take the whole recording within {CLOSE_TIMEOUT_S:g} s (the viewer "
+                      "was closed, stopped listening or hangs): part of it was not shown", RerunUnavailable,
+                      stacklevel=2)
+        abandon(self.rec)
+        self.rec = None  # the daemon thread holds the last reference
 
     # ------------------------------------------------------------------ pieces
     @staticmethod
