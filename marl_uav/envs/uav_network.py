@@ -261,7 +261,7 @@ class UAVNetworkEnv(ParallelEnv):
         self._cycles = 0
         self._started_hovers = {}
         self.agents = list(self.possible_agents)
-        obs, vectors = self._observe([[0.0] * 4] * n)
+        obs, _, vectors = self._observe([[0.0] * 4] * n)
         infos = {a: {"reward_vector": vectors[i], "target": self._target[i], "busy": False, **_NO_HOVER}
                  for i, a in enumerate(self.agents)}
         if self.render_mode == "human":
@@ -394,17 +394,21 @@ class UAVNetworkEnv(ParallelEnv):
             rows = [team_row] * n
             scalars = [team_scalar] * n
         agents = self.agents
-        obs, vectors = self._observe(rows)
+        obs, vectors, info_vectors = self._observe(rows)
         rewards = dict(zip(agents, vectors if self.vector_reward else scalars))
-        info_vectors = vectors.copy()  # a client that edits a reward in place must not change the info
-        self._started_hovers = {a: h for a, h in zip(agents, hovers) if h is not None}
+        self._started_hovers = {a: h for a, h in zip(agents, hovers) if h is not None} if arrived else {}
+        targets, busy_now = self._target, self._busy
         infos = {}
-        for i, a in enumerate(agents):
+        for i, a in enumerate(agents):  # dict literals: the cheapest way to build them on every step
             hover = hovers[i]
-            infos[a] = {"reward_vector": info_vectors[i], "target": self._target[i], "busy": self._busy[i],
-                        **(_NO_HOVER if hover is None else {
+            if hover is None:
+                infos[a] = {"reward_vector": info_vectors[i], "target": targets[i], "busy": busy_now[i],
+                            "hover_device": -1, "hover_rate_bps": 0.0, "hover_duration_s": 0.0,
+                            "hover_charged_devices": 0}
+            else:
+                infos[a] = {"reward_vector": info_vectors[i], "target": targets[i], "busy": busy_now[i],
                             "hover_device": hover.device, "hover_rate_bps": hover.rate_bps,
-                            "hover_duration_s": hover.duration_s, "hover_charged_devices": len(hover.charged)})}
+                            "hover_duration_s": hover.duration_s, "hover_charged_devices": len(hover.charged)}
         self._cycles += 1
         over = self._t >= cfg.mission_s - _EPS_S or (cfg.max_cycles is not None and self._cycles >= cfg.max_cycles)
         terminations = dict.fromkeys(agents, False)
@@ -572,7 +576,7 @@ class UAVNetworkEnv(ParallelEnv):
 
     def _parse_actions(self, actions: Mapping[str, Any]) -> list[tuple[float, float]]:
         """Validate the joint action; return each agent's (speed, yaw) fractions clipped to the box."""
-        if not isinstance(actions, Mapping):
+        if type(actions) is not dict and not isinstance(actions, Mapping):  # the ABC check is slow: dicts first
             raise ValueError(f"actions must be a dict of agent name -> action, one per agent in "
                              f"{self.possible_agents}, got {type(actions).__name__} {actions!r}")
         if actions.keys() != self._agent_set:
@@ -693,23 +697,26 @@ class UAVNetworkEnv(ParallelEnv):
                 priority[choice] = -np.inf
         self._target_pos = self._dev_xy[self._target].tolist()
 
-    def _observe(self, reward_rows: list[list[float]]) -> tuple[dict[str, NDArray[np.float32]], NDArray[np.float32]]:
-        """Each agent's observation, and ``reward_rows`` as float32, made in one array for speed."""
+    def _observe(
+        self, reward_rows: list[list[float]]
+    ) -> tuple[dict[str, NDArray[np.float32]], NDArray[np.float32], NDArray[np.float32]]:
+        """Each agent's observation, and ``reward_rows`` as float32 twice (for the rewards and for the infos: a
+        client that edits a reward in place must not change the info), made in one array for speed."""
         cfg = self.config
         n = cfg.num_uavs
         sx, sy = 1.0 / cfg.area_width_m, 1.0 / cfg.area_height_m
         nd = self._n_full / cfg.num_devices
         own = [
-            [(tx - x) * sx, (ty - y) * sy, x * sx, y * sy, nf / REJECTED_MOVES_SCALE, nd, *r]
+            [(tx - x) * sx, (ty - y) * sy, x * sx, y * sy, nf / REJECTED_MOVES_SCALE, nd, *r, *r]
             for (x, y), (tx, ty), nf, r in zip(self._pos, self._target_pos, self._n_rejected, reward_rows)
         ]
         packed = np.array(own, dtype=np.float32)
-        obs, vectors = packed[:, :6], packed[:, 6:]
+        obs, vectors, copies = packed[:, :6], packed[:, 6:10], packed[:, 10:]
         if n > 1:
             xy = np.array(self._pos)
             others = (xy[None, :, :] - xy[:, None, :]) / self._area_m  # [i, j] = position of j relative to i
             obs = np.concatenate([obs, others[self._offdiag].reshape(n, 2 * (n - 1))], axis=1, dtype=np.float32)
-        return dict(zip(self.possible_agents, obs)), vectors
+        return dict(zip(self.possible_agents, obs)), vectors, copies
 
 
 def parallel_env(config: EnvConfig | Mapping[str, Any] | str | None = None, **kwargs: Any) -> UAVNetworkEnv:
