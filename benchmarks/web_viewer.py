@@ -19,6 +19,7 @@ import io
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -79,6 +80,8 @@ def watch(out: Path, episodes: int, timeout_s: float, chromium: str, driver: str
                 break
         if url is None:
             return f"the run printed no viewer URL (exit status {run.wait()})"
+        errors: list[str] = []  # the rest of its stderr, read on as it comes so that the pipe never fills
+        threading.Thread(target=lambda: errors.extend(run.stderr), daemon=True).start()
         print(f"viewer: {url}", flush=True)
         page = browser(chromium, driver)
         try:
@@ -103,7 +106,7 @@ def watch(out: Path, episodes: int, timeout_s: float, chromium: str, driver: str
             status = run.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:
             return f"the run had not ended {timeout_s:g} s after the viewer showed it"
-        return None if status == 0 else f"the run exited with status {status}: {run.stderr.read()[-2000:]}"
+        return None if status == 0 else f"the run exited with status {status}: {''.join(errors)[-2000:]}"
     finally:
         if run.poll() is None:
             run.kill()

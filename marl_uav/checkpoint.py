@@ -84,8 +84,10 @@ def _read_checkpoint(path: Path) -> dict:
         # that advice is not passed on.
         raise ConfigError(f"{path}: is not a checkpoint that marl_uav wrote: it holds something other than tensors "
                           "and plain values, or is corrupt") from exc
-    except RuntimeError as exc:
-        reason = str(exc).split(". ")[0].strip() or type(exc).__name__
+    except Exception as exc:  # noqa: BLE001 - a damaged file fails deep in torch's readers in many ways
+        reason = str(exc).split(". ")[0].strip()
+        if not reason or "weights_only" in reason:  # torch's wording about weights_only is not passed on
+            reason = type(exc).__name__
         raise ConfigError(f"{path}: is corrupt or truncated, not a readable checkpoint ({reason})") from exc
     if not isinstance(checkpoint, dict):
         raise ConfigError(f"{path}: holds a {type(checkpoint).__name__}, not a marl_uav checkpoint")

@@ -73,8 +73,10 @@ def format_report(result: dict, title: str, bounds: dict[str, float], num_uavs: 
         lines.append("* Yu et al.'s trained logs: static devices, w = [100, 100, 5, 1] (configs/paper_static.yaml)")
         lines.append("** thesis Table 5.3: mobile devices, SODR and SOEC weights (configs/sodr.yaml, configs/soec.yaml)")
     else:
-        lines.append("Team metrics (sums over the UAVs; the powers are per UAV). The single-UAV references of Yu et al. "
-                     "and the thesis are shown for N = 1 only.")
+        lines.append("Team metrics (marl_uav.metrics.TEAM_METRICS): sums over the UAVs, but powers and rates are "
+                     "averages, near collisions count pairs, the return is the team reward's, and overflow and lost "
+                     "packets are the devices'. The single-UAV references of Yu et al. and the thesis are shown for "
+                     "N = 1 only.")
     return "\n".join(lines)
 
 

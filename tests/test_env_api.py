@@ -218,9 +218,14 @@ def test_stepping_after_the_end_is_an_error():
         env.step({"uav_0": [0.5, 0.0]})
 
 
-def test_stepping_before_reset_says_so():
+def test_stepping_before_reset_says_so_also_after_a_reset_that_failed():
     with pytest.raises(ValueError, match=r"before reset\(\)"):
         UAVNetworkEnv().step({"uav_0": [0.5, 0.0]})
+    env = UAVNetworkEnv(num_devices=3, mobile_devices=0)
+    with pytest.raises(ValueError, match="buffers_packets"):
+        env.reset(seed=0, options={"buffers_packets": [1.0]})
+    with pytest.raises(ValueError, match=r"before reset\(\) \(or after a reset that failed\)"):
+        env.step({"uav_0": [0.5, 0.0]})
 
 
 @pytest.mark.parametrize("actions", [None, [[0.5, 0.0], [0.5, 0.0]], np.zeros((2, 2))])

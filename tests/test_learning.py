@@ -460,6 +460,9 @@ def test_a_checkpoint_that_does_not_fit_the_networks_is_a_clear_error(small, tmp
     (lambda data: data[:1000], "is corrupt or truncated"),
     (lambda data: bytes(range(256)) * 4, "is not a checkpoint that marl_uav wrote"),
     (lambda data: pickle.dumps({"format": 1, "hook": print}), "is not a checkpoint that marl_uav wrote"),
+    (lambda data: b"episodes_done: 3\n" * 20, "is corrupt or truncated"),  # a text file
+    (lambda data: bytes(len(data)), "is corrupt or truncated"),  # zeros, as some crashes leave a file
+    (lambda data: data.replace(b"learner", b"le\xffrner", 1), "is corrupt or truncated"),  # a flipped byte
 ])
 def test_an_empty_truncated_or_corrupt_checkpoint_is_a_clear_error(small, tmp_path, capsys, damage, message):
     run = tmp_path / "run"

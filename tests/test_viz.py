@@ -21,7 +21,7 @@ from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv, env as aec_env
 from marl_uav.viz import draw_frame, rerun_logger, scene_of, world_to_pixel
 from marl_uav.viz.cli import RerunSink
-from marl_uav.viz.rerun_logger import RerunLogger, RerunUnavailable, flush_within, open_recording
+from marl_uav.viz.rerun_logger import RerunLogger, RerunUnavailable, end_within, open_recording
 from marl_uav.viz.scene import FULL_COLOR, RATE_CLASS_COLORS, rate_classes, uav_colors
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
@@ -303,8 +303,8 @@ def free_port() -> int:
 @pytest.fixture
 def headless(monkeypatch):
     """A machine without a display, as CI and cluster nodes are."""
-    monkeypatch.delenv("DISPLAY", raising=False)
-    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    for name in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"):
+        monkeypatch.delenv(name, raising=False)
 
 
 @pytest.mark.parametrize("words, why", [
@@ -335,8 +335,10 @@ def test_a_viewer_that_accepts_but_never_reads_does_not_hang_the_run():
         silent.listen(16)
         url = f"rerun+http://127.0.0.1:{silent.getsockname()[1]}/proxy"
         began = time.monotonic()
-        done = subprocess.run([sys.executable, "-m", "marl_uav.evaluate", "--baseline", "vmr", "--episodes", "1",
-                               "--json", "--rerun", "connect", url], capture_output=True, text=True, timeout=120)
+        # Ten episodes of three UAVs fill Rerun's send buffer, past which its flush no longer keeps its timeout.
+        done = subprocess.run([sys.executable, "-m", "marl_uav.evaluate", "--baseline", "vmr", "--uavs", "3",
+                               "--episodes", "10", "--json", "--rerun", "connect", url],
+                              capture_output=True, text=True, timeout=180)
     assert done.returncode == 0 and '"team"' in done.stdout
     assert "did not take the whole recording within 5 s" in done.stderr
     assert time.monotonic() - began < 60
@@ -352,24 +354,32 @@ def test_serve_refuses_ports_in_use_before_the_run(capsys):
     assert f"port(s) [{port}] are in use" in capsys.readouterr().err
 
 
-class _StuckSink:
-    """A recording whose flush never gets through, as with a viewer that went away."""
+class _FrozenSink:
+    """A recording whose flush never returns, as Rerun's does with a frozen viewer and a full send buffer."""
 
     def __init__(self) -> None:
-        self.timeouts: list[float] = []
+        self.disconnected = False
 
     def flush(self, *, timeout_sec: float) -> None:
-        self.timeouts.append(timeout_sec)
-        time.sleep(timeout_sec)
-        raise RuntimeError("Flush timed out - not all log messages were sent")
+        time.sleep(3600)  # deaf to its timeout, on a daemon thread the test does not wait for
+
+    def disconnect(self) -> None:
+        self.disconnected = True
 
 
-def test_flushing_a_stuck_sink_gives_up_after_its_timeout_in_short_slices():
-    sink = _StuckSink()
+class _HealthySink(_FrozenSink):
+    def flush(self, *, timeout_sec: float) -> None:
+        pass
+
+
+def test_ending_a_frozen_sink_gives_up_after_its_timeout_and_unregisters_rerun_exit_handler(monkeypatch):
+    unregistered = []
+    monkeypatch.setattr(rerun_logger.rr, "unregister_shutdown", lambda: unregistered.append(True))
     began = time.monotonic()
-    assert flush_within(sink, 1.0) is False
-    assert 1.0 <= time.monotonic() - began < 2.0
-    assert len(sink.timeouts) >= 4 and max(sink.timeouts) <= 0.25  # Ctrl-C gets through between slices
+    assert end_within(_FrozenSink(), 0.5) is False
+    assert time.monotonic() - began < 0.5 + 1.5 and unregistered == [True]
+    healthy = _HealthySink()
+    assert end_within(healthy, 0.5) is True and healthy.disconnected and unregistered == [True]
 
 
 def test_human_render_mode_without_a_display_warns_once_and_runs(headless):

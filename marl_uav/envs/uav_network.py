@@ -133,7 +133,7 @@ _SCENARIO_SHAPES = {"uav_positions_m": "N2", "device_positions_m": "J2", "buffer
 _NO_HOVER = {"hover_device": -1, "hover_rate_bps": 0.0, "hover_duration_s": 0.0, "hover_charged_devices": 0}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # eq=False: it holds an array, whose == is elementwise
 class HoverStart:
     """A hover that started on the last step: the device uploading, its rate, how long, whom it charges."""
 
@@ -211,6 +211,7 @@ class UAVNetworkEnv(ParallelEnv):
         self._fixed_layout = self._draw_layout(np.random.default_rng(cfg.layout_seed)) if cfg.layout == "fixed" else None
         self.stats = EpisodeStats(n)
         self._cycles = 0
+        self._has_reset = False  # a reset has completed (one that raised on a bad option has not)
         self._started_hovers: dict[str, HoverStart] = {}
         self._viewer = None  # render_mode="human": the Rerun viewer, opened on the first reset
 
@@ -228,6 +229,7 @@ class UAVNetworkEnv(ParallelEnv):
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
         cfg = self.config
         n = cfg.num_uavs
+        self._has_reset = False
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         elif self._rng is None:
@@ -261,6 +263,7 @@ class UAVNetworkEnv(ParallelEnv):
         self._cycles = 0
         self._started_hovers = {}
         self.agents = list(self.possible_agents)
+        self._has_reset = True
         obs, _, vectors = self._observe([[0.0] * 4] * n)
         infos = {a: {"reward_vector": vectors[i], "target": self._target[i], "busy": False, **_NO_HOVER}
                  for i, a in enumerate(self.agents)}
@@ -270,8 +273,8 @@ class UAVNetworkEnv(ParallelEnv):
 
     def step(self, actions: Mapping[str, Any]):
         if not self.agents:
-            if self._rng is None:
-                raise ValueError("step() called before reset(); call reset() first")
+            if not self._has_reset:
+                raise ValueError("step() called before reset() (or after a reset that failed); call reset() first")
             raise ValueError("step() called after the episode ended (all agents truncated); call reset() first")
         cfg = self.config
         n = cfg.num_uavs
@@ -426,7 +429,7 @@ class UAVNetworkEnv(ParallelEnv):
     def episode_summary(self) -> dict[str, dict]:
         """SPEC section 4 metrics of the episode so far: the whole episode once it has ended, until the next
         ``reset``. ``{"per_uav": {agent: {...}}, "team": {...}}``; see :mod:`marl_uav.metrics` for the keys."""
-        if self._rng is None:
+        if not self._has_reset:
             raise ValueError("episode_summary() called before reset()")
         lost_now = float(lost_packets(self._backlog, self.config.buffer_capacity_packets).sum())
         return self.stats.summary(self.possible_agents, self._t, self.stats.packets_lost + lost_now)
@@ -458,7 +461,7 @@ class UAVNetworkEnv(ParallelEnv):
             warnings.warn("render() needs render_mode='rgb_array' or 'human' at construction; returning None",
                           stacklevel=2)
             return None
-        if self._rng is None:
+        if not self._has_reset:
             raise ValueError("render() called before reset()")
         if self.render_mode == "human":
             return None

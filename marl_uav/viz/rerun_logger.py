@@ -22,7 +22,7 @@ Entities (coordinates are the env's metres; Rerun's 2D view draws y downwards)::
     reward/{r_dc,r_eh,r_ec,r_aux,weighted}   one series per UAV
     uav/{served,power_w,harvested_energy_uj} one series per UAV (power: mean propulsion power
                              over the step; served and harvested energy: totals so far)
-    team/full_buffers, team/overflow         N_d now, and its sum over the episode's steps
+    team/full_buffers, team/overflow         N_d now, and its sum over the slots of mission time so far
     events                   text log: hover start and end, near collisions, rejected moves
     episodes/{return,served,mean_flight_power_w}   one point per finished episode (the team's
                              metrics of env.episode_summary(), as the trainer reports them)
@@ -42,7 +42,7 @@ import time
 import urllib.parse
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 import pyarrow as pa
@@ -62,13 +62,13 @@ When = tuple[int, float, int]  # (step, mission time in s, episode)
 APPLICATION_ID = "marl_uav"
 #: Where ``--rerun connect`` sends without a URL: a native viewer's default.
 DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
-#: How long closing a logger waits for its sink to take what is left, and the slices of that wait (s).
+#: How long closing a logger waits for its sink to take what is left (s); beyond that, a disconnect may take
+#: _JOIN_GRACE_S more, and the wait is cut into joins of _JOIN_SLICE_S, so that Ctrl-C always gets through.
 CLOSE_TIMEOUT_S = 5.0
-_FLUSH_SLICE_S = 0.25
+_JOIN_GRACE_S = 1.0
+_JOIN_SLICE_S = 0.1
 #: What a native viewer window needs on Linux, one of them (the check its windowing library makes).
 _DISPLAY_VARIABLES = ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET")
-#: Words of Rerun's flush errors that mean the sink is gone: waiting longer would not help.
-_SINK_GONE = ("unable to connect", "severed")
 CIRCLE_POINTS = 65
 REWARD_COMPONENTS = ("r_dc", "r_eh", "r_ec", "r_aux")
 UAV_SERIES = ("served", "power_w", "harvested_energy_uj")
@@ -203,30 +203,37 @@ def viewer_url(web_port: int, grpc_url: str) -> str:
     return f"http://localhost:{web_port}/?url={urllib.parse.quote(grpc_url, safe=':/')}"
 
 
-def flush_within(recording: rr.RecordingStream, timeout_s: float) -> bool:
-    """Flush ``recording``'s sink for at most ``timeout_s``; False if that was not enough. The wait is cut into
-    short slices, so that Ctrl-C (which Python only sees between them) always gets through."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        try:
-            recording.flush(timeout_sec=min(_FLUSH_SLICE_S, max(deadline - time.monotonic(), 0.0)))
-            return True
-        except RuntimeError as exc:  # Rerun's "flush timed out", "unable to connect", "connection severed"
-            if time.monotonic() >= deadline or any(words in str(exc) for words in _SINK_GONE):
-                return False
+def end_within(recording: rr.RecordingStream, timeout_s: float, send_rest: Callable[[], None] = lambda: None) -> bool:
+    """Call ``send_rest`` (what is still to be logged), flush ``recording``'s sink and end the stream, waiting at
+    most ``timeout_s``; False if that was not enough.
 
-
-def abandon(recording: rr.RecordingStream) -> None:
-    """End a recording whose sink does not take its data, without waiting for that sink.
-
-    A viewer that accepts the connection but never reads (a frozen one) makes every ending of a
-    stream wait for ever: ``disconnect()``, dropping it, and Rerun's own handler at interpreter exit.
-    So that handler is unregistered (other recordings of the process then get no flush at exit either)
-    and the stream is disconnected on a daemon thread, which the interpreter does not wait for.
+    The flush and the disconnect run on a daemon thread, and this thread waits for it in short joins: Rerun's own
+    flush may block inside its native code, past its timeout and deaf to Ctrl-C, when a viewer accepts the
+    connection but never reads (a frozen one) and the send buffer is full. A recording that did not end in time
+    is abandoned to that thread, which the interpreter does not wait for, and Rerun's exit handler (which would
+    wait for it for ever) is unregistered; other recordings of the process then get no flush at exit either.
+    The caller must drop its own references to ``recording``.
     """
-    rr.unregister_shutdown()
-    held = [recording]
-    threading.Thread(target=lambda: held.pop().disconnect(), name="rerun-abandon", daemon=True).start()
+    flushed: list[bool] = []
+
+    def end() -> None:
+        send_rest()
+        try:
+            recording.flush(timeout_sec=timeout_s)
+            flushed.append(True)
+        except RuntimeError:  # Rerun's "flush timed out", "unable to connect", "connection severed"
+            flushed.append(False)
+        recording.disconnect()
+
+    worker = threading.Thread(target=end, name="rerun-close", daemon=True)
+    worker.start()
+    deadline = time.monotonic() + timeout_s + _JOIN_GRACE_S
+    while worker.is_alive() and time.monotonic() < deadline:
+        worker.join(_JOIN_SLICE_S)
+    if worker.is_alive() or flushed != [True]:
+        rr.unregister_shutdown()
+        return False
+    return True
 
 
 class _Rows:
@@ -397,15 +404,14 @@ class RerunLogger:
         """Send what is buffered (a part-logged episode too), flush the recording's sink for at most
         :data:`CLOSE_TIMEOUT_S` (warning once if the viewer did not take it all), and end the recording, which
         stops a server that ``--rerun serve`` started."""
-        self.flush()
-        if flush_within(self.rec, CLOSE_TIMEOUT_S):
-            self.rec.disconnect()
+        if self.rec is None:
             return
-        warnings.warn(f"the Rerun sink did not take the whole recording within {CLOSE_TIMEOUT_S:g} s (the viewer "
-                      "was closed, stopped listening or hangs): part of it was not shown", RerunUnavailable,
-                      stacklevel=2)
-        abandon(self.rec)
-        self.rec = None  # the daemon thread holds the last reference
+        recording, self.rec = self.rec, None  # if it does not end in time, the closing thread holds the last reference
+        rows = list(self._rows.values())
+        if not end_within(recording, CLOSE_TIMEOUT_S, lambda: [r.send(recording) for r in rows]):
+            warnings.warn(f"the Rerun sink did not take the whole recording within {CLOSE_TIMEOUT_S:g} s (the viewer "
+                          "was closed, stopped listening or hangs): part of it was not shown", RerunUnavailable,
+                          stacklevel=2)
 
     # ------------------------------------------------------------------ pieces
     @staticmethod
@@ -447,7 +453,7 @@ class RerunLogger:
             hover = started.get(agent)
             if hover is not None:
                 self._hovering[i] = hover.device
-                self._charging[i] = hover.charged
+                self._charging[i] = hover.charged.copy()
                 self._log_text(
                     f"t={t:.1f} s {agent} hovers over device {hover.device}: {hover.rate_bps / 1e6:.3f} Mbit/s "
                     f"for {hover.duration_s:.2f} s (until t={hover_end[i]:.1f} s), charging "
