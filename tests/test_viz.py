@@ -3,6 +3,7 @@
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -380,6 +381,20 @@ def test_ending_a_frozen_sink_gives_up_after_its_timeout_and_unregisters_rerun_e
     assert time.monotonic() - began < 0.5 + 1.5 and unregistered == [True]
     healthy = _HealthySink()
     assert end_within(healthy, 0.5) is True and healthy.disconnected and unregistered == [True]
+
+
+def test_ctrl_c_while_ending_a_frozen_sink_abandons_it_and_goes_through(monkeypatch):
+    unregistered = []
+    monkeypatch.setattr(rerun_logger.rr, "unregister_shutdown", lambda: unregistered.append(True))
+
+    class InterruptedJoin(threading.Thread):
+        def join(self, timeout=None):
+            raise KeyboardInterrupt  # Ctrl-C, as Python delivers it between two joins
+
+    monkeypatch.setattr(rerun_logger.threading, "Thread", InterruptedJoin)
+    with pytest.raises(KeyboardInterrupt):
+        end_within(_FrozenSink(), 5.0)
+    assert unregistered == [True]  # else Rerun's exit handler would wait for the frozen sink for ever
 
 
 def test_human_render_mode_without_a_display_warns_once_and_runs(headless):

@@ -228,8 +228,12 @@ def end_within(recording: rr.RecordingStream, timeout_s: float, send_rest: Calla
     worker = threading.Thread(target=end, name="rerun-close", daemon=True)
     worker.start()
     deadline = time.monotonic() + timeout_s + _JOIN_GRACE_S
-    while worker.is_alive() and time.monotonic() < deadline:
-        worker.join(_JOIN_SLICE_S)
+    try:
+        while worker.is_alive() and time.monotonic() < deadline:
+            worker.join(_JOIN_SLICE_S)
+    except BaseException:  # Ctrl-C while waiting: abandon the recording too, else the exit handler waits for it
+        rr.unregister_shutdown()
+        raise
     if worker.is_alive() or flushed != [True]:
         rr.unregister_shutdown()
         return False
