@@ -1,0 +1,157 @@
+"""Sweeps: the grid a sweep file makes, its errors, and running, resuming and failing trials (tiny runs)."""
+
+import csv
+import json
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from marl_uav import sweep as sweep_cli
+from marl_uav.config import ConfigError
+from marl_uav.sweep import load_sweep, run_sweep, status
+
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+
+TINY = f"""
+extends: {CONFIGS / 'paper.yaml'}
+env:
+  area_width_m: 100.0
+  area_height_m: 100.0
+  start_box_m: [20.0, 80.0]
+  num_devices: 10
+  mobile_devices: 0
+  mission_s: 20.0
+  weights: [1.0, 1.0, 0.05, 0.01]
+algo:
+  buffer_size: 64
+  learning_starts: 16
+  batch_size: 16
+  actor_hidden: [16, 16]
+  actor_head: 16
+  critic_hidden: [16, 16]
+train:
+  eval_every: 1
+  eval_episodes: 1
+"""
+
+
+def write_sweep(tmp_path: Path, body: str, name: str = "sweep.yaml") -> Path:
+    (tmp_path / "tiny.yaml").write_text(TINY)
+    path = tmp_path / name
+    path.write_text(body)
+    return path
+
+
+GRID = """
+base: tiny.yaml
+episodes: 2
+grid:
+  seed: [0, 1]
+evaluate:
+  episodes: 2
+"""
+
+
+def test_a_grid_is_every_combination_of_its_axes_in_order(tmp_path):
+    (tmp_path / "other.yaml").write_text(TINY.replace("mission_s: 20.0", "mission_s: 30.0"))
+    path = write_sweep(tmp_path, """
+base: tiny.yaml
+episodes: 3
+grid:
+  config: [tiny.yaml, other.yaml]
+  num_uavs: [1, 2]
+  algo.tau: [0.01]
+  seed: [4, 5]
+trials:
+  - {seed: 9}
+""")
+    sweep = load_sweep(path)
+    names = [t.name for t in sweep.trials]
+    assert names[:3] == ["config=tiny,num_uavs=1,algo.tau=0.01,seed=4", "config=tiny,num_uavs=1,algo.tau=0.01,seed=5",
+                         "config=tiny,num_uavs=2,algo.tau=0.01,seed=4"]
+    assert len(names) == 2 * 2 * 1 * 2 + 1 and names[-1] == "seed=9"
+    last_grid = sweep.trials[7].experiment
+    assert (last_grid.env.mission_s, last_grid.env.num_uavs, last_grid.algo.tau, last_grid.train.seed) == (30.0, 2, 0.01, 5)
+    assert last_grid.algorithm == "maddpg" and last_grid.train.episodes == 3
+    assert sweep.trials[-1].experiment.algo.tau == 0.001  # the listed trial keeps the base's value
+
+
+@pytest.mark.parametrize("body, message", [
+    ("base: tiny.yaml\ngrid:\n  algo.nope: [1]\n", "'nope' is not a config field"),
+    ("base: tiny.yaml\ngrid:\n  seed: []\n", "grid.seed is empty"),
+    ("base: tiny.yaml\ngrid:\n  seed: 3\n", "grid.seed = 3: must be a list"),
+    ("base: tiny.yaml\ngrid:\n  seed: [one]\n", "seed = 'one': must be an integer"),
+    ("base: tiny.yaml\ngrid:\n  algo.tau: [fast]\n", "tau = 'fast': must be a number"),
+    ("base: tiny.yaml\ngrid:\n  config: [missing.yaml]\n", "config file not found"),
+    ("base: tiny.yaml\n", "no trials"),
+    ("base: tiny.yaml\ngrid:\n  seed: [0]\nrepeats: 3\n", "unknown key(s) ['repeats']"),
+    ("grid:\n  seed: [0]\n", "base = None"),
+    ("base: tiny.yaml\ngrid:\n  seed: [0]\nevaluate:\n  checkpoints: [final]\n", "evaluate.checkpoints"),
+])
+def test_bad_sweep_files_name_the_file_and_the_key(tmp_path, body, message):
+    path = write_sweep(tmp_path, body)
+    with pytest.raises(ConfigError, match="sweep.yaml") as caught:
+        load_sweep(path)
+    assert message in str(caught.value)
+
+
+def test_a_sweep_directory_holding_another_sweep_is_refused(tmp_path, capsys):
+    first = write_sweep(tmp_path, GRID)
+    other = write_sweep(tmp_path, GRID.replace("[0, 1]", "[0, 1, 2]"), "other.yaml")
+    out = tmp_path / "out"
+    sweep_cli.prepare(load_sweep(first), out)
+    assert sweep_cli.main([str(other), "--out", str(out), "--no-progress"]) == 2
+    assert "holds another sweep" in capsys.readouterr().err
+
+
+def rows(run_dir: Path) -> list[dict]:
+    with (run_dir / "metrics.csv").open() as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_trials_run_in_parallel_are_ordinary_runs_and_a_rerun_skips_them(tmp_path):
+    path = write_sweep(tmp_path, GRID)
+    out = tmp_path / "out"
+    assert run_sweep(load_sweep(path), out, workers=2, progress=False) == {"done": 2}
+    for seed in (0, 1):
+        run_dir = out / "trials" / f"seed={seed}"
+        assert len(rows(run_dir)) == 2 and (run_dir / "checkpoints" / "best.pt").is_file()
+        evaluation = json.loads((run_dir / "evaluation.json").read_text())
+        assert set(evaluation) == {"latest", "best"} and "served" in evaluation["latest"]["team"]
+        assert "2 episode(s) from seed 10000" in evaluation["latest"]["title"]
+    before = (out / "trials" / "seed=0" / "evaluation.json").stat().st_mtime_ns
+    assert run_sweep(load_sweep(path), out, workers=2, progress=False) == {"done": 2}
+    assert (out / "trials" / "seed=0" / "evaluation.json").stat().st_mtime_ns == before  # nothing ran again
+
+
+def test_an_interrupted_trial_continues_to_the_metrics_of_an_uninterrupted_one(tmp_path):
+    path = write_sweep(tmp_path, GRID.replace("[0, 1]", "[0]").replace("episodes: 2\ngrid", "episodes: 3\ngrid"))
+    whole, split = tmp_path / "whole", tmp_path / "split"
+    assert run_sweep(load_sweep(path), whole, workers=1, progress=False) == {"done": 1}
+    # The split sweep stops after its first episode (as after Ctrl-C), then the same command resumes it.
+    sweep_cli.prepare(load_sweep(path), split)
+    trial = load_sweep(path).trials[0]
+    argv = sweep_cli.trial_argv(load_sweep(path), trial, split / "trials" / trial.name)
+    argv[argv.index("--episodes") + 1] = "1"
+    assert subprocess.run(argv).returncode == 0 and status(split / "trials" / trial.name) == "interrupted"
+    assert run_sweep(load_sweep(path), split, workers=1, progress=False) == {"done": 1}
+    drop = ("wall_s",)
+    strip = lambda table: [{k: v for k, v in r.items() if k not in drop} for r in table]  # noqa: E731
+    assert strip(rows(split / "trials" / "seed=0")) == strip(rows(whole / "trials" / "seed=0"))
+
+
+def test_a_failing_trial_is_recorded_the_others_finish_and_retry_is_on_request(tmp_path, capsys):
+    path = write_sweep(tmp_path, GRID)
+    out = tmp_path / "out"
+    sweep_cli.prepare(load_sweep(path), out)
+    broken = out / "trials" / "seed=1" / "checkpoints"
+    broken.mkdir(parents=True)
+    (broken / "latest.pt").write_bytes(b"not a checkpoint")  # a checkpoint but no run around it: its resume fails
+    assert sweep_cli.main([str(path), "--out", str(out), "--no-progress", "--workers", "2"]) == 1
+    assert json.loads(capsys.readouterr().out)["trials"] == {"done": 1, "failed": 1}
+    failed = json.loads((out / "trials" / "seed=1" / "failed.json").read_text())
+    assert failed["stage"] == "train" and failed["exit_status"] == 2 and "is not a run directory" in failed["log_tail"]
+    assert run_sweep(load_sweep(path), out, workers=2, progress=False) == {"done": 1, "failed": 1}  # left alone
+    (broken / "latest.pt").unlink()
+    assert run_sweep(load_sweep(path), out, workers=2, retry_failed=True, progress=False) == {"done": 2}
