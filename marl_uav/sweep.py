@@ -2,6 +2,7 @@
 
     python -m marl_uav.sweep configs/sweeps/paper_static_5seeds.yaml [--out DIR] [--workers K]
     python -m marl_uav.sweep SWEEP.yaml --retry-failed
+    python -m marl_uav.sweep report DIR                 # sweep.csv, report.md, report.png (marl_uav.sweep_report)
 
 A sweep file (YAML)::
 
@@ -366,8 +367,33 @@ class _SweepProgress:
             self._bar.close()
 
 
+def report_main(argv: list[str]) -> int:
+    """``python -m marl_uav.sweep report DIR``: sweep.csv, report.md and report.png from the run directories."""
+    parser = argparse.ArgumentParser(prog="python -m marl_uav.sweep report",
+                                     description="rebuild a sweep's sweep.csv, report.md and report.png")
+    parser.add_argument("out", type=Path, help="the sweep directory")
+    args = parser.parse_args(argv)
+    try:
+        from marl_uav.sweep_report import write_report
+    except ImportError as exc:
+        print(f"error: the report needs the sweep extra (pip install -e '.[sweep]'): {exc}", file=sys.stderr)
+        return 2
+    try:
+        if not (args.out / SWEEP_COPY).is_file():
+            raise ConfigError(f"{args.out}: not a sweep directory (it has no {SWEEP_COPY})")
+        print(write_report(args.out))
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m marl_uav.sweep", description=__doc__.split("\n")[0])
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["report"]:
+        return report_main(argv[1:])
+    parser = argparse.ArgumentParser(prog="python -m marl_uav.sweep", description=__doc__.split("\n")[0],
+                                     epilog="python -m marl_uav.sweep report DIR rebuilds a sweep's report")
     parser.add_argument("sweep", type=Path, help="a sweep file (see configs/sweeps/)")
     parser.add_argument("--out", type=Path, help="the sweep directory (default runs/sweeps/<sweep file name>)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,

@@ -155,3 +155,59 @@ def test_a_failing_trial_is_recorded_the_others_finish_and_retry_is_on_request(t
     assert run_sweep(load_sweep(path), out, workers=2, progress=False) == {"done": 1, "failed": 1}  # left alone
     (broken / "latest.pt").unlink()
     assert run_sweep(load_sweep(path), out, workers=2, retry_failed=True, progress=False) == {"done": 2}
+
+
+def test_the_reports_iqm_and_interval_are_rlibles_on_the_same_numbers():
+    import numpy as np
+    from rliable import library as rly
+    from rliable import metrics
+
+    from marl_uav.sweep_report import interval_estimates
+
+    scores = np.array([1.0, 2.0, 3.0, 4.0, 10.0])
+    estimates = interval_estimates(scores, seed=0)
+    assert estimates["iqm"][0] == pytest.approx(3.0)  # the middle three of five: (2 + 3 + 4) / 3
+    assert estimates["mean"][0] == pytest.approx(4.0)
+    assert interval_estimates(scores, seed=0) == estimates  # repeatable
+    aggregate = lambda x: np.array([metrics.aggregate_iqm(x), metrics.aggregate_mean(x)])  # noqa: E731
+    np.random.seed(0)  # rliable draws its resamples from numpy's global generator
+    points, intervals = rly.get_interval_estimates({"x": scores.reshape(-1, 1)}, aggregate, reps=10_000,
+                                                   random_state=np.random.RandomState(0))
+    np.random.seed(12345)
+    state = np.random.get_state()[1].copy()
+    interval_estimates(scores, seed=0)
+    assert np.array_equal(np.random.get_state()[1], state)  # the report gives the global generator its state back
+    assert estimates["iqm"] == (points["x"][0], intervals["x"][0, 0], intervals["x"][1, 0])
+    assert estimates["mean"] == (points["x"][1], intervals["x"][0, 1], intervals["x"][1, 1])
+    assert estimates["iqm"][1] < 3.0 < estimates["iqm"][2]
+
+
+def test_report_rebuilds_csv_markdown_and_figure_from_the_run_directories(tmp_path, capsys):
+    import yaml
+
+    from marl_uav.metrics import TEAM_METRICS
+
+    path = write_sweep(tmp_path, GRID.replace("[0, 1]", "[0, 1, 2]"))
+    sweep = load_sweep(path)
+    out = tmp_path / "out"
+    sweep_cli.prepare(sweep, out)
+    returns = {0: -100.0, 1: -200.0, 2: -600.0}
+    for trial in sweep.trials:  # hand-made results, as a finished trial leaves them
+        run_dir = out / "trials" / trial.name
+        run_dir.mkdir(parents=True)
+        (run_dir / "config.yaml").write_text(yaml.safe_dump(trial.experiment.to_dict()))
+        team = {m: [returns[trial.experiment.train.seed] if m == "return" else 1.0, 0.0] for m in TEAM_METRICS}
+        title = "moddpg ..., N = 1, 2 episode(s) from seed 10000"
+        (run_dir / "evaluation.json").write_text(json.dumps({"latest": {"title": title, "team": team}}))
+    assert sweep_cli.main(["report", str(out)]) == 0
+    table = list(csv.DictReader((out / "sweep.csv").open()))
+    assert [(r["trial"], float(r["latest.return"])) for r in table] == [("seed=0", -100.0), ("seed=1", -200.0),
+                                                                        ("seed=2", -600.0)]
+    report = (out / "report.md").read_text()
+    (row,) = [line for line in report.splitlines() if line.startswith("| latest | return |")]
+    assert row.split(" | ")[2].startswith("-300 [") and row.split(" | ")[3].startswith("-300 [")  # IQM = mean of 3
+    assert "best straight line (" in report and (out / "report.png").stat().st_size > 5000
+    assert (out / "baselines.json").is_file()
+    (tmp_path / "empty").mkdir()
+    assert sweep_cli.main(["report", str(tmp_path / "empty")]) == 2
+    assert "not a sweep directory" in capsys.readouterr().err

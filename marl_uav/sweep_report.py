@@ -1,0 +1,208 @@
+"""The report of a sweep, rebuilt from its run directories alone: ``python -m marl_uav.sweep report DIR``.
+
+Writes into ``DIR``:
+
+- ``sweep.csv``: one row per finished trial, its axis values (from its folder name) and, for each
+  evaluated checkpoint, the mean over its evaluation episodes of every team metric
+  (``latest.return``, ``best.served``, ...);
+- ``report.md``: per group of trials that differ only in seed, for each checkpoint and metric, the
+  IQM and the mean over seeds with 95 % stratified-bootstrap confidence intervals, computed by
+  **rliable** (``get_interval_estimates`` with its ``aggregate_iqm`` and ``aggregate_mean``), beside
+  the straight-line baselines on the same evaluation episodes;
+- ``report.png``: each group's return (IQM and its interval, both checkpoints) beside the best
+  straight line's.
+
+The baselines are V_max, V_ME, V_MR and the best constant speed of a 0.5-m/s sweep, each played on
+the trials' evaluation seeds with the env config of the group (kept in ``baselines.json`` so that
+a second report does not play them again). The best speed is picked on those same episodes: that
+favours the baseline, never the learner. Needs the ``sweep`` extra (rliable, matplotlib).
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from marl_uav.baselines import baseline_speed_mps, speed_sweep, sweep_speeds_mps
+from marl_uav.config import ConfigError, env_config_from_dict
+from marl_uav.envs import UAVNetworkEnv
+from marl_uav.evaluate import EVALUATION_SEED
+from marl_uav.metrics import TEAM_METRICS
+
+#: Bootstrap resamples of each interval (rliable's default is 50,000; 10,000 gives the same two digits here).
+BOOTSTRAP_REPS = 10_000
+CONFIDENCE = 0.95
+BASELINES_FILE = "baselines.json"
+HEADLINE = ("return", "served", "mean_flight_power_w", "sum_rate", "harvested_energy_uj")
+
+
+def _axes(name: str) -> dict[str, str]:
+    """The axis values of a trial from its folder name ``axis=value,...``."""
+    return dict(part.split("=", 1) for part in name.split(",") if "=" in part)
+
+
+def read_trials(out: Path) -> list[dict[str, Any]]:
+    """Every finished trial under ``out/trials``: name, axes, env config, evaluation episodes and results."""
+    trials = []
+    for run_dir in sorted((out / "trials").glob("*/")):
+        evaluation_path = run_dir / "evaluation.json"
+        if not evaluation_path.is_file():
+            continue
+        evaluation = json.loads(evaluation_path.read_text())
+        config = yaml.safe_load((run_dir / "config.yaml").read_text())
+        trials.append({"name": run_dir.name, "axes": _axes(run_dir.name), "env": config["env"],
+                       "results": {which: {k: mean for k, (mean, _) in r["team"].items()}
+                                   for which, r in evaluation.items()},
+                       "episodes": _episodes_of(next(iter(evaluation.values()))["title"])})
+    return trials
+
+
+def _episodes_of(title: str) -> int:
+    """The number of evaluation episodes, from evaluate's title ('..., 30 episode(s) from seed 10000')."""
+    return int(title.rsplit(" episode(s) from seed", 1)[0].rsplit(" ", 1)[-1])
+
+
+def group_trials(trials: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    """Trials that differ only in seed, by the name of the rest of their axes."""
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for trial in trials:
+        key = ",".join(f"{k}={v}" for k, v in trial["axes"].items() if k != "seed") or "all"
+        groups.setdefault(key, []).append(trial)
+    return groups
+
+
+def interval_estimates(per_seed: np.ndarray, seed: int = 0) -> dict[str, tuple[float, float, float]]:
+    """IQM and mean over seeds of ``per_seed`` (shape (seeds,)), each with its 95 % stratified-bootstrap interval:
+    ``{"iqm": (point, low, high), "mean": (...)}``, from rliable."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    def aggregate(scores: np.ndarray) -> np.ndarray:
+        return np.array([metrics.aggregate_iqm(scores), metrics.aggregate_mean(scores)])
+
+    # rliable 1.2's StratifiedBootstrap draws its resamples from numpy's global generator (np.random.choice in its
+    # update_indices), whatever random_state it is given. So that a report is repeatable, that generator is seeded
+    # for this call alone and given back its state afterwards: nothing else of the process sees it change.
+    saved = np.random.get_state()
+    try:
+        np.random.seed(seed)
+        with warnings.catch_warnings():  # arch, below rliable, would rather have a Generator than a RandomState
+            warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+            points, intervals = rly.get_interval_estimates(
+                {"x": per_seed.reshape(-1, 1)}, aggregate, reps=BOOTSTRAP_REPS, confidence_interval_size=CONFIDENCE,
+                random_state=np.random.RandomState(seed))
+    finally:
+        np.random.set_state(saved)
+    return {name: (float(points["x"][k]), float(intervals["x"][0, k]), float(intervals["x"][1, k]))
+            for k, name in enumerate(("iqm", "mean"))}
+
+
+def baselines_for(out: Path, env_dict: dict[str, Any], episodes: int) -> dict[str, dict[str, float]]:
+    """The straight-line baselines' mean team metrics on the evaluation episodes, cached in baselines.json."""
+    key = hashlib.sha256(json.dumps([env_dict, episodes], sort_keys=True).encode()).hexdigest()[:16]
+    path = out / BASELINES_FILE
+    cache = json.loads(path.read_text()) if path.is_file() else {}
+    if key not in cache:
+        env = UAVNetworkEnv(env_config_from_dict(env_dict, "a trial's config.yaml"))
+        points = speed_sweep(env, sweep_speeds_mps(env.config), episodes, seed=EVALUATION_SEED)
+        means = {p["speed_mps"]: {k: m for k, (m, _) in p["team"].items()} for p in points}
+        best = max(means, key=lambda speed: means[speed]["return"])
+        lines = {f"{name} ({baseline_speed_mps(name, env.config):.1f} m/s)":
+                 means[baseline_speed_mps(name, env.config)] for name in ("vmax", "vme", "vmr")}
+        lines[f"best straight line ({best:g} m/s)"] = means[best]
+        cache[key] = lines
+        path.write_text(json.dumps(cache, indent=1))
+    return cache[key]
+
+
+def _cell(estimate: tuple[float, float, float]) -> str:
+    point, low, high = estimate
+    return f"{point:.4g} [{low:.4g}, {high:.4g}]"
+
+
+def write_report(out: Path) -> Path:
+    """Write sweep.csv, report.md and report.png of the sweep in ``out``; return the path of report.md."""
+    trials = read_trials(out)
+    if not trials:
+        raise ConfigError(f"{out}: no finished trial (no trials/*/evaluation.json) to report on")
+    checkpoints = sorted({which for t in trials for which in t["results"]}, key=("latest", "best").index)
+    _write_csv(out / "sweep.csv", trials, checkpoints)
+    groups = group_trials(trials)
+    lines = [f"# Sweep report: `{out.name}`", "",
+             f"Written by `python -m marl_uav.sweep report {out}` from {len(trials)} finished trial(s). Each trial's "
+             "score is its mean over its evaluation episodes (seeds 10000+); across the seeds of a group: the IQM "
+             f"and the mean, each with its {CONFIDENCE:.0%} stratified-bootstrap confidence interval "
+             f"(rliable, {BOOTSTRAP_REPS} resamples), as `point [low, high]`. `latest` is the final policy, "
+             "`best` the checkpoint chosen on the trainer's validation episodes (seeds 20000+).", ""]
+    figure = []
+    for name, members in groups.items():
+        episodes = members[0]["episodes"]
+        envs = {json.dumps(t["env"], sort_keys=True) for t in members}
+        if len(envs) > 1:
+            raise ConfigError(f"{out}: the trials of group {name!r} have different env configs; they differ in more "
+                              "than their seed")
+        baselines = baselines_for(out, members[0]["env"], episodes)
+        best_line = next(v for k, v in baselines.items() if k.startswith("best straight line"))
+        seeds = ", ".join(sorted((t["axes"].get("seed", "?") for t in members), key=str))
+        lines += [f"## {name}", "", f"{len(members)} seed(s) ({seeds}), {episodes} evaluation episodes each, "
+                  f"N = {members[0]['env']['num_uavs']}.", ""]
+        lines += ["| checkpoint | metric | IQM [95 % CI] | mean [95 % CI] | " + " | ".join(baselines) + " |",
+                  "|---|---|---|---|" + "---|" * len(baselines)]
+        for which in checkpoints:
+            for metric in TEAM_METRICS:
+                scores = np.array([t["results"][which][metric] for t in members if which in t["results"]])
+                if not len(scores):
+                    continue
+                estimates = interval_estimates(scores)
+                if metric == "return":
+                    figure.append((f"{name}, {which}", estimates["iqm"], best_line["return"]))
+                row = " | ".join(f"{baselines[b][metric]:.4g}" for b in baselines)
+                lines.append(f"| {which} | {metric} | {_cell(estimates['iqm'])} | {_cell(estimates['mean'])} | {row} |")
+        for which in checkpoints:
+            returns = np.array([t["results"][which]["return"] for t in members if which in t["results"]])
+            gap = 100 * (returns - best_line["return"]) / abs(best_line["return"])
+            lines += ["", f"`{which}` against the best straight line, seed by seed: "
+                      + ", ".join(f"{g:+.1f} %" for g in gap)]
+        lines.append("")
+    lines += ["![returns of the groups with their intervals](report.png)", ""]
+    _plot(out / "report.png", figure)
+    path = out / "report.md"
+    path.write_text("\n".join(lines))
+    return path
+
+
+def _write_csv(path: Path, trials: list[dict[str, Any]], checkpoints: list[str]) -> None:
+    axes = list(dict.fromkeys(k for t in trials for k in t["axes"]))
+    columns = ["trial", *axes, *(f"{which}.{m}" for which in checkpoints for m in TEAM_METRICS)]
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns)
+        writer.writeheader()
+        for t in trials:
+            row = {"trial": t["name"], **t["axes"]}
+            row |= {f"{which}.{m}": t["results"][which][m] for which in t["results"] for m in TEAM_METRICS}
+            writer.writerow(row)
+
+
+def _plot(path: Path, figure: list[tuple[str, tuple[float, float, float], float]]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 0.55 * len(figure) + 1.5))
+    for k, (label, (point, low, high), line) in enumerate(figure):
+        ax.errorbar(point, k, xerr=[[point - low], [high - point]], fmt="o", color="tab:blue", capsize=4)
+        ax.plot([line], [k], "|", color="tab:orange", markersize=18, markeredgewidth=2)
+    ax.set_yticks(range(len(figure)), [label for label, _, _ in figure])
+    ax.set_xlabel("return (w . r): IQM over seeds with its 95 % interval; orange: best straight line")
+    ax.grid(alpha=0.3, axis="x")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
