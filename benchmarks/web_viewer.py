@@ -83,6 +83,8 @@ def watch(out: Path, episodes: int, timeout_s: float, chromium: str, driver: str
         errors: list[str] = []  # the rest of its stderr, read on as it comes so that the pipe never fills
         threading.Thread(target=lambda: errors.extend(run.stderr), daemon=True).start()
         print(f"viewer: {url}", flush=True)
+        from selenium.common.exceptions import WebDriverException
+
         page = browser(chromium, driver)
         try:
             began = time.monotonic()
@@ -90,7 +92,11 @@ def watch(out: Path, episodes: int, timeout_s: float, chromium: str, driver: str
             page.get(url)
             counts: list[int] = []
             while time.monotonic() - began < timeout_s:
-                png = page.get_screenshot_as_png()
+                try:
+                    png = page.get_screenshot_as_png()
+                except WebDriverException as exc:  # a renderer slow to answer (a busy machine): try again
+                    print(f"{time.monotonic() - began:5.1f} s: no screenshot ({str(exc).splitlines()[0]})", flush=True)
+                    continue
                 counts = class_pixels(png)
                 print(f"{time.monotonic() - began:5.1f} s: pixels of the four rate classes {counts}", flush=True)
                 if min(counts) >= MIN_PIXELS:

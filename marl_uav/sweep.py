@@ -2,6 +2,7 @@
 
     python -m marl_uav.sweep configs/sweeps/paper_static_5seeds.yaml [--out DIR] [--workers K]
     python -m marl_uav.sweep SWEEP.yaml --retry-failed
+    python -m marl_uav.sweep SWEEP.yaml --engine ray [--address auto|HOST:PORT]   # Ray tasks (extra "ray")
     python -m marl_uav.sweep report DIR                 # sweep.csv, report.md, report.png (marl_uav.sweep_report)
 
 A sweep file (YAML)::
@@ -25,6 +26,9 @@ failed (``failed.json``: its exit status and the end of its log) is left alone u
 ``--retry-failed``; a failing trial never stops the others. Ctrl-C stops every running trial the
 way Ctrl-C stops ``train`` (each keeps its last finished episode) and the sweep exits with status
 130. The progress bar counts the episodes of all trials and shows trials done / running / failed.
+With ``--engine ray`` each trial is a Ray task of one CPU running the same commands, on the cluster at
+``--address`` or, without one, on a local Ray instance of ``--workers`` CPUs; on a cluster the
+sweep directory must be a folder every node sees, and every node needs this project installed.
 Every trial's experiment is loaded and checked before any of them starts, so a bad axis is an
 error naming the sweep file and the key.
 """
@@ -248,6 +252,10 @@ class _Runner:
             self.running[name] = process
         try:
             return process.wait()
+        except BaseException:  # interrupted while waiting (Ray's cancel): stop the trial as Ctrl-C stops train
+            process.send_signal(signal.SIGINT)
+            process.wait()
+            raise
         finally:
             with self.lock:
                 self.running.pop(name, None)
@@ -294,8 +302,46 @@ class _Runner:
                     process.send_signal(signal.SIGINT)
 
 
-def run_sweep(sweep: Sweep, out: Path, workers: int, retry_failed: bool = False, progress: bool = True) -> dict:
-    """Run every trial of ``sweep`` not yet done under ``out``; return the count of trials by status."""
+def _trial_task(sweep: Sweep, out: Path, trial: Trial) -> str:
+    """One trial on a Ray worker: the same subprocesses as on this machine; Ray's cancel stops it like Ctrl-C."""
+    try:
+        return _Runner(sweep, out).run(trial)
+    except KeyboardInterrupt:
+        return "interrupted"
+
+
+def _run_on_ray(sweep: Sweep, out: Path, todo: list[Trial], workers: int, address: str | None,
+                bar: _SweepProgress) -> dict[str, str]:
+    """Run ``todo`` as Ray tasks of one CPU each: on the cluster at ``address``, or on a local Ray instance of
+    ``workers`` CPUs. Ray core, not Ray Tune: a trial resumes from its own checkpoints, so Tune's experiment state
+    would be a second record of the same thing. On a cluster ``out`` must be a folder every node sees."""
+    import ray
+
+    ray.init(address=address, num_cpus=None if address else workers, include_dashboard=False,
+             log_to_driver=False, ignore_reinit_error=True)
+    try:
+        task = ray.remote(num_cpus=1, max_retries=0)(_trial_task)
+        refs = {task.remote(sweep, out, trial): trial for trial in todo}
+        pending = list(refs)
+        try:
+            while pending:
+                _, pending = ray.wait(pending, num_returns=len(pending), timeout=1.0)
+                bar.show(sweep, out, running=min(len(pending), workers))
+        except KeyboardInterrupt:
+            for ref in refs:
+                ray.cancel(ref)  # a KeyboardInterrupt in the task, which stops its trial with SIGINT
+            ray.wait(list(refs), num_returns=len(refs), timeout=60.0)
+            raise
+        return {refs[ref].name: ray.get(ref) for ref in refs}
+    finally:
+        ray.shutdown()
+
+
+def run_sweep(sweep: Sweep, out: Path, workers: int, retry_failed: bool = False, progress: bool = True,
+              engine: str = "local", address: str | None = None) -> dict:
+    """Run every trial of ``sweep`` not yet done under ``out`` with ``engine`` ('local': ``workers`` processes on
+    this machine; 'ray': Ray tasks, on the cluster at ``address`` or a local instance); return the count of
+    trials by status."""
     prepare(sweep, out)
     states = {t.name: status(out / "trials" / t.name) for t in sweep.trials}
     if retry_failed:
@@ -304,26 +350,34 @@ def run_sweep(sweep: Sweep, out: Path, workers: int, retry_failed: bool = False,
                 (out / "trials" / trial.name / FAILED).unlink()
                 states[trial.name] = status(out / "trials" / trial.name)
     todo = [t for t in sweep.trials if states[t.name] in ("new", "interrupted")]
-    runner = _Runner(sweep, out)
     total = sum(t.experiment.train.episodes for t in sweep.trials)
     bar = _SweepProgress(total, progress)
+    try:
+        if todo and engine == "ray":
+            states |= _run_on_ray(sweep, out, todo, workers, address, bar)
+        elif todo:
+            states |= _run_here(sweep, out, todo, workers, bar)
+    finally:
+        bar.show(sweep, out, running=0)
+        bar.close()
+    counts = {s: list(states.values()).count(s) for s in ("done", "failed", "interrupted", "new")}
+    return {k: v for k, v in counts.items() if v}
+
+
+def _run_here(sweep: Sweep, out: Path, todo: list[Trial], workers: int, bar: _SweepProgress) -> dict[str, str]:
+    """Run ``todo`` on this machine, ``workers`` trials at a time (each a subprocess); Ctrl-C stops them all."""
+    runner = _Runner(sweep, out)
     with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="trial") as pool:
         futures = {pool.submit(runner.run, t): t for t in todo}
         try:
             while any(not f.done() for f in futures):
-                bar.show(sweep, out, states, futures)
+                bar.show(sweep, out, running=sum(1 for f in futures if f.running()))
                 time.sleep(1.0)
         except KeyboardInterrupt:
             runner.stop()
             pool.shutdown(wait=True, cancel_futures=True)
-            bar.close()
             raise
-        for future, trial in futures.items():
-            states[trial.name] = future.result()
-    bar.show(sweep, out, states, futures)
-    bar.close()
-    counts = {s: list(states.values()).count(s) for s in ("done", "failed", "interrupted", "new")}
-    return {k: v for k, v in counts.items() if v}
+        return {trial.name: future.result() for future, trial in futures.items()}
 
 
 def prepare(sweep: Sweep, out: Path) -> None:
@@ -351,10 +405,9 @@ class _SweepProgress:
 
             self._bar = tqdm(total=total, unit="ep", dynamic_ncols=True, file=sys.stderr)
 
-    def show(self, sweep: Sweep, out: Path, states: dict[str, str], futures: dict) -> None:
+    def show(self, sweep: Sweep, out: Path, running: int) -> None:
         if self._bar is None:
             return
-        running = sum(1 for f in futures if f.running())
         done = sum(1 for t in sweep.trials if status(out / "trials" / t.name) == "done")
         failed = sum(1 for t in sweep.trials if status(out / "trials" / t.name) == "failed")
         self._bar.n = sum(min(episodes_done(out / "trials" / t.name), t.experiment.train.episodes)
@@ -399,15 +452,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                         help="trials run at once on this machine (default: the cores)")
     parser.add_argument("--retry-failed", action="store_true", help="run the trials that failed again")
+    parser.add_argument("--engine", choices=["local", "ray"], default="local",
+                        help="'local': --workers processes here (default); 'ray': Ray tasks (pip install -e '.[ray]')")
+    parser.add_argument("--address", help="with --engine ray: the cluster ('auto' or HOST:PORT); default: start a "
+                                          "local Ray instance of --workers CPUs")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     try:
         if args.workers < 1:
             raise ConfigError(f"--workers {args.workers}: must be >= 1")
+        if args.address and args.engine != "ray":
+            raise ConfigError(f"--address {args.address}: is for --engine ray")
+        if args.engine == "ray":
+            try:
+                import ray  # noqa: F401
+            except ImportError:
+                raise ConfigError("--engine ray needs Ray: pip install -e '.[ray]'") from None
         sweep = load_sweep(args.sweep)
         out = args.out or Path("runs") / "sweeps" / args.sweep.stem
         began = time.monotonic()
-        counts = run_sweep(sweep, out, args.workers, args.retry_failed, progress=not args.no_progress)
+        counts = run_sweep(sweep, out, args.workers, args.retry_failed, progress=not args.no_progress,
+                           engine=args.engine, address=args.address)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

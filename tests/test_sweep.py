@@ -211,3 +211,13 @@ def test_report_rebuilds_csv_markdown_and_figure_from_the_run_directories(tmp_pa
     (tmp_path / "empty").mkdir()
     assert sweep_cli.main(["report", str(tmp_path / "empty")]) == 2
     assert "not a sweep directory" in capsys.readouterr().err
+
+
+def test_the_ray_engine_runs_a_two_trial_sweep_on_a_local_instance(tmp_path):
+    path = write_sweep(tmp_path, GRID)
+    out = tmp_path / "out"
+    assert run_sweep(load_sweep(path), out, workers=2, progress=False, engine="ray") == {"done": 2}
+    for seed in (0, 1):
+        run_dir = out / "trials" / f"seed={seed}"
+        assert len(rows(run_dir)) == 2 and "latest" in json.loads((run_dir / "evaluation.json").read_text())
+    assert run_sweep(load_sweep(path), out, workers=2, progress=False, engine="ray") == {"done": 2}  # resumed: skipped
