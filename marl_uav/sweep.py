@@ -26,6 +26,8 @@ failed (``failed.json``: its exit status and the end of its log) is left alone u
 ``--retry-failed``; a failing trial never stops the others. Ctrl-C stops every running trial the
 way Ctrl-C stops ``train`` (each keeps its last finished episode) and the sweep exits with status
 130. The progress bar counts the episodes of all trials and shows trials done / running / failed.
+Each run of the command appends a line to ``invocations.jsonl`` (start, minutes, workers, trials by
+status), so that the wall-clock time of a sweep that spans sessions is their sum.
 With ``--engine ray`` each trial is a Ray task of one CPU running the same commands, on the cluster at
 ``--address`` or, without one, on a local Ray instance of ``--workers`` CPUs; on a cluster the
 sweep directory must be a folder every node sees, and every node needs this project installed.
@@ -61,6 +63,7 @@ from marl_uav.experiment import Experiment, load_experiment
 SPECIAL_AXES = ("config", "num_uavs", "seed")
 SWEEP_COPY = "sweep.yaml"  # the sweep file as the directory was started with, to refuse another sweep there
 EVALUATION = "evaluation.json"
+INVOCATIONS = "invocations.jsonl"  # one line per run of the sweep command: when, how, and what it left
 FAILED = "failed.json"
 LOG = "train.log"
 CHECKPOINTS = ("latest", "best")
@@ -470,9 +473,18 @@ def main(argv: list[str] | None = None) -> int:
                 raise ConfigError("--engine ray needs Ray: pip install -e '.[ray]'") from None
         sweep = load_sweep(args.sweep)
         out = args.out or Path("runs") / "sweeps" / args.sweep.stem
-        began = time.monotonic()
-        counts = run_sweep(sweep, out, args.workers, args.retry_failed, progress=not args.no_progress,
-                           engine=args.engine, address=args.address)
+        began, started = time.monotonic(), time.strftime("%Y-%m-%dT%H:%M:%S%z")
+        try:
+            counts = run_sweep(sweep, out, args.workers, args.retry_failed, progress=not args.no_progress,
+                               engine=args.engine, address=args.address)
+        finally:  # the sweep's wall-clock time across sessions is the sum over these lines
+            if (out / SWEEP_COPY).is_file():
+                left = {t.name: status(out / "trials" / t.name) for t in sweep.trials}
+                with (out / INVOCATIONS).open("a") as fh:
+                    fh.write(json.dumps({"started": started, "wall_min": round((time.monotonic() - began) / 60, 2),
+                                         "workers": args.workers, "engine": args.engine,
+                                         "trials": {s: list(left.values()).count(s) for s in set(left.values())}})
+                             + "\n")
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

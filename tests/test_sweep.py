@@ -150,6 +150,8 @@ def test_a_failing_trial_is_recorded_the_others_finish_and_retry_is_on_request(t
     (broken / "latest.pt").write_bytes(b"not a checkpoint")  # a checkpoint but no run around it: its resume fails
     assert sweep_cli.main([str(path), "--out", str(out), "--no-progress", "--workers", "2"]) == 1
     assert json.loads(capsys.readouterr().out)["trials"] == {"done": 1, "failed": 1}
+    (invocation,) = [json.loads(line) for line in (out / "invocations.jsonl").read_text().splitlines()]
+    assert invocation["trials"] == {"done": 1, "failed": 1} and invocation["workers"] == 2 and invocation["wall_min"] > 0
     failed = json.loads((out / "trials" / "seed=1" / "failed.json").read_text())
     assert failed["stage"] == "train" and failed["exit_status"] == 2 and "is not a run directory" in failed["log_tail"]
     assert run_sweep(load_sweep(path), out, workers=2, progress=False) == {"done": 1, "failed": 1}  # left alone
