@@ -55,7 +55,7 @@ from typing import Any
 import yaml
 
 from marl_uav.checkpoint import BEST_CHECKPOINT, CHECKPOINT
-from marl_uav.config import ConfigError, read_sections
+from marl_uav.config import ConfigError
 from marl_uav.evaluate import EVALUATION_SEED
 from marl_uav.experiment import Experiment, load_experiment
 
@@ -182,7 +182,6 @@ def _experiment(path: Path, base: Path, values: tuple[tuple[str, Any], ...], epi
             raise ConfigError(f"{path}: trial {settings}: {key} = {settings[key]!r}: must be an integer")
     sets = [f"{key}={json.dumps(value)}" for key, value in settings.items() if key not in SPECIAL_AXES]
     try:
-        read_sections(config)
         return load_experiment(config, sets, uavs=settings.get("num_uavs"), seed=settings.get("seed"),
                                episodes=episodes)
     except ConfigError as exc:
