@@ -16,6 +16,9 @@ env:
   device_margin_m: 10.0                 # [m] devices lie uniformly in [m, X-m) x [m, Y-m)
   layout: fixed                         # 'fixed': one device map for all episodes (paper); 'per_episode': new each reset
   layout_seed: 0                        # seed of the device map when layout is 'fixed'
+  device_layout: uniform                # 'uniform': devices uniform in the area (paper); 'clustered': hotspots
+  clusters: 4                           # number of hotspots of the clustered layout
+  cluster_spread_m: 20.0                # [m] standard deviation of a device's offset from its hotspot
   arrival_rates_pps: [4.0, 8.0, 15.0, 20.0]  # [packets/s] Poisson rate classes lambda; each device draws one
   buffer_capacity_packets: 5000.0       # [packets] buffer capacity L_max
   initial_buffer_max_packets: 500       # [packets] L_j(0) is a uniform integer in [0, this)
@@ -62,4 +65,15 @@ env:
   # --- N UAVs (SPEC section 3); these defaults keep num_uavs = 1 the paper's system
   arrival_check: endpoint               # 'endpoint': slot ends within D_dc (paper); 'segment': path passes within it
   interference: none                    # 'none': orthogonal uplinks; 'co_channel': SINR over concurrent uplinks
-  safety_distance_m: 5.0                # [m] UAVs closer than this after a slot nearly collide
+  safety_distance_m: 5.0                # [m] UAVs closer than this (3-D distance) after a slot nearly collide
+  hover_release: slot                   # 'slot': freed at the slot's end (idles); 'exact': next move starts at the upload's end
+  # --- Future-work options (thesis Conclusion; docs/model.md): 3-D flight, association, channels
+  flight: 2d                            # '2d': fixed altitude (paper); '3d': the action also sets a climb rate
+  max_climb_mps: 5.0                    # [m/s] 3-D: climb rate = action * this, up or down
+  altitude_min_m: 10.0                  # [m] 3-D: lowest altitude; a climb past it is clipped
+  altitude_max_m: 100.0                 # [m] 3-D: highest altitude; a climb past it is clipped
+  weight_n: 20.0                        # [N] 3-D: UAV weight W (Zeng et al. 2019); climbing costs W * climb rate
+  association: priority                 # target rule: 'priority' (paper), 'nearest' untargeted, 'learned' by scores
+  candidates_k: 8                       # 'learned' association: each UAV observes and scores its K nearest devices
+  num_channels: 1                       # orthogonal uplink channels C, each of bandwidth W
+  channel_choice: fixed                 # 'fixed': UAV i uses channel i mod C; 'learned': the action scores channels

@@ -3,6 +3,11 @@
 - :class:`StraightLinePolicy` flies straight at the target at a fixed speed and stops on it
   instead of overshooting: **P_Vmax** (V_max), **P_V_ME** (max-endurance speed) and **V_MR**
   (max-range speed). It reads only each agent's observation, so it works for any N.
+  With the env's options it holds its altitude, scores its candidates by their upload priority
+  ('learned' association: it flies at the best untargeted one) and uses channel i mod C.
+- :class:`AssignmentPolicy` ('learned' association) is a centralised planner: on every step it assigns
+  all free UAVs at once to candidate devices by a minimum-cost assignment
+  (``scipy.optimize.linear_sum_assignment``) and flies each straight at its device.
 - :class:`RandomPolicy` samples uniformly from the action box.
 - :func:`speed_sweep` runs the straight line at many cruise speeds and keeps each speed's summed
   reward vector, so its return under any weights follows without running it again.
@@ -20,12 +25,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from marl_uav.config import EnvConfig
-from marl_uav.envs import UAVNetworkEnv
+from marl_uav.envs import UAVNetworkEnv, action_layout, observation_layout
 from marl_uav.metrics import mean_std
 from marl_uav.physics import max_endurance_speed_mps, max_range_speed_mps
 
 Policy = Callable[[Mapping[str, NDArray[np.float32]]], dict[str, NDArray[np.float64]]]
-BASELINES = ("vmax", "vme", "vmr", "random")
+BASELINES = ("vmax", "vme", "vmr", "random", "assign")
 _STOP_SHORT_M = 1e-3
 
 
@@ -49,13 +54,21 @@ def baseline_speed_mps(name: str, config: EnvConfig) -> float:
 
 
 class StraightLinePolicy:
-    """Fly at ``speed_mps`` straight at the target; the last slot is shortened to stop on it."""
+    """Fly at ``speed_mps`` straight at the target; the last slot is shortened to stop on it.
+
+    It reads only each agent's observation. With 'learned' association its target is the candidate of
+    highest upload priority lambda L / L_max that no other UAV targets (the paper's rule among the K nearest),
+    which it scores highest; in 3-D it holds its altitude; with learned channels it scores channel i mod C.
+    """
 
     def __init__(self, speed_mps: float, config: EnvConfig) -> None:
         if not 0 < speed_mps <= config.max_speed_mps:
             raise ValueError(f"speed_mps = {speed_mps}: must be in (0, {config.max_speed_mps}]")
         self.speed_mps = speed_mps
         self._config = config
+        self._actions = action_layout(config)
+        self._candidates = observation_layout(config).get("candidates")
+        self._dim = max(part.stop for part in self._actions.values())
 
     def __call__(self, observations: Mapping[str, NDArray[np.float32]]) -> dict[str, NDArray[np.float64]]:
         cfg = self._config
@@ -63,27 +76,115 @@ class StraightLinePolicy:
         for agent, obs in observations.items():
             dx = float(obs[0]) * cfg.area_width_m
             dy = float(obs[1]) * cfg.area_height_m
-            # Stop a hair short of the target: the float32 observation puts it only to within
-            # ~1e-5 m, and overshooting a target on the area's edge would be a rejected move.
-            speed = min(self.speed_mps, max(math.hypot(dx, dy) - _STOP_SHORT_M, 0.0) / cfg.slot_s)
-            actions[agent] = np.array([speed / cfg.max_speed_mps, math.atan2(dy, dx) / math.pi])
+            action = np.zeros(self._dim)
+            if self._candidates is not None:
+                features = obs[self._candidates].reshape(-1, 5).astype(np.float64)
+                priority = np.where(features[:, 4] > 0, -1.0, features[:, 2] * features[:, 3])
+                best = int(np.argmax(priority))
+                dx, dy = features[best, 0] * cfg.area_width_m, features[best, 1] * cfg.area_height_m
+                scores = np.full(len(features), -1.0)
+                scores[best] = 1.0
+                action[self._actions["targets"]] = scores
+            action[:2] = _towards(dx, dy, self.speed_mps, cfg)
+            if "channels" in self._actions:
+                channels = np.full(cfg.num_channels, -1.0)
+                channels[int(agent.rsplit("_", 1)[1]) % cfg.num_channels] = 1.0
+                action[self._actions["channels"]] = channels
+            actions[agent] = action
+        return actions
+
+
+def _towards(dx_m: float, dy_m: float, speed_mps: float, config: EnvConfig) -> tuple[float, float]:
+    """[speed, yaw] fractions that fly at ``speed_mps`` towards an offset, stopping on it."""
+    # Stop a hair short of the target: the float32 observation puts it only to within
+    # ~1e-5 m, and overshooting a target on the area's edge would be a rejected move.
+    speed = min(speed_mps, max(math.hypot(dx_m, dy_m) - _STOP_SHORT_M, 0.0) / config.slot_s)
+    return speed / config.max_speed_mps, math.atan2(dy_m, dx_m) / math.pi
+
+
+class AssignmentPolicy:
+    """Centralised assignment ('learned' association): all free UAVs matched to candidate devices at once.
+
+    On every step the free UAVs and the devices in their candidate lists that no hovering UAV holds form a
+    cost matrix, cost = -q_j / (d_ij / V + Q_j / R_top + dt): minus the upload priority q_j = lambda_j L_j / L_max
+    earned per second of UAV time (flight at the cruise speed V, upload at the best rate R_top, directly
+    overhead, and the slot in which the hover starts). ``scipy.optimize.linear_sum_assignment`` minimises its
+    sum; a pair outside a UAV's candidates is not allowed. Each UAV scores its assigned candidate highest and
+    flies straight at it. A planner with the whole picture: it reads the env's state, not the observations.
+    """
+
+    def __init__(self, env: UAVNetworkEnv, speed_mps: float) -> None:
+        cfg = env.config
+        if cfg.association != "learned":
+            raise ValueError(f"AssignmentPolicy needs association 'learned' (the env takes targets from scores), "
+                             f"got {cfg.association!r}")
+        if not 0 < speed_mps <= cfg.max_speed_mps:
+            raise ValueError(f"speed_mps = {speed_mps}: must be in (0, {cfg.max_speed_mps}]")
+        from marl_uav.physics import channel_gain, uplink_rate_bps
+
+        self.env, self.speed_mps = env, speed_mps
+        self._layout = action_layout(cfg)
+        self._dim = max(part.stop for part in self._layout.values())
+        self._top_rate_bps = float(uplink_rate_bps(channel_gain(cfg.altitude_m, **cfg.channel_kwargs()), **cfg.rate_kwargs()))
+        self._straight = StraightLinePolicy(speed_mps, cfg)
+
+    def __call__(self, observations: Mapping[str, NDArray[np.float32]]) -> dict[str, NDArray[np.float64]]:
+        from scipy.optimize import linear_sum_assignment
+
+        env, cfg = self.env, self.env.config
+        actions = self._straight(observations)  # channels and altitude as the straight line; targets below
+        free = [i for i, a in enumerate(env.possible_agents) if a in observations and not env.busy[i]]
+        if not free:
+            return actions
+        held = set(env.targets[env.busy].tolist())
+        candidates = env.candidates
+        devices = sorted({int(d) for i in free for d in candidates[i]} - held)
+        if not devices:
+            return actions
+        uav_xy, dev_xy = env.uav_positions_m[free], env.device_positions_m[devices]
+        distance_m = np.linalg.norm(dev_xy[None, :, :] - uav_xy[:, None, :], axis=2)
+        cap = cfg.buffer_capacity_packets
+        fill = env.buffers_packets[devices] / cap
+        priority = env.arrival_rates_pps[devices] * fill
+        seconds = distance_m / self.speed_mps + fill * cfg.full_buffer_bits / self._top_rate_bps + cfg.slot_s
+        cost = -priority[None, :] / seconds
+        allowed = np.array([[d in set(candidates[i].tolist()) for d in devices] for i in free])
+        cost = np.where(allowed, cost, 1e9)
+        rows, cols = linear_sum_assignment(cost)
+        for r, c in zip(rows.tolist(), cols.tolist()):
+            if not allowed[r, c]:
+                continue
+            i, device = free[r], devices[c]
+            agent = env.possible_agents[i]
+            scores = np.where(candidates[i] == device, 1.0, -1.0)
+            action = actions[agent]
+            action[self._layout["targets"]] = scores
+            dx, dy = dev_xy[c] - uav_xy[r]
+            action[:2] = _towards(float(dx), float(dy), self.speed_mps, cfg)
         return actions
 
 
 class RandomPolicy:
-    """Uniform actions in the box, from its own seeded generator."""
+    """Uniform actions in the box of ``config``'s env, from its own seeded generator."""
 
-    def __init__(self, seed: int = 0) -> None:
+    def __init__(self, seed: int = 0, config: EnvConfig | None = None) -> None:
         self._rng = np.random.default_rng(seed)
+        dim = max(part.stop for part in action_layout(config or EnvConfig()).values())
+        self._low = np.array([0.0] + [-1.0] * (dim - 1))
 
     def __call__(self, observations: Mapping[str, NDArray[np.float32]]) -> dict[str, NDArray[np.float64]]:
-        return {agent: self._rng.uniform([0.0, -1.0], [1.0, 1.0]) for agent in observations}
+        return {agent: self._rng.uniform(self._low, 1.0) for agent in observations}
 
 
-def make_baseline(name: str, config: EnvConfig, seed: int = 0) -> Policy:
-    """The baseline policy called ``name`` (one of :data:`BASELINES`)."""
+def make_baseline(name: str, config: EnvConfig, seed: int = 0, env: UAVNetworkEnv | None = None) -> Policy:
+    """The baseline policy called ``name`` (one of :data:`BASELINES`); 'assign' (the centralised assignment at
+    V_MR, 'learned' association) plans on ``env``'s state."""
     if name == "random":
-        return RandomPolicy(seed)
+        return RandomPolicy(seed, config)
+    if name == "assign":
+        if env is None:
+            raise ValueError("the 'assign' baseline plans on the env's state: pass env=")
+        return AssignmentPolicy(env, baseline_speed_mps("vmr", config))
     return StraightLinePolicy(baseline_speed_mps(name, config), config)
 
 

@@ -29,6 +29,11 @@ import yaml
 Layout = Literal["fixed", "per_episode"]
 ArrivalCheck = Literal["endpoint", "segment"]
 Interference = Literal["none", "co_channel"]
+Flight = Literal["2d", "3d"]
+Association = Literal["priority", "nearest", "learned"]
+ChannelChoice = Literal["fixed", "learned"]
+DeviceLayout = Literal["uniform", "clustered"]
+HoverRelease = Literal["slot", "exact"]
 
 
 class ConfigError(ValueError):
@@ -111,7 +116,7 @@ class EnvConfig(Validated):
     num_uavs: int = param(1, "", "number of UAVs N (1 = the paper's system)")
     area_width_m: float = param(400.0, "m", "area width X")
     area_height_m: float = param(400.0, "m", "area height Y")
-    altitude_m: float = param(10.0, "m", "flight altitude H of every UAV")
+    altitude_m: float = param(10.0, "m", "flight altitude H of every UAV (in 3-D: the altitude each starts at)")
     max_speed_mps: float = param(20.0, "m/s", "maximum speed V_max")
     slot_s: float = param(1.0, "s", "decision slot dt")
     mission_s: float = param(600.0, "s", "mission length T; the episode is truncated once t >= T")
@@ -129,6 +134,11 @@ class EnvConfig(Validated):
         "'per_episode': a new map from each reset's seed"
     )
     layout_seed: int = param(0, "", "seed of the device map when layout is 'fixed'")
+    device_layout: DeviceLayout = param(
+        "uniform", "", "'uniform': devices uniform in the area (paper); 'clustered': around a few hotspots"
+    )
+    clusters: int = param(4, "", "number of hotspots of the clustered layout")
+    cluster_spread_m: float = param(20.0, "m", "standard deviation of a device's offset from its hotspot")
     arrival_rates_pps: tuple[float, ...] = param(
         (4.0, 8.0, 15.0, 20.0), "packets/s", "Poisson rate classes lambda; each device draws one"
     )
@@ -184,7 +194,25 @@ class EnvConfig(Validated):
     interference: Interference = param(
         "none", "", "'none': orthogonal uplinks; 'co_channel': SINR over concurrent uplinks"
     )
-    safety_distance_m: float = param(5.0, "m", "UAVs closer than this after a slot nearly collide")
+    safety_distance_m: float = param(5.0, "m", "UAVs closer than this (3-D distance) after a slot nearly collide")
+    hover_release: HoverRelease = param(
+        "slot", "", "'slot': a UAV whose upload ends mid-slot idles to the slot's end; 'exact': its next "
+        "move starts when the upload ends (the same at N = 1)"
+    )
+    # --- future-work options (thesis Conclusion; docs/model.md) ---------------------------
+    flight: Flight = param("2d", "", "'2d': fixed altitude (paper); '3d': the action also sets a climb rate")
+    max_climb_mps: float = param(5.0, "m/s", "3-D: climb rate = action * this, up or down")
+    altitude_min_m: float = param(10.0, "m", "3-D: lowest altitude; a climb past it is clipped")
+    altitude_max_m: float = param(100.0, "m", "3-D: highest altitude; a climb past it is clipped")
+    weight_n: float = param(20.0, "N", "3-D: UAV weight W (Zeng et al. 2019); climbing costs W times the climb rate")
+    association: Association = param(
+        "priority", "", "target rule: 'priority' (paper), 'nearest' untargeted device, or 'learned' from scores"
+    )
+    candidates_k: int = param(8, "", "'learned' association: each UAV observes and scores its K nearest devices")
+    num_channels: int = param(1, "", "orthogonal uplink channels C, each of bandwidth W")
+    channel_choice: ChannelChoice = param(
+        "fixed", "", "'fixed': UAV i uses channel i mod C; 'learned': the action scores the C channels"
+    )
 
     def _rules(self) -> list[tuple[str, bool, str]]:
         positive = [
@@ -194,7 +222,8 @@ class EnvConfig(Validated):
             "ref_gain", "path_loss_exponent", "los_a", "los_b", "eh_max_power_w",
             "eh_steepness_per_w", "eh_offset_w", "blade_power_w", "induced_power_w",
             "tip_speed_mps", "induced_velocity_mps", "fuselage_drag_ratio", "air_density_kgpm3",
-            "rotor_solidity", "rotor_area_m2",
+            "rotor_solidity", "rotor_area_m2", "cluster_spread_m", "max_climb_mps", "altitude_min_m",
+            "altitude_max_m", "weight_n",
         ]
         non_negative = [
             "mobility_step_x_m", "mobility_step_y_m", "device_margin_m", "aux_distance_coef",
@@ -222,6 +251,16 @@ class EnvConfig(Validated):
             ("start_box_m", 0.0 <= lo < hi, "must be [lo, hi] with 0 <= lo < hi"),
             ("start_box_m", hi <= min(self.area_width_m, self.area_height_m),
              f"the start box does not fit in the {self.area_width_m} x {self.area_height_m} m area"),
+            ("clusters", self.clusters >= 1, "must be >= 1"),
+            ("altitude_max_m", self.altitude_min_m <= self.altitude_max_m,
+             f"must be >= altitude_min_m ({self.altitude_min_m}): the altitude bounds are reversed"),
+            ("altitude_m", self.flight == "2d" or self.altitude_min_m <= self.altitude_m <= self.altitude_max_m,
+             f"must lie in [altitude_min_m, altitude_max_m] = [{self.altitude_min_m}, {self.altitude_max_m}] "
+             "with flight '3d'"),
+            ("candidates_k", self.candidates_k >= 1, "must be >= 1"),
+            ("candidates_k", self.association != "learned" or self.candidates_k <= self.num_devices,
+             f"must be <= num_devices ({self.num_devices}) with association 'learned'"),
+            ("num_channels", self.num_channels >= 1, "must be >= 1"),
         ]
         return rules
 

@@ -106,7 +106,8 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError("--checkpoint picks a run's checkpoint; a baseline has none")
         if args.baseline:
             config = resolve_env_config(args.config, **({"num_uavs": args.uavs} if args.uavs is not None else {}))
-            policy = make_baseline(args.baseline, config, args.seed)
+            env = UAVNetworkEnv(config)
+            policy = make_baseline(args.baseline, config, args.seed, env)
             title = f"baseline {args.baseline} on {args.config or 'paper defaults'}"
         else:
             if args.config or args.uavs is not None:
@@ -116,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
             policy = lambda obs: learner.act(obs, explore=False)  # noqa: E731
             title = (f"{experiment.algorithm} from {args.run_dir}, {args.checkpoint} checkpoint "
                      f"({checkpoint['episodes_done']} episodes trained)")
-        env = UAVNetworkEnv(config)
+            env = UAVNetworkEnv(config)
         if args.rerun:
             logger = make_logger(args.rerun, config, f"evaluate {args.run_dir or args.baseline}")
         result = evaluate(env, policy, args.episodes, args.seed, observer=logger)

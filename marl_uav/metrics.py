@@ -16,7 +16,7 @@ import numpy as np
 PER_UAV_FIELDS = (
     "served", "sum_rate", "rate_sum_bps", "data_bits", "flight_time_s", "hover_time_s",
     "flight_energy_j", "hover_energy_j", "harvested_energy_uj", "charged_devices",
-    "rejected_moves", "near_collisions", "return",
+    "rejected_moves", "near_collisions", "return", "packets_lost",
 )
 
 
@@ -25,18 +25,21 @@ class EpisodeStats:
     """Running totals of one episode: per UAV, plus the device-side team totals."""
 
     num_uavs: int
+    num_devices: int
     per_uav: dict[str, list[float]] = field(init=False)
+    device_bits: np.ndarray = field(init=False)  # (J,) data collected from each device, for fairness
     overflow: float = 0.0  # sum over slots of mission time of N_d, the devices with a full buffer
-    packets_lost: float = 0.0  # packets that arrived at a full buffer and were then uploaded
     near_collision_pairs: float = 0.0  # pairs of UAVs within the safety distance, summed over slots
     team_return: float = 0.0  # sum over steps of the team's w . r, in which the shared -5 N_d counts once
 
     def __post_init__(self) -> None:
         self.per_uav = {name: [0.0] * self.num_uavs for name in PER_UAV_FIELDS}
+        self.device_bits = np.zeros(self.num_devices)
 
-    def summary(self, agents: list[str], mission_time_s: float, packets_lost: float) -> dict[str, dict]:
+    def summary(self, agents: list[str], mission_time_s: float, packets_still_lost: float) -> dict[str, dict]:
         """``{"per_uav": {agent: {UAV_METRICS}}, "team": {TEAM_METRICS, mission_time_s}}`` at mission time
-        ``mission_time_s``, with ``packets_lost`` in total (those still in the buffers included)."""
+        ``mission_time_s``. A UAV's ``packets_lost`` are those lost in the buffers it emptied; the team's add
+        ``packets_still_lost``, the loss in the buffers nobody has emptied yet."""
         per_uav = {
             agent: _derive({k: v[i] for k, v in self.per_uav.items()}, mission_time_s)
             for i, agent in enumerate(agents)
@@ -45,7 +48,8 @@ class EpisodeStats:
         team["near_collisions"] = self.near_collision_pairs
         team["return"] = self.team_return
         team["overflow"] = self.overflow
-        team["packets_lost"] = packets_lost
+        team["packets_lost"] += packets_still_lost
+        team["fairness"] = jain_index(self.device_bits)
         team["mission_time_s"] = mission_time_s
         return {"per_uav": per_uav, "team": team}
 
@@ -71,16 +75,28 @@ def _derive(t: dict[str, float], uav_time_s: float) -> dict[str, float]:
         "rejected_moves": t["rejected_moves"],
         "near_collisions": t["near_collisions"],
         "return": t["return"],
+        "packets_lost": t["packets_lost"],
+        "energy_per_mbit_j": (t["flight_energy_j"] + t["hover_energy_j"]) / (t["data_bits"] / 1e6) if t["data_bits"] else 0.0,
     }
 
 
+def jain_index(amounts: np.ndarray) -> float:
+    """Jain's fairness index (sum x)^2 / (n sum x^2) in [1/n, 1]: 1 when every device gave the same amount,
+    1/n when one gave everything (Jain, Chiu and Hawe 1984). 0 when nothing was collected at all."""
+    x = np.asarray(amounts, dtype=np.float64)
+    square_sum = float(np.dot(x, x))
+    return float(x.sum() ** 2 / (len(x) * square_sum)) if square_sum > 0 else 0.0
+
+
 #: What each UAV's summary reports (SPEC section 4, and the return: the sum of its own w . r; its near
-#: collisions count every other UAV it came too close to).
+#: collisions count every other UAV it came too close to; its packets lost are those lost in the buffers it
+#: emptied; energy per collected Mbit is its flight and hover energy over its data).
 UAV_METRICS = tuple(_derive(dict.fromkeys(PER_UAV_FIELDS, 0.0), 0.0))
 #: What the team's summary reports: every UAV's metric summed over UAVs, except that near collisions count
-#: pairs and the return is the team reward's (the shared -5 N_d once a step); and the devices' overflow and
-#: lost packets.
-TEAM_METRICS = (*UAV_METRICS, "overflow", "packets_lost")
+#: pairs, the return is the team reward's (the shared -5 N_d once a step), packets lost add those still in
+#: the buffers and energy per Mbit is the team's energy over the team's data; and the devices' overflow and
+#: Jain's fairness index of the data collected from each device.
+TEAM_METRICS = (*UAV_METRICS, "overflow", "fairness")
 
 
 def mean_std(episodes: list[dict[str, float]]) -> dict[str, tuple[float, float]]:

@@ -665,3 +665,20 @@ def test_the_last_transition_of_an_episode_bootstraps_through_the_truncation():
     buffer = learner.buffers[0]
     assert buffer.size == result["steps"]  # N = 1: one transition per step, the truncated one included
     assert buffer.data["discount"][buffer.size - 1] == pytest.approx(0.9)  # gamma, not 0: no terminal mask
+
+
+@pytest.mark.parametrize("algo, uavs", [("moddpg", 1), ("maddpg", 2)])
+def test_every_env_option_trains_and_evaluates_with_both_learners(small, tmp_path, algo, uavs):
+    options = ["flight=3d", "association=learned", "candidates_k=3", "num_channels=2", "channel_choice=learned",
+               "interference=co_channel", "device_layout=clustered", "hover_release=exact"]
+    sets = [f"num_uavs={uavs}", f"train.algo={algo}", "algo.learning_starts=100", "algo.batch_size=16", *options]
+    experiment = load_experiment(small, sets, episodes=3)
+    run = tmp_path / algo
+    train(experiment, run, progress=False)
+    _, learner, _ = load_trained(run)
+    env = UAVNetworkEnv(experiment.env)
+    obs, _ = env.reset(seed=0)
+    actions = learner.act(obs, explore=True)
+    assert all(env.action_space(a).contains(actions[a].astype(np.float32)) for a in env.agents)
+    assert learner.learning_steps > 0  # the networks sized from the spaces were updated
+    assert evaluate_cli.main([str(run), "--episodes", "1"]) == 0

@@ -28,12 +28,14 @@ class EnvSpec:
     obs_dim: int
     state_dim: int
     weights: tuple[float, ...]
+    action_dim: int = 2  # the env's: speed and yaw, then what its options add (climb, scores)
 
     @classmethod
     def of(cls, env: ParallelEnv) -> EnvSpec:
         """The spec of a PettingZoo env that also has ``state_space`` and ``config.weights`` (UAVNetworkEnv)."""
         agents = tuple(env.possible_agents)
-        return cls(agents, env.observation_space(agents[0]).shape[0], env.state_space.shape[0], tuple(env.config.weights))
+        return cls(agents, env.observation_space(agents[0]).shape[0], env.state_space.shape[0], tuple(env.config.weights),
+                   env.action_space(agents[0]).shape[0])
 
 
 @dataclass
@@ -41,14 +43,14 @@ class Transition:
     """One UAV's decision and what followed until it could decide again."""
 
     obs: np.ndarray  # (obs_dim,)
-    action: np.ndarray  # (2,)
+    action: np.ndarray  # (A,) the env action
     reward: np.ndarray  # (4,) discounted sum of reward vectors
     next_obs: np.ndarray
     discount: float  # gamma ** (steps until the UAV decides again)
     # What centralised critics see (None for learners whose critic sees only the UAV's own data):
     state: np.ndarray | None  # global state when it acted
     next_state: np.ndarray | None
-    joint_action: np.ndarray | None  # (N, 2) every UAV's env action on the step it acted
+    joint_action: np.ndarray | None  # (N, A) every UAV's env action on the step it acted
     next_obs_all: np.ndarray | None  # (N, obs_dim) every UAV's observation when it decides again
 
 
@@ -68,13 +70,14 @@ class Learner:
         self.rng = np.random.default_rng(noise_seed)  # exploration noise and replay sampling
         self.generator = torch.Generator().manual_seed(int(torch_seed.generate_state(1)[0]))
         self.noise = ExplorationNoise(config)
-        self.action_dim = ACTION_DIM[config.yaw_encoding]  # an action as actors output it, critics see it
+        extra = spec.action_dim - 2
+        self.action_dim = ACTION_DIM[config.yaw_encoding] + extra  # an action as actors output it, critics see it
         self.learning_steps = 0
         self.shared = self._shares_parameters()
         if config.share_parameters and not self.shared:
             raise ValueError(f"share_parameters=True with {self.name}: this learner has no parameter sharing")
         units = 1 if self.shared else self.num_agents
-        self.cores = [DDPGCore(self._policy_dim(), self._critic_dim(), config, self.generator) for _ in range(units)]
+        self.cores = [DDPGCore(self._policy_dim(), self._critic_dim(), config, self.generator, extra) for _ in range(units)]
         self.buffers = [ReplayBuffer(config.buffer_size, self._buffer_fields()) for _ in range(units)]
 
     # --- what subclasses define -------------------------------------------------------------

@@ -19,8 +19,6 @@ from torch.nn import functional as F
 from marl_uav.algos.networks import Actor, Critic, YawEncoding, decode_action, encode_action
 from marl_uav.config import Validated, param
 
-ACTION_LOW = torch.tensor([0.0, -1.0])
-ACTION_HIGH = torch.tensor([1.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -82,10 +80,11 @@ class DDPGConfig(Validated):
 def limit_action(env_action: torch.Tensor, encoding: YawEncoding) -> torch.Tensor:
     """A perturbed env action brought back into the box: clipped (paper), or with the vector
     encoding the yaw wrapped around the circle, which has no edge there."""
+    speed = env_action[..., :1].clamp(0.0, 1.0)
     if encoding == "angle":
-        return torch.max(torch.min(env_action, ACTION_HIGH), ACTION_LOW)
-    yaw = torch.remainder(env_action[..., 1:] + 1.0, 2.0) - 1.0
-    return torch.cat([env_action[..., :1].clamp(0.0, 1.0), yaw], dim=-1)
+        return torch.cat([speed, env_action[..., 1:].clamp(-1.0, 1.0)], dim=-1)
+    yaw = torch.remainder(env_action[..., 1:2] + 1.0, 2.0) - 1.0
+    return torch.cat([speed, yaw, env_action[..., 2:].clamp(-1.0, 1.0)], dim=-1)
 
 
 def adam_step(optimizer: torch.optim.Adam) -> None:
@@ -123,7 +122,9 @@ class ExplorationNoise:
     def perturb(self, env_action: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         noisy = env_action + rng.normal(0.0, self.sigma, size=env_action.shape)
         if self._encoding == "angle":
-            return np.clip(noisy, ACTION_LOW.numpy(), ACTION_HIGH.numpy())
+            low = np.full(noisy.shape[-1], -1.0)
+            low[0] = 0.0
+            return np.clip(noisy, low, 1.0)
         return limit_action(torch.from_numpy(noisy), self._encoding).numpy()
 
     def step(self) -> None:
@@ -138,14 +139,16 @@ class DDPGCore(nn.Module):
     translate from and to the env's actions, which the replay stores.
     """
 
-    def __init__(self, obs_dim: int, critic_input_dim: int, config: DDPGConfig, generator: torch.Generator) -> None:
+    def __init__(self, obs_dim: int, critic_input_dim: int, config: DDPGConfig, generator: torch.Generator,
+                 extra_actions: int = 0) -> None:
         super().__init__()
         self.config = config
-        self.actor = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding)
+        self.actor = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding, extra_actions)
         self.critics = nn.ModuleList(
             Critic(critic_input_dim, config.critic_hidden, generator) for _ in range(2 if config.twin_critics else 1)
         )
-        self.actor_target = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding)
+        self.actor_target = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding,
+                                  extra_actions)
         self.critics_target = nn.ModuleList(
             Critic(critic_input_dim, config.critic_hidden, generator) for _ in self.critics
         )
@@ -165,11 +168,11 @@ class DDPGCore(nn.Module):
         )
 
     def critic_action(self, env_action: torch.Tensor) -> torch.Tensor:
-        """Env actions (..., 2), e.g. from the replay, as the critic sees them."""
+        """Env actions (..., A), e.g. from the replay, as the critic sees them."""
         return encode_action(env_action, self.config.yaw_encoding)
 
     def env_action(self, action: torch.Tensor) -> torch.Tensor:
-        """The env action (..., 2) of an actor output."""
+        """The env action (..., A) of an actor output."""
         return decode_action(action, self.config.yaw_encoding)
 
     @torch.no_grad()

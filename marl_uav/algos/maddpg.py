@@ -30,7 +30,7 @@ class MADDPG(Learner):
         n, obs, state = self.num_agents, self.spec.obs_dim, self.spec.state_dim
         return {
             "obs": (obs,), "next_obs": (obs,), "reward": (4,), "discount": (), "state": (state,), "next_state": (state,),
-            "joint_action": (n, 2), "next_obs_all": (n, obs), "agent": (),
+            "joint_action": (n, self.spec.action_dim), "next_obs_all": (n, obs), "agent": (),
         }
 
     def _row(self, agent: int, t: Transition) -> dict:

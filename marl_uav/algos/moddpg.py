@@ -21,7 +21,7 @@ class MODDPG(Learner):
 
     def _buffer_fields(self) -> dict[str, tuple[int, ...]]:
         obs = (self.spec.obs_dim,)
-        return {"obs": obs, "action": (2,), "reward": (4,), "next_obs": obs, "discount": ()}
+        return {"obs": obs, "action": (self.spec.action_dim,), "reward": (4,), "next_obs": obs, "discount": ()}
 
     def _row(self, agent: int, t: Transition) -> dict:
         return {"obs": t.obs, "action": t.action, "reward": t.reward, "next_obs": t.next_obs, "discount": t.discount}

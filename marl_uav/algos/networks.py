@@ -6,7 +6,9 @@ output is an action of the env's box. With the ``"vector"`` yaw encoding the yaw
 linear units normalised to (cos theta, sin theta): a target due west of the UAV (theta near
 +-180 deg) no longer asks a continuous network for a jump from +1 to -1. :func:`encode_action` and
 :func:`decode_action` translate between the env's actions and what the actor outputs and the
-critic sees. Critic: its input -> 400 -> 300 -> 1. ReLU everywhere; weights from a normal
+critic sees. Env options that add to the action (a climb rate, candidate or channel scores: the
+parts after speed and yaw) get a third head of tanh units, in [-1, 1] like the env's box; the
+paper's actor, with a two-part action, has no such head. Critic: its input -> 400 -> 300 -> 1. ReLU everywhere; weights from a normal
 truncated at two standard deviations with std sqrt(2 / fan_in) (He), biases 0.001, as the thesis
 says.
 """
@@ -21,25 +23,26 @@ from torch import nn
 from torch.nn import functional as F
 
 YawEncoding = Literal["angle", "vector"]
-#: Width of an action as the actor outputs it and the critic sees it, per yaw encoding.
+#: Width of the speed and yaw part of an action as the actor outputs it and the critic sees it, per yaw encoding
+#: (the env's extra parts, if any, follow unchanged).
 ACTION_DIM: dict[str, int] = {"angle": 2, "vector": 3}
 
 
 def encode_action(env_action: torch.Tensor, encoding: YawEncoding) -> torch.Tensor:
-    """Env actions ``(..., 2)`` [speed, yaw / pi] as the critic sees them: unchanged, or
-    [speed, cos yaw, sin yaw] with the vector encoding."""
+    """Env actions ``(..., A)`` [speed, yaw / pi, extras...] as the critic sees them: unchanged, or
+    [speed, cos yaw, sin yaw, extras...] with the vector encoding."""
     if encoding == "angle":
         return env_action
-    yaw = env_action[..., 1:] * math.pi
-    return torch.cat([env_action[..., :1], torch.cos(yaw), torch.sin(yaw)], dim=-1)
+    yaw = env_action[..., 1:2] * math.pi
+    return torch.cat([env_action[..., :1], torch.cos(yaw), torch.sin(yaw), env_action[..., 2:]], dim=-1)
 
 
 def decode_action(action: torch.Tensor, encoding: YawEncoding) -> torch.Tensor:
-    """The inverse of :func:`encode_action`: the env action ``(..., 2)`` of an actor output."""
+    """The inverse of :func:`encode_action`: the env action ``(..., A)`` of an actor output."""
     if encoding == "angle":
         return action
-    yaw = torch.atan2(action[..., 2:], action[..., 1:2]) / math.pi
-    return torch.cat([action[..., :1], yaw], dim=-1)
+    yaw = torch.atan2(action[..., 2:3], action[..., 1:2]) / math.pi
+    return torch.cat([action[..., :1], yaw, action[..., 3:]], dim=-1)
 
 
 def he_init_(layer: nn.Linear, generator: torch.Generator) -> nn.Linear:
@@ -62,23 +65,27 @@ def mlp(sizes: list[int], generator: torch.Generator) -> nn.Sequential:
 
 class Actor(nn.Module):
     """Deterministic policy mu(obs) -> [speed fraction in [0, 1], yaw fraction in [-1, 1]], or
-    [speed fraction, cos yaw, sin yaw] with the vector yaw encoding."""
+    [speed fraction, cos yaw, sin yaw] with the vector yaw encoding; then ``extra`` values in [-1, 1]."""
 
     def __init__(
         self, obs_dim: int, hidden: tuple[int, ...], head: int, generator: torch.Generator,
-        yaw_encoding: YawEncoding = "angle",
+        yaw_encoding: YawEncoding = "angle", extra: int = 0,
     ) -> None:
         super().__init__()
         self.yaw_encoding = yaw_encoding
         self.trunk = nn.Sequential(mlp([obs_dim, *hidden], generator), nn.ReLU())
         self.speed = mlp([hidden[-1], head, 1], generator)
         self.yaw = mlp([hidden[-1], head, ACTION_DIM[yaw_encoding] - 1], generator)
+        self.extra = mlp([hidden[-1], head, extra], generator) if extra else None
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         z = self.trunk(obs)
         yaw = self.yaw(z)
         yaw = torch.tanh(yaw) if self.yaw_encoding == "angle" else F.normalize(yaw, dim=-1, eps=1e-6)
-        return torch.cat([torch.sigmoid(self.speed(z)), yaw], dim=-1)
+        parts = [torch.sigmoid(self.speed(z)), yaw]
+        if self.extra is not None:
+            parts.append(torch.tanh(self.extra(z)))
+        return torch.cat(parts, dim=-1)
 
 
 class Critic(nn.Module):

@@ -102,11 +102,14 @@ from pettingzoo.utils.conversions import parallel_to_aec
 
 from marl_uav.config import EnvConfig, resolve_env_config
 from marl_uav.metrics import EpisodeStats
+from marl_uav.envs.uplinks import Uplinks
 from marl_uav.physics import (
     PowerCurve,
     SlotArrivals,
     buffer_packets,
     channel_gain,
+    climb_power_w,
+    clustered_positions_m,
     data_bits,
     draw_steps_m,
     harvested_power_w,
@@ -114,6 +117,7 @@ from marl_uav.physics import (
     received_power_w,
     upload_priority,
     uplink_rate_bps,
+    uniform_positions_m,
     walk_m,
 )
 from marl_uav.viz.raster import draw_frame
@@ -128,9 +132,37 @@ _MOVE_BLOCK = 16
 #: Tolerances of clock comparisons (s) and of the area's edge (m: a rounding error is no exit).
 _EPS_S = 1e-9
 _EPS_M = 1e-9
-_SCENARIO_SHAPES = {"uav_positions_m": "N2", "device_positions_m": "J2", "buffers_packets": "J", "arrival_rates_pps": "J"}
+_SCENARIO_SHAPES = {"uav_positions_m": "N2", "device_positions_m": "J2", "buffers_packets": "J", "arrival_rates_pps": "J",
+                    "uav_altitudes_m": "N"}
 #: The info of a UAV whose hover did not start on this step (every key is there on every step).
 _NO_HOVER = {"hover_device": -1, "hover_rate_bps": 0.0, "hover_duration_s": 0.0, "hover_charged_devices": 0}
+
+
+def _stack(parts: list[tuple[str, int]]) -> dict[str, slice]:
+    layout, end = {}, 0
+    for name, size in parts:
+        if size:
+            layout[name] = slice(end, end + size)
+            end += size
+    return layout
+
+
+def action_layout(config: EnvConfig) -> dict[str, slice]:
+    """Where each part of an action sits: ``speed``, ``yaw``, then ``climb`` (3-D), ``targets`` (K candidate
+    scores, 'learned' association) and ``channels`` (C channel scores, 'learned' channel choice), each only with
+    its option."""
+    return _stack([("speed", 1), ("yaw", 1), ("climb", int(config.flight == "3d")),
+                   ("targets", min(config.candidates_k, config.num_devices) * (config.association == "learned")),
+                   ("channels", config.num_channels * (config.channel_choice == "learned"))])
+
+
+def observation_layout(config: EnvConfig) -> dict[str, slice]:
+    """Where each part of an observation sits: ``own`` (6 floats, 7 in 3-D), ``others`` (2 or 3 per other UAV),
+    ``candidates`` (5 per candidate) and ``channel_load`` (C), each only where it applies."""
+    flight_3d = config.flight == "3d"
+    return _stack([("own", 7 if flight_3d else 6), ("others", (3 if flight_3d else 2) * (config.num_uavs - 1)),
+                   ("candidates", 5 * min(config.candidates_k, config.num_devices) * (config.association == "learned")),
+                   ("channel_load", config.num_channels * (config.channel_choice == "learned"))])
 
 
 @dataclass(frozen=True, eq=False)  # eq=False: it holds an array, whose == is elementwise
@@ -141,6 +173,7 @@ class HoverStart:
     rate_bps: float
     duration_s: float
     charged: NDArray[np.int64]  # indices of the devices this hover charges (the target excluded)
+    channel: int = 0  # the uplink's channel
 
 
 class UAVNetworkEnv(ParallelEnv):
@@ -189,19 +222,42 @@ class UAVNetworkEnv(ParallelEnv):
         self._area_m = np.array([cfg.area_width_m, cfg.area_height_m])
         self._offdiag = ~np.eye(n, dtype=bool)
         self._num_mobile = cfg.mobile_devices
+        self._co_channel = cfg.interference == "co_channel"
+
+        self._3d = cfg.flight == "3d"
+        self._learned_targets = cfg.association == "learned"
+        self._learned_channels = cfg.channel_choice == "learned"
+        self._k = min(cfg.candidates_k, j)
+        self._max_rate_pps = max(max(cfg.arrival_rates_pps), 1e-12)
+        self.action_layout = action_layout(cfg)
+        self._action_dim = max(part.stop for part in self.action_layout.values())
+        self._other_dim = 3 if self._3d else 2
+        self.observation_layout = observation_layout(cfg)
+        obs_dim = max(part.stop for part in self.observation_layout.values())
 
         max_nf = math.ceil(cfg.mission_s / cfg.slot_s) / REJECTED_MOVES_SCALE
-        obs_low = np.array([-1, -1, 0, 0, 0, 0] + [-1] * (2 * (n - 1)), dtype=np.float32)
-        obs_high = np.array([1, 1, 1, 1, max_nf, 1] + [1] * (2 * (n - 1)), dtype=np.float32)
+        obs_low = np.full(obs_dim, -1.0, dtype=np.float32)
+        obs_high = np.ones(obs_dim, dtype=np.float32)
+        obs_low[2:6] = 0.0
+        obs_high[4] = max_nf
+        if self._3d:
+            obs_low[6] = 0.0
+        if self._learned_targets:  # [dx/X, dy/Y, L/L_max, lambda/lambda_max, targeted]: the last three in [0, 1]
+            block = self.observation_layout["candidates"]
+            obs_low[block][np.arange(block.stop - block.start) % 5 >= 2] = 0.0
+        if self._learned_channels:
+            obs_low[self.observation_layout["channel_load"]] = 0.0
         self.observation_spaces = {a: spaces.Box(obs_low, obs_high, dtype=np.float32) for a in self.possible_agents}
+        act_low = np.array([0.0] + [-1.0] * (self._action_dim - 1), np.float32)
         self.action_spaces = {
-            a: spaces.Box(np.array([0, -1], np.float32), np.array([1, 1], np.float32), dtype=np.float32)
+            a: spaces.Box(act_low, np.ones(self._action_dim, np.float32), dtype=np.float32)
             for a in self.possible_agents
         }
         self.reward_spaces = {a: spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32) for a in self.possible_agents}
+        per_uav_high = [1, 1, 1, 1, 1, max_nf] + [1] * self._3d
         self.state_space = spaces.Box(
-            np.zeros(6 * n + j + 2, np.float32),
-            np.array([1, 1, 1, 1, 1, max_nf] * n + [1] * (j + 2), np.float32),
+            np.zeros(len(per_uav_high) * n + j + 2, np.float32),
+            np.array(per_uav_high * n + [1] * (j + 2), np.float32),
             dtype=np.float32,
         )
 
@@ -209,7 +265,7 @@ class UAVNetworkEnv(ParallelEnv):
         self._slot_arrivals: SlotArrivals | None = None
         self._slot_arrivals_rates = np.empty(0)
         self._fixed_layout = self._draw_layout(np.random.default_rng(cfg.layout_seed)) if cfg.layout == "fixed" else None
-        self.stats = EpisodeStats(n)
+        self.stats = EpisodeStats(n, j)
         self._cycles = 0
         self._has_reset = False  # a reset has completed (one that raised on a bad option has not)
         self._started_hovers: dict[str, HoverStart] = {}
@@ -241,6 +297,7 @@ class UAVNetworkEnv(ParallelEnv):
         self._backlog = init_rng.integers(0, max(cfg.initial_buffer_max_packets, 1), size=cfg.num_devices).astype(np.float64)
         lo, hi = cfg.start_box_m
         self._pos = init_rng.uniform(lo, hi, size=(n, 2)).tolist()
+        self._alt = [cfg.altitude_m] * n
         if options:
             self._apply_scenario(options)
         np.minimum(self._backlog, cfg.buffer_capacity_packets, out=self._backlog)
@@ -255,11 +312,17 @@ class UAVNetworkEnv(ParallelEnv):
         self._next_move_s = cfg.mobility_interval_s
         self._busy = [False] * n
         self._hover_end_s = [0.0] * n
+        self._hover_charge_uw = [0.0] * n  # harvested power of each UAV's hover, summed over the devices it charges
+        self._hover_bits = [0.0] * n
+        self._hover_start_s = [0.0] * n
+        self._carry_s = [0.0] * n  # hover_release 'exact': time since the upload ended, flown by the next move
+        self._channel = [i % cfg.num_channels for i in range(n)]  # channel of each UAV's (last) uplink
+        self._uplinks = Uplinks(self._gain_matrix, self._rate_bps, cfg.uplink_power_w) if self._co_channel else None
         self._n_rejected = [0] * n
         self._target = [-1] * n
         self._assign_targets(list(range(n)))
         self._n_full = self._count_full()
-        self.stats = EpisodeStats(n)
+        self.stats = EpisodeStats(n, cfg.num_devices)
         self._cycles = 0
         self._started_hovers = {}
         self.agents = list(self.possible_agents)
@@ -287,26 +350,39 @@ class UAVNetworkEnv(ParallelEnv):
         n_rej = self._n_rejected
         power = [0.0] * n
 
-        # 1. Free UAVs fly one slot; a move that would leave the area is rejected and costs P_hov.
-        for i, (speed_frac, yaw_frac) in enumerate(self._parse_actions(actions)):
+        # 1. Free UAVs fly one slot (with hover_release 'exact', plus the time since their upload ended); a move
+        #    that would leave the area is rejected and costs P_hov. In 3-D the climb is clipped to the bounds.
+        parsed = self._parse_actions(actions)
+        if self._learned_targets:
+            self._choose_targets(parsed, busy)
+        carry = self._carry_s
+        for i, action in enumerate(parsed):
             if busy[i]:
                 per_uav["hover_time_s"][i] += dt
                 per_uav["hover_energy_j"][i] += self._p_hov_w * dt
                 continue
+            flown_s = dt + carry[i] if carry[i] else dt
+            carry[i] = 0.0
             x0, y0 = start[i]
-            step_m = speed_frac * cfg.max_speed_mps * dt
-            yaw = yaw_frac * math.pi
+            speed_frac = action[0]
+            step_m = speed_frac * cfg.max_speed_mps * flown_s
+            yaw = action[1] * math.pi
             x, y = x0 + step_m * math.cos(yaw), y0 + step_m * math.sin(yaw)
             if -_EPS_M <= x <= width + _EPS_M and -_EPS_M <= y <= height + _EPS_M:
                 pos[i] = [min(max(x, 0.0), width), min(max(y, 0.0), height)]
                 n_rej[i] = 0
                 power[i] = self._power.at_fraction(speed_frac)
+                if self._3d:
+                    h0 = self._alt[i]
+                    self._alt[i] = h = min(max(h0 + action[2] * cfg.max_climb_mps * flown_s, cfg.altitude_min_m),
+                                           cfg.altitude_max_m)
+                    power[i] += float(climb_power_w((h - h0) / flown_s, weight_n=cfg.weight_n))
             else:
                 n_rej[i] += 1
                 power[i] = self._p_hov_w
                 per_uav["rejected_moves"][i] += 1
-            per_uav["flight_time_s"][i] += dt
-            per_uav["flight_energy_j"][i] += power[i] * dt
+            per_uav["flight_time_s"][i] += flown_s
+            per_uav["flight_energy_j"][i] += power[i] * flown_s
 
         # 2. The clock runs one slot: traffic and mobility.
         self._advance_clock(dt)
@@ -341,7 +417,7 @@ class UAVNetworkEnv(ParallelEnv):
         # 4. Near collisions at the end of the slot: counted for both UAVs of a pair (and once for the team),
         #    penalised only for the UAVs that acted in the slot (a hovering UAV cannot avoid one).
         if n > 1:
-            xy = np.array(pos)
+            xy = np.column_stack([pos, self._alt]) if self._3d else np.array(pos)
             diff = xy[:, None, :] - xy[None, :, :]
             close = ((diff * diff).sum(axis=2) < cfg.safety_distance_m ** 2) & self._offdiag
             counts = close.sum(axis=1).tolist()
@@ -357,8 +433,13 @@ class UAVNetworkEnv(ParallelEnv):
         released = [i for i in range(n) if busy[i] and self._hover_end_s[i] <= self._t + _EPS_S] if any(busy) else []
         for i in released:
             self._busy[i] = False
+            idle_s = self._t - self._hover_end_s[i]
+            if cfg.hover_release == "exact" and idle_s > _EPS_S:  # its next move starts when its upload ended
+                carry[i] = idle_s
+                per_uav["hover_time_s"][i] -= idle_s
+                per_uav["hover_energy_j"][i] -= self._p_hov_w * idle_s
         if arrived:
-            self._start_hovers(arrived, rows, hovers)
+            self._start_hovers(arrived, rows, hovers, parsed)
         if released:
             self._assign_targets(released)
 
@@ -418,6 +499,11 @@ class UAVNetworkEnv(ParallelEnv):
         truncations = dict.fromkeys(agents, over)
         if over:
             self.agents = []
+            for i, idle_s in enumerate(carry):  # 'exact' release: time left unflown at the end was spent hovering
+                if idle_s:
+                    per_uav["hover_time_s"][i] += idle_s
+                    per_uav["hover_energy_j"][i] += self._p_hov_w * idle_s
+                    carry[i] = 0.0
             if self.episode_info:
                 summary = self.episode_summary()
                 for info in infos.values():
@@ -432,7 +518,7 @@ class UAVNetworkEnv(ParallelEnv):
         if not self._has_reset:
             raise ValueError("episode_summary() called before reset()")
         lost_now = float(lost_packets(self._backlog, self.config.buffer_capacity_packets).sum())
-        return self.stats.summary(self.possible_agents, self._t, self.stats.packets_lost + lost_now)
+        return self.stats.summary(self.possible_agents, self._t, lost_now)
 
     def state(self) -> NDArray[np.float32]:
         cfg = self.config
@@ -442,6 +528,7 @@ class UAVNetworkEnv(ParallelEnv):
                 np.array(self._target_pos) / self._area_m,
                 np.array(self._busy, dtype=np.float64)[:, None],
                 np.array(self._n_rejected, dtype=np.float64)[:, None] / REJECTED_MOVES_SCALE,
+                *([np.array(self._alt)[:, None] / cfg.altitude_max_m] if self._3d else []),
             ],
             axis=1,
         )
@@ -482,6 +569,23 @@ class UAVNetworkEnv(ParallelEnv):
     def uav_positions_m(self) -> NDArray[np.float64]:
         """(N, 2) horizontal UAV positions."""
         return np.array(self._pos)
+
+    @property
+    def uav_altitudes_m(self) -> NDArray[np.float64]:
+        """(N,) UAV altitudes (all ``altitude_m`` in 2-D flight)."""
+        return np.array(self._alt)
+
+    @property
+    def uplink_channels(self) -> NDArray[np.int64]:
+        """(N,) channel of each UAV's current (or last) uplink."""
+        return np.array(self._channel, dtype=np.int64)
+
+    @property
+    def candidates(self) -> NDArray[np.int64]:
+        """(N, K) 'learned' association: the devices each UAV observed as candidates, nearest first."""
+        if not self._learned_targets:
+            raise AttributeError("candidates exist only with association 'learned'")
+        return self._candidates.copy()
 
     @property
     def device_positions_m(self) -> NDArray[np.float64]:
@@ -548,7 +652,12 @@ class UAVNetworkEnv(ParallelEnv):
         """
         cfg = self.config
         m = cfg.device_margin_m
-        xy = rng.uniform([m, m], [cfg.area_width_m - m, cfg.area_height_m - m], size=(cfg.num_devices, 2))
+        low, high = np.array([m, m]), np.array([cfg.area_width_m - m, cfg.area_height_m - m])
+        if cfg.device_layout == "clustered":
+            xy = clustered_positions_m(rng, cfg.num_devices, low, high, clusters=cfg.clusters,
+                                       spread_m=cfg.cluster_spread_m)
+        else:
+            xy = uniform_positions_m(rng, cfg.num_devices, low, high)
         rates = rng.choice(np.array(cfg.arrival_rates_pps), size=cfg.num_devices)
         return xy, rates
 
@@ -568,7 +677,14 @@ class UAVNetworkEnv(ParallelEnv):
                 raise ValueError(f"reset option {key}: expected finite values >= 0 of shape {shape}, got {value!r}")
             if key.endswith("positions_m") and (arr > self._area_m).any():
                 raise ValueError(f"reset option {key}: positions must lie in the area {self._area_m.tolist()} m")
-            if key == "uav_positions_m":
+            if key == "uav_altitudes_m":
+                if not self._3d:
+                    raise ValueError("reset option uav_altitudes_m needs flight '3d' (in 2-D every UAV flies at altitude_m)")
+                if (arr < cfg.altitude_min_m).any() or (arr > cfg.altitude_max_m).any():
+                    raise ValueError(f"reset option uav_altitudes_m: {value!r} must lie in "
+                                     f"[{cfg.altitude_min_m}, {cfg.altitude_max_m}] m")
+                self._alt = arr.tolist()
+            elif key == "uav_positions_m":
                 self._pos = arr.tolist()
             elif key == "device_positions_m":
                 self._dev_xy = arr
@@ -577,8 +693,9 @@ class UAVNetworkEnv(ParallelEnv):
             else:
                 self._lam_pps = arr
 
-    def _parse_actions(self, actions: Mapping[str, Any]) -> list[tuple[float, float]]:
-        """Validate the joint action; return each agent's (speed, yaw) fractions clipped to the box."""
+    def _parse_actions(self, actions: Mapping[str, Any]) -> list[list[float]]:
+        """Validate the joint action; return each agent's action clipped to the box, as floats
+        ([speed, yaw] fractions, then the parts of :attr:`action_layout`)."""
         if type(actions) is not dict and not isinstance(actions, Mapping):  # the ABC check is slow: dicts first
             raise ValueError(f"actions must be a dict of agent name -> action, one per agent in "
                              f"{self.possible_agents}, got {type(actions).__name__} {actions!r}")
@@ -586,17 +703,21 @@ class UAVNetworkEnv(ParallelEnv):
             missing = sorted(self._agent_set - set(actions))
             unknown = sorted(set(actions) - self._agent_set)
             raise ValueError(f"actions must name every agent once: missing {missing}, unknown {unknown}")
+        dim = self._action_dim
         parsed = []
         for agent in self.possible_agents:
             action = actions[agent]
             try:
-                speed, yaw = (action if isinstance(action, np.ndarray) else np.asarray(action, dtype=np.float64)).tolist()
-                speed, yaw = float(speed), float(yaw)
+                values = (action if isinstance(action, np.ndarray) else np.asarray(action, dtype=np.float64)).tolist()
+                if len(values) != dim:
+                    raise ValueError
+                values = [float(v) for v in values]
             except (TypeError, ValueError):
-                raise ValueError(f"action of {agent} must be 2 numbers of shape (2,), got {action!r}") from None
-            if not (math.isfinite(speed) and math.isfinite(yaw)):
+                raise ValueError(f"action of {agent} must be {dim} numbers of shape ({dim},) "
+                                 f"(layout {list(self.action_layout)}), got {action!r}") from None
+            if not all(map(math.isfinite, values)):
                 raise ValueError(f"action of {agent} is not finite: {action!r}")
-            parsed.append((min(max(speed, 0.0), 1.0), min(max(yaw, -1.0), 1.0)))
+            parsed.append([min(max(values[0], 0.0), 1.0), *(min(max(v, -1.0), 1.0) for v in values[1:])])
         return parsed
 
     def _advance_clock(self, duration_s: float) -> None:
@@ -612,6 +733,8 @@ class UAVNetworkEnv(ParallelEnv):
             arrivals = self._traffic_rng.poisson(self._lam_pps * duration_s).astype(np.float64)
         else:
             return
+        if self._uplinks is not None:
+            self._revise_hovers(self._uplinks.advance(self._t + duration_s)[1])
         np.add(self._backlog, arrivals, out=self._backlog)
         self._n_full = self._count_full()
         self._t += duration_s
@@ -633,47 +756,73 @@ class UAVNetworkEnv(ParallelEnv):
         """N_d: devices whose buffer is full."""
         return int(np.count_nonzero(self._backlog >= self.config.buffer_capacity_packets))
 
-    def _start_hovers(self, uavs: list[int], rows: list[list[float]], hovers: list) -> None:
+    def _heights(self, uavs: list[int]) -> tuple[Any, dict[str, Any]]:
+        """Squared heights of ``uavs`` as a column, and the altitude keyword of the gain: the config's
+        constant in 2-D (the paper's arithmetic), each UAV's own altitude in 3-D."""
+        if not self._3d:
+            return self.config.altitude_m ** 2, {}
+        h = np.array([self._alt[i] for i in uavs])[:, None]
+        return h * h, {"altitude_m": h}
+
+    def _gain_matrix(self, uavs: list[int], devices: list[int]) -> NDArray[np.float64]:
+        """[a, b]: gain from device ``devices[b]`` to UAV ``uavs[a]`` at the current positions (3-D distance)."""
+        h2, alt = self._heights(uavs)
+        gap = self._dev_xy[devices][None, :, :] - np.array([self._pos[i] for i in uavs])[:, None, :]
+        return self._gain(np.sqrt((gap * gap).sum(axis=2) + h2), **alt)
+
+    def _start_hovers(self, uavs: list[int], rows: list[list[float]], hovers: list, actions: list[list[float]]) -> None:
         """Start the hovers of ``uavs`` now: upload, charge, reward (fly-hover-communicate, SPEC section 1)."""
         cfg = self.config
         uav_xy = np.array([self._pos[i] for i in uavs])
         targets = np.array([self._target[i] for i in uavs])
-        h2 = cfg.altitude_m ** 2
-        if cfg.interference == "co_channel":
-            # Uplinks in progress now: earlier hovers still uploading and the ones starting here.
-            uploading = [self._target[m] for m in range(cfg.num_uavs) if self._busy[m] and self._hover_end_s[m] > self._t + _EPS_S]
-            sources = np.array(uploading + targets.tolist())
-            gap = self._dev_xy[sources][None, :, :] - uav_xy[:, None, :]
-            gains = self._gain(np.sqrt((gap * gap).sum(axis=2) + h2))  # [k, m]: source m heard at UAV k
-            own = gains[np.arange(len(uavs)), len(uploading) + np.arange(len(uavs))]
-            rate = self._rate_bps(own, interference_w=cfg.uplink_power_w * (gains.sum(axis=1) - own))
-        else:
-            gap = self._dev_xy[targets] - uav_xy
-            rate = self._rate_bps(self._gain(np.sqrt((gap * gap).sum(axis=1) + h2)))
+        h2, alt = self._heights(uavs)
+        if self._learned_channels:
+            scores = self.action_layout["channels"]
+            for i in uavs:
+                self._channel[i] = int(np.argmax(actions[i][scores]))
         backlog = self._backlog[targets]
         bits = data_bits(buffer_packets(backlog, cfg.buffer_capacity_packets), cfg.buffer_capacity_packets, cfg.full_buffer_bits)
-        duration = bits / rate
-        self.stats.packets_lost += float(lost_packets(backlog, cfg.buffer_capacity_packets).sum())
+        if self._uplinks is not None:  # co-channel: rated against the uplinks in progress on the same channel
+            moves = self._uplinks.start(self._t, uavs, targets.tolist(), [self._channel[i] for i in uavs], bits.tolist())
+            self._revise_hovers({m: v for m, v in moves.items() if m not in uavs})
+            rate = np.array([self._uplinks.active[i].rate_bps for i in uavs])
+            duration = np.array([self._uplinks.active[i].end_s for i in uavs]) - self._t
+        else:
+            gap = self._dev_xy[targets] - uav_xy
+            rate = self._rate_bps(self._gain(np.sqrt((gap * gap).sum(axis=1) + (h2[:, 0] if self._3d else h2)), **(
+                {"altitude_m": alt["altitude_m"][:, 0]} if self._3d else {})))
+            duration = bits / rate
+        lost = lost_packets(backlog, cfg.buffer_capacity_packets)
         self._backlog[targets] = 0.0
         self._n_full = self._count_full()
+        np.add.at(self.stats.device_bits, targets, bits)
 
-        # Energy transfer to every other device within D_eh, for the hover's own duration.
+        # Energy transfer to every other device within D_eh (horizontal), for the hover's own duration.
         gap = self._dev_xy[None, :, :] - uav_xy[:, None, :]
         d2 = (gap * gap).sum(axis=2)
         charged = d2 <= cfg.eh_radius_m ** 2
         charged[np.arange(len(uavs)), targets] = False
         hover_idx, devices = np.nonzero(charged)
-        p_h_uw = 1e6 * self._harvest_w(received_power_w(self._gain(np.sqrt(d2[hover_idx, devices] + h2)), cfg.downlink_power_w))
+        if self._3d:
+            d3 = np.sqrt(d2[hover_idx, devices] + h2[hover_idx, 0])
+            gain = self._gain(d3, altitude_m=alt["altitude_m"][hover_idx, 0])
+        else:
+            gain = self._gain(np.sqrt(d2[hover_idx, devices] + h2))
+        p_h_uw = 1e6 * self._harvest_w(received_power_w(gain, cfg.downlink_power_w))
         n_eh = np.bincount(hover_idx, minlength=len(uavs))
         sum_p_h_uw = np.bincount(hover_idx, weights=p_h_uw, minlength=len(uavs))
 
         charged_by = np.split(devices, np.cumsum(n_eh)[:-1])  # np.nonzero lists them hover by hover
         per_uav = self.stats.per_uav
-        for k, (i, device, r, t_k, q, n_k, p_uw) in enumerate(zip(
-            uavs, targets.tolist(), rate.tolist(), duration.tolist(), bits.tolist(), n_eh.tolist(), sum_p_h_uw.tolist()
+        for k, (i, device, r, t_k, q, n_k, p_uw, lost_k) in enumerate(zip(
+            uavs, targets.tolist(), rate.tolist(), duration.tolist(), bits.tolist(), n_eh.tolist(),
+            sum_p_h_uw.tolist(), lost.tolist(),
         )):
             self._busy[i] = True
             self._hover_end_s[i] = self._t + t_k
+            self._hover_charge_uw[i] = p_uw
+            self._hover_bits[i] = q
+            self._hover_start_s[i] = self._t
             rows[i][0] = r / cfg.bandwidth_hz
             rows[i][1] = n_k + p_uw
             if cfg.include_hover_energy:
@@ -685,19 +834,90 @@ class UAVNetworkEnv(ParallelEnv):
             per_uav["data_bits"][i] += q
             per_uav["harvested_energy_uj"][i] += p_uw * t_k
             per_uav["charged_devices"][i] += n_k
-            hovers[i] = HoverStart(device, r, t_k, charged_by[k])
+            per_uav["packets_lost"][i] += lost_k
+            hovers[i] = HoverStart(device, r, t_k, charged_by[k], self._channel[i])
+
+    def _revise_hovers(self, moves: Mapping[int, tuple[float, float]]) -> None:
+        """Co-channel: hovers whose end moved (old, new) as other uplinks on their channel started or ended.
+        Their charging lasts the new duration, and the rate metrics become the hover's mean rate
+        Q / duration; the reward r_dc stays the rate at the start, the only one known when it is given."""
+        per_uav, w = self.stats.per_uav, self.config.bandwidth_hz
+        for i, (old, new) in moves.items():
+            self._hover_end_s[i] = new
+            q, began = self._hover_bits[i], self._hover_start_s[i]
+            per_uav["harvested_energy_uj"][i] += self._hover_charge_uw[i] * (new - old)
+            if q == 0.0:
+                continue  # an empty buffer's hover: no rate to revise (and a zero duration)
+            change = q / (new - began) - q / (old - began)
+            per_uav["rate_sum_bps"][i] += change
+            per_uav["sum_rate"][i] += change / w
 
     def _assign_targets(self, uavs: list[int]) -> None:
-        """Give each UAV in ``uavs`` (in agent order) the untargeted device of highest priority."""
+        """Give each UAV in ``uavs`` (in agent order) an untargeted device: the one of highest priority
+        ('priority', the paper's rule) or the nearest one ('nearest'; and 'learned' until the UAV's next
+        action scores its candidates)."""
         if uavs:
-            cap = self.config.buffer_capacity_packets
-            priority = upload_priority(buffer_packets(self._backlog, cap), self._lam_pps, cap)
             for i in uavs:
                 self._target[i] = -1
-            priority[[t for t in self._target if t >= 0]] = -np.inf
-            for i in sorted(uavs):
-                self._target[i] = choice = int(np.argmax(priority))
-                priority[choice] = -np.inf
+            taken = [t for t in self._target if t >= 0]
+            if self.config.association == "priority":
+                cap = self.config.buffer_capacity_packets
+                priority = upload_priority(buffer_packets(self._backlog, cap), self._lam_pps, cap)
+                priority[taken] = -np.inf
+                for i in sorted(uavs):
+                    self._target[i] = choice = int(np.argmax(priority))
+                    priority[choice] = -np.inf
+            else:
+                for i in sorted(uavs):
+                    self._target[i] = choice = self._nearest_free(i, taken)
+                    taken.append(choice)
+        self._target_pos = self._dev_xy[self._target].tolist()
+
+    def _nearest_free(self, uav: int, taken: list[int]) -> int:
+        """The device nearest to ``uav`` (horizontally) that is not in ``taken``."""
+        gap = self._dev_xy - np.array(self._pos[uav])
+        d2 = (gap * gap).sum(axis=1)
+        d2[taken] = np.inf
+        return int(np.argmin(d2))
+
+    def _candidate_features(self) -> NDArray[np.float64]:
+        """'learned' association: each UAV's K nearest devices (horizontally, nearest first), kept for the next
+        step's choice, as (N, 5 K) features [dx/X, dy/Y, L/L_max, lambda/lambda_max, targeted by another UAV]."""
+        cfg, k = self.config, self._k
+        xy = np.array(self._pos)
+        gap = self._dev_xy[None, :, :] - xy[:, None, :]
+        d2 = (gap * gap).sum(axis=2)
+        near = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < cfg.num_devices else np.tile(np.arange(k), (len(xy), 1))
+        near = np.take_along_axis(near, np.argsort(np.take_along_axis(d2, near, axis=1), axis=1, kind="stable"), axis=1)
+        self._candidates = near
+        owner = np.full(cfg.num_devices, -1)
+        owner[self._target] = np.arange(len(xy))
+        rows = np.arange(len(xy))[:, None]
+        cap = cfg.buffer_capacity_packets
+        features = np.stack([
+            gap[rows, near, 0] / cfg.area_width_m,
+            gap[rows, near, 1] / cfg.area_height_m,
+            buffer_packets(self._backlog[near], cap) / cap,
+            self._lam_pps[near] / self._max_rate_pps,
+            ((owner[near] >= 0) & (owner[near] != rows)).astype(np.float64),
+        ], axis=2)
+        return features.reshape(len(xy), 5 * k)
+
+    def _choose_targets(self, actions: list[list[float]], busy: list[bool]) -> None:
+        """'learned' association: each free UAV, in agent order, takes the highest-scoring of the candidates it
+        observed that no other UAV targets (a hovering UAV's, or one taken earlier on this step); if all are
+        taken, the nearest untargeted device. Free UAVs choose again on every step, so a target is only
+        committed to when the UAV arrives and hovers."""
+        scores = self.action_layout["targets"]
+        taken = [self._target[m] for m in range(len(busy)) if busy[m]]
+        for i, action in enumerate(actions):
+            if busy[i]:
+                continue
+            candidates = self._candidates[i].tolist()
+            ranked = sorted(range(len(candidates)), key=action[scores].__getitem__, reverse=True)
+            choice = next((candidates[c] for c in ranked if candidates[c] not in taken), None)
+            self._target[i] = choice = self._nearest_free(i, taken) if choice is None else choice
+            taken.append(choice)
         self._target_pos = self._dev_xy[self._target].tolist()
 
     def _observe(
@@ -715,10 +935,22 @@ class UAVNetworkEnv(ParallelEnv):
         ]
         packed = np.array(own, dtype=np.float32)
         obs, vectors, copies = packed[:, :6], packed[:, 6:10], packed[:, 10:]
+        parts = [obs]
+        if self._3d:
+            parts.append(np.array(self._alt)[:, None] / cfg.altitude_max_m)
         if n > 1:
-            xy = np.array(self._pos)
-            others = (xy[None, :, :] - xy[:, None, :]) / self._area_m  # [i, j] = position of j relative to i
-            obs = np.concatenate([obs, others[self._offdiag].reshape(n, 2 * (n - 1))], axis=1, dtype=np.float32)
+            xy, scale = np.array(self._pos), self._area_m
+            if self._3d:
+                xy, scale = np.column_stack([xy, self._alt]), np.append(scale, cfg.altitude_max_m)
+            others = (xy[None, :, :] - xy[:, None, :]) / scale  # [i, j] = position of j relative to i
+            parts.append(others[self._offdiag].reshape(n, self._other_dim * (n - 1)))
+        if self._learned_targets:
+            parts.append(self._candidate_features())
+        if self._learned_channels:
+            load = np.bincount([c for c, b in zip(self._channel, self._busy) if b], minlength=cfg.num_channels)
+            parts.append(np.broadcast_to(load / n, (n, cfg.num_channels)))
+        if len(parts) > 1:
+            obs = np.concatenate(parts, axis=1, dtype=np.float32)
         return dict(zip(self.possible_agents, obs)), vectors, copies
 
 

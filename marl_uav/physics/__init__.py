@@ -9,13 +9,16 @@ from here, so each equation lives in exactly one place.
 - :mod:`.propulsion`  rotary-wing propulsion power (eq 3.4, Zeng et al. 2019)
 - :mod:`.traffic`     Poisson data buffers with overflow and upload priority (eqs 3.1-3.3)
 - :mod:`.mobility`    random-walk of the mobile devices (section 3.4)
+- :mod:`.layout`      where the devices are: uniform (paper) or clustered hotspots
 """
 
 from marl_uav.physics.channel import channel_gain, elevation_deg, los_probability, uplink_rate_bps
 from marl_uav.physics.harvesting import harvested_power_w, received_power_w
+from marl_uav.physics.layout import clustered_positions_m, uniform_positions_m
 from marl_uav.physics.mobility import draw_steps_m, walk_m
 from marl_uav.physics.propulsion import (
     PowerCurve,
+    climb_power_w,
     max_endurance_speed_mps,
     max_range_speed_mps,
     propulsion_power_w,
@@ -28,6 +31,8 @@ __all__ = [
     "buffer_packets",
     "draw_steps_m",
     "channel_gain",
+    "climb_power_w",
+    "clustered_positions_m",
     "data_bits",
     "elevation_deg",
     "harvested_power_w",
@@ -37,6 +42,7 @@ __all__ = [
     "max_range_speed_mps",
     "propulsion_power_w",
     "received_power_w",
+    "uniform_positions_m",
     "upload_priority",
     "uplink_rate_bps",
     "walk_m",

@@ -11,8 +11,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 
-def elevation_deg(distance_m: ArrayLike, altitude_m: float) -> NDArray[np.float64]:
-    """Elevation angle UAV-device in degrees, theta = (180/pi) asin(H/d) (below eq 3.6)."""
+def elevation_deg(distance_m: ArrayLike, altitude_m: ArrayLike) -> NDArray[np.float64]:
+    """Elevation angle UAV-device in degrees, theta = (180/pi) asin(H/d) (below eq 3.6); ``altitude_m``
+    broadcasts against ``distance_m`` (one altitude per UAV in 3-D flight)."""
     ratio = np.minimum(altitude_m / np.asarray(distance_m, dtype=np.float64), 1.0)
     return np.degrees(np.arcsin(ratio))
 
@@ -25,7 +26,7 @@ def los_probability(elevation: ArrayLike, los_a: float, los_b: float) -> NDArray
 def channel_gain(
     distance_m: ArrayLike,
     *,
-    altitude_m: float,
+    altitude_m: ArrayLike,
     ref_gain: float,
     path_loss_exponent: float,
     nlos_attenuation: float,
@@ -34,7 +35,9 @@ def channel_gain(
 ) -> NDArray[np.float64]:
     """Average power gain g = (P_LoS + mu (1 - P_LoS)) gamma0 d^-alpha over a 3-D distance (eq 3.7).
 
-    ``ref_gain`` is gamma0, the gain at 1 m (dimensionless); ``nlos_attenuation`` is mu.
+    ``ref_gain`` is gamma0, the gain at 1 m (dimensionless); ``nlos_attenuation`` is mu. ``altitude_m``
+    (the UAV's height above the device) broadcasts against ``distance_m``. Raising a UAV raises the
+    elevation and so P_LoS, but lengthens d: the trade-off of 3-D flight.
     """
     d = np.asarray(distance_m, dtype=np.float64)
     p_los = los_probability(elevation_deg(d, altitude_m), los_a, los_b)

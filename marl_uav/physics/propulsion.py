@@ -1,4 +1,4 @@
-"""Rotary-wing propulsion power (thesis eq 3.4, as corrected from Zeng et al. 2019).
+"""Rotary-wing propulsion power (thesis eq 3.4, as corrected from Zeng et al. 2019), and climbing.
 
 P(V) = P0 (1 + 3V^2/U_tip^2) + Pi (sqrt(1 + V^4/(4 v0^4)) - V^2/(2 v0^2))^(1/2) + 1/2 d0 rho s A V^3
 
@@ -31,6 +31,20 @@ def propulsion_power_w(
     induced = induced_power_w * np.sqrt(np.sqrt(1.0 + v2 * v2 / (4.0 * v0_2 * v0_2)) - v2 / (2.0 * v0_2))
     parasite = 0.5 * fuselage_drag_ratio * air_density_kgpm3 * rotor_solidity * rotor_area_m2 * v2 * np.sqrt(v2)
     return blade + induced + parasite
+
+
+def climb_power_w(climb_rate_mps: ArrayLike, *, weight_n: float) -> NDArray[np.float64]:
+    """Extra power in W of climbing at ``climb_rate_mps`` (negative: descending): W max(V_z, 0).
+
+    Zeng, Wu and Zhang (2019, "Accessing from the sky", Proc. IEEE 107(12), section on the UAV energy
+    model) approximate the energy of a 3-D flight by the level-flight energy plus the change of
+    potential energy W (h(T) - h(0)) (plus that of kinetic energy, which slot-constant speeds keep at 0).
+    Their signed term credits a descent with the energy a climb spent; a rotorcraft cannot put that
+    energy back in its battery, so here a descent costs the level-flight power alone (no credit) and
+    only climbing costs more. This makes the model conservative: an up-and-down trip costs
+    W * (height climbed), not 0.
+    """
+    return weight_n * np.maximum(np.asarray(climb_rate_mps, dtype=np.float64), 0.0)
 
 
 class PowerCurve:
