@@ -23,11 +23,12 @@ from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.optimize import linear_sum_assignment
 
 from marl_uav.config import EnvConfig
 from marl_uav.envs import UAVNetworkEnv, action_layout, observation_layout
 from marl_uav.metrics import mean_std
-from marl_uav.physics import max_endurance_speed_mps, max_range_speed_mps
+from marl_uav.physics import channel_gain, max_endurance_speed_mps, max_range_speed_mps, uplink_rate_bps
 
 Policy = Callable[[Mapping[str, NDArray[np.float32]]], dict[str, NDArray[np.float64]]]
 BASELINES = ("vmax", "vme", "vmr", "random", "assign")
@@ -120,8 +121,6 @@ class AssignmentPolicy:
                              f"got {cfg.association!r}")
         if not 0 < speed_mps <= cfg.max_speed_mps:
             raise ValueError(f"speed_mps = {speed_mps}: must be in (0, {cfg.max_speed_mps}]")
-        from marl_uav.physics import channel_gain, uplink_rate_bps
-
         self.env, self.speed_mps = env, speed_mps
         self._layout = action_layout(cfg)
         self._dim = max(part.stop for part in self._layout.values())
@@ -129,8 +128,6 @@ class AssignmentPolicy:
         self._straight = StraightLinePolicy(speed_mps, cfg)
 
     def __call__(self, observations: Mapping[str, NDArray[np.float32]]) -> dict[str, NDArray[np.float64]]:
-        from scipy.optimize import linear_sum_assignment
-
         env, cfg = self.env, self.env.config
         actions = self._straight(observations)  # channels and altitude as the straight line; targets below
         free = [i for i, a in enumerate(env.possible_agents) if a in observations and not env.busy[i]]
