@@ -131,7 +131,7 @@ def test_events_log_every_hover_with_its_device_rate_and_duration(logged):
     starts = [t for t in lines if "hovers over device" in t]
     assert len(hovers) > 0 and len(starts) == len(hovers)
     for line, hover in zip(starts, hovers):
-        assert f"device {hover.device}:" in line and f"{hover.rate_bps / 1e6:.3f} Mbit/s" in line
+        assert f"device {hover.device} on channel {hover.channel}:" in line and f"{hover.rate_bps / 1e6:.3f} Mbit/s" in line
         assert f"for {hover.duration_s:.2f} s" in line and f"charging {len(hover.charged)} device(s)" in line
     ends = sum("ends its hover" in t for t in lines)
     unfinished = sum("the mission ends during" in t for t in lines)
@@ -481,3 +481,31 @@ def test_pettingzoo_render_test_passes_for_both_modes(headless):
 def test_rate_classes_index_the_config_rates():
     classes = rate_classes(np.array([20.0, 4.0, 8.0, 7.0, 15.0]), (4.0, 8.0, 15.0, 20.0))
     assert classes.tolist() == [3, 0, 1, -1, 2]
+
+
+def test_the_env_options_show_altitude_uplink_channels_and_candidate_scores(tmp_path):
+    path = tmp_path / "options.rrd"
+    env = UAVNetworkEnv({**SMALL, "flight": "3d", "association": "learned", "candidates_k": 3, "num_channels": 2,
+                         "interference": "co_channel", "mobile_devices": 0})
+    policy = make_baseline("vmr", env.config)
+    logger = RerunLogger(open_recording(RerunSink("save", str(path)), env.config, "test"), env.config)
+    obs, infos = env.reset(seed=4, options={"uav_altitudes_m": [10.0, 40.0]})
+    logger.reset(env, infos, episode=0)
+    channels, scores = {}, {}
+    while env.agents:
+        obs, _, _, _, infos = env.step(policy(obs))
+        logger.step(env, infos)
+        channels[logger._global_step] = [f"ch {c}" for c, b in zip(env.uplink_channels.tolist(), env.busy) if b]
+        scores[logger._global_step] = env.candidate_scores.ravel()
+    logger.close()
+    entities = read_entities(path)
+    altitude = by_step(entities["/uav/altitude_m"], "Scalars:scalars")
+    assert altitude[1] == [10.0, 40.0]  # the straight line holds its altitude
+    assert "uav_1 40 m" in by_step(entities["/map/uavs"], "Points2D:labels")[1][1]
+    labels = by_step(entities["/map/uplinks"], "LineStrips2D:labels")
+    shown = {step: value for step, value in labels.items() if value}
+    assert shown and all(value == channels[step] for step, value in shown.items())
+    candidates = by_step(entities["/map/candidates"], "Points2D:labels")
+    step = max(candidates)
+    assert candidates[step] == [f"{v:+.2f}" for v in scores[step]]
+    assert any("on channel 1" in line for line in event_lines(path))  # uav_1 uses channel 1 (fixed: i mod C)

@@ -221,6 +221,7 @@ class UAVNetworkEnv(ParallelEnv):
         self._p_hov_w = cfg.hover_power_w
         self._area_m = np.array([cfg.area_width_m, cfg.area_height_m])
         self._offdiag = ~np.eye(n, dtype=bool)
+        self._rows = np.arange(n)[:, None]
         self._num_mobile = cfg.mobile_devices
         self._co_channel = cfg.interference == "co_channel"
 
@@ -248,7 +249,8 @@ class UAVNetworkEnv(ParallelEnv):
         if self._learned_channels:
             obs_low[self.observation_layout["channel_load"]] = 0.0
         self.observation_spaces = {a: spaces.Box(obs_low, obs_high, dtype=np.float32) for a in self.possible_agents}
-        act_low = np.array([0.0] + [-1.0] * (self._action_dim - 1), np.float32)
+        self._action_low = np.array([0.0] + [-1.0] * (self._action_dim - 1))
+        act_low = self._action_low.astype(np.float32)
         self.action_spaces = {
             a: spaces.Box(act_low, np.ones(self._action_dim, np.float32), dtype=np.float32)
             for a in self.possible_agents
@@ -320,6 +322,7 @@ class UAVNetworkEnv(ParallelEnv):
         self._uplinks = Uplinks(self._gain_matrix, self._rate_bps, cfg.uplink_power_w) if self._co_channel else None
         self._n_rejected = [0] * n
         self._target = [-1] * n
+        self._scores = [[0.0] * self._k for _ in range(n)]  # 'learned' association: each UAV's last candidate scores
         self._assign_targets(list(range(n)))
         self._n_full = self._count_full()
         self.stats = EpisodeStats(n, cfg.num_devices)
@@ -588,6 +591,13 @@ class UAVNetworkEnv(ParallelEnv):
         return self._candidates.copy()
 
     @property
+    def candidate_scores(self) -> NDArray[np.float64]:
+        """(N, K) 'learned' association: the scores each UAV last gave its candidates (when it was last free)."""
+        if not self._learned_targets:
+            raise AttributeError("candidate scores exist only with association 'learned'")
+        return np.array(self._scores)
+
+    @property
     def device_positions_m(self) -> NDArray[np.float64]:
         """(J, 2) device positions."""
         return self._dev_xy.copy()
@@ -704,8 +714,15 @@ class UAVNetworkEnv(ParallelEnv):
             unknown = sorted(set(actions) - self._agent_set)
             raise ValueError(f"actions must name every agent once: missing {missing}, unknown {unknown}")
         dim = self._action_dim
+        if dim > 2:
+            try:  # the options' longer actions: checked and clipped for all agents at once
+                joint = np.array([actions[a] for a in self.possible_agents], dtype=np.float64)
+            except (TypeError, ValueError):
+                joint = None
+            if joint is not None and joint.shape == (len(self.possible_agents), dim) and np.isfinite(joint).all():
+                return np.minimum(np.maximum(joint, self._action_low), 1.0).tolist()
         parsed = []
-        for agent in self.possible_agents:
+        for agent in self.possible_agents:  # the paper's two numbers, or naming the agent whose action is bad
             action = actions[agent]
             try:
                 values = (action if isinstance(action, np.ndarray) else np.asarray(action, dtype=np.float64)).tolist()
@@ -717,7 +734,8 @@ class UAVNetworkEnv(ParallelEnv):
                                  f"(layout {list(self.action_layout)}), got {action!r}") from None
             if not all(map(math.isfinite, values)):
                 raise ValueError(f"action of {agent} is not finite: {action!r}")
-            parsed.append([min(max(values[0], 0.0), 1.0), *(min(max(v, -1.0), 1.0) for v in values[1:])])
+            speed, yaw = values[0], values[1]
+            parsed.append([min(max(speed, 0.0), 1.0), min(max(yaw, -1.0), 1.0)])
         return parsed
 
     def _advance_clock(self, duration_s: float) -> None:
@@ -884,24 +902,25 @@ class UAVNetworkEnv(ParallelEnv):
         """'learned' association: each UAV's K nearest devices (horizontally, nearest first), kept for the next
         step's choice, as (N, 5 K) features [dx/X, dy/Y, L/L_max, lambda/lambda_max, targeted by another UAV]."""
         cfg, k = self.config, self._k
-        xy = np.array(self._pos)
-        gap = self._dev_xy[None, :, :] - xy[:, None, :]
-        d2 = (gap * gap).sum(axis=2)
-        near = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < cfg.num_devices else np.tile(np.arange(k), (len(xy), 1))
-        near = np.take_along_axis(near, np.argsort(np.take_along_axis(d2, near, axis=1), axis=1, kind="stable"), axis=1)
+        n = len(self._pos)
+        gap = self._dev_xy - np.array(self._pos)[:, None, :]
+        d2 = np.einsum("nji,nji->nj", gap, gap)
+        rows = self._rows
+        if cfg.num_devices > 512:  # a partial sort of each row, then the K sorted
+            near = np.argpartition(d2, k - 1, axis=1)[:, :k]
+            near = near[rows, np.argsort(d2[rows, near], axis=1, kind="stable")]
+        else:  # a full sort is fewer numpy calls
+            near = np.argsort(d2, axis=1, kind="stable")[:, :k]
         self._candidates = near
-        owner = np.full(cfg.num_devices, -1)
-        owner[self._target] = np.arange(len(xy))
-        rows = np.arange(len(xy))[:, None]
         cap = cfg.buffer_capacity_packets
-        features = np.stack([
-            gap[rows, near, 0] / cfg.area_width_m,
-            gap[rows, near, 1] / cfg.area_height_m,
-            buffer_packets(self._backlog[near], cap) / cap,
-            self._lam_pps[near] / self._max_rate_pps,
-            ((owner[near] >= 0) & (owner[near] != rows)).astype(np.float64),
+        targeted = (near[:, :, None] == np.array(self._target)) & self._offdiag[:, None, :]  # [i, c, m]
+        features = np.concatenate([
+            gap[rows, near] / self._area_m,
+            (np.minimum(self._backlog[near], cap) / cap)[:, :, None],
+            (self._lam_pps[near] / self._max_rate_pps)[:, :, None],
+            targeted.any(axis=2, keepdims=True),
         ], axis=2)
-        return features.reshape(len(xy), 5 * k)
+        return features.reshape(n, 5 * k)
 
     def _choose_targets(self, actions: list[list[float]], busy: list[bool]) -> None:
         """'learned' association: each free UAV, in agent order, takes the highest-scoring of the candidates it
@@ -913,6 +932,7 @@ class UAVNetworkEnv(ParallelEnv):
         for i, action in enumerate(actions):
             if busy[i]:
                 continue
+            self._scores[i] = action[scores]
             candidates = self._candidates[i].tolist()
             ranked = sorted(range(len(candidates)), key=action[scores].__getitem__, reverse=True)
             choice = next((candidates[c] for c in ranked if candidates[c] not in taken), None)

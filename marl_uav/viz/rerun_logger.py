@@ -18,10 +18,15 @@ Entities (coordinates are the env's metres; Rerun's 2D view draws y downwards)::
     map/coverage/dc, .../eh  circles of radius D_dc and D_eh around each UAV
     map/targets              a line from each UAV to its target device
     map/charging             lines from each hovering UAV to the devices its hover charges
+    map/uplinks              a line from each hovering UAV to the device uploading to it, coloured and
+                             labelled by its channel ("ch c")
+    map/candidates           ('learned' association) each UAV's K candidates, labelled with the score
+                             the UAV last gave them, the largest dot the best
     buffers                  bar chart of L_j / L_max over the J devices
     reward/{r_dc,r_eh,r_ec,r_aux,weighted}   one series per UAV
-    uav/{served,power_w,harvested_energy_uj} one series per UAV (power: mean propulsion power
-                             over the step; served and harvested energy: totals so far)
+    uav/{served,power_w,harvested_energy_uj,altitude_m} one series per UAV (power: mean
+                             propulsion power over the step; served and harvested energy: totals so
+                             far; altitude: constant in 2-D, and in 3-D also in each UAV's label)
     team/full_buffers, team/overflow         N_d now, and its sum over the slots of mission time so far
     events                   text log: hover start and end, near collisions, rejected moves
     episodes/{return,served,mean_flight_power_w}   one point per finished episode (the team's
@@ -71,7 +76,10 @@ _JOIN_SLICE_S = 0.1
 _DISPLAY_VARIABLES = ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET")
 CIRCLE_POINTS = 65
 REWARD_COMPONENTS = ("r_dc", "r_eh", "r_ec", "r_aux")
-UAV_SERIES = ("served", "power_w", "harvested_energy_uj")
+UAV_SERIES = ("served", "power_w", "harvested_energy_uj", "altitude_m")
+#: Colours of the uplink channels (cycled when there are more).
+CHANNEL_COLORS = np.array([[0, 150, 255], [255, 80, 200], [0, 200, 120], [255, 140, 0], [150, 90, 255], [120, 120, 0]],
+                          dtype=np.uint8)
 EPISODE_SERIES = ("return", "served", "mean_flight_power_w")
 #: Per-UAV totals of env.stats read each step to find what changed in it.
 _COUNTED = ("rejected_moves", "near_collisions", "flight_energy_j", "hover_energy_j", "flight_time_s", "hover_time_s")
@@ -331,8 +339,11 @@ class RerunLogger:
         self._episode: int | None = None
         archetypes = {"map/devices": rr.Points2D, "map/devices/full": rr.Points2D, "map/devices/mobile": rr.Points2D,
                       "map/uavs": rr.Points2D, "buffers": rr.BarChart, "events": rr.TextLog}
-        for name in ("trails", "coverage/dc", "coverage/eh", "targets", "charging"):
+        for name in ("trails", "coverage/dc", "coverage/eh", "targets", "charging", "uplinks"):
             archetypes[f"map/{name}"] = rr.LineStrips2D
+        self._learned_targets = config.association == "learned"
+        if self._learned_targets:
+            archetypes["map/candidates"] = rr.Points2D
         for path in (*(f"reward/{n}" for n in (*REWARD_COMPONENTS, "weighted")), *(f"uav/{n}" for n in UAV_SERIES),
                      "team/full_buffers", "team/overflow", *(f"episodes/{n}" for n in EPISODE_SERIES)):
             archetypes[path] = rr.Scalars
@@ -376,6 +387,7 @@ class RerunLogger:
         self._hovering: list[int | None] = [None] * n  # device of each UAV's hover in progress
         self._charging = [np.empty(0, np.int64)] * n
         self._counts = self._uav_counts(env)
+        self._read_options(env)
         self._log_map(scene)
         self._log_text(f"episode {episode} starts", "INFO")
 
@@ -390,6 +402,7 @@ class RerunLogger:
         self._log_events(env, infos, counts)
         self._trail[self._trail_len] = scene.uav_xy_m
         self._trail_len += 1
+        self._read_options(env)
         self._log_map(scene)
         self._log_series(env, scene, infos, counts)
         self._counts = counts
@@ -423,6 +436,13 @@ class RerunLogger:
         per_uav = env.stats.per_uav
         return {k: np.array(per_uav[k]) for k in _COUNTED}
 
+    def _read_options(self, env: UAVNetworkEnv) -> None:
+        """What the env's options add to the map: altitudes, uplink channels, candidates and their scores."""
+        self._altitude_m = env.uav_altitudes_m
+        self._channels = env.uplink_channels
+        if self._learned_targets:
+            self._candidates, self._candidate_scores = env.candidates, env.candidate_scores
+
     def _log_map(self, scene: Scene) -> None:
         rows, when, n = self._rows, self._when, len(self.agents)
         radius_m = 0.004 * max(scene.area_m) * (1.0 + np.clip(scene.buffer_fill, 0.0, 1.0))
@@ -435,6 +455,8 @@ class RerunLogger:
                                        radii=0.35 * radius_m[mobile])
         uav_xy, colors = scene.uav_xy_m, self._colors
         labels = [f"{a} hovering" if b else a for a, b in zip(self.agents, scene.busy)]
+        if self.config.flight == "3d":
+            labels = [f"{label} {h:.0f} m" for label, h in zip(labels, self._altitude_m)]
         rows["map/uavs"].add(when, n, positions=uav_xy, colors=colors, labels=labels,
                              radii=np.full(n, 0.01 * max(scene.area_m)))
         rows["map/trails"].add(when, n, strips=list(self._trail[: self._trail_len].transpose(1, 0, 2)), colors=colors)
@@ -446,6 +468,16 @@ class RerunLogger:
         beams = [np.array([xy, device]) for xy, busy, charged in zip(uav_xy, scene.busy, self._charging) if busy
                  for device in scene.device_xy_m[charged]]
         rows["map/charging"].add(when, len(beams), strips=beams)
+        uplinks = [i for i in range(n) if scene.busy[i]]
+        channel_colors = CHANNEL_COLORS[self._channels[uplinks] % len(CHANNEL_COLORS)]
+        rows["map/uplinks"].add(when, len(uplinks), strips=[np.array([uav_xy[i], scene.target_xy_m[i]]) for i in uplinks],
+                                colors=channel_colors, labels=[f"ch {c}" for c in self._channels[uplinks].tolist()])
+        if self._learned_targets:
+            xy = scene.device_xy_m[self._candidates].reshape(-1, 2)
+            scores = self._candidate_scores.ravel()
+            rows["map/candidates"].add(when, len(xy), positions=xy, labels=[f"{v:+.2f}" for v in scores],
+                                       colors=np.repeat(colors, self._candidates.shape[1], axis=0),
+                                       radii=0.004 * max(scene.area_m) * (1.5 + scores))
         rows["buffers"].add(when, 1, values=scene.buffer_fill[None, :])
 
     def _log_events(self, env: UAVNetworkEnv, infos: Infos, counts: dict[str, np.ndarray]) -> None:
@@ -459,7 +491,8 @@ class RerunLogger:
                 self._hovering[i] = hover.device
                 self._charging[i] = hover.charged.copy()
                 self._log_text(
-                    f"t={t:.1f} s {agent} hovers over device {hover.device}: {hover.rate_bps / 1e6:.3f} Mbit/s "
+                    f"t={t:.1f} s {agent} hovers over device {hover.device} on channel {hover.channel}: "
+                    f"{hover.rate_bps / 1e6:.3f} Mbit/s "
                     f"for {hover.duration_s:.2f} s (until t={hover_end[i]:.1f} s), charging "
                     f"{len(self._charging[i])} device(s) {self._charging[i].tolist()}", "INFO")
             if self._hovering[i] is not None and not busy_now[i]:  # with N = 1 in the step the hover began
@@ -489,6 +522,7 @@ class RerunLogger:
         per_uav = env.stats.per_uav
         rows["uav/served"].add(when, n, scalars=np.array(per_uav["served"]))
         rows["uav/harvested_energy_uj"].add(when, n, scalars=np.array(per_uav["harvested_energy_uj"]))
+        rows["uav/altitude_m"].add(when, n, scalars=self._altitude_m)
         rows["team/full_buffers"].add(when, 1, scalars=np.array([float(scene.full.sum())]))
         rows["team/overflow"].add(when, 1, scalars=np.array([env.stats.overflow]))
 
