@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
-from marl_uav.config import EnvConfig
+from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.envs import UAVNetworkEnv, action_layout, observation_layout
 from marl_uav.metrics import mean_std
 from marl_uav.physics import channel_gain, max_endurance_speed_mps, max_range_speed_mps, uplink_rate_bps
@@ -117,8 +117,8 @@ class AssignmentPolicy:
     def __init__(self, env: UAVNetworkEnv, speed_mps: float) -> None:
         cfg = env.config
         if cfg.association != "learned":
-            raise ValueError(f"AssignmentPolicy needs association 'learned' (the env takes targets from scores), "
-                             f"got {cfg.association!r}")
+            raise ConfigError(f"association = {cfg.association!r}: the assignment baseline needs association "
+                              "'learned' (the env takes targets from the action's scores)")
         if not 0 < speed_mps <= cfg.max_speed_mps:
             raise ValueError(f"speed_mps = {speed_mps}: must be in (0, {cfg.max_speed_mps}]")
         self.env, self.speed_mps = env, speed_mps

@@ -3,7 +3,7 @@
 UAVNetworkEnv
 =============
 
-``N`` rotary-wing UAVs fly over ``J`` IoT devices at a fixed altitude. Each device fills a
+``N`` rotary-wing UAVs fly over ``J`` IoT devices at a fixed altitude (or in 3-D, as an option). Each device fills a
 buffer with Poisson traffic. Each UAV has a *target* device; when it ends a slot within ``D_dc``
 of it, it hovers until the target's buffer is uploaded (hover time ``Q_j / R``), and during the
 hover it charges every other device within ``D_eh`` with RF power (non-linear harvesting). The
@@ -16,18 +16,33 @@ Agents
 
 Action space (per agent)
     ``Box([0, -1], [1, 1], float32)``: speed ``v = a0 * V_max`` and yaw ``theta = a1 * pi`` for
-    one slot. Out-of-box values are clipped. NaN/inf, a wrong shape, an unknown or missing agent
-    raise ``ValueError`` naming the agent. A move that would leave the area is *rejected*: the
-    UAV stays and the slot costs hover power. A hovering (busy) UAV ignores its action.
+    one slot. The options add parts after these, each in [-1, 1], in this order (``env.action_layout``
+    names their slices): ``climb`` (``flight: 3d``: climb rate ``a * max_climb_mps``), ``targets``
+    (``association: learned``: one score per candidate) and ``channels`` (``channel_choice: learned``:
+    one score per channel). Out-of-box values are clipped. NaN/inf, a wrong shape, an unknown or
+    missing agent raise ``ValueError`` naming the agent. A move that would leave the area is
+    *rejected*: the UAV stays and the slot costs hover power. A hovering (busy) UAV ignores its action.
 
-Observation space (per agent), ``float32`` of length ``6 + 2 (N - 1)``
+Observation space (per agent), ``float32`` of length ``6 + 2 (N - 1)`` by default
     ``[dx/X, dy/Y, x/X, y/Y, N_f/400, N_d/J]`` then, for each other UAV in agent order, its
     position relative to this one divided by ``(X, Y)``. ``(dx, dy)`` = target - UAV, ``N_f`` =
-    consecutive rejected moves, ``N_d`` = devices whose buffer is full.
+    consecutive rejected moves, ``N_d`` = devices whose buffer is full. Options add
+    (``env.observation_layout``): in 3-D the UAV's ``h / altitude_max_m`` after ``N_d/J`` and each other
+    UAV's height difference over ``altitude_max_m`` after its (dx, dy); with learned association
+    ``[dx/X, dy/Y, L/L_max, lambda/lambda_max, targeted by another UAV]`` for each of its K nearest
+    devices (nearest first); with learned channels each channel's hovering UAVs / N.
 
 Global state (``state()``, ``state_space``), ``float32``
-    For each UAV ``[x/X, y/Y, target_x/X, target_y/Y, busy, N_f/400]``, then ``N_d/J``, every
-    device's ``L_j/L_max`` and ``min(t/T, 1)``: what a centralised critic needs.
+    For each UAV ``[x/X, y/Y, target_x/X, target_y/Y, busy, N_f/400]`` (and ``h / altitude_max_m`` in
+    3-D), then ``N_d/J``, every device's ``L_j/L_max`` and ``min(t/T, 1)``: what a centralised critic needs.
+
+Options (docs/model.md gives each with its source; defaults keep N = 1 the paper's MDP)
+    ``flight: 3d`` (climb within altitude bounds; 3-D channel distance and elevation; climbing costs
+    ``weight_n * V_z``), ``association: nearest | learned`` (targets by distance, or by the action's
+    scores over the K nearest devices, chosen anew on every step until the UAV hovers),
+    ``num_channels`` / ``channel_choice`` with ``interference: co_channel`` (a hover's rate follows
+    the other uplinks on its channel over its whole duration), ``device_layout: clustered``, and
+    ``hover_release: exact`` (a UAV freed mid-slot flies its next action from that moment).
 
 Reward
     Each UAV gets a vector ``r = [r_dc, r_eh, r_ec, r_aux]``:
@@ -58,7 +73,8 @@ Info (per agent; every key on every step and at reset, each a number or a fixed-
     next action), and for a hover that starts on this step ``hover_device``, ``hover_rate_bps``,
     ``hover_duration_s`` and ``hover_charged_devices`` (how many devices it charges); without one
     they are -1, 0.0, 0.0 and 0. ``env.started_hovers`` holds those hovers with the indices of the
-    devices they charge.
+    devices they charge and their channel. Under ``co_channel`` the rate and duration are those
+    projected at the start (later uplinks on the channel change them; the metrics use what happened).
 
 Episode metrics
     ``env.episode_summary()``: SPEC section 4 metrics of the episode so far, complete once it has
@@ -75,8 +91,8 @@ Arguments
     mapping of its fields, a YAML path or None (paper defaults); ``overrides`` set fields by name
     (``num_uavs=3``, ``max_cycles=25``). ``reset(seed=s)`` determines the whole episode.
     ``reset(options=...)`` may pin a scenario: any of ``uav_positions_m`` (N, 2),
-    ``device_positions_m`` (J, 2), ``buffers_packets`` (J,), ``arrival_rates_pps`` (J,).
-    :func:`marl_uav.envs.parallel_env` and :func:`marl_uav.envs.env` (AEC) build it the PettingZoo way.
+    ``device_positions_m`` (J, 2), ``buffers_packets`` (J,), ``arrival_rates_pps`` (J,) and, in 3-D,
+    ``uav_altitudes_m`` (N,). :func:`marl_uav.envs.parallel_env` and :func:`marl_uav.envs.env` (AEC) build it the PettingZoo way.
 
 Rendering
     ``render_mode="rgb_array"``: ``render()`` returns the map as an (H, W, 3) uint8 array whose
