@@ -13,6 +13,9 @@ the same evaluation episodes (seeds 10000, 10001, ...) with a 95 % t-interval:
    priority rule, the nearest-device rule and 'learned' association (it scores the candidate of highest
    priority among its K = 8 nearest), and the centralised assignment (``linear_sum_assignment``) over
    the same candidates. Team metrics of SPEC section 4 and their N > 1 additions.
+3. **Where interference bites.** Eight UAVs over a single hotspot (``clusters: 1``, 25 m spread), the
+   V_MR straight line under the priority rule, at 10 m and (3-D, holding its altitude) at 40 m, where
+   the interferers are in line of sight: C = 1 against C = 8 channels.
 """
 
 from __future__ import annotations
@@ -104,6 +107,20 @@ def options_table(episodes: int) -> list[str]:
     return lines
 
 
+def hotspot_table(episodes: int) -> list[str]:
+    lines = ["| altitude | C | mean hover rate (Mbit/s) | data (Mbit) | served | return |", "|---|---|---|---|---|---|"]
+    for altitude_m in (10.0, 40.0):
+        for channels in (1, 8):
+            env = UAVNetworkEnv(CONFIG, num_uavs=8, device_layout="clustered", clusters=1, cluster_spread_m=25.0,
+                                interference="co_channel", num_channels=channels, flight="3d", altitude_m=altitude_m)
+            teams, _ = run(env, "vmr", episodes)
+            cells = [f"{m:.4g} ± {ci:.2g}" for m, ci in (mean_ci([t[k] for t in teams]) for k in
+                                                          ("mean_hover_rate_mbps", "data_collected_mbit", "served", "return"))]
+            lines.append(f"| {altitude_m:g} m | {channels} | " + " | ".join(cells) + " |")
+            print(lines[-1], flush=True)
+    return lines
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=10, help="evaluation episodes per cell")
@@ -114,6 +131,7 @@ def main() -> None:
     began = time.perf_counter()
     padding = padding_table(args.episodes)
     options = options_table(args.episodes)
+    hotspot = hotspot_table(args.episodes)
     minutes = (time.perf_counter() - began) / 60
     text = f"""# What the env options change, seen through the baselines
 
@@ -138,6 +156,13 @@ Return: the team's w . r with w = [100, 100, 5, 1]; J/Mbit: flight and hover ene
 Jain: Jain's fairness index over the data collected from each device; NC pairs: near-collision pairs.
 
 {chr(10).join(options)}
+
+## 3. Where interference bites: eight UAVs over one hotspot (V_MR, priority rule)
+
+`device_layout: clustered` with `clusters: 1`, `cluster_spread_m: 25`, N = 8, `interference: co_channel`;
+at 40 m the UAVs fly in 3-D and hold their altitude (`altitude_m: 40`).
+
+{chr(10).join(hotspot)}
 """
     args.out.write_text(text)
     print(f"wrote {args.out} in {minutes:.1f} min")

@@ -133,7 +133,8 @@ def write_report(out: Path) -> Path:
     if not trials:
         raise ConfigError(f"{out}: no finished trial (no trials/*/evaluation.json) to report on")
     checkpoints = sorted({which for t in trials for which in t["results"]}, key=("latest", "best").index)
-    _write_csv(out / "sweep.csv", trials, checkpoints)
+    metrics = reported_metrics(trials)
+    _write_csv(out / "sweep.csv", trials, checkpoints, metrics)
     groups = group_trials(trials)
     lines = [f"# Sweep report: `{out.name}`", "",
              f"Written by `python -m marl_uav.sweep report {out}` from {len(trials)} finished trial(s). Each trial's "
@@ -156,7 +157,7 @@ def write_report(out: Path) -> Path:
         lines += ["| checkpoint | metric | IQM [95 % CI] | mean [95 % CI] | " + " | ".join(baselines) + " |",
                   "|---|---|---|---|" + "---|" * len(baselines)]
         for which in checkpoints:
-            for metric in TEAM_METRICS:
+            for metric in metrics:
                 scores = np.array([t["results"][which][metric] for t in members if which in t["results"]])
                 if not len(scores):
                     continue
@@ -178,15 +179,21 @@ def write_report(out: Path) -> Path:
     return path
 
 
-def _write_csv(path: Path, trials: list[dict[str, Any]], checkpoints: list[str]) -> None:
+def reported_metrics(trials: list[dict[str, Any]]) -> list[str]:
+    """The team metrics that every trial's evaluation holds: trials evaluated before a metric existed (a sweep
+    that spans versions) leave it out of the report rather than fail it."""
+    return [m for m in TEAM_METRICS if all(m in result for t in trials for result in t["results"].values())]
+
+
+def _write_csv(path: Path, trials: list[dict[str, Any]], checkpoints: list[str], metrics: list[str]) -> None:
     axes = list(dict.fromkeys(k for t in trials for k in t["axes"]))
-    columns = ["trial", *axes, *(f"{which}.{m}" for which in checkpoints for m in TEAM_METRICS)]
+    columns = ["trial", *axes, *(f"{which}.{m}" for which in checkpoints for m in metrics)]
     with path.open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=columns)
         writer.writeheader()
         for t in trials:
             row = {"trial": t["name"], **t["axes"]}
-            row |= {f"{which}.{m}": t["results"][which][m] for which in t["results"] for m in TEAM_METRICS}
+            row |= {f"{which}.{m}": t["results"][which][m] for which in t["results"] for m in metrics}
             writer.writerow(row)
 
 

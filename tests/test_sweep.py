@@ -199,12 +199,15 @@ def test_report_rebuilds_csv_markdown_and_figure_from_the_run_directories(tmp_pa
         run_dir.mkdir(parents=True)
         (run_dir / "config.yaml").write_text(yaml.safe_dump(trial.experiment.to_dict()))
         team = {m: [returns[trial.experiment.train.seed] if m == "return" else 1.0, 0.0] for m in TEAM_METRICS}
+        if trial.experiment.train.seed == 2:
+            del team["fairness"]  # evaluated by a version without that metric: the report leaves it out
         title = "moddpg ..., N = 1, 2 episode(s) from seed 10000"
         (run_dir / "evaluation.json").write_text(json.dumps({"latest": {"title": title, "team": team}}))
     assert sweep_cli.main(["report", str(out)]) == 0
     table = list(csv.DictReader((out / "sweep.csv").open()))
     assert [(r["trial"], float(r["latest.return"])) for r in table] == [("seed=0", -100.0), ("seed=1", -200.0),
                                                                         ("seed=2", -600.0)]
+    assert "latest.fairness" not in table[0] and "latest.packets_lost" in table[0]
     report = (out / "report.md").read_text()
     (row,) = [line for line in report.splitlines() if line.startswith("| latest | return |")]
     assert row.split(" | ")[2].startswith("-300 [") and row.split(" | ")[3].startswith("-300 [")  # IQM = mean of 3

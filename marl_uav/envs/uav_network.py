@@ -154,6 +154,10 @@ _SCENARIO_SHAPES = {"uav_positions_m": "N2", "device_positions_m": "J2", "buffer
 _NO_HOVER = {"hover_device": -1, "hover_rate_bps": 0.0, "hover_duration_s": 0.0, "hover_charged_devices": 0}
 
 
+def _first(pair: tuple[float, int]) -> float:
+    return pair[0]
+
+
 def _stack(parts: list[tuple[str, int]]) -> dict[str, slice]:
     layout, end = {}, 0
     for name, size in parts:
@@ -319,6 +323,7 @@ class UAVNetworkEnv(ParallelEnv):
         if options:
             self._apply_scenario(options)
         np.minimum(self._backlog, cfg.buffer_capacity_packets, out=self._backlog)
+        self._lam_norm = self._lam_pps / self._max_rate_pps  # the candidates' rate feature
         if self._slot_arrivals is None or not np.array_equal(self._slot_arrivals_rates, self._lam_pps):
             self._slot_arrivals = SlotArrivals(self._lam_pps * cfg.slot_s)  # tables depend on the rates only
             self._slot_arrivals_rates = self._lam_pps.copy()
@@ -790,26 +795,28 @@ class UAVNetworkEnv(ParallelEnv):
         """N_d: devices whose buffer is full."""
         return int(np.count_nonzero(self._backlog >= self.config.buffer_capacity_packets))
 
-    def _heights(self, uavs: list[int]) -> tuple[Any, dict[str, Any]]:
-        """Squared heights of ``uavs`` as a column, and the altitude keyword of the gain: the config's
-        constant in 2-D (the paper's arithmetic), each UAV's own altitude in 3-D."""
+    def _heights(self, uavs: list[int]) -> tuple[Any, Any]:
+        """Squared heights of ``uavs`` and their altitudes: the config's constant in 2-D (the paper's
+        arithmetic), each UAV's own altitude, as a (k,) array, in 3-D."""
         if not self._3d:
-            return self.config.altitude_m ** 2, {}
-        h = np.array([self._alt[i] for i in uavs])[:, None]
-        return h * h, {"altitude_m": h}
+            return self.config.altitude_m ** 2, self.config.altitude_m
+        h = np.array([self._alt[i] for i in uavs])
+        return h * h, h
 
     def _gain_matrix(self, uavs: list[int], devices: list[int]) -> NDArray[np.float64]:
         """[a, b]: gain from device ``devices[b]`` to UAV ``uavs[a]`` at the current positions (3-D distance)."""
-        h2, alt = self._heights(uavs)
+        h2, h = self._heights(uavs)
+        if self._3d:
+            h2, h = h2[:, None], h[:, None]
         gap = self._dev_xy[devices][None, :, :] - np.array([self._pos[i] for i in uavs])[:, None, :]
-        return self._gain(np.sqrt((gap * gap).sum(axis=2) + h2), **alt)
+        return self._gain(np.sqrt((gap * gap).sum(axis=2) + h2), altitude_m=h)
 
     def _start_hovers(self, uavs: list[int], rows: list[list[float]], hovers: list, actions: list[list[float]]) -> None:
         """Start the hovers of ``uavs`` now: upload, charge, reward (fly-hover-communicate, SPEC section 1)."""
         cfg = self.config
         uav_xy = np.array([self._pos[i] for i in uavs])
         targets = np.array([self._target[i] for i in uavs])
-        h2, alt = self._heights(uavs)
+        h2, h = self._heights(uavs)
         if self._learned_channels:
             scores = self.action_layout["channels"]
             for i in uavs:
@@ -820,16 +827,15 @@ class UAVNetworkEnv(ParallelEnv):
             moves = self._uplinks.start(self._t, uavs, targets.tolist(), [self._channel[i] for i in uavs], bits.tolist())
             self._revise_hovers({m: v for m, v in moves.items() if m not in uavs})
             rate = np.array([self._uplinks.active[i].rate_bps for i in uavs])
-            duration = np.array([self._uplinks.active[i].end_s for i in uavs]) - self._t
+            duration = bits / rate  # the tracker's end is t + Q / R too: exactly Q / R for a hover alone
         else:
             gap = self._dev_xy[targets] - uav_xy
-            rate = self._rate_bps(self._gain(np.sqrt((gap * gap).sum(axis=1) + (h2[:, 0] if self._3d else h2)), **(
-                {"altitude_m": alt["altitude_m"][:, 0]} if self._3d else {})))
+            rate = self._rate_bps(self._gain(np.sqrt((gap * gap).sum(axis=1) + h2), altitude_m=h))
             duration = bits / rate
         lost = lost_packets(backlog, cfg.buffer_capacity_packets)
         self._backlog[targets] = 0.0
         self._n_full = self._count_full()
-        np.add.at(self.stats.device_bits, targets, bits)
+        self.stats.device_bits[targets] += bits  # targets are distinct (exclusive)
 
         # Energy transfer to every other device within D_eh (horizontal), for the hover's own duration.
         gap = self._dev_xy[None, :, :] - uav_xy[:, None, :]
@@ -838,20 +844,18 @@ class UAVNetworkEnv(ParallelEnv):
         charged[np.arange(len(uavs)), targets] = False
         hover_idx, devices = np.nonzero(charged)
         if self._3d:
-            d3 = np.sqrt(d2[hover_idx, devices] + h2[hover_idx, 0])
-            gain = self._gain(d3, altitude_m=alt["altitude_m"][hover_idx, 0])
-        else:
-            gain = self._gain(np.sqrt(d2[hover_idx, devices] + h2))
+            h2, h = h2[hover_idx], h[hover_idx]
+        gain = self._gain(np.sqrt(d2[hover_idx, devices] + h2), altitude_m=h)
         p_h_uw = 1e6 * self._harvest_w(received_power_w(gain, cfg.downlink_power_w))
         n_eh = np.bincount(hover_idx, minlength=len(uavs))
         sum_p_h_uw = np.bincount(hover_idx, weights=p_h_uw, minlength=len(uavs))
 
-        charged_by = np.split(devices, np.cumsum(n_eh)[:-1])  # np.nonzero lists them hover by hover
         per_uav = self.stats.per_uav
-        for k, (i, device, r, t_k, q, n_k, p_uw, lost_k) in enumerate(zip(
+        first = 0  # np.nonzero lists the charged devices hover by hover: hover k's are devices[first:first + n_k]
+        for i, device, r, t_k, q, n_k, p_uw, lost_k in zip(
             uavs, targets.tolist(), rate.tolist(), duration.tolist(), bits.tolist(), n_eh.tolist(),
             sum_p_h_uw.tolist(), lost.tolist(),
-        )):
+        ):
             self._busy[i] = True
             self._hover_end_s[i] = self._t + t_k
             self._hover_charge_uw[i] = p_uw
@@ -869,7 +873,8 @@ class UAVNetworkEnv(ParallelEnv):
             per_uav["harvested_energy_uj"][i] += p_uw * t_k
             per_uav["charged_devices"][i] += n_k
             per_uav["packets_lost"][i] += lost_k
-            hovers[i] = HoverStart(device, r, t_k, charged_by[k], self._channel[i])
+            hovers[i] = HoverStart(device, r, t_k, devices[first:first + n_k], self._channel[i])
+            first += n_k
 
     def _revise_hovers(self, moves: Mapping[int, tuple[float, float]]) -> None:
         """Co-channel: hovers whose end moved (old, new) as other uplinks on their channel started or ended.
@@ -888,8 +893,11 @@ class UAVNetworkEnv(ParallelEnv):
 
     def _assign_targets(self, uavs: list[int]) -> None:
         """Give each UAV in ``uavs`` (in agent order) an untargeted device: the one of highest priority
-        ('priority', the paper's rule) or the nearest one ('nearest'; and 'learned' until the UAV's next
-        action scores its candidates)."""
+        ('priority', the paper's rule) or the nearest one ('nearest', and 'learned' at reset, before any
+        action has scored candidates; a 'learned' UAV released from a hover keeps its served device until
+        its next action chooses)."""
+        if uavs and self._learned_targets and min(self._target) >= 0:
+            uavs = []  # released UAVs keep the device just served until their next action chooses (every step)
         if uavs:
             for i in uavs:
                 self._target[i] = -1
@@ -922,20 +930,19 @@ class UAVNetworkEnv(ParallelEnv):
         gap = self._dev_xy - np.array(self._pos)[:, None, :]
         d2 = np.einsum("nji,nji->nj", gap, gap)
         rows = self._rows
-        if cfg.num_devices > 512:  # a partial sort of each row, then the K sorted
+        if k < cfg.num_devices:  # a partial sort of each row, then its K sorted
             near = np.argpartition(d2, k - 1, axis=1)[:, :k]
             near = near[rows, np.argsort(d2[rows, near], axis=1, kind="stable")]
-        else:  # a full sort is fewer numpy calls
-            near = np.argsort(d2, axis=1, kind="stable")[:, :k]
+        else:
+            near = np.argsort(d2, axis=1, kind="stable")
         self._candidates = near
         cap = cfg.buffer_capacity_packets
         targeted = (near[:, :, None] == np.array(self._target)) & self._offdiag[:, None, :]  # [i, c, m]
-        features = np.concatenate([
-            gap[rows, near] / self._area_m,
-            (np.minimum(self._backlog[near], cap) / cap)[:, :, None],
-            (self._lam_pps[near] / self._max_rate_pps)[:, :, None],
-            targeted.any(axis=2, keepdims=True),
-        ], axis=2)
+        features = np.empty((n, k, 5))
+        np.divide(gap[rows, near], self._area_m, out=features[:, :, :2])
+        np.divide(np.minimum(self._backlog[near], cap), cap, out=features[:, :, 2])
+        features[:, :, 3] = self._lam_norm[near]
+        np.any(targeted, axis=2, out=features[:, :, 4])
         return features.reshape(n, 5 * k)
 
     def _choose_targets(self, actions: list[list[float]], busy: list[bool]) -> None:
@@ -945,13 +952,14 @@ class UAVNetworkEnv(ParallelEnv):
         committed to when the UAV arrives and hovers."""
         scores = self.action_layout["targets"]
         taken = [self._target[m] for m in range(len(busy)) if busy[m]]
+        candidates = self._candidates.tolist()
         for i, action in enumerate(actions):
             if busy[i]:
                 continue
-            self._scores[i] = action[scores]
-            candidates = self._candidates[i].tolist()
-            ranked = sorted(range(len(candidates)), key=action[scores].__getitem__, reverse=True)
-            choice = next((candidates[c] for c in ranked if candidates[c] not in taken), None)
+            self._scores[i] = mine = action[scores]
+            # Highest score first; sorted() is stable, so a tie goes to the nearer candidate.
+            ranked = sorted(zip(mine, candidates[i]), key=_first, reverse=True)
+            choice = next((device for _, device in ranked if device not in taken), None)
             self._target[i] = choice = self._nearest_free(i, taken) if choice is None else choice
             taken.append(choice)
         self._target_pos = self._dev_xy[self._target].tolist()
