@@ -324,6 +324,7 @@ class UAVNetworkEnv(ParallelEnv):
             self._apply_scenario(options)
         np.minimum(self._backlog, cfg.buffer_capacity_packets, out=self._backlog)
         self._lam_norm = self._lam_pps / self._max_rate_pps  # the candidates' rate feature
+        self._dev_x, self._dev_y = self._dev_xy[:, 0], self._dev_xy[:, 1]  # views: they follow the devices' moves
         if self._slot_arrivals is None or not np.array_equal(self._slot_arrivals_rates, self._lam_pps):
             self._slot_arrivals = SlotArrivals(self._lam_pps * cfg.slot_s)  # tables depend on the rates only
             self._slot_arrivals_rates = self._lam_pps.copy()
@@ -343,7 +344,7 @@ class UAVNetworkEnv(ParallelEnv):
         self._uplinks = Uplinks(self._gain_matrix, self._rate_bps, cfg.uplink_power_w) if self._co_channel else None
         self._n_rejected = [0] * n
         self._target = [-1] * n
-        self._scores = [[0.0] * self._k for _ in range(n)]  # 'learned' association: each UAV's last candidate scores
+        self._scores = np.zeros((n, self._k))  # 'learned' association: each UAV's last candidate scores
         self._assign_targets(list(range(n)))
         self._n_full = self._count_full()
         self.stats = EpisodeStats(n, cfg.num_devices)
@@ -926,22 +927,24 @@ class UAVNetworkEnv(ParallelEnv):
         """'learned' association: each UAV's K nearest devices (horizontally, nearest first), kept for the next
         step's choice, as (N, 5 K) features [dx/X, dy/Y, L/L_max, lambda/lambda_max, targeted by another UAV]."""
         cfg, k = self.config, self._k
-        n = len(self._pos)
-        gap = self._dev_xy - np.array(self._pos)[:, None, :]
-        d2 = np.einsum("nji,nji->nj", gap, gap)
-        rows = self._rows
-        if k < cfg.num_devices:  # a partial sort of each row, then its K sorted
-            near = np.argpartition(d2, k - 1, axis=1)[:, :k]
-            near = near[rows, np.argsort(d2[rows, near], axis=1, kind="stable")]
-        else:
-            near = np.argsort(d2, axis=1, kind="stable")
+        n, j = len(self._pos), cfg.num_devices
+        xy = np.array(self._pos)
+        dx, dy = self._dev_x - xy[:, :1], self._dev_y - xy[:, 1:]
+        d2 = dx * dx + dy * dy
+        near = np.argsort(d2, axis=1)[:, :k] if j <= 512 else np.argpartition(d2, k - 1, axis=1)[:, :k]
+        flat = near + self._rows * j  # flat indices into the (N, J) arrays
+        if j > 512:  # the partial sort leaves the K unordered
+            order = np.argsort(d2.ravel()[flat], axis=1)
+            near, flat = np.take_along_axis(near, order, 1), np.take_along_axis(flat, order, 1)
         self._candidates = near
         cap = cfg.buffer_capacity_packets
-        targeted = (near[:, :, None] == np.array(self._target)) & self._offdiag[:, None, :]  # [i, c, m]
         features = np.empty((n, k, 5))
-        np.divide(gap[rows, near], self._area_m, out=features[:, :, :2])
-        np.divide(np.minimum(self._backlog[near], cap), cap, out=features[:, :, 2])
+        np.divide(dx.ravel()[flat], cfg.area_width_m, out=features[:, :, 0])
+        np.divide(dy.ravel()[flat], cfg.area_height_m, out=features[:, :, 1])
+        np.minimum(self._backlog[near], cap, out=features[:, :, 2])
+        features[:, :, 2] /= cap
         features[:, :, 3] = self._lam_norm[near]
+        targeted = (near[:, :, None] == np.array(self._target)) & self._offdiag[:, None, :]  # [i, c, m]
         np.any(targeted, axis=2, out=features[:, :, 4])
         return features.reshape(n, 5 * k)
 
