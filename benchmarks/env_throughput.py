@@ -46,15 +46,16 @@ def make_env(num_uavs: int, num_devices: int, option: dict[str, Any]) -> UAVNetw
     return UAVNetworkEnv(num_uavs=num_uavs, num_devices=num_devices, **fields)
 
 
-def steps_per_second(env: UAVNetworkEnv, policy: str, seconds: float, repeats: int) -> float:
-    """Best-of-``repeats`` env steps/s over whole episodes, each run lasting about ``seconds`` of stepping."""
+def steps_per_second(env: UAVNetworkEnv, policy: str, seconds: float, repeats: int) -> tuple[float, float]:
+    """Best-of-``repeats`` env steps/s over whole episodes, each run lasting about ``seconds`` of stepping, and
+    the hovers started per step (a hover is the costliest thing a step does)."""
     rng = np.random.default_rng(0)
     space = env.action_space(env.possible_agents[0])
     n = len(env.possible_agents)
     pool = [dict(zip(env.possible_agents, rng.uniform(space.low, space.high, size=(n, space.shape[0]))))
             for _ in range(997)]
     act = make_baseline("vmr", env.config, 0, env) if policy == "vmr" else None
-    best = 0.0
+    best, hovers, total = 0.0, 0, 0
     for _ in range(repeats):
         steps, episode, stepping = 0, 0, 0.0
         while stepping < seconds:
@@ -66,8 +67,10 @@ def steps_per_second(env: UAVNetworkEnv, policy: str, seconds: float, repeats: i
                 obs = env.step(actions)[0]
                 stepping += time.perf_counter() - began
                 steps += 1
+                hovers += len(env.started_hovers)
         best = max(best, steps / stepping)
-    return best
+        total += steps
+    return best, hovers / total
 
 
 def default_table(seconds: float, repeats: int) -> None:
@@ -75,7 +78,7 @@ def default_table(seconds: float, repeats: int) -> None:
     base_us = None
     for num_uavs in (1, 4, 16):
         for num_devices in (100, 1000):
-            rate = steps_per_second(make_env(num_uavs, num_devices, {}), "random", seconds, repeats)
+            rate, _ = steps_per_second(make_env(num_uavs, num_devices, {}), "random", seconds, repeats)
             us = 1e6 / rate
             base_us = base_us or us
             print(f"{num_uavs:>3} {num_devices:>5} {rate:>10,.0f} {us:>9.1f} {us / base_us:>7.2f} "
@@ -83,17 +86,17 @@ def default_table(seconds: float, repeats: int) -> None:
 
 
 def options_table(seconds: float, repeats: int) -> None:
-    print(f"| option | policy | N | J | steps/s | us/step | x default |")
-    print("|---|---|---|---|---|---|---|")
+    print("| option | policy | N | J | steps/s | us/step | hovers/step | x default |")
+    print("|---|---|---|---|---|---|---|---|")
     for policy in ("random", "vmr"):
         for num_uavs in (1, 4, 16):
             for num_devices in (100, 1000):
                 base_us = None
                 for name, option in OPTIONS.items():
-                    rate = steps_per_second(make_env(num_uavs, num_devices, option), policy, seconds, repeats)
+                    rate, hovers = steps_per_second(make_env(num_uavs, num_devices, option), policy, seconds, repeats)
                     us = 1e6 / rate
                     base_us = base_us or us
-                    print(f"| {name} | {policy} | {num_uavs} | {num_devices} | {rate:,.0f} | {us:.1f} | "
+                    print(f"| {name} | {policy} | {num_uavs} | {num_devices} | {rate:,.0f} | {us:.1f} | {hovers:.2f} | "
                           f"{us / base_us:.2f} |", flush=True)
 
 

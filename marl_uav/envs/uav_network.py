@@ -944,8 +944,13 @@ class UAVNetworkEnv(ParallelEnv):
         np.minimum(self._backlog[near], cap, out=features[:, :, 2])
         features[:, :, 2] /= cap
         features[:, :, 3] = self._lam_norm[near]
-        targeted = (near[:, :, None] == np.array(self._target)) & self._offdiag[:, None, :]  # [i, c, m]
-        np.any(targeted, axis=2, out=features[:, :, 4])
+        if n == 1:
+            features[:, :, 4] = 0.0  # no other UAV
+        else:
+            owner = np.full(j, -1)
+            owner[self._target] = self._rows[:, 0]
+            owner = owner[near]  # the UAV that targets each candidate, -1 if none
+            np.logical_and(owner >= 0, owner != self._rows, out=features[:, :, 4], casting="unsafe")
         return features.reshape(n, 5 * k)
 
     def _choose_targets(self, actions: list[list[float]], busy: list[bool]) -> None:
