@@ -344,7 +344,7 @@ class UAVNetworkEnv(ParallelEnv):
         self._uplinks = Uplinks(self._gain_matrix, self._rate_bps, cfg.uplink_power_w) if self._co_channel else None
         self._n_rejected = [0] * n
         self._target = [-1] * n
-        self._scores = np.zeros((n, self._k))  # 'learned' association: each UAV's last candidate scores
+        self._scores = [[0.0] * self._k for _ in range(n)]  # 'learned' association: each UAV's last candidate scores
         self._assign_targets(list(range(n)))
         self._n_full = self._count_full()
         self.stats = EpisodeStats(n, cfg.num_devices)
