@@ -43,6 +43,11 @@ class EpisodeObserver(Protocol):
     def step(self, env: UAVNetworkEnv, infos: dict[str, dict[str, Any]]) -> None: ...
 
 
+def overhead_rate_bps(config: EnvConfig) -> float:
+    """The uplink rate from directly below the UAV at ``altitude_m``: the best any hover can get (SPEC section 1)."""
+    return float(uplink_rate_bps(channel_gain(config.altitude_m, **config.channel_kwargs()), **config.rate_kwargs()))
+
+
 def baseline_speed_mps(name: str, config: EnvConfig) -> float:
     """Cruise speed of the straight-line baseline ``name`` ('vmax', 'vme' or 'vmr')."""
     if name == "vmax":
@@ -122,21 +127,20 @@ class AssignmentPolicy:
         if not 0 < speed_mps <= cfg.max_speed_mps:
             raise ValueError(f"speed_mps = {speed_mps}: must be in (0, {cfg.max_speed_mps}]")
         self.env, self.speed_mps = env, speed_mps
-        self._layout = action_layout(cfg)
-        self._dim = max(part.stop for part in self._layout.values())
-        self._top_rate_bps = float(uplink_rate_bps(channel_gain(cfg.altitude_m, **cfg.channel_kwargs()), **cfg.rate_kwargs()))
+        self._scores = action_layout(cfg)["targets"]
+        self._top_rate_bps = overhead_rate_bps(cfg)
         self._straight = StraightLinePolicy(speed_mps, cfg)
 
     def __call__(self, observations: Mapping[str, NDArray[np.float32]]) -> dict[str, NDArray[np.float64]]:
         env, cfg = self.env, self.env.config
         actions = self._straight(observations)  # channels and altitude as the straight line; targets below
-        free = [i for i, a in enumerate(env.possible_agents) if a in observations and not env.busy[i]]
+        busy = env.busy
+        free = [i for i, a in enumerate(env.possible_agents) if a in observations and not busy[i]]
         if not free:
             return actions
-        held = set(env.targets[env.busy].tolist())
         candidates = env.candidates
-        devices = sorted({int(d) for i in free for d in candidates[i]} - held)
-        if not devices:
+        devices = np.setdiff1d(candidates[free], env.targets[busy])  # sorted, each once
+        if not len(devices):
             return actions
         uav_xy, dev_xy = env.uav_positions_m[free], env.device_positions_m[devices]
         distance_m = np.linalg.norm(dev_xy[None, :, :] - uav_xy[:, None, :], axis=2)
@@ -145,7 +149,7 @@ class AssignmentPolicy:
         priority = env.arrival_rates_pps[devices] * fill
         seconds = distance_m / self.speed_mps + fill * cfg.full_buffer_bits / self._top_rate_bps + cfg.slot_s
         cost = -priority[None, :] / seconds
-        allowed = np.array([[d in set(candidates[i].tolist()) for d in devices] for i in free])
+        allowed = (devices[None, :, None] == candidates[free][:, None, :]).any(axis=2)  # [free UAV, device]
         cost = np.where(allowed, cost, 1e9)
         rows, cols = linear_sum_assignment(cost)
         for r, c in zip(rows.tolist(), cols.tolist()):
@@ -155,7 +159,7 @@ class AssignmentPolicy:
             agent = env.possible_agents[i]
             scores = np.where(candidates[i] == device, 1.0, -1.0)
             action = actions[agent]
-            action[self._layout["targets"]] = scores
+            action[self._scores] = scores
             dx, dy = dev_xy[c] - uav_xy[r]
             action[:2] = _towards(float(dx), float(dy), self.speed_mps, cfg)
         return actions

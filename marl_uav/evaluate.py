@@ -21,11 +21,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from marl_uav.baselines import BASELINES, evaluate, make_baseline
+from marl_uav.baselines import BASELINES, evaluate, make_baseline, overhead_rate_bps
 from marl_uav.checkpoint import load_trained
 from marl_uav.config import ConfigError, EnvConfig, resolve_env_config
 from marl_uav.envs import UAVNetworkEnv
-from marl_uav.physics import channel_gain, max_endurance_speed_mps, propulsion_power_w, uplink_rate_bps
+from marl_uav.physics import max_endurance_speed_mps, propulsion_power_w
 from marl_uav.viz.cli import add_rerun_arguments, make_logger
 
 #: Yu et al.'s published code, trained logs (last 100 of 1601 episodes; SPEC section 5).
@@ -49,10 +49,9 @@ def meets_goal(served: ArrayLike, flight_power_w: ArrayLike) -> np.ndarray:
 
 def physical_bounds(config: EnvConfig) -> dict[str, float]:
     """The hover rate straight overhead (an upper bound) and min P(V) (a lower bound on flight power)."""
-    rate = uplink_rate_bps(channel_gain(config.altitude_m, **config.channel_kwargs()), **config.rate_kwargs())
     v_me = max_endurance_speed_mps(config.max_speed_mps, **config.rotor_kwargs())
     return {
-        "mean_hover_rate_mbps": float(rate) / 1e6,
+        "mean_hover_rate_mbps": overhead_rate_bps(config) / 1e6,
         "mean_flight_power_w": float(propulsion_power_w(v_me, **config.rotor_kwargs())),
     }
 
@@ -107,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.baseline:
             config = resolve_env_config(args.config, **({"num_uavs": args.uavs} if args.uavs is not None else {}))
             env = UAVNetworkEnv(config)
-            policy = make_baseline(args.baseline, config, args.seed, env)
+            policy = make_baseline(args.baseline, config, args.seed, env)  # 'assign' plans on the env's state
             title = f"baseline {args.baseline} on {args.config or 'paper defaults'}"
         else:
             if args.config or args.uavs is not None:

@@ -52,14 +52,18 @@ def test_the_3d_hover_rate_uses_the_3d_distance_and_its_elevation(altitude_m, of
     pin(env, [[200.0, 200.0]], [[200.0 + offset_m, 200.0], *FAR[:2]], [2500.0, 0.0, 0.0], uav_altitudes_m=[altitude_m])
     infos = env.step({"uav_0": [0.0, 0.0, 0.0]})[4]
     assert infos["uav_0"]["hover_rate_bps"] == pytest.approx(overhead_rate_bps(altitude_m, offset_m), rel=1e-12)
-    # By hand: overhead at 10 m R = 5.6758 Mbit/s; at 50 m d^-2.3 is 40x smaller: R = 0.8558 Mbit/s.
+    # By hand, overhead (theta = 90 deg, P_LoS = 1): at 10 m the SNR is 1e-5 * 1e-3 * 10^-2.3 / 1e-12 = 50.12 and
+    # R = log2(51.12) = 5.6758 Mbit/s; at 50 m d^-2.3 is 5^2.3 = 40.5x smaller, SNR 1.2369, R = 1.1616 Mbit/s.
     assert overhead_rate_bps(10.0) == pytest.approx(5.6758e6, rel=1e-4)
-    assert overhead_rate_bps(50.0) == pytest.approx(1e6 * math.log2(1 + 1e-5 * 1e-3 * 50 ** -2.3 / 1e-12), rel=1e-6)
+    assert overhead_rate_bps(50.0) == pytest.approx(1.1616e6, rel=1e-4)
 
 
 def test_altitude_trades_los_probability_against_path_loss():
-    # 60 m off, a UAV at 10 m sees the device at 9.46 deg (P_LoS 0.42); at 40 m, at 33.7 deg (P_LoS 1.0).
+    # 60 m off, a UAV at 10 m sees the device at 9.46 deg: P_LoS = 1 / (1 + 10 exp(0.32)) = 0.068, so the link
+    # is mostly NLoS (g x 0.25 of LoS) over d = 60.8 m: 0.263 Mbit/s. At 40 m, 33.7 deg: P_LoS = 1.0 over
+    # d = 72.1 m: 0.616 Mbit/s.
     low, high = overhead_rate_bps(10.0, 60.0), overhead_rate_bps(40.0, 60.0)
+    assert low == pytest.approx(0.2633e6, rel=1e-3) and high == pytest.approx(0.6162e6, rel=1e-3)
     assert high > low  # climbing wins where the link is mostly NLoS ...
     assert overhead_rate_bps(40.0, 0.0) < overhead_rate_bps(10.0, 0.0)  # ... and loses overhead
 
@@ -109,10 +113,9 @@ def test_candidates_are_the_k_nearest_devices_with_their_features():
                                         "arrival_rates_pps": [4.0, 20.0, 8.0, 15.0]})
     assert env.candidates[0].tolist() == [3, 0]  # 5 m, then 10 m
     features = obs["uav_0"][env.observation_layout["candidates"]].reshape(2, 5)
-    targeted = float(env.targets[1] in (3, 0))
-    np.testing.assert_allclose(features[0], [-5 / 400, 0.0, 0.2, 15 / 20, float(env.targets[1] == 3)], rtol=1e-6)
-    np.testing.assert_allclose(features[1], [10 / 400, 0.0, 0.5, 4 / 20, float(env.targets[1] == 0)], rtol=1e-6)
-    assert targeted == 0.0  # uav_1 is far away: its provisional target is its own nearest device
+    assert env.targets[1] == 1  # uav_1 is far away: its provisional target is its own nearest device, not one of these
+    np.testing.assert_allclose(features[0], [-5 / 400, 0.0, 0.2, 15 / 20, 0.0], rtol=1e-6)
+    np.testing.assert_allclose(features[1], [10 / 400, 0.0, 0.5, 4 / 20, 0.0], rtol=1e-6)
 
 
 def test_learned_association_takes_the_highest_scoring_untargeted_candidate():
@@ -121,9 +124,13 @@ def test_learned_association_takes_the_highest_scoring_untargeted_candidate():
     pin(env, [[200.0, 200.0], [201.0, 200.0]], devices, [10.0, 10.0, 10.0])
     assert env.candidates.tolist() == [[0, 1, 2], [0, 1, 2]]
     scores = {"uav_0": [0.0, 0.0, -1.0, 0.5, 1.0], "uav_1": [0.0, 0.0, 0.2, 0.1, 0.9]}
-    infos = env.step(scores)[4]
+    obs, _, _, _, infos = env.step(scores)
     # uav_0 scores device 2 highest and takes it; uav_1 also prefers device 2, which is taken: device 0.
     assert (infos["uav_0"]["target"], infos["uav_1"]["target"]) == (2, 0)
+    # Each sees the other's target flagged among its candidates, and not its own.
+    flags = {a: obs[a][env.observation_layout["candidates"]].reshape(3, 5)[:, 4].tolist() for a in obs}
+    assert env.candidates.tolist() == [[0, 1, 2], [0, 1, 2]]
+    assert flags == {"uav_0": [1.0, 0.0, 0.0], "uav_1": [0.0, 0.0, 1.0]}
 
 
 def test_a_learned_target_is_committed_only_when_the_uav_hovers():
@@ -211,8 +218,10 @@ def test_at_one_uav_a_co_channel_hover_lasts_exactly_q_over_r():
 def test_a_clustered_layout_puts_devices_around_a_few_hotspots_fixed_by_its_seed():
     config = EnvConfig(device_layout="clustered", clusters=3, cluster_spread_m=10.0, num_devices=300)
     a, b = UAVNetworkEnv(config), UAVNetworkEnv(config)
-    np.testing.assert_array_equal(a.reset(seed=1) and a.device_positions_m, b.reset(seed=2) and b.device_positions_m)
+    a.reset(seed=1)
+    b.reset(seed=2)
     xy = a.device_positions_m
+    np.testing.assert_array_equal(xy, b.device_positions_m)  # layout: fixed, from layout_seed, whatever the reset
     centres = np.random.default_rng(0).uniform([10, 10], [390, 390], size=(3, 2))  # layout_seed 0's first draw
     nearest = np.min(np.linalg.norm(xy[:, None, :] - centres[None], axis=2), axis=1)
     assert np.mean(nearest < 30.0) > 0.95  # 3 sigma of a 2-D Gaussian holds 98.9 %

@@ -20,7 +20,6 @@ from marl_uav.algos.networks import Actor, Critic, YawEncoding, decode_action, e
 from marl_uav.config import Validated, param
 
 
-
 @dataclass(frozen=True)
 class DDPGConfig(Validated):
     """Hyperparameters of the learners. Defaults are the paper's MODDPG (Algorithm 1)."""
@@ -118,12 +117,14 @@ class ExplorationNoise:
         self.sigma = config.noise_sigma
         self._decay, self._floor = config.noise_decay, config.noise_floor
         self._encoding = config.yaw_encoding
+        self._low: dict[int, np.ndarray] = {}  # the box's lower corner, per action width
 
     def perturb(self, env_action: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         noisy = env_action + rng.normal(0.0, self.sigma, size=env_action.shape)
         if self._encoding == "angle":
-            low = np.full(noisy.shape[-1], -1.0)
-            low[0] = 0.0
+            low = self._low.get(noisy.shape[-1])
+            if low is None:  # [0, -1, -1, ...]: speed in [0, 1], every other part in [-1, 1]
+                low = self._low[noisy.shape[-1]] = np.array([0.0] + [-1.0] * (noisy.shape[-1] - 1))
             return np.clip(noisy, low, 1.0)
         return limit_action(torch.from_numpy(noisy), self._encoding).numpy()
 

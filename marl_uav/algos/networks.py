@@ -8,9 +8,9 @@ linear units normalised to (cos theta, sin theta): a target due west of the UAV 
 :func:`decode_action` translate between the env's actions and what the actor outputs and the
 critic sees. Env options that add to the action (a climb rate, candidate or channel scores: the
 parts after speed and yaw) get a third head of tanh units, in [-1, 1] like the env's box; the
-paper's actor, with a two-part action, has no such head. Critic: its input -> 400 -> 300 -> 1. ReLU everywhere; weights from a normal
-truncated at two standard deviations with std sqrt(2 / fan_in) (He), biases 0.001, as the thesis
-says.
+paper's actor, with a two-part action, has no such head. Critic: its input -> 400 -> 300 -> 1.
+ReLU everywhere; weights from a normal truncated at two standard deviations with std
+sqrt(2 / fan_in) (He), biases 0.001, as the thesis says.
 """
 
 from __future__ import annotations

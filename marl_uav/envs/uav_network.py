@@ -108,7 +108,7 @@ import math
 import warnings
 from dataclasses import dataclass
 from functools import partial
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 from gymnasium import spaces
@@ -118,7 +118,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 
 from marl_uav.config import EnvConfig, resolve_env_config
 from marl_uav.metrics import EpisodeStats
-from marl_uav.envs.uplinks import Uplinks
+from marl_uav.envs.uplinks import Uplink, Uplinks
 from marl_uav.physics import (
     PowerCurve,
     SlotArrivals,
@@ -172,7 +172,7 @@ def action_layout(config: EnvConfig) -> dict[str, slice]:
     scores, 'learned' association) and ``channels`` (C channel scores, 'learned' channel choice), each only with
     its option."""
     return _stack([("speed", 1), ("yaw", 1), ("climb", int(config.flight == "3d")),
-                   ("targets", min(config.candidates_k, config.num_devices) * (config.association == "learned")),
+                   ("targets", config.candidates_k * (config.association == "learned")),
                    ("channels", config.num_channels * (config.channel_choice == "learned"))])
 
 
@@ -181,7 +181,7 @@ def observation_layout(config: EnvConfig) -> dict[str, slice]:
     ``candidates`` (5 per candidate) and ``channel_load`` (C), each only where it applies."""
     flight_3d = config.flight == "3d"
     return _stack([("own", 7 if flight_3d else 6), ("others", (3 if flight_3d else 2) * (config.num_uavs - 1)),
-                   ("candidates", 5 * min(config.candidates_k, config.num_devices) * (config.association == "learned")),
+                   ("candidates", 5 * config.candidates_k * (config.association == "learned")),
                    ("channel_load", config.num_channels * (config.channel_choice == "learned"))])
 
 
@@ -248,7 +248,7 @@ class UAVNetworkEnv(ParallelEnv):
         self._3d = cfg.flight == "3d"
         self._learned_targets = cfg.association == "learned"
         self._learned_channels = cfg.channel_choice == "learned"
-        self._k = min(cfg.candidates_k, j)
+        self._k = cfg.candidates_k
         self._max_rate_pps = max(max(cfg.arrival_rates_pps), 1e-12)
         self.action_layout = action_layout(cfg)
         self._action_dim = max(part.stop for part in self.action_layout.values())
@@ -337,8 +337,6 @@ class UAVNetworkEnv(ParallelEnv):
         self._busy = [False] * n
         self._hover_end_s = [0.0] * n
         self._hover_charge_uw = [0.0] * n  # harvested power of each UAV's hover, summed over the devices it charges
-        self._hover_bits = [0.0] * n
-        self._hover_start_s = [0.0] * n
         self._carry_s = [0.0] * n  # hover_release 'exact': time since the upload ended, flown by the next move
         self._channel = [i % cfg.num_channels for i in range(n)]  # channel of each UAV's (last) uplink
         self._uplinks = Uplinks(self._gain_matrix, self._rate_bps, cfg.uplink_power_w) if self._co_channel else None
@@ -725,7 +723,7 @@ class UAVNetworkEnv(ParallelEnv):
             else:
                 self._lam_pps = arr
 
-    def _parse_actions(self, actions: Mapping[str, Any]) -> list[list[float]]:
+    def _parse_actions(self, actions: Mapping[str, Any]) -> list[Sequence[float]]:
         """Validate the joint action; return each agent's action clipped to the box, as floats
         ([speed, yaw] fractions, then the parts of :attr:`action_layout`)."""
         if type(actions) is not dict and not isinstance(actions, Mapping):  # the ABC check is slow: dicts first
@@ -750,14 +748,13 @@ class UAVNetworkEnv(ParallelEnv):
                 values = (action if isinstance(action, np.ndarray) else np.asarray(action, dtype=np.float64)).tolist()
                 if len(values) != dim:
                     raise ValueError
-                values = [float(v) for v in values]
+                speed, yaw, *rest = map(float, values)
             except (TypeError, ValueError):
                 raise ValueError(f"action of {agent} must be {dim} numbers of shape ({dim},) "
                                  f"(layout {list(self.action_layout)}), got {action!r}") from None
-            if not all(map(math.isfinite, values)):
+            if not (math.isfinite(speed) and math.isfinite(yaw) and all(map(math.isfinite, rest))):
                 raise ValueError(f"action of {agent} is not finite: {action!r}")
-            speed, yaw = values[0], values[1]
-            parsed.append([min(max(speed, 0.0), 1.0), min(max(yaw, -1.0), 1.0)])
+            parsed.append((min(max(speed, 0.0), 1.0), min(max(yaw, -1.0), 1.0)))
         return parsed
 
     def _advance_clock(self, duration_s: float) -> None:
@@ -774,7 +771,7 @@ class UAVNetworkEnv(ParallelEnv):
         else:
             return
         if self._uplinks is not None:
-            self._revise_hovers(self._uplinks.advance(self._t + duration_s)[1])
+            self._revise_hovers(self._uplinks.advance(self._t + duration_s))
         np.add(self._backlog, arrivals, out=self._backlog)
         self._n_full = self._count_full()
         self._t += duration_s
@@ -860,8 +857,6 @@ class UAVNetworkEnv(ParallelEnv):
             self._busy[i] = True
             self._hover_end_s[i] = self._t + t_k
             self._hover_charge_uw[i] = p_uw
-            self._hover_bits[i] = q
-            self._hover_start_s[i] = self._t
             rows[i][0] = r / cfg.bandwidth_hz
             rows[i][1] = n_k + p_uw
             if cfg.include_hover_energy:
@@ -877,14 +872,14 @@ class UAVNetworkEnv(ParallelEnv):
             hovers[i] = HoverStart(device, r, t_k, devices[first:first + n_k], self._channel[i])
             first += n_k
 
-    def _revise_hovers(self, moves: Mapping[int, tuple[float, float]]) -> None:
-        """Co-channel: hovers whose end moved (old, new) as other uplinks on their channel started or ended.
-        Their charging lasts the new duration, and the rate metrics become the hover's mean rate
-        Q / duration; the reward r_dc stays the rate at the start, the only one known when it is given."""
+    def _revise_hovers(self, moves: Mapping[int, tuple[Uplink, float]]) -> None:
+        """Co-channel: hovers whose end moved (from the old end to ``uplink.end_s``) as other uplinks on their
+        channel started or ended. Their charging lasts the new duration, and the rate metrics become the hover's
+        mean rate Q / duration; the reward r_dc stays the rate at the start, the only one known when it is given."""
         per_uav, w = self.stats.per_uav, self.config.bandwidth_hz
-        for i, (old, new) in moves.items():
+        for i, (uplink, old) in moves.items():
+            new, q, began = uplink.end_s, uplink.bits, uplink.start_s
             self._hover_end_s[i] = new
-            q, began = self._hover_bits[i], self._hover_start_s[i]
             per_uav["harvested_energy_uj"][i] += self._hover_charge_uw[i] * (new - old)
             if q == 0.0:
                 continue  # an empty buffer's hover: no rate to revise (and a zero duration)
@@ -897,8 +892,8 @@ class UAVNetworkEnv(ParallelEnv):
         ('priority', the paper's rule) or the nearest one ('nearest', and 'learned' at reset, before any
         action has scored candidates; a 'learned' UAV released from a hover keeps its served device until
         its next action chooses)."""
-        if uavs and self._learned_targets and min(self._target) >= 0:
-            uavs = []  # released UAVs keep the device just served until their next action chooses (every step)
+        if self._learned_targets:  # a released UAV keeps the device it served until its next action chooses
+            uavs = [i for i in uavs if self._target[i] < 0]
         if uavs:
             for i in uavs:
                 self._target[i] = -1

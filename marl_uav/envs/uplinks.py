@@ -51,27 +51,27 @@ class Uplinks:
         self.active: dict[int, Uplink] = {}
 
     def start(self, now_s: float, uavs: list[int], devices: list[int], channels: list[int],
-              bits: list[float]) -> dict[int, tuple[float, float]]:
+              bits: list[float]) -> dict[int, tuple[Uplink, float]]:
         """Start these uploads at ``now_s``; re-rate their channels. Returns, for every uplink whose end
-        moved or was set, ``uav -> (old_end_s, new_end_s)`` (old = new_start for a new one)."""
+        moved or was set, ``uav -> (uplink, old_end_s)`` (old = the start for a new one; the new end is
+        ``uplink.end_s``)."""
         for uav, device, channel, q in zip(uavs, devices, channels, bits):
             self.active[uav] = Uplink(uav, device, channel, q, now_s, q, 0.0, now_s, now_s)
         return self._rerate(now_s, set(channels))
 
-    def advance(self, until_s: float) -> tuple[list[int], dict[int, tuple[float, float]]]:
+    def advance(self, until_s: float) -> dict[int, tuple[Uplink, float]]:
         """Run the uploads up to ``until_s``: end those that finish, in time order, re-rating their channel
-        each time. Returns the UAVs whose upload ended and ``uav -> (old_end_s, new_end_s)`` of the moves."""
-        ended: list[int] = []
-        moves: dict[int, tuple[float, float]] = {}
+        each time. Returns ``uav -> (uplink, old_end_s)`` of the uplinks whose end moved (the end before the
+        first move; ``uplink.end_s`` is the last). An uplink ends at its ``end_s``, which the env reads."""
+        moves: dict[int, tuple[Uplink, float]] = {}
         while self.active:
             first = min(self.active.values(), key=lambda u: u.end_s)
             if first.end_s > until_s + _EPS_S:
                 break
             del self.active[first.uav]
-            ended.append(first.uav)
-            for uav, (old, new) in self._rerate(first.end_s, {first.channel}).items():
-                moves[uav] = (moves.get(uav, (old, new))[0], new)
-        return ended, moves
+            for uav, (uplink, old) in self._rerate(first.end_s, {first.channel}).items():
+                moves.setdefault(uav, (uplink, old))
+        return moves
 
     def load(self, num_channels: int) -> list[int]:
         """Uplinks in progress on each channel."""
@@ -80,7 +80,7 @@ class Uplinks:
             counts[u.channel] += 1
         return counts
 
-    def _rerate(self, now_s: float, channels: set[int]) -> dict[int, tuple[float, float]]:
+    def _rerate(self, now_s: float, channels: set[int]) -> dict[int, tuple[Uplink, float]]:
         moves = {}
         for channel in channels:
             group = [u for u in self.active.values() if u.channel == channel]
@@ -95,6 +95,6 @@ class Uplinks:
                 u.bits_left -= u.rate_bps * (now_s - u.since_s)
                 u.since_s, u.rate_bps = now_s, rate
                 old = u.end_s
-                u.end_s = now_s + u.bits_left / rate if u.since_s > u.start_s else u.start_s + u.bits / rate
-                moves[u.uav] = (old, u.end_s)
+                u.end_s = now_s + u.bits_left / rate if now_s > u.start_s else u.start_s + u.bits / rate
+                moves[u.uav] = (u, old)
         return moves
