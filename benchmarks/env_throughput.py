@@ -1,7 +1,8 @@
 """Env steps per second for N in {1, 4, 16} UAVs and J in {100, 1000} devices, and what each option costs.
 
-    python benchmarks/env_throughput.py [--seconds 2] [--repeats 3]            # the default env
-    python benchmarks/env_throughput.py --options [--seconds 1] [--repeats 2]  # each option vs the default
+    python benchmarks/env_throughput.py [--seconds 2] [--repeats 3]                  # the default env
+    python benchmarks/env_throughput.py --options [--seeds 3] [--rounds 4] \
+        [--uavs 1,4,16] [--devices 100,1000]                                      # each option vs the default
 
 Each cell runs whole episodes of the paper config (with ``num_uavs`` and ``num_devices``
 overridden) for about ``--seconds`` and keeps the best of ``--repeats`` runs, on one core. Only
@@ -12,8 +13,10 @@ the same process: the cost should grow no faster than N * J.
 ``--options`` times every option of issue 16 (docs/model.md) against the default env in the same
 process, cell by cell, under two policies: random actions (few hovers) and the V_MR straight line
 (a hover every few steps, which is where co-channel interference and association do their work).
-Its last column is the option's cost per step as a multiple of the default's; the issue asks for at
-most 2x at N = 4, J = 100.
+The envs of a cell take turns, episode by episode, and each keeps its fastest run of every episode
+(see :func:`interleaved_us_per_step`): this machine's speed drifts by 20 % over seconds, more than
+some of the differences measured. Its last column is the option's cost per step as a multiple of
+the default's; the issue asks for at most 2x at N = 4, J = 100.
 """
 
 from __future__ import annotations
@@ -46,31 +49,65 @@ def make_env(num_uavs: int, num_devices: int, option: dict[str, Any]) -> UAVNetw
     return UAVNetworkEnv(num_uavs=num_uavs, num_devices=num_devices, **fields)
 
 
-def steps_per_second(env: UAVNetworkEnv, policy: str, seconds: float, repeats: int) -> tuple[float, float]:
-    """Best-of-``repeats`` env steps/s over whole episodes, each run lasting about ``seconds`` of stepping, and
-    the hovers started per step (a hover is the costliest thing a step does)."""
+def action_pool(env: UAVNetworkEnv) -> list[dict[str, np.ndarray]]:
+    """Random joint actions drawn ahead from a seeded generator, so that drawing them is not timed."""
     rng = np.random.default_rng(0)
     space = env.action_space(env.possible_agents[0])
     n = len(env.possible_agents)
-    pool = [dict(zip(env.possible_agents, rng.uniform(space.low, space.high, size=(n, space.shape[0]))))
+    return [dict(zip(env.possible_agents, rng.uniform(space.low, space.high, size=(n, space.shape[0]))))
             for _ in range(997)]
+
+
+def time_episode(env: UAVNetworkEnv, seed: int, policy: str, pool: list, act: Any) -> tuple[float, int, int]:
+    """Seconds spent in ``env.step`` over one episode, its steps and the hovers started in it."""
+    steps, hovers, stepping = 0, 0, 0.0
+    obs, _ = env.reset(seed=seed)
+    while env.agents:
+        actions = pool[steps % len(pool)] if policy == "random" else act(obs)
+        began = time.perf_counter()
+        obs = env.step(actions)[0]
+        stepping += time.perf_counter() - began
+        steps += 1
+        hovers += len(env.started_hovers)
+    return stepping, steps, hovers
+
+
+def steps_per_second(env: UAVNetworkEnv, policy: str, seconds: float, repeats: int) -> tuple[float, float]:
+    """Best-of-``repeats`` env steps/s over whole episodes, each run lasting about ``seconds`` of stepping, and
+    the hovers started per step (a hover is the costliest thing a step does)."""
+    pool = action_pool(env)
     act = make_baseline("vmr", env.config, 0, env) if policy == "vmr" else None
     best, hovers, total = 0.0, 0, 0
     for _ in range(repeats):
         steps, episode, stepping = 0, 0, 0.0
         while stepping < seconds:
-            obs, _ = env.reset(seed=episode)
+            took, n_steps, n_hovers = time_episode(env, episode, policy, pool, act)
             episode += 1
-            while env.agents:
-                actions = pool[steps % len(pool)] if act is None else act(obs)
-                began = time.perf_counter()
-                obs = env.step(actions)[0]
-                stepping += time.perf_counter() - began
-                steps += 1
-                hovers += len(env.started_hovers)
+            stepping += took
+            steps += n_steps
+            hovers += n_hovers
         best = max(best, steps / stepping)
         total += steps
     return best, hovers / total
+
+
+def interleaved_us_per_step(envs: dict[str, UAVNetworkEnv], policy: str, seeds: int, rounds: int
+                            ) -> dict[str, tuple[float, float]]:
+    """Each env's cost per step (us) and hovers per step, timed in turns: every round runs episode ``seed`` of
+    every env one after the other, for ``rounds`` rounds over ``seeds`` seeds. An env's cost is the mean over
+    the seeds of its fastest episode of each seed. On a shared machine the speed drifts over seconds; taking
+    turns exposes every env to the same drift, and the fastest repeat of an episode is the least disturbed."""
+    pools = {name: action_pool(env) for name, env in envs.items()}
+    acts = {name: make_baseline("vmr", env.config, 0, env) if policy == "vmr" else None for name, env in envs.items()}
+    fastest: dict[str, list[float]] = {name: [np.inf] * seeds for name in envs}
+    hovers: dict[str, list[float]] = {name: [0.0] * seeds for name in envs}
+    for r in range(rounds * seeds):
+        seed = r % seeds
+        for name, env in envs.items():
+            took, steps, n_hovers = time_episode(env, seed, policy, pools[name], acts[name])
+            fastest[name][seed] = min(fastest[name][seed], 1e6 * took / steps)
+            hovers[name][seed] = n_hovers / steps
+    return {name: (float(np.mean(fastest[name])), float(np.mean(hovers[name]))) for name in envs}
 
 
 def default_table(seconds: float, repeats: int) -> None:
@@ -85,33 +122,47 @@ def default_table(seconds: float, repeats: int) -> None:
                   f"{num_uavs * num_devices / 100:>6.0f}")
 
 
-def options_table(seconds: float, repeats: int) -> None:
+def options_table(uavs: list[int], devices: list[int], seeds: int, rounds: int) -> None:
     print("| option | policy | N | J | steps/s | us/step | hovers/step | x default |")
     print("|---|---|---|---|---|---|---|---|")
     for policy in ("random", "vmr"):
-        for num_uavs in (1, 4, 16):
-            for num_devices in (100, 1000):
-                base_us = None
-                for name, option in OPTIONS.items():
-                    rate, hovers = steps_per_second(make_env(num_uavs, num_devices, option), policy, seconds, repeats)
-                    us = 1e6 / rate
-                    base_us = base_us or us
-                    print(f"| {name} | {policy} | {num_uavs} | {num_devices} | {rate:,.0f} | {us:.1f} | {hovers:.2f} | "
-                          f"{us / base_us:.2f} |", flush=True)
+        for num_uavs in uavs:
+            for num_devices in devices:
+                envs = {name: make_env(num_uavs, num_devices, option) for name, option in OPTIONS.items()}
+                cost = interleaved_us_per_step(envs, policy, seeds, rounds)
+                base_us = cost["default"][0]
+                for name, (us, hovers) in cost.items():
+                    print(f"| {name} | {policy} | {num_uavs} | {num_devices} | {1e6 / us:,.0f} | {us:.1f} | "
+                          f"{hovers:.2f} | {us / base_us:.2f} |", flush=True)
+
+
+def sizes(text: str) -> list[int]:
+    """A comma-separated list of positive integers (``--uavs 1,4,16``)."""
+    try:
+        values = [int(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of integers") from None
+    if not values or min(values) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: every size must be >= 1")
+    return values
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=None, help="stepping time of one timed run per cell")
-    parser.add_argument("--repeats", type=int, default=None, help="runs per cell; the best is kept")
+    parser.add_argument("--seconds", type=float, default=2.0, help="default table: stepping time of one timed run")
+    parser.add_argument("--repeats", type=int, default=3, help="default table: runs per cell; the best is kept")
     parser.add_argument("--options", action="store_true", help="time each option against the default")
+    parser.add_argument("--seeds", type=int, default=3, help="--options: episodes (seeds) per cell")
+    parser.add_argument("--rounds", type=int, default=4, help="--options: timed repeats of each episode")
+    parser.add_argument("--uavs", type=sizes, default=[1, 4, 16], help="--options: the N of the cells")
+    parser.add_argument("--devices", type=sizes, default=[100, 1000], help="--options: the J of the cells")
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
     if args.options:
-        options_table(args.seconds or 1.0, args.repeats or 2)
+        options_table(args.uavs, args.devices, args.seeds, args.rounds)
     else:
-        default_table(args.seconds or 2.0, args.repeats or 3)
+        default_table(args.seconds, args.repeats)
 
 
 if __name__ == "__main__":

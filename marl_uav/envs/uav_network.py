@@ -241,7 +241,6 @@ class UAVNetworkEnv(ParallelEnv):
         self._p_hov_w = cfg.hover_power_w
         self._area_m = np.array([cfg.area_width_m, cfg.area_height_m])
         self._offdiag = ~np.eye(n, dtype=bool)
-        self._rows = np.arange(n)[:, None]
         self._num_mobile = cfg.mobile_devices
         self._co_channel = cfg.interference == "co_channel"
 
@@ -323,8 +322,12 @@ class UAVNetworkEnv(ParallelEnv):
         if options:
             self._apply_scenario(options)
         np.minimum(self._backlog, cfg.buffer_capacity_packets, out=self._backlog)
-        self._lam_norm = self._lam_pps / self._max_rate_pps  # the candidates' rate feature
-        self._dev_x, self._dev_y = self._dev_xy[:, 0], self._dev_xy[:, 1]  # views: they follow the devices' moves
+        if self._learned_targets:  # the devices' candidate features, filled on every step but the rate
+            self._device_table = np.zeros((cfg.num_devices, 5))
+            self._device_table[:, 3] = self._lam_pps / self._max_rate_pps
+        # Views that follow the devices' moves: the coordinates, and the positions as complex numbers x + iy.
+        self._dev_x, self._dev_y = self._dev_xy[:, 0], self._dev_xy[:, 1]
+        self._dev_z = self._dev_xy.view(np.complex128)[:, 0]
         if self._slot_arrivals is None or not np.array_equal(self._slot_arrivals_rates, self._lam_pps):
             self._slot_arrivals = SlotArrivals(self._lam_pps * cfg.slot_s)  # tables depend on the rates only
             self._slot_arrivals_rates = self._lam_pps.copy()
@@ -810,43 +813,53 @@ class UAVNetworkEnv(ParallelEnv):
         return self._gain(np.sqrt((gap * gap).sum(axis=2) + h2), altitude_m=h)
 
     def _start_hovers(self, uavs: list[int], rows: list[list[float]], hovers: list, actions: list[list[float]]) -> None:
-        """Start the hovers of ``uavs`` now: upload, charge, reward (fly-hover-communicate, SPEC section 1)."""
+        """Start the hovers of ``uavs`` now: upload, charge, reward (fly-hover-communicate, SPEC section 1).
+
+        One gain call serves the uploads and the charging: a hover is the costliest thing a step does, and a
+        numpy call on its few numbers costs more than their arithmetic."""
         cfg = self.config
+        k = len(uavs)
+        targets_list = [self._target[i] for i in uavs]
+        targets = np.array(targets_list)
         uav_xy = np.array([self._pos[i] for i in uavs])
-        targets = np.array([self._target[i] for i in uavs])
         h2, h = self._heights(uavs)
         if self._learned_channels:
             scores = self.action_layout["channels"]
             for i in uavs:
                 self._channel[i] = int(np.argmax(actions[i][scores]))
+        cap = cfg.buffer_capacity_packets
         backlog = self._backlog[targets]
-        bits = data_bits(buffer_packets(backlog, cfg.buffer_capacity_packets), cfg.buffer_capacity_packets, cfg.full_buffer_bits)
+        bits = data_bits(buffer_packets(backlog, cap), cap, cfg.full_buffer_bits)
+
+        # Squared horizontal distances from each hovering UAV to every device: its target's gives the upload
+        # rate, and every other device within D_eh is charged for the hover's own duration.
+        d2 = self._dev_x - uav_xy[:, :1]
+        d2 *= d2
+        dy2 = self._dev_y - uav_xy[:, 1:]
+        dy2 *= dy2
+        d2 += dy2
+        charged = d2 <= cfg.eh_radius_m ** 2
+        for a, target in enumerate(targets_list):
+            charged[a, target] = False
+        hover_idx, devices = np.nonzero(charged)
+        links = np.concatenate((np.arange(k), hover_idx))  # the k uploads, then the charging links
+        if self._3d:
+            h2, h = h2[links], h[links]
+        gain = self._gain(np.sqrt(d2[links, np.concatenate((targets, devices))] + h2), altitude_m=h)
         if self._uplinks is not None:  # co-channel: rated against the uplinks in progress on the same channel
-            moves = self._uplinks.start(self._t, uavs, targets.tolist(), [self._channel[i] for i in uavs], bits.tolist())
+            moves = self._uplinks.start(self._t, uavs, targets_list, [self._channel[i] for i in uavs], bits.tolist())
             self._revise_hovers({m: v for m, v in moves.items() if m not in uavs})
             rate = np.array([self._uplinks.active[i].rate_bps for i in uavs])
-            duration = bits / rate  # the tracker's end is t + Q / R too: exactly Q / R for a hover alone
         else:
-            gap = self._dev_xy[targets] - uav_xy
-            rate = self._rate_bps(self._gain(np.sqrt((gap * gap).sum(axis=1) + h2), altitude_m=h))
-            duration = bits / rate
-        lost = lost_packets(backlog, cfg.buffer_capacity_packets)
+            rate = self._rate_bps(gain[:k])
+        duration = bits / rate  # with co-channel the tracker's end is t + Q / R too: exactly Q / R for a hover alone
+        lost = lost_packets(backlog, cap)
         self._backlog[targets] = 0.0
-        self._n_full = self._count_full()
+        self._n_full -= int(np.count_nonzero(backlog >= cap))
         self.stats.device_bits[targets] += bits  # targets are distinct (exclusive)
-
-        # Energy transfer to every other device within D_eh (horizontal), for the hover's own duration.
-        gap = self._dev_xy[None, :, :] - uav_xy[:, None, :]
-        d2 = (gap * gap).sum(axis=2)
-        charged = d2 <= cfg.eh_radius_m ** 2
-        charged[np.arange(len(uavs)), targets] = False
-        hover_idx, devices = np.nonzero(charged)
-        if self._3d:
-            h2, h = h2[hover_idx], h[hover_idx]
-        gain = self._gain(np.sqrt(d2[hover_idx, devices] + h2), altitude_m=h)
-        p_h_uw = 1e6 * self._harvest_w(received_power_w(gain, cfg.downlink_power_w))
-        n_eh = np.bincount(hover_idx, minlength=len(uavs))
-        sum_p_h_uw = np.bincount(hover_idx, weights=p_h_uw, minlength=len(uavs))
+        p_h_uw = 1e6 * self._harvest_w(received_power_w(gain[k:], cfg.downlink_power_w))
+        n_eh = np.bincount(hover_idx, minlength=k)
+        sum_p_h_uw = np.bincount(hover_idx, weights=p_h_uw, minlength=k)
 
         per_uav = self.stats.per_uav
         first = 0  # np.nonzero lists the charged devices hover by hover: hover k's are devices[first:first + n_k]
@@ -920,52 +933,62 @@ class UAVNetworkEnv(ParallelEnv):
 
     def _candidate_features(self) -> NDArray[np.float64]:
         """'learned' association: each UAV's K nearest devices (horizontally, nearest first), kept for the next
-        step's choice, as (N, 5 K) features [dx/X, dy/Y, L/L_max, lambda/lambda_max, targeted by another UAV]."""
+        step's choice, as (N, 5 K) features [dx/X, dy/Y, L/L_max, lambda/lambda_max, targeted by another UAV].
+
+        It runs on every step, so it is written for few numpy calls (each costs more than its arithmetic on
+        these small arrays): the distances as one complex subtraction and its modulus, the devices' features
+        in a (J, 5) table from which each UAV's K rows are gathered in one ``take``."""
         cfg, k = self.config, self._k
-        n, j = len(self._pos), cfg.num_devices
-        xy = np.array(self._pos)
-        dx, dy = self._dev_x - xy[:, :1], self._dev_y - xy[:, 1:]
-        d2 = dx * dx + dy * dy
-        near = np.argsort(d2, axis=1)[:, :k] if j <= 512 else np.argpartition(d2, k - 1, axis=1)[:, :k]
-        flat = near + self._rows * j  # flat indices into the (N, J) arrays
-        if j > 512:  # the partial sort leaves the K unordered
-            order = np.argsort(d2.ravel()[flat], axis=1)
-            near, flat = np.take_along_axis(near, order, 1), np.take_along_axis(flat, order, 1)
-        self._candidates = near
         cap = cfg.buffer_capacity_packets
-        features = np.empty((n, k, 5))
-        np.divide(dx.ravel()[flat], cfg.area_width_m, out=features[:, :, 0])
-        np.divide(dy.ravel()[flat], cfg.area_height_m, out=features[:, :, 1])
-        np.minimum(self._backlog[near], cap, out=features[:, :, 2])
-        features[:, :, 2] /= cap
-        features[:, :, 3] = self._lam_norm[near]
-        if n == 1:
-            features[:, :, 4] = 0.0  # no other UAV
-        else:
-            owner = np.full(j, -1)
-            owner[self._target] = self._rows[:, 0]
-            owner = owner[near]  # the UAV that targets each candidate, -1 if none
-            np.logical_and(owner >= 0, owner != self._rows, out=features[:, :, 4], casting="unsafe")
-        return features.reshape(n, 5 * k)
+        xy = np.array(self._pos)
+        distance_m = np.abs(self._dev_z - xy.view(np.complex128))  # (N, J): x + iy of each device minus each UAV's
+        if cfg.num_devices <= 512:
+            near = distance_m.argsort(axis=1)[:, :k]
+        else:  # a partial sort, then the K in order
+            near = np.argpartition(distance_m, k - 1, axis=1)[:, :k]
+            near = np.take_along_axis(near, np.take_along_axis(distance_m, near, 1).argsort(axis=1), 1)
+        self._candidates = near
+        self._candidate_lists = near.tolist()
+        table = self._device_table  # [x, y, fill, lambda/lambda_max (set at reset), targeted by a UAV]
+        table[:, :2] = self._dev_xy
+        fill = table[:, 2]
+        np.minimum(self._backlog, cap, out=fill)
+        fill /= cap
+        targeted = table[:, 4]
+        targeted.fill(0.0)
+        targeted[self._target] = 1.0
+        features = table.take(near, axis=0)
+        relative = features[:, :, :2]
+        relative -= xy[:, None, :]
+        relative /= self._area_m
+        for i, (target, row) in enumerate(zip(self._target, self._candidate_lists)):
+            if target in row:  # a UAV's own target is not "targeted by another UAV"
+                features[i, row.index(target), 4] = 0.0
+        return features.reshape(len(xy), 5 * k)
 
     def _choose_targets(self, actions: list[list[float]], busy: list[bool]) -> None:
         """'learned' association: each free UAV, in agent order, takes the highest-scoring of the candidates it
         observed that no other UAV targets (a hovering UAV's, or one taken earlier on this step); if all are
         taken, the nearest untargeted device. Free UAVs choose again on every step, so a target is only
-        committed to when the UAV arrives and hovers."""
+        committed to when the UAV arrives and hovers. A tie goes to the nearer candidate."""
         scores = self.action_layout["targets"]
-        taken = [self._target[m] for m in range(len(busy)) if busy[m]]
-        candidates = self._candidates.tolist()
+        targets, target_pos = self._target, self._target_pos
+        taken = [t for t, b in zip(targets, busy) if b]
         for i, action in enumerate(actions):
             if busy[i]:
                 continue
             self._scores[i] = mine = action[scores]
-            # Highest score first; sorted() is stable, so a tie goes to the nearer candidate.
-            ranked = sorted(zip(mine, candidates[i]), key=_first, reverse=True)
-            choice = next((device for _, device in ranked if device not in taken), None)
-            self._target[i] = choice = self._nearest_free(i, taken) if choice is None else choice
+            candidates = self._candidate_lists[i]
+            choice = candidates[mine.index(max(mine))]  # the first of the highest: the nearer on a tie
+            if choice in taken:  # rarely: rank them all (sorted() is stable, so ties stay nearer first)
+                ranked = sorted(zip(mine, candidates), key=_first, reverse=True)
+                choice = next((device for _, device in ranked if device not in taken), None)
+                if choice is None:
+                    choice = self._nearest_free(i, taken)
+            if choice != targets[i]:
+                targets[i] = choice
+                target_pos[i] = self._dev_xy[choice].tolist()
             taken.append(choice)
-        self._target_pos = self._dev_xy[self._target].tolist()
 
     def _observe(
         self, reward_rows: list[list[float]]
