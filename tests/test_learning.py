@@ -16,9 +16,10 @@ from marl_uav import plot as plot_cli
 from marl_uav import train as train_cli
 from marl_uav.algos import DDPGConfig, Learner, Transition, make_learner
 from marl_uav.algos.ddpg import ExplorationNoise, adam_step
-from marl_uav.algos.networks import decode_action, encode_action
+from marl_uav.algos.networks import Actor, decode_action, encode_action
 from marl_uav.baselines import evaluate, make_baseline
 from marl_uav.checkpoint import load_trained, write_atomically
+from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment import load_experiment
 from marl_uav.train import run_episode, train
@@ -74,7 +75,7 @@ def random_return(config_path: Path, sets=(), episodes: int = 5) -> float:
     return evaluate(env, make_baseline("random", env.config), episodes, seed=10_000)["team"]["return"][0]
 
 
-@pytest.mark.parametrize("yaw_encoding", ["angle", "vector"])
+@pytest.mark.parametrize("yaw_encoding", ["angle", "vector", "target"])
 def test_moddpg_beats_random_on_a_small_map(small, tmp_path, yaw_encoding):
     run = tmp_path / "moddpg"
     train(load_experiment(small, [f"algo.yaw_encoding={yaw_encoding}"], episodes=40), run, progress=False)
@@ -550,6 +551,44 @@ def test_vector_actor_outputs_a_unit_direction_and_acts_inside_the_box():
     observations, _ = env.reset(seed=0)
     action = learner.act(observations, explore=False)["uav_0"]
     assert env.action_space("uav_0").contains(action.astype(np.float32))
+
+
+def test_target_yaw_is_relative_to_the_bearing_of_the_target():
+    # Area 400 m x 200 m; the target's offset (dx/X, dy/Y) = (0.5, 0.5) is (200 m, 100 m): bearing
+    # atan2(100, 200) = 26.565 deg. West of the UAV it is 180 deg; at the target atan2(0, 0) = 0.
+    actor = Actor(6, (16,), 8, torch.Generator().manual_seed(0), "target", 0, (400.0, 200.0))
+    obs = torch.tensor([[0.5, 0.5, 0.1, 0.1, 0.0, 0.0], [-0.25, 0.0, 0.5, 0.5, 0.0, 0.0], [0.0, 0.0, 0.2, 0.2, 0.0, 0.0]])
+    last = actor.yaw[-1]
+    with torch.no_grad():
+        last.weight.zero_()
+        for relative, expected_deg in (([1.0, 0.0], [26.565, 180.0, 0.0]), ([0.0, 1.0], [116.565, -90.0, 90.0])):
+            last.bias.copy_(torch.tensor(relative))  # the relative yaw head outputs (cos, sin) of 0, then of 90 deg
+            yaw_deg = decode_action(actor(obs), "target")[:, 1] * 180.0
+            assert abs(yaw_deg[1]) == pytest.approx(abs(expected_deg[1]), abs=1e-3)  # 180 deg is +-1
+            torch.testing.assert_close(yaw_deg[[0, 2]], torch.tensor(expected_deg)[[0, 2]], atol=1e-3, rtol=0)
+            # The critic sees the world-frame (cos, sin), as with the vector encoding.
+            torch.testing.assert_close(encode_action(decode_action(actor(obs), "target"), "target"), actor(obs),
+                                       atol=1e-6, rtol=0)
+
+
+def test_the_target_yaw_reads_the_area_from_the_env():
+    env = UAVNetworkEnv(area_width_m=300.0, area_height_m=120.0, start_box_m=(0.0, 100.0))
+    learner = make_learner("moddpg", env, DDPGConfig(yaw_encoding="target", actor_hidden=(16,), actor_head=8,
+                                                     critic_hidden=(16,)), seed=0)
+    assert learner.spec.target_scale == (300.0, 120.0)
+    assert learner.cores[0].actor.target_scale == learner.cores[0].actor_target.target_scale == (300.0, 120.0)
+
+
+def test_reward_scale_multiplies_what_the_critic_learns():
+    # w = [100, 100, 5, 1]: w . [1, 2, 3, 4] = 100 + 200 + 15 + 4 = 319, times 0.001.
+    env = UAVNetworkEnv()
+    small_nets = dict(actor_hidden=(16,), actor_head=8, critic_hidden=(16,))
+    reward = torch.tensor([[1.0, 2.0, 3.0, 4.0]])
+    for scale, expected in ((1.0, 319.0), (0.001, 0.319)):
+        learner = make_learner("moddpg", env, DDPGConfig(reward_scale=scale, **small_nets), seed=0)
+        assert learner.scalarise(reward).item() == pytest.approx(expected, rel=1e-6)
+    with pytest.raises(ConfigError, match="reward_scale"):
+        DDPGConfig(reward_scale=0.0)
 
 
 def test_exploration_wraps_the_yaw_with_the_vector_encoding_and_clips_it_with_the_angle():

@@ -29,13 +29,16 @@ class EnvSpec:
     state_dim: int
     weights: tuple[float, ...]
     action_dim: int = 2  # the env's: speed and yaw, then what its options add (climb, scores)
+    #: The area's (X, Y) in metres: the observation's first two entries are the target's offset dx / X, dy / Y.
+    target_scale: tuple[float, float] = (1.0, 1.0)
 
     @classmethod
     def of(cls, env: ParallelEnv) -> EnvSpec:
         """The spec of a PettingZoo env that also has ``state_space`` and ``config.weights`` (UAVNetworkEnv)."""
         agents = tuple(env.possible_agents)
-        return cls(agents, env.observation_space(agents[0]).shape[0], env.state_space.shape[0], tuple(env.config.weights),
-                   env.action_space(agents[0]).shape[0])
+        cfg = env.config
+        return cls(agents, env.observation_space(agents[0]).shape[0], env.state_space.shape[0], tuple(cfg.weights),
+                   env.action_space(agents[0]).shape[0], (cfg.area_width_m, cfg.area_height_m))
 
 
 @dataclass
@@ -66,6 +69,7 @@ class Learner:
         self.spec, self.config = spec, config
         self.num_agents = len(spec.agents)
         self.weights = torch.tensor(spec.weights, dtype=torch.float32)
+        self._reward_weights = self.weights * config.reward_scale  # exact for the default 1
         noise_seed, torch_seed = np.random.SeedSequence(seed).spawn(2)
         self.rng = np.random.default_rng(noise_seed)  # exploration noise and replay sampling
         self.generator = torch.Generator().manual_seed(int(torch_seed.generate_state(1)[0]))
@@ -77,7 +81,8 @@ class Learner:
         if config.share_parameters and not self.shared:
             raise ValueError(f"share_parameters=True with {self.name}: this learner has no parameter sharing")
         units = 1 if self.shared else self.num_agents
-        self.cores = [DDPGCore(self._policy_dim(), self._critic_dim(), config, self.generator, extra) for _ in range(units)]
+        self.cores = [DDPGCore(self._policy_dim(), self._critic_dim(), config, self.generator, extra, spec.target_scale)
+                      for _ in range(units)]
         self.buffers = [ReplayBuffer(config.buffer_size, self._buffer_fields()) for _ in range(units)]
 
     # --- what subclasses define -------------------------------------------------------------
@@ -145,8 +150,9 @@ class Learner:
         return {"critic_loss": float(np.mean(critic)), "actor_loss": float(np.mean(actor)) if actor else float("nan")}
 
     def scalarise(self, reward_vectors: torch.Tensor) -> torch.Tensor:
-        """w . r for a batch of reward vectors (the replay stores vectors; SPEC section 2)."""
-        return reward_vectors @ self.weights
+        """reward_scale * w . r for a batch of reward vectors (the replay stores vectors; SPEC section 2): what the
+        critics learn the return of."""
+        return reward_vectors @ self._reward_weights
 
     def state_dict(self) -> dict:
         return {

@@ -25,6 +25,9 @@ class DDPGConfig(Validated):
     """Hyperparameters of the learners. Defaults are the paper's MODDPG (Algorithm 1)."""
 
     gamma: float = param(0.9, "", "discount factor")
+    reward_scale: float = param(1.0, "", "the critic learns the return of reward_scale * w . r: with the paper's "
+                                "weights w . r is about -650 a step and Q about -6500, which Adam at 1e-3 takes "
+                                "long to reach (the policy is the same for any scale > 0)")
     buffer_size: int = param(8000, "transitions", "replay capacity (per agent without sharing)")
     batch_size: int = param(64, "transitions", "minibatch size")
     actor_lr: float = param(1e-3, "", "Adam learning rate of the actor")
@@ -37,8 +40,9 @@ class DDPGConfig(Validated):
     noise_floor: float = param(0.1, "", "lowest noise std")
     actor_hidden: tuple[int, ...] = param((400, 300), "units", "actor trunk widths")
     actor_head: int = param(300, "units", "width of each of the actor's two heads")
-    yaw_encoding: YawEncoding = param("angle", "", "actor's yaw: 'angle' (paper: tanh, a fraction of pi) or "
-                                      "'vector' (unit (cos, sin), no seam at +-180 deg)")
+    yaw_encoding: YawEncoding = param("angle", "", "actor's yaw: 'angle' (paper: tanh, a fraction of pi), "
+                                      "'vector' (unit (cos, sin), no seam at +-180 deg) or 'target' (unit (cos, sin) "
+                                      "relative to the bearing of the UAV's target)")
     critic_hidden: tuple[int, ...] = param((400, 300), "units", "critic widths")
     twin_critics: bool = param(False, "", "TD3: two critics, bootstrap from the smaller; they train on the sum of "
                                "their TD losses (logged as critic_loss) with one optimiser, as in TD3")
@@ -52,7 +56,7 @@ class DDPGConfig(Validated):
     share_parameters: bool = param(False, "", "MADDPG: one actor and critic for all UAVs, fed a one-hot id")
 
     def _rules(self) -> list[tuple[str, bool, str]]:
-        positive = ["gamma", "buffer_size", "batch_size", "actor_lr", "critic_lr", "tau", "actor_head",
+        positive = ["gamma", "reward_scale", "buffer_size", "batch_size", "actor_lr", "critic_lr", "tau", "actor_head",
                     "policy_delay", "updates_per_step"]
         rules = [(n, getattr(self, n) > 0, "must be > 0") for n in positive]
         rules += [(n, getattr(self, n) >= 0, "must be >= 0") for n in
@@ -141,15 +145,16 @@ class DDPGCore(nn.Module):
     """
 
     def __init__(self, obs_dim: int, critic_input_dim: int, config: DDPGConfig, generator: torch.Generator,
-                 extra_actions: int = 0) -> None:
+                 extra_actions: int = 0, target_scale: tuple[float, float] = (1.0, 1.0)) -> None:
         super().__init__()
         self.config = config
-        self.actor = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding, extra_actions)
+        self.actor = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding, extra_actions,
+                           target_scale)
         self.critics = nn.ModuleList(
             Critic(critic_input_dim, config.critic_hidden, generator) for _ in range(2 if config.twin_critics else 1)
         )
         self.actor_target = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding,
-                                  extra_actions)
+                                  extra_actions, target_scale)
         self.critics_target = nn.ModuleList(
             Critic(critic_input_dim, config.critic_hidden, generator) for _ in self.critics
         )
