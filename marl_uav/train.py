@@ -75,11 +75,11 @@ def metrics_columns(agents: list[str]) -> tuple[str, ...]:
 class _Pending:
     """A UAV's open transition: started when it acted, closed when it may act again."""
 
-    __slots__ = ("obs", "action", "state", "joint_action", "reward", "discount")
+    __slots__ = ("obs", "action", "state", "joint_action", "obs_all", "reward", "discount")
 
     def __init__(self, obs: np.ndarray, action: np.ndarray, state: np.ndarray | None,
-                 joint_action: np.ndarray | None) -> None:
-        self.obs, self.action, self.state, self.joint_action = obs, action, state, joint_action
+                 joint_action: np.ndarray | None, obs_all: np.ndarray | None) -> None:
+        self.obs, self.action, self.state, self.joint_action, self.obs_all = obs, action, state, joint_action, obs_all
         self.reward = np.zeros(4)
         self.discount = 1.0
 
@@ -96,6 +96,7 @@ def run_episode(
     if observer is not None:
         observer.reset(env, infos, episode)
     state = env.state() if central else None
+    obs_all = np.stack([obs[a] for a in agents]) if central else None
     pending: dict[int, _Pending] = {}
     steps, losses = 0, []
     while env.agents:
@@ -103,7 +104,7 @@ def run_episode(
         joint = np.stack([actions[a] for a in agents]) if central else None
         for i, agent in enumerate(agents):
             if not infos[agent]["busy"]:
-                pending[i] = _Pending(obs[agent], actions[agent], state, joint)
+                pending[i] = _Pending(obs[agent], actions[agent], state, joint, obs_all)
         began = time.perf_counter()
         next_obs, _, _, truncations, infos = env.step(actions)
         timing["env_s"] += time.perf_counter() - began
@@ -119,7 +120,7 @@ def run_episode(
             p.discount *= gamma
             if not infos[agent]["busy"] or truncations[agent]:
                 learner.store(i, Transition(p.obs, p.action, p.reward, next_obs[agent], p.discount, p.state,
-                                            next_state, p.joint_action, next_all))
+                                            next_state, p.joint_action, next_all, p.obs_all))
                 del pending[i]
         began = time.perf_counter()
         loss = learner.update()
@@ -127,7 +128,7 @@ def run_episode(
             timing["update_s"] += time.perf_counter() - began
             timing["updates"] += 1
             losses.append(loss)
-        obs, state = next_obs, next_state
+        obs, state, obs_all = next_obs, next_state, next_all
         steps += 1
     timing["env_steps"] += steps
     summary = env.episode_summary()

@@ -16,7 +16,8 @@ from marl_uav import plot as plot_cli
 from marl_uav import train as train_cli
 from marl_uav.algos import DDPGConfig, Learner, Transition, make_learner
 from marl_uav.algos.ddpg import ExplorationNoise, adam_step
-from marl_uav.algos.networks import Actor, decode_action, encode_action
+from marl_uav.algos.base import target_bearing, turn_yaw
+from marl_uav.algos.networks import decode_action, encode_action
 from marl_uav.baselines import evaluate, make_baseline
 from marl_uav.checkpoint import load_trained, write_atomically
 from marl_uav.config import ConfigError
@@ -119,8 +120,8 @@ def assert_same_weights(a: Path, b: Path) -> None:
     pytest.param(["num_uavs=2", "share_parameters=true", "twin_critics=true", "target_noise=0.2", "policy_delay=2",
                   "grad_clip_norm=10"], id="maddpg-shared-td3"),
     pytest.param(["num_uavs=2", "yaw_encoding=vector", "target_noise=0.2"], id="maddpg-vector"),
-    pytest.param(["num_uavs=2", "yaw_encoding=vector", "share_parameters=true", "target_noise=0.2"],
-                 id="maddpg-shared-vector"),
+    pytest.param(["num_uavs=2", "yaw_encoding=target", "share_parameters=true", "target_noise=0.2", "reward_scale=0.01"],
+                 id="maddpg-shared-target"),
 ])
 def test_resume_equals_an_uninterrupted_run(small, tmp_path, sets):
     sets = [*sets, "algo.learning_starts=100", "algo.batch_size=32", "train.eval_every=1", "train.eval_episodes=1"]
@@ -553,30 +554,36 @@ def test_vector_actor_outputs_a_unit_direction_and_acts_inside_the_box():
     assert env.action_space("uav_0").contains(action.astype(np.float32))
 
 
-def test_target_yaw_is_relative_to_the_bearing_of_the_target():
-    # Area 400 m x 200 m; the target's offset (dx/X, dy/Y) = (0.5, 0.5) is (200 m, 100 m): bearing
-    # atan2(100, 200) = 26.565 deg. West of the UAV it is 180 deg; at the target atan2(0, 0) = 0.
-    actor = Actor(6, (16,), 8, torch.Generator().manual_seed(0), "target", 0, (400.0, 200.0))
-    obs = torch.tensor([[0.5, 0.5, 0.1, 0.1, 0.0, 0.0], [-0.25, 0.0, 0.5, 0.5, 0.0, 0.0], [0.0, 0.0, 0.2, 0.2, 0.0, 0.0]])
-    last = actor.yaw[-1]
-    with torch.no_grad():
-        last.weight.zero_()
-        for relative, expected_deg in (([1.0, 0.0], [26.565, 180.0, 0.0]), ([0.0, 1.0], [116.565, -90.0, 90.0])):
-            last.bias.copy_(torch.tensor(relative))  # the relative yaw head outputs (cos, sin) of 0, then of 90 deg
-            yaw_deg = decode_action(actor(obs), "target")[:, 1] * 180.0
-            assert abs(yaw_deg[1]) == pytest.approx(abs(expected_deg[1]), abs=1e-3)  # 180 deg is +-1
-            torch.testing.assert_close(yaw_deg[[0, 2]], torch.tensor(expected_deg)[[0, 2]], atol=1e-3, rtol=0)
-            # The critic sees the world-frame (cos, sin), as with the vector encoding.
-            torch.testing.assert_close(encode_action(decode_action(actor(obs), "target"), "target"), actor(obs),
-                                       atol=1e-6, rtol=0)
+def test_target_bearing_and_turning_a_yaw_by_it():
+    # Area 400 m x 200 m: the offset (dx/X, dy/Y) = (0.5, 0.5) is (200 m, 100 m), bearing atan2(100, 200) =
+    # 26.565 deg = 0.14758 pi; (-0.25, 0) is due west, 1 pi; at the target atan2(0, 0) = 0.
+    obs = np.array([[0.5, 0.5, 0.1], [-0.25, 0.0, 0.5], [0.0, 0.0, 0.2]])
+    bearing = target_bearing(obs, (400.0, 200.0))
+    np.testing.assert_allclose(bearing, [26.565051 / 180, 1.0, 0.0], atol=1e-7)
+    # Turning wraps into [-1, 1): 0.9 + 0.3 = 1.2 is -0.8; the speed and the extras are untouched.
+    turned = turn_yaw(np.array([[0.4, 0.9, 0.7], [0.4, -0.5, -0.7]]), np.array([0.3, -0.25]))
+    np.testing.assert_allclose(turned, [[0.4, -0.8, 0.7], [0.4, -0.75, -0.7]], atol=1e-12)
 
 
-def test_the_target_yaw_reads_the_area_from_the_env():
+def test_the_target_frame_learner_flies_at_its_target_when_its_actor_outputs_yaw_zero():
     env = UAVNetworkEnv(area_width_m=300.0, area_height_m=120.0, start_box_m=(0.0, 100.0))
     learner = make_learner("moddpg", env, DDPGConfig(yaw_encoding="target", actor_hidden=(16,), actor_head=8,
                                                      critic_hidden=(16,)), seed=0)
     assert learner.spec.target_scale == (300.0, 120.0)
-    assert learner.cores[0].actor.target_scale == learner.cores[0].actor_target.target_scale == (300.0, 120.0)
+    last = learner.cores[0].actor.yaw[-1]
+    with torch.no_grad():  # the relative yaw head outputs (cos 0, sin 0) for every observation
+        last.weight.zero_()
+        last.bias.copy_(torch.tensor([1.0, 0.0]))
+    observations, _ = env.reset(seed=0)
+    obs = observations["uav_0"]
+    action = learner.act(observations, explore=False)["uav_0"]
+    (x, y), (tx, ty) = env.uav_positions_m[0], env.uav_positions_m[0] + obs[:2] * [300.0, 120.0]
+    assert action[1] * np.pi == pytest.approx(np.arctan2(ty - y, tx - x), abs=1e-5)  # straight at the target
+    # The replay gets the action back in the target's frame: yaw 0.
+    next_obs, _, _, _, infos = env.step({"uav_0": action})
+    learner.store(0, Transition(obs, action, infos["uav_0"]["reward_vector"], next_obs["uav_0"], 0.9, None, None,
+                                None, None))
+    assert learner.buffers[0].data["action"][0, 1] == pytest.approx(0.0, abs=1e-6)
 
 
 def test_reward_scale_multiplies_what_the_critic_learns():

@@ -5,11 +5,16 @@ global state. The trainer hands it finished :class:`Transition` objects: a UAV's
 on a step where it acted and ends on the first step after which it is free again, so the slots a
 hovering UAV spends ignoring its actions are folded into one transition with the discounted sum of
 their rewards and the matching discount (for N = 1 every transition is one step, discount gamma).
+
+With ``yaw_encoding: target`` the learner works in its target's frame: the yaw its actors output,
+its replay stores and its critics see is measured from the bearing of the UAV's target, which it
+reads from the observation's first two entries (the target's offset dx / X, dy / Y). :meth:`act`
+turns it into the env's world-frame yaw and :meth:`store` turns the env's actions back.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
@@ -55,6 +60,21 @@ class Transition:
     next_state: np.ndarray | None
     joint_action: np.ndarray | None  # (N, A) every UAV's env action on the step it acted
     next_obs_all: np.ndarray | None  # (N, obs_dim) every UAV's observation when it decides again
+    obs_all: np.ndarray | None = None  # (N, obs_dim) every UAV's observation on the step it acted
+
+
+def target_bearing(obs: np.ndarray, target_scale: tuple[float, float]) -> np.ndarray:
+    """Bearing of each UAV's target as a fraction of pi, read from the observations' first two entries
+    (dx / X, dy / Y, with ``target_scale`` = (X, Y) in metres); 0 at the target itself (atan2(0, 0))."""
+    return np.arctan2(obs[..., 1] * target_scale[1], obs[..., 0] * target_scale[0]) / np.pi
+
+
+def turn_yaw(actions: np.ndarray, by: np.ndarray) -> np.ndarray:
+    """``actions`` (..., A) with the yaw fraction (index 1) turned by ``by`` (a fraction of pi), wrapped into
+    [-1, 1)."""
+    turned = np.array(actions, dtype=np.float64)
+    turned[..., 1] = np.remainder(turned[..., 1] + by + 1.0, 2.0) - 1.0
+    return turned
 
 
 class Learner:
@@ -77,12 +97,12 @@ class Learner:
         extra = spec.action_dim - 2
         self.action_dim = ACTION_DIM[config.yaw_encoding] + extra  # an action as actors output it, critics see it
         self.learning_steps = 0
+        self.target_frame = config.yaw_encoding == "target"
         self.shared = self._shares_parameters()
         if config.share_parameters and not self.shared:
             raise ValueError(f"share_parameters=True with {self.name}: this learner has no parameter sharing")
         units = 1 if self.shared else self.num_agents
-        self.cores = [DDPGCore(self._policy_dim(), self._critic_dim(), config, self.generator, extra, spec.target_scale)
-                      for _ in range(units)]
+        self.cores = [DDPGCore(self._policy_dim(), self._critic_dim(), config, self.generator, extra) for _ in range(units)]
         self.buffers = [ReplayBuffer(config.buffer_size, self._buffer_fields()) for _ in range(units)]
 
     # --- what subclasses define -------------------------------------------------------------
@@ -124,10 +144,22 @@ class Learner:
         actions = actions.astype(np.float64)
         if explore:
             actions = self.noise.perturb(actions, self.rng)
+        if self.target_frame:
+            actions = turn_yaw(actions, target_bearing(obs.numpy(), self.spec.target_scale))
         return dict(zip(self.spec.agents, actions))
 
     def store(self, agent: int, transition: Transition) -> None:
-        self.buffers[0 if self.shared else agent].add(**self._row(agent, transition))
+        t = transition
+        if self.target_frame:  # the env's world-frame yaws, measured again from each UAV's target bearing
+            scale = self.spec.target_scale
+            joint = t.joint_action
+            if joint is not None:
+                if t.obs_all is None:
+                    raise ValueError("yaw_encoding 'target' with a centralised critic needs Transition.obs_all, every "
+                                     "UAV's observation on the step it acted")
+                joint = turn_yaw(joint, -target_bearing(t.obs_all, scale))
+            t = replace(t, action=turn_yaw(t.action, -target_bearing(t.obs, scale)), joint_action=joint)
+        self.buffers[0 if self.shared else agent].add(**self._row(agent, t))
 
     def ready(self) -> bool:
         """Whether every replay holds enough transitions to learn (the paper: a full replay)."""

@@ -41,8 +41,8 @@ class DDPGConfig(Validated):
     actor_hidden: tuple[int, ...] = param((400, 300), "units", "actor trunk widths")
     actor_head: int = param(300, "units", "width of each of the actor's two heads")
     yaw_encoding: YawEncoding = param("angle", "", "actor's yaw: 'angle' (paper: tanh, a fraction of pi), "
-                                      "'vector' (unit (cos, sin), no seam at +-180 deg) or 'target' (unit (cos, sin) "
-                                      "relative to the bearing of the UAV's target)")
+                                      "'vector' (unit (cos, sin), no seam at +-180 deg) or 'target' (the vector encoding of "
+                                      "the yaw measured from the bearing of the UAV's target, for actor and critic)")
     critic_hidden: tuple[int, ...] = param((400, 300), "units", "critic widths")
     twin_critics: bool = param(False, "", "TD3: two critics, bootstrap from the smaller; they train on the sum of "
                                "their TD losses (logged as critic_loss) with one optimiser, as in TD3")
@@ -145,16 +145,15 @@ class DDPGCore(nn.Module):
     """
 
     def __init__(self, obs_dim: int, critic_input_dim: int, config: DDPGConfig, generator: torch.Generator,
-                 extra_actions: int = 0, target_scale: tuple[float, float] = (1.0, 1.0)) -> None:
+                 extra_actions: int = 0) -> None:
         super().__init__()
         self.config = config
-        self.actor = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding, extra_actions,
-                           target_scale)
+        self.actor = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding, extra_actions)
         self.critics = nn.ModuleList(
             Critic(critic_input_dim, config.critic_hidden, generator) for _ in range(2 if config.twin_critics else 1)
         )
         self.actor_target = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding,
-                                  extra_actions, target_scale)
+                                  extra_actions)
         self.critics_target = nn.ModuleList(
             Critic(critic_input_dim, config.critic_hidden, generator) for _ in self.critics
         )

@@ -4,13 +4,11 @@ Actor: obs -> 400 -> 300, then two heads of 300 units, one for the speed (sigmoi
 one for the yaw. The paper's yaw head is one tanh unit, the yaw as a fraction of pi, so the actor's
 output is an action of the env's box. With the ``"vector"`` yaw encoding the yaw head has two
 linear units normalised to (cos theta, sin theta): a target due west of the UAV (theta near
-+-180 deg) no longer asks a continuous network for a jump from +1 to -1. With ``"target"`` the two
-units are (cos, sin) of the yaw *relative to the bearing of the UAV's target*, which the actor
-reads from the first two entries of its observation (the target's offset dx/X, dy/Y) and turns
-into the world-frame (cos theta, sin theta) of the vector encoding: flying straight at the target
-is then a constant output, (1, 0). :func:`encode_action` and :func:`decode_action` translate between
-the env's actions and what the actor outputs and the critic sees (world frame for both unit-vector
-encodings). Env options that add to the action (a climb rate, candidate or channel scores: the
++-180 deg) no longer asks a continuous network for a jump from +1 to -1. ``"target"`` is the vector
+encoding of a yaw measured from the bearing of the UAV's target (the learner's frame, see
+:mod:`marl_uav.algos.base`): flying straight at the target is then a constant output, (1, 0).
+:func:`encode_action` and :func:`decode_action` translate between the actions a learner stores and
+what the actor outputs and the critic sees. Env options that add to the action (a climb rate, candidate or channel scores: the
 parts after speed and yaw) get a third head of tanh units, in [-1, 1] like the env's box; the
 paper's actor, with a two-part action, has no such head. Critic: its input -> 400 -> 300 -> 1.
 ReLU everywhere; weights from a normal truncated at two standard deviations with std
@@ -34,7 +32,7 @@ ACTION_DIM: dict[str, int] = {"angle": 2, "vector": 3, "target": 3}
 
 def encode_action(env_action: torch.Tensor, encoding: YawEncoding) -> torch.Tensor:
     """Env actions ``(..., A)`` [speed, yaw / pi, extras...] as the critic sees them: unchanged, or
-    [speed, cos yaw, sin yaw, extras...] with the vector and target encodings (the world-frame yaw)."""
+    [speed, cos yaw, sin yaw, extras...] with the vector and target encodings."""
     if encoding == "angle":
         return env_action
     yaw = env_action[..., 1:2] * math.pi
@@ -67,30 +65,17 @@ def mlp(sizes: list[int], generator: torch.Generator) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
-def target_bearing(obs: torch.Tensor, target_scale: tuple[float, float]) -> torch.Tensor:
-    """(..., 1) bearing in radians of the target from the UAV, read from the observation's first two entries
-    (dx / X, dy / Y; ``target_scale`` = (X, Y) in metres); 0 at the target itself (atan2(0, 0))."""
-    return torch.atan2(obs[..., 1:2] * target_scale[1], obs[..., 0:1] * target_scale[0])
-
-
-def rotate(unit: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
-    """(cos, sin) of a yaw ``unit`` (..., 2) turned by ``angle`` (..., 1) radians."""
-    c, s = torch.cos(angle), torch.sin(angle)
-    return torch.cat([unit[..., :1] * c - unit[..., 1:] * s, unit[..., :1] * s + unit[..., 1:] * c], dim=-1)
-
-
 class Actor(nn.Module):
     """Deterministic policy mu(obs) -> [speed fraction in [0, 1], yaw fraction in [-1, 1]], or
     [speed fraction, cos yaw, sin yaw] with the vector and target yaw encodings; then ``extra`` values in
-    [-1, 1]. ``target_scale`` (the area's X and Y, m) is what the target encoding reads the bearing with."""
+    [-1, 1]."""
 
     def __init__(
         self, obs_dim: int, hidden: tuple[int, ...], head: int, generator: torch.Generator,
-        yaw_encoding: YawEncoding = "angle", extra: int = 0, target_scale: tuple[float, float] = (1.0, 1.0),
+        yaw_encoding: YawEncoding = "angle", extra: int = 0,
     ) -> None:
         super().__init__()
         self.yaw_encoding = yaw_encoding
-        self.target_scale = target_scale
         self.trunk = nn.Sequential(mlp([obs_dim, *hidden], generator), nn.ReLU())
         self.speed = mlp([hidden[-1], head, 1], generator)
         self.yaw = mlp([hidden[-1], head, ACTION_DIM[yaw_encoding] - 1], generator)
@@ -99,12 +84,7 @@ class Actor(nn.Module):
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         z = self.trunk(obs)
         yaw = self.yaw(z)
-        if self.yaw_encoding == "angle":
-            yaw = torch.tanh(yaw)
-        else:
-            yaw = F.normalize(yaw, dim=-1, eps=1e-6)
-            if self.yaw_encoding == "target":  # relative to the target's bearing -> world frame
-                yaw = rotate(yaw, target_bearing(obs, self.target_scale))
+        yaw = torch.tanh(yaw) if self.yaw_encoding == "angle" else F.normalize(yaw, dim=-1, eps=1e-6)
         parts = [torch.sigmoid(self.speed(z)), yaw]
         if self.extra is not None:
             parts.append(torch.tanh(self.extra(z)))
