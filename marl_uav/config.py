@@ -7,7 +7,8 @@ defaults are the paper's values, so ``EnvConfig()`` is the paper's system. The l
 :func:`param`).
 
 YAML files (``configs/*.yaml``) hold up to three sections, ``env``, ``algo`` and ``train``, and may
-start from another file with ``extends: other.yaml`` (a path relative to the file). Loading
+start from another file with ``extends: other.yaml`` (a path relative to the file), or from several
+merged in order, ``extends: [paper_static.yaml, learners/preset.yaml]`` (a learner preset on an env). Loading
 validates once: an unknown key, a wrong type or an impossible value raises :class:`ConfigError`,
 which names the key, the value and the file.
 """
@@ -352,7 +353,8 @@ def parse_value(text: str) -> Any:
 
 
 def read_sections(path: str | Path, seen: tuple[Path, ...] = ()) -> dict[str, dict[str, Any]]:
-    """Every section of ``path`` as a raw mapping, with the files it ``extends`` merged underneath."""
+    """Every section of ``path`` as a raw mapping, with the file(s) it ``extends`` merged underneath (a list in
+    order: each on top of the ones before it)."""
     path = Path(path).resolve()
     if path in seen:
         raise ConfigError(f"{path}: 'extends' makes a cycle through {[str(p) for p in seen]}")
@@ -370,10 +372,14 @@ def read_sections(path: str | Path, seen: tuple[Path, ...] = ()) -> dict[str, di
         raise ConfigError(f"{path}: unknown top-level key(s) {unknown}; expected 'extends' and {list(SECTIONS)}")
     merged: dict[str, dict[str, Any]] = {name: {} for name in SECTIONS}
     if "extends" in doc:
-        base = doc["extends"]
-        if not isinstance(base, str):
-            raise ConfigError(f"{path}: extends = {base!r}: must be a file path")
-        merged = read_sections(path.parent / base, (*seen, path))
+        bases = doc["extends"]
+        if isinstance(bases, str):
+            bases = [bases]
+        if not isinstance(bases, list) or not bases or not all(isinstance(b, str) for b in bases):
+            raise ConfigError(f"{path}: extends = {doc['extends']!r}: must be a file path or a list of them")
+        for base in bases:
+            sections = read_sections(path.parent / base, (*seen, path))
+            merged = {name: {**merged[name], **sections[name]} for name in SECTIONS}
     for name in SECTIONS:
         section = doc.get(name) or {}
         if not isinstance(section, dict):

@@ -54,6 +54,19 @@ def test_extends_resolves_relative_to_the_file(tmp_path):
     assert (config.num_devices, config.num_uavs) == (40, 2)
 
 
+def test_extends_a_list_merges_each_file_on_top_of_the_ones_before(tmp_path):
+    from marl_uav.config import read_sections
+
+    write(tmp_path, "env:\n  num_devices: 40\n  num_uavs: 3\nalgo:\n  gamma: 0.95\n", "env.yaml")
+    write(tmp_path, "algo:\n  gamma: 0.99\n  batch_size: 256\n", "learner.yaml")
+    path = write(tmp_path, "extends: [env.yaml, learner.yaml]\nenv:\n  num_uavs: 2\n")
+    sections = read_sections(path)
+    assert sections["env"] == {"num_devices": 40, "num_uavs": 2}
+    assert sections["algo"] == {"gamma": 0.99, "batch_size": 256}
+    with pytest.raises(ConfigError, match="a file path or a list of them"):
+        read_sections(write(tmp_path, "extends: [env.yaml, 3]\n", "bad.yaml"))
+
+
 @pytest.mark.parametrize(
     "body, key, value",
     [
