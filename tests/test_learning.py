@@ -586,6 +586,21 @@ def test_the_target_frame_learner_flies_at_its_target_when_its_actor_outputs_yaw
     assert learner.buffers[0].data["action"][0, 1] == pytest.approx(0.0, abs=1e-6)
 
 
+def test_layer_norm_normalises_each_hidden_layer_and_is_off_in_the_paper_learner():
+    small_nets = dict(actor_hidden=(16, 12), actor_head=8, critic_hidden=(16, 12))
+    env = UAVNetworkEnv()
+    for norm, per_actor, per_critic in ((False, 0, 0), (True, 4, 2)):  # actor: 2 trunk layers + 2 heads
+        core = make_learner("moddpg", env, DDPGConfig(layer_norm=norm, **small_nets), seed=0).cores[0]
+        assert sum(isinstance(m, torch.nn.LayerNorm) for m in core.actor.modules()) == per_actor
+        assert sum(isinstance(m, torch.nn.LayerNorm) for m in core.critics[0].modules()) == per_critic
+    # What the first hidden ReLU of the critic gets has mean 0 and variance 1 over its 16 units.
+    critic = core.critics[0].net
+    x = torch.randn(5, critic[0].in_features, generator=torch.Generator().manual_seed(0)) * 100
+    pre = critic[1](critic[0](x))
+    torch.testing.assert_close(pre.mean(dim=1), torch.zeros(5), atol=1e-5, rtol=0)
+    torch.testing.assert_close(pre.var(dim=1, unbiased=False), torch.ones(5), atol=1e-3, rtol=0)
+
+
 def test_reward_scale_multiplies_what_the_critic_learns():
     # w = [100, 100, 5, 1]: w . [1, 2, 3, 4] = 100 + 200 + 15 + 4 = 319, times 0.001.
     env = UAVNetworkEnv()

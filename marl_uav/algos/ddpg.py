@@ -44,6 +44,7 @@ class DDPGConfig(Validated):
                                       "'vector' (unit (cos, sin), no seam at +-180 deg) or 'target' (the vector encoding of "
                                       "the yaw measured from the bearing of the UAV's target, for actor and critic)")
     critic_hidden: tuple[int, ...] = param((400, 300), "units", "critic widths")
+    layer_norm: bool = param(False, "", "layer-normalise every hidden layer of actors and critics before its ReLU")
     twin_critics: bool = param(False, "", "TD3: two critics, bootstrap from the smaller; they train on the sum of "
                                "their TD losses (logged as critic_loss) with one optimiser, as in TD3")
     target_noise: float = param(0.0, "", "TD3: std of target-policy smoothing noise (0 = off)")
@@ -148,14 +149,16 @@ class DDPGCore(nn.Module):
                  extra_actions: int = 0) -> None:
         super().__init__()
         self.config = config
-        self.actor = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding, extra_actions)
+        norm = config.layer_norm
+        self.actor = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding, extra_actions,
+                           norm)
         self.critics = nn.ModuleList(
-            Critic(critic_input_dim, config.critic_hidden, generator) for _ in range(2 if config.twin_critics else 1)
+            Critic(critic_input_dim, config.critic_hidden, generator, norm) for _ in range(2 if config.twin_critics else 1)
         )
         self.actor_target = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding,
-                                  extra_actions)
+                                  extra_actions, norm)
         self.critics_target = nn.ModuleList(
-            Critic(critic_input_dim, config.critic_hidden, generator) for _ in self.critics
+            Critic(critic_input_dim, config.critic_hidden, generator, norm) for _ in self.critics
         )
         self.actor_target.load_state_dict(self.actor.state_dict())
         self.critics_target.load_state_dict(self.critics.state_dict())

@@ -55,12 +55,15 @@ def he_init_(layer: nn.Linear, generator: torch.Generator) -> nn.Linear:
     return layer
 
 
-def mlp(sizes: list[int], generator: torch.Generator) -> nn.Sequential:
-    """Linear layers of the given widths with ReLU between them (none after the last)."""
+def mlp(sizes: list[int], generator: torch.Generator, layer_norm: bool = False) -> nn.Sequential:
+    """Linear layers of the given widths with ReLU between them (none after the last), each hidden one
+    layer-normalised before its ReLU when ``layer_norm``."""
     layers: list[nn.Module] = []
     for i, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:])):
         layers.append(he_init_(nn.Linear(n_in, n_out), generator))
         if i < len(sizes) - 2:
+            if layer_norm:
+                layers.append(nn.LayerNorm(n_out))
             layers.append(nn.ReLU())
     return nn.Sequential(*layers)
 
@@ -72,14 +75,15 @@ class Actor(nn.Module):
 
     def __init__(
         self, obs_dim: int, hidden: tuple[int, ...], head: int, generator: torch.Generator,
-        yaw_encoding: YawEncoding = "angle", extra: int = 0,
+        yaw_encoding: YawEncoding = "angle", extra: int = 0, layer_norm: bool = False,
     ) -> None:
         super().__init__()
         self.yaw_encoding = yaw_encoding
-        self.trunk = nn.Sequential(mlp([obs_dim, *hidden], generator), nn.ReLU())
-        self.speed = mlp([hidden[-1], head, 1], generator)
-        self.yaw = mlp([hidden[-1], head, ACTION_DIM[yaw_encoding] - 1], generator)
-        self.extra = mlp([hidden[-1], head, extra], generator) if extra else None
+        trunk = [mlp([obs_dim, *hidden], generator, layer_norm), *([nn.LayerNorm(hidden[-1])] if layer_norm else [])]
+        self.trunk = nn.Sequential(*trunk, nn.ReLU())
+        self.speed = mlp([hidden[-1], head, 1], generator, layer_norm)
+        self.yaw = mlp([hidden[-1], head, ACTION_DIM[yaw_encoding] - 1], generator, layer_norm)
+        self.extra = mlp([hidden[-1], head, extra], generator, layer_norm) if extra else None
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         z = self.trunk(obs)
@@ -95,9 +99,10 @@ class Critic(nn.Module):
     """Action value Q(input) -> scalar; the input is [obs, action] (MODDPG) or [state, own obs, joint action]
     with the one-hot id when shared (MADDPG)."""
 
-    def __init__(self, input_dim: int, hidden: tuple[int, ...], generator: torch.Generator) -> None:
+    def __init__(self, input_dim: int, hidden: tuple[int, ...], generator: torch.Generator,
+                 layer_norm: bool = False) -> None:
         super().__init__()
-        self.net = mlp([input_dim, *hidden, 1], generator)
+        self.net = mlp([input_dim, *hidden, 1], generator, layer_norm)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(x).squeeze(-1)
