@@ -130,6 +130,7 @@ def run_episode(
             losses.append(loss)
         obs, state, obs_all = next_obs, next_state, next_all
         steps += 1
+    learner.end_episode()
     timing["env_steps"] += steps
     summary = env.episode_summary()
     team = summary["team"]

@@ -119,7 +119,8 @@ def assert_same_weights(a: Path, b: Path) -> None:
     pytest.param(["num_uavs=1"], id="moddpg"),
     pytest.param(["num_uavs=2", "share_parameters=true", "twin_critics=true", "target_noise=0.2", "policy_delay=2",
                   "grad_clip_norm=10"], id="maddpg-shared-td3"),
-    pytest.param(["num_uavs=2", "yaw_encoding=vector", "target_noise=0.2"], id="maddpg-vector"),
+    pytest.param(["num_uavs=2", "yaw_encoding=vector", "target_noise=0.2", "n_step=3", "layer_norm=true"],
+                 id="maddpg-vector-nstep-layernorm"),
     pytest.param(["num_uavs=2", "yaw_encoding=target", "share_parameters=true", "target_noise=0.2", "reward_scale=0.01"],
                  id="maddpg-shared-target"),
 ])
@@ -599,6 +600,32 @@ def test_layer_norm_normalises_each_hidden_layer_and_is_off_in_the_paper_learner
     pre = critic[1](critic[0](x))
     torch.testing.assert_close(pre.mean(dim=1), torch.zeros(5), atol=1e-5, rtol=0)
     torch.testing.assert_close(pre.var(dim=1, unbiased=False), torch.ones(5), atol=1e-3, rtol=0)
+
+
+def test_n_step_chains_a_uavs_decisions_and_flushes_the_rest_at_the_episode_end():
+    # Decisions of one step, of a two-step hover and of one step (discounts 0.9, 0.81, 0.9), rewards 1, 2, 4:
+    # the 3-step chain is 1 + 0.9 * 2 + 0.9 * 0.81 * 4 = 5.716 with discount 0.9 * 0.81 * 0.9 = 0.6561; at the
+    # episode's end the chains left are 2 + 0.81 * 4 = 5.24 (discount 0.729) and 4 (0.9).
+    env = UAVNetworkEnv()
+    learner = make_learner("moddpg", env, DDPGConfig(n_step=3, actor_hidden=(16,), actor_head=8, critic_hidden=(16,)),
+                           seed=0)
+    dim = learner.spec.obs_dim
+    steps = [(float(k), np.full(dim, k, np.float32), r, d) for k, r, d in ((1, 1.0, 0.9), (2, 2.0, 0.81), (3, 4.0, 0.9))]
+    for k, obs, r, d in steps:
+        learner.store(0, Transition(obs, np.array([0.5, 0.1 * k]), np.array([r, 0, 0, 0]), obs + 1, d, None, None,
+                                    None, None))
+    data = learner.buffers[0].data
+    assert learner.buffers[0].size == 1
+    assert data["reward"][0, 0] == pytest.approx(5.716) and data["discount"][0] == pytest.approx(0.6561)
+    assert data["obs"][0, 0] == 1.0 and data["next_obs"][0, 0] == 4.0  # the first's start, the last's end
+    assert data["action"][0, 1] == pytest.approx(0.1)
+    learner.end_episode()
+    assert learner.buffers[0].size == 3
+    np.testing.assert_allclose(data["reward"][1:3, 0], [5.24, 4.0], rtol=1e-6)
+    np.testing.assert_allclose(data["discount"][1:3], [0.729, 0.9], rtol=1e-6)
+    np.testing.assert_allclose(data["obs"][1:3, 0], [2.0, 3.0])
+    learner.end_episode()  # nothing left
+    assert learner.buffers[0].size == 3
 
 
 def test_reward_scale_multiplies_what_the_critic_learns():

@@ -63,6 +63,18 @@ class Transition:
     obs_all: np.ndarray | None = None  # (N, obs_dim) every UAV's observation on the step it acted
 
 
+def chain(transitions: list[Transition]) -> Transition:
+    """Consecutive decisions of one UAV as one n-step transition: the rewards summed with the discounts
+    between them, the product of the discounts, the first one's start and the last one's end."""
+    first, last = transitions[0], transitions[-1]
+    reward, discount = np.array(first.reward, dtype=np.float64), first.discount
+    for t in transitions[1:]:
+        reward = reward + discount * t.reward
+        discount *= t.discount
+    return replace(first, reward=reward, discount=discount, next_obs=last.next_obs, next_state=last.next_state,
+                   next_obs_all=last.next_obs_all)
+
+
 def target_bearing(obs: np.ndarray, target_scale: tuple[float, float]) -> np.ndarray:
     """Bearing of each UAV's target as a fraction of pi, read from the observations' first two entries
     (dx / X, dy / Y, with ``target_scale`` = (X, Y) in metres); 0 at the target itself (atan2(0, 0))."""
@@ -104,6 +116,7 @@ class Learner:
         units = 1 if self.shared else self.num_agents
         self.cores = [DDPGCore(self._policy_dim(), self._critic_dim(), config, self.generator, extra) for _ in range(units)]
         self.buffers = [ReplayBuffer(config.buffer_size, self._buffer_fields()) for _ in range(units)]
+        self._windows: list[list[Transition]] = [[] for _ in spec.agents]  # n-step: each UAV's last decisions
 
     # --- what subclasses define -------------------------------------------------------------
     def _shares_parameters(self) -> bool:
@@ -149,6 +162,25 @@ class Learner:
         return dict(zip(self.spec.agents, actions))
 
     def store(self, agent: int, transition: Transition) -> None:
+        """Add a UAV's finished decision; with ``n_step`` > 1 what reaches the replay is the chain of its last
+        n decisions, the rest when the episode ends (:meth:`end_episode`)."""
+        if self.config.n_step == 1:
+            self._add(agent, transition)
+            return
+        window = self._windows[agent]
+        window.append(transition)
+        if len(window) == self.config.n_step:
+            self._add(agent, chain(window))
+            del window[0]
+
+    def end_episode(self) -> None:
+        """The episode ended (truncated): every UAV's shorter chains still waiting go to the replay."""
+        for agent, window in enumerate(self._windows):
+            while window:
+                self._add(agent, chain(window))
+                del window[0]
+
+    def _add(self, agent: int, transition: Transition) -> None:
         t = transition
         if self.target_frame:  # the env's world-frame yaws, measured again from each UAV's target bearing
             scale = self.spec.target_scale

@@ -25,6 +25,8 @@ class DDPGConfig(Validated):
     """Hyperparameters of the learners. Defaults are the paper's MODDPG (Algorithm 1)."""
 
     gamma: float = param(0.9, "", "discount factor")
+    n_step: int = param(1, "decisions", "critic targets bootstrap after this many of a UAV's decisions (n-step "
+                        "returns; 1 = the paper's one-step target)")
     reward_scale: float = param(1.0, "", "the critic learns the return of reward_scale * w . r: with the paper's "
                                 "weights w . r is about -650 a step and Q about -6500, which Adam at 1e-3 takes "
                                 "long to reach (the policy is the same for any scale > 0)")
@@ -58,7 +60,7 @@ class DDPGConfig(Validated):
 
     def _rules(self) -> list[tuple[str, bool, str]]:
         positive = ["gamma", "reward_scale", "buffer_size", "batch_size", "actor_lr", "critic_lr", "tau", "actor_head",
-                    "policy_delay", "updates_per_step"]
+                    "policy_delay", "updates_per_step", "n_step"]
         rules = [(n, getattr(self, n) > 0, "must be > 0") for n in positive]
         rules += [(n, getattr(self, n) >= 0, "must be >= 0") for n in
                   ("learning_starts", "noise_sigma", "noise_floor", "target_noise", "target_noise_clip", "grad_clip_norm")]
