@@ -1,11 +1,12 @@
 """Env steps per second for N in {1, 4, 16} UAVs and J in {100, 1000} devices, and what each option costs.
 
-    python benchmarks/env_throughput.py [--seconds 2] [--repeats 3]                  # the default env
+    python benchmarks/env_throughput.py [--seeds 3] [--rounds 4]                     # the default env
     python benchmarks/env_throughput.py --options [--seeds 3] [--rounds 4] \
         [--uavs 1,4,16] [--devices 100,1000]                                      # each option vs the default
 
 Each cell runs whole episodes of the paper config (with ``num_uavs`` and ``num_devices``
-overridden) for about ``--seconds`` and keeps the best of ``--repeats`` runs, on one core. Only
+overridden), ``--seeds`` episodes ``--rounds`` times each, on one core, and the cells of a table take
+turns (see :func:`interleaved_us_per_step`). Only
 ``env.step`` is timed. The default table drives the env with random actions drawn ahead from a
 seeded generator, and compares each cell's cost per step with the N = 1, J = 100 cell measured in
 the same process: the cost should grow no faster than N * J.
@@ -72,35 +73,16 @@ def time_episode(env: UAVNetworkEnv, seed: int, policy: str, pool: list, act: An
     return stepping, steps, hovers
 
 
-def steps_per_second(env: UAVNetworkEnv, policy: str, seconds: float, repeats: int) -> tuple[float, float]:
-    """Best-of-``repeats`` env steps/s over whole episodes, each run lasting about ``seconds`` of stepping, and
-    the hovers started per step (a hover is the costliest thing a step does)."""
-    pool = action_pool(env)
-    act = make_baseline("vmr", env.config, 0, env) if policy == "vmr" else None
-    best, hovers, total = 0.0, 0, 0
-    for _ in range(repeats):
-        steps, episode, stepping = 0, 0, 0.0
-        while stepping < seconds:
-            took, n_steps, n_hovers = time_episode(env, episode, policy, pool, act)
-            episode += 1
-            stepping += took
-            steps += n_steps
-            hovers += n_hovers
-        best = max(best, steps / stepping)
-        total += steps
-    return best, hovers / total
-
-
-def interleaved_us_per_step(envs: dict[str, UAVNetworkEnv], policy: str, seeds: int, rounds: int
-                            ) -> dict[str, tuple[float, float]]:
+def interleaved_us_per_step(envs: dict[Any, UAVNetworkEnv], policy: str, seeds: int, rounds: int
+                            ) -> dict[Any, tuple[float, float]]:
     """Each env's cost per step (us) and hovers per step, timed in turns: every round runs episode ``seed`` of
     every env one after the other, for ``rounds`` rounds over ``seeds`` seeds. An env's cost is the mean over
     the seeds of its fastest episode of each seed. On a shared machine the speed drifts over seconds; taking
     turns exposes every env to the same drift, and the fastest repeat of an episode is the least disturbed."""
     pools = {name: action_pool(env) for name, env in envs.items()}
     acts = {name: make_baseline("vmr", env.config, 0, env) if policy == "vmr" else None for name, env in envs.items()}
-    fastest: dict[str, list[float]] = {name: [np.inf] * seeds for name in envs}
-    hovers: dict[str, list[float]] = {name: [0.0] * seeds for name in envs}
+    fastest: dict[Any, list[float]] = {name: [np.inf] * seeds for name in envs}
+    hovers: dict[Any, list[float]] = {name: [0.0] * seeds for name in envs}
     for r in range(rounds * seeds):
         seed = r % seeds
         for name, env in envs.items():
@@ -110,16 +92,14 @@ def interleaved_us_per_step(envs: dict[str, UAVNetworkEnv], policy: str, seeds: 
     return {name: (float(np.mean(fastest[name])), float(np.mean(hovers[name]))) for name in envs}
 
 
-def default_table(seconds: float, repeats: int) -> None:
+def default_table(seeds: int, rounds: int) -> None:
     print(f"{'N':>3} {'J':>5} {'steps/s':>10} {'us/step':>9} {'cost x':>7} {'N*J x':>6}")
-    base_us = None
-    for num_uavs in (1, 4, 16):
-        for num_devices in (100, 1000):
-            rate, _ = steps_per_second(make_env(num_uavs, num_devices, {}), "random", seconds, repeats)
-            us = 1e6 / rate
-            base_us = base_us or us
-            print(f"{num_uavs:>3} {num_devices:>5} {rate:>10,.0f} {us:>9.1f} {us / base_us:>7.2f} "
-                  f"{num_uavs * num_devices / 100:>6.0f}")
+    cells = {(n, j): make_env(n, j, {}) for n in (1, 4, 16) for j in (100, 1000)}
+    cost = interleaved_us_per_step(cells, "random", seeds, rounds)
+    base_us = cost[(1, 100)][0]
+    for (num_uavs, num_devices), (us, _) in cost.items():
+        print(f"{num_uavs:>3} {num_devices:>5} {1e6 / us:>10,.0f} {us:>9.1f} {us / base_us:>7.2f} "
+              f"{num_uavs * num_devices / 100:>6.0f}")
 
 
 def options_table(uavs: list[int], devices: list[int], seeds: int, rounds: int) -> None:
@@ -149,11 +129,9 @@ def sizes(text: str) -> list[int]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=2.0, help="default table: stepping time of one timed run")
-    parser.add_argument("--repeats", type=int, default=3, help="default table: runs per cell; the best is kept")
     parser.add_argument("--options", action="store_true", help="time each option against the default")
-    parser.add_argument("--seeds", type=int, default=3, help="--options: episodes (seeds) per cell")
-    parser.add_argument("--rounds", type=int, default=4, help="--options: timed repeats of each episode")
+    parser.add_argument("--seeds", type=int, default=3, help="episodes (seeds) per cell")
+    parser.add_argument("--rounds", type=int, default=4, help="timed repeats of each episode; the fastest is kept")
     parser.add_argument("--uavs", type=sizes, default=[1, 4, 16], help="--options: the N of the cells")
     parser.add_argument("--devices", type=sizes, default=[100, 1000], help="--options: the J of the cells")
     args = parser.parse_args()
@@ -162,7 +140,7 @@ def main() -> None:
     if args.options:
         options_table(args.uavs, args.devices, args.seeds, args.rounds)
     else:
-        default_table(args.seconds, args.repeats)
+        default_table(args.seeds, args.rounds)
 
 
 if __name__ == "__main__":
