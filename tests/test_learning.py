@@ -578,7 +578,7 @@ def test_the_target_frame_learner_flies_at_its_target_when_its_actor_outputs_yaw
     observations, _ = env.reset(seed=0)
     obs = observations["uav_0"]
     action = learner.act(observations, explore=False)["uav_0"]
-    (x, y), (tx, ty) = env.uav_positions_m[0], env.uav_positions_m[0] + obs[:2] * [300.0, 120.0]
+    (x, y), (tx, ty) = env.uav_positions_m[0], env.device_positions_m[env.targets[0]]  # from the env, not the obs
     assert action[1] * np.pi == pytest.approx(np.arctan2(ty - y, tx - x), abs=1e-5)  # straight at the target
     # The replay gets the action back in the target's frame: yaw 0.
     next_obs, _, _, _, infos = env.step({"uav_0": action})
