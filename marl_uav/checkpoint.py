@@ -7,11 +7,13 @@ trainer's timing and the resolved experiment it was trained with.
 
 from __future__ import annotations
 
+import fcntl
 import os
 import pickle
 import warnings
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterator
 
 import torch
 
@@ -23,6 +25,32 @@ from marl_uav.experiment import Experiment, experiment_from_sections, load_exper
 CHECKPOINT = Path("checkpoints") / "latest.pt"
 BEST_CHECKPOINT = Path("checkpoints") / "best.pt"
 CHECKPOINT_FORMAT = 1
+LOCK = ".lock"  # held by the one process that writes a run (or sweep) directory; see hold_directory
+
+
+@contextmanager
+def hold_directory(directory: Path, by: str) -> Iterator[None]:
+    """Hold ``directory``'s lock for the block, or raise ConfigError naming its holder: two trainers (or two sweeps)
+    writing one directory would interleave their checkpoints and logs. The lock is the kernel's (``flock``), so a
+    process that dies, however it dies, leaves it free; the file keeps the last holder's pid for the message."""
+    directory.mkdir(parents=True, exist_ok=True)
+    fh = (directory / LOCK).open("a+")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.seek(0)
+        holder = fh.read().strip() or "another process"
+        fh.close()
+        raise ConfigError(f"{directory} is in use by {holder}; stop it first (SIGINT or SIGTERM saves and stops it) "
+                          f"or pick another directory") from None
+    try:
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"pid {os.getpid()} ({by})\n")
+        fh.flush()
+        yield
+    finally:
+        fh.close()  # releases the lock
 
 
 def write_atomically(path: Path, write: Callable[[Path], None]) -> None:

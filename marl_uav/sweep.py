@@ -23,9 +23,10 @@ Each trial trains in ``DIR/trials/<axis=value,...>`` with ``python -m marl_uav.t
 ``DIR`` is ``runs/sweeps/<sweep file name>``. Running the same command again resumes: a trial with
 ``evaluation.json`` is done and skipped, one with a checkpoint continues from it, and one that
 failed (``failed.json``: its exit status and the end of its log) is left alone unless
-``--retry-failed``; a failing trial never stops the others. Ctrl-C stops every running trial the
-way Ctrl-C stops ``train`` (each keeps its last finished episode) and the sweep exits with status
-130. The progress bar counts the episodes of all trials and shows trials done / running / failed.
+``--retry-failed``; a failing trial never stops the others. Ctrl-C or SIGTERM (also when the sweep
+came in with SIGINT ignored, under ``nohup ... &``) stops every running trial the way Ctrl-C stops
+``train`` (each keeps its last finished episode) and the sweep exits with status 130. The sweep holds
+``DIR``'s lock, and each trial its run directory's: a second sweep on ``DIR`` stops, naming the first. The progress bar counts the episodes of all trials and shows trials done / running / failed.
 Each run of the command appends a line to ``invocations.jsonl`` (start, minutes, workers, trials by
 status), so that the wall-clock time of a sweep that spans sessions is their sum.
 With ``--engine ray`` each trial is a Ray task of one CPU running the same commands, on the cluster at
@@ -54,7 +55,7 @@ from typing import Any
 
 import yaml
 
-from marl_uav.checkpoint import BEST_CHECKPOINT, CHECKPOINT
+from marl_uav.checkpoint import BEST_CHECKPOINT, CHECKPOINT, hold_directory
 from marl_uav.config import ConfigError
 from marl_uav.evaluate import EVALUATION_SEED
 from marl_uav.experiment import Experiment, load_experiment
@@ -343,8 +344,14 @@ def run_sweep(sweep: Sweep, out: Path, workers: int, retry_failed: bool = False,
               engine: str = "local", address: str | None = None) -> dict:
     """Run every trial of ``sweep`` not yet done under ``out`` with ``engine`` ('local': ``workers`` processes on
     this machine; 'ray': Ray tasks, on the cluster at ``address`` or a local instance); return the count of
-    trials by status."""
+    trials by status. The sweep holds ``out``'s lock while it runs: a second sweep on it stops with a ConfigError."""
     prepare(sweep, out)
+    with hold_directory(out, "marl_uav.sweep"):
+        return _run_sweep(sweep, out, workers, retry_failed, progress, engine, address)
+
+
+def _run_sweep(sweep: Sweep, out: Path, workers: int, retry_failed: bool, progress: bool, engine: str,
+               address: str | None) -> dict:
     states = {t.name: status(out / "trials" / t.name) for t in sweep.trials}
     if retry_failed:
         for trial in sweep.trials:
@@ -460,6 +467,21 @@ def main(argv: list[str] | None = None) -> int:
                                           "local Ray instance of --workers CPUs")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    # Ctrl-C and SIGTERM both stop the sweep as Ctrl-C does (each trial saves), even where SIGINT came in ignored
+    # (a sweep started with nohup or `&`, whose trials would inherit the ignored SIGINT and never stop).
+    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _main(args)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
+def _main(args: argparse.Namespace) -> int:
     try:
         if args.workers < 1:
             raise ConfigError(f"--workers {args.workers}: must be >= 1")

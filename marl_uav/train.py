@@ -44,8 +44,8 @@ import yaml
 from marl_uav.algos import Learner, Transition, make_learner
 from marl_uav.baselines import EpisodeObserver, evaluate
 from marl_uav.checkpoint import (
-    BEST_CHECKPOINT, CHECKPOINT, CHECKPOINT_FORMAT, check_run_dir, check_same_run, load_checkpoint, restore,
-    restore_best, save_checkpoint, write_atomically,
+    BEST_CHECKPOINT, CHECKPOINT, CHECKPOINT_FORMAT, LOCK, check_run_dir, check_same_run, hold_directory,
+    load_checkpoint, restore, restore_best, save_checkpoint, write_atomically,
 )
 from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv
@@ -191,10 +191,17 @@ def train(
 
     ``observer`` (e.g. a Rerun logger) watches every ``observe_every``-th episode; it only reads.
     torch's thread count and denormal flushing are set for the whole process (``train.torch_threads``,
-    ``train.flush_denormal``) and stay so after the run.
+    ``train.flush_denormal``) and stay so after the run. The run holds ``run_dir``'s lock while it trains: a second
+    trainer on the same directory stops with a ConfigError before it reads or writes anything there.
     """
     if observe_every < 1:
         raise ConfigError(f"observe_every = {observe_every}: must be >= 1")
+    with hold_directory(run_dir, "marl_uav.train"):
+        return _train(experiment, run_dir, resume, progress, observer, observe_every)
+
+
+def _train(experiment: Experiment, run_dir: Path, resume: bool, progress: bool, observer: EpisodeObserver | None,
+           observe_every: int) -> dict:
     torch.set_num_threads(experiment.train.torch_threads)
     torch.set_flush_denormal(experiment.train.flush_denormal)
     env = UAVNetworkEnv(experiment.env)
@@ -345,6 +352,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logger = None
     previous_sigterm = signal.signal(signal.SIGTERM, _raise_terminated)
+    # Ctrl-C saves and stops even where SIGINT came in ignored (a parent started with nohup or `&`).
+    previous_sigint = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         if args.resume and (args.config or args.out):
             raise ConfigError("--resume uses the run's own config.yaml and directory; drop --config and --out")
@@ -356,7 +365,7 @@ def main(argv: list[str] | None = None) -> int:
         run_dir = args.resume or args.out or default_run_dir(experiment)
         if not args.resume and run_dir.exists() and not run_dir.is_dir():
             raise ConfigError(f"--out {run_dir}: is a file, not a directory")
-        if not args.resume and run_dir.exists() and any(run_dir.iterdir()):
+        if not args.resume and run_dir.exists() and any(p.name != LOCK for p in run_dir.iterdir()):
             raise ConfigError(f"{run_dir} exists and is not empty; pick another --out or --resume it")
         if args.rerun_every < 1:
             raise ConfigError(f"--rerun-every {args.rerun_every}: must be >= 1")
@@ -373,6 +382,7 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     finally:
         signal.signal(signal.SIGTERM, previous_sigterm)
+        signal.signal(signal.SIGINT, previous_sigint)
         if logger is not None:
             logger.close()
     print(json.dumps({"run_dir": str(run_dir), **summary}, indent=2))

@@ -19,7 +19,7 @@ from marl_uav.algos.ddpg import ExplorationNoise, adam_step
 from marl_uav.algos.base import target_bearing, turn_yaw
 from marl_uav.algos.networks import decode_action, encode_action
 from marl_uav.baselines import evaluate, make_baseline
-from marl_uav.checkpoint import load_trained, write_atomically
+from marl_uav.checkpoint import hold_directory, load_trained, write_atomically
 from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment import load_experiment
@@ -770,3 +770,35 @@ def test_every_env_option_trains_and_evaluates_with_both_learners(small, tmp_pat
     assert all(env.action_space(a).contains(actions[a].astype(np.float32)) for a in env.agents)
     assert learner.learning_steps > 0  # the networks sized from the spaces were updated
     assert evaluate_cli.main([str(run), "--episodes", "1"]) == 0
+
+
+def test_a_second_trainer_on_a_run_directory_in_use_stops_naming_the_holder(small, tmp_path, capsys):
+    run = tmp_path / "run"
+    argv = ["--config", str(small), "--episodes", "1", "--out", str(run), "--no-progress"]
+    with hold_directory(run, "the first trainer"):
+        assert train_cli.main(argv) == 2
+        assert f"in use by pid {os.getpid()} (the first trainer)" in capsys.readouterr().err
+        assert not (run / "config.yaml").exists()  # it stopped before writing anything there
+    assert train_cli.main(argv) == 0  # free again; the lock file alone does not make the directory "not empty"
+    with hold_directory(run, "the first trainer"):
+        assert train_cli.main(["--resume", str(run), "--no-progress"]) == 2
+    assert train_cli.main(["--resume", str(run), "--no-progress"]) == 0
+
+
+def test_a_trainer_started_with_sigint_ignored_still_saves_and_stops_on_sigint(small, tmp_path):
+    import subprocess
+    import sys
+    import time
+
+    run = tmp_path / "run"
+    argv = [sys.executable, "-m", "marl_uav.train", "--config", str(small), "--episodes", "1000", "--out", str(run),
+            "--no-progress"]
+    # As under `nohup ... &`: the process inherits an ignored SIGINT.
+    process = subprocess.Popen(argv, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
+                               stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not (run / "checkpoints" / "latest.pt").is_file() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    process.send_signal(signal.SIGINT)
+    assert process.wait(timeout=60) == 130
+    assert "Continue with: python -m marl_uav.train --resume" in process.stderr.read()

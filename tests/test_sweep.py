@@ -2,13 +2,17 @@
 
 import csv
 import json
+import signal
 import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
 
 from marl_uav import sweep as sweep_cli
 from marl_uav.config import ConfigError
+from marl_uav.checkpoint import hold_directory
 from marl_uav.sweep import load_sweep, run_sweep, status
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
@@ -123,6 +127,36 @@ def test_trials_run_in_parallel_are_ordinary_runs_and_a_rerun_skips_them(tmp_pat
     before = (out / "trials" / "seed=0" / "evaluation.json").stat().st_mtime_ns
     assert run_sweep(load_sweep(path), out, workers=2, progress=False) == {"done": 2}
     assert (out / "trials" / "seed=0" / "evaluation.json").stat().st_mtime_ns == before  # nothing ran again
+
+
+def test_a_second_sweep_on_a_sweep_directory_in_use_stops_naming_the_holder(tmp_path, capsys):
+    path = write_sweep(tmp_path, GRID)
+    out = tmp_path / "out"
+    sweep_cli.prepare(load_sweep(path), out)
+    with hold_directory(out, "the first sweep"):
+        assert sweep_cli.main([str(path), "--out", str(out), "--no-progress"]) == 2
+        assert "in use by pid" in capsys.readouterr().err
+        assert not (out / "trials").exists()
+    assert run_sweep(load_sweep(path), out, workers=2, progress=False) == {"done": 2}
+
+
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
+def test_a_sweep_started_with_sigint_ignored_stops_its_trials_on_sigint_or_sigterm(tmp_path, stop):
+    path = write_sweep(tmp_path, GRID.replace("episodes: 2\ngrid", "episodes: 2000\ngrid"))
+    out = tmp_path / "out"
+    # As under `nohup ... &`: the sweep, and through it its trials, inherit an ignored SIGINT.
+    process = subprocess.Popen([sys.executable, "-m", "marl_uav.sweep", str(path), "--out", str(out), "--workers", "2",
+                                "--no-progress"], preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    trials = [out / "trials" / f"seed={seed}" for seed in (0, 1)]
+    deadline = time.monotonic() + 120
+    while not all((t / "checkpoints" / "latest.pt").is_file() for t in trials) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    process.send_signal(stop)
+    assert process.wait(timeout=60) == 130
+    assert [status(t) for t in trials] == ["interrupted", "interrupted"]
+    with hold_directory(out, "the test"):  # free: neither the sweep nor a trial holds it any more
+        pass
 
 
 def test_an_interrupted_trial_continues_to_the_metrics_of_an_uninterrupted_one(tmp_path):
