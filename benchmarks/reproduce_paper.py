@@ -16,12 +16,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import shutil
 import time
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -30,7 +28,7 @@ from marl_uav.checkpoint import BEST_CHECKPOINT, CHECKPOINT, load_trained
 from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.evaluate import (
-    EVALUATION_SEED, GOAL_FLIGHT_POWER_W, GOAL_SERVED, YU_TRAINED, meets_goal, physical_bounds,
+    EVALUATION_SEED, GOAL_FLIGHT_POWER_W, GOAL_SERVED, YU_TRAINED, FlightRecorder, meets_goal, physical_bounds,
 )
 from marl_uav.experiment import load_experiment
 from marl_uav.plot import plot_run
@@ -104,44 +102,6 @@ def standing(means: dict[str, dict[str, float]], sweep: dict[float, dict], best_
                       f"{gap(max(returns))} to {gap(min(returns))} against the best one: a learner that maximises "
                       "this return is pulled away from the goal.")
     return lines
-
-
-class FlightRecorder:
-    """A policy wrapper that keeps, for each UAV step begun more than ``FAR_M`` from the target, the commanded
-    speed, how far the commanded heading is from the target's direction (the straight line's is 0) and
-    whether that direction lies within ``SEAM_DEG`` of +-180 deg, where the paper's tanh yaw jumps from
-    +1 to -1."""
-
-    FAR_M = 20.0  # nearer than this a policy may rightly slow down or turn to land on the target
-    SEAM_DEG = 45.0
-
-    def __init__(self, policy: Callable, config: EnvConfig) -> None:
-        self._policy, self._config = policy, config
-        self.speeds_mps: list[float] = []
-        self.heading_errors_deg: list[float] = []
-        self.near_seam: list[bool] = []
-
-    def __call__(self, observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        actions = self._policy(observations)
-        cfg = self._config
-        for agent, obs in observations.items():
-            dx, dy = float(obs[0]) * cfg.area_width_m, float(obs[1]) * cfg.area_height_m
-            if math.hypot(dx, dy) > self.FAR_M:
-                speed, yaw = actions[agent]
-                bearing = math.atan2(dy, dx)
-                error = (yaw * math.pi - bearing + math.pi) % (2 * math.pi) - math.pi
-                self.speeds_mps.append(float(speed) * cfg.max_speed_mps)
-                self.heading_errors_deg.append(abs(math.degrees(error)))
-                self.near_seam.append(abs(math.degrees(bearing)) > 180.0 - self.SEAM_DEG)
-        return actions
-
-    def row(self, name: str) -> str:
-        errors, seam = np.array(self.heading_errors_deg), np.array(self.near_seam, dtype=bool)
-        if not len(errors):
-            return f"| {name} | - | - | - | - | - |"
-        at_seam = f"{errors[seam].mean():.1f} ({100 * seam.mean():.0f} % of steps)" if seam.any() else "-"
-        return (f"| {name} | {np.mean(self.speeds_mps):.1f} | {errors.mean():.1f} | {np.median(errors):.1f} | "
-                f"{100 * np.mean(errors > 30):.0f} % | {at_seam} |")
 
 
 def row(name: str, values: dict[str, float]) -> str:

@@ -15,8 +15,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -45,6 +47,52 @@ GOAL_SERVED, GOAL_FLIGHT_POWER_W = 40.0, 156.0
 def meets_goal(served: ArrayLike, flight_power_w: ArrayLike) -> np.ndarray:
     """Whether (mean) served devices and flight power reach the paper run's goal, elementwise."""
     return (np.asarray(served) >= GOAL_SERVED) & (np.asarray(flight_power_w) <= GOAL_FLIGHT_POWER_W)
+
+
+class FlightRecorder:
+    """A policy wrapper that keeps, for each UAV step begun more than ``FAR_M`` from the target, the commanded
+    speed, how far the commanded heading is from the target's direction (the straight line's is 0) and
+    whether that direction lies within ``SEAM_DEG`` of +-180 deg, where the paper's tanh yaw jumps from
+    +1 to -1."""
+
+    FAR_M = 20.0  # nearer than this a policy may rightly slow down or turn to land on the target
+    SEAM_DEG = 45.0
+
+    def __init__(self, policy: Callable, config: EnvConfig) -> None:
+        self._policy, self._config = policy, config
+        self.speeds_mps: list[float] = []
+        self.heading_errors_deg: list[float] = []
+        self.near_seam: list[bool] = []
+
+    def __call__(self, observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        actions = self._policy(observations)
+        cfg = self._config
+        for agent, obs in observations.items():
+            dx, dy = float(obs[0]) * cfg.area_width_m, float(obs[1]) * cfg.area_height_m
+            if math.hypot(dx, dy) > self.FAR_M:
+                speed, yaw = actions[agent]
+                bearing = math.atan2(dy, dx)
+                error = (yaw * math.pi - bearing + math.pi) % (2 * math.pi) - math.pi
+                self.speeds_mps.append(float(speed) * cfg.max_speed_mps)
+                self.heading_errors_deg.append(abs(math.degrees(error)))
+                self.near_seam.append(abs(math.degrees(bearing)) > 180.0 - self.SEAM_DEG)
+        return actions
+
+    def summary(self) -> dict[str, float]:
+        """Mean commanded speed (m/s), mean and median heading error (deg) and the share of steps over 30 deg off."""
+        errors = np.array(self.heading_errors_deg)
+        if not len(errors):
+            return {}
+        return {"speed_mps": float(np.mean(self.speeds_mps)), "heading_error_deg": float(errors.mean()),
+                "median_heading_error_deg": float(np.median(errors)), "off_30_deg": float(np.mean(errors > 30))}
+
+    def row(self, name: str) -> str:
+        errors, seam = np.array(self.heading_errors_deg), np.array(self.near_seam, dtype=bool)
+        if not len(errors):
+            return f"| {name} | - | - | - | - | - |"
+        at_seam = f"{errors[seam].mean():.1f} ({100 * seam.mean():.0f} % of steps)" if seam.any() else "-"
+        return (f"| {name} | {np.mean(self.speeds_mps):.1f} | {errors.mean():.1f} | {np.median(errors):.1f} | "
+                f"{100 * np.mean(errors > 30):.0f} % | {at_seam} |")
 
 
 def physical_bounds(config: EnvConfig) -> dict[str, float]:

@@ -33,6 +33,7 @@ def test_paper_yaml_names_every_field():
         ("sodr.yaml", {"weights": (100.0, 100.0, 1.0, 1.0), "mobile_devices": 30}),
         ("soec.yaml", {"weights": (1.0, 100.0, 100.0, 1.0)}),
         ("multi_uav.yaml", {"num_uavs": 3}),
+        ("multi_uav_static.yaml", {"num_uavs": 3, "mobile_devices": 0}),
     ],
 )
 def test_presets_extend_the_paper(name, checks):

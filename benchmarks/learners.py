@@ -1,0 +1,263 @@
+"""Issue 15's learners against the best straight line: runs their sweeps and writes docs/results-learners.md.
+
+    python benchmarks/learners.py --out ~/sweeps            # run (or resume) every sweep, then write the report
+    python benchmarks/learners.py --out ~/sweeps --report-only
+
+The sweeps (configs/sweeps/, each resumable with the same command) are
+
+- ``learners_n1.yaml``: the chosen preset on ``paper_static.yaml`` and ``paper.yaml``, 5 seeds (point 2);
+- ``learners_n3.yaml``: MADDPG and independent MODDPG learners on ``multi_uav.yaml`` and its static
+  variant, 5 seeds (point 3);
+- ``learners_ablation.yaml``: the preset with each of its changes undone, 3 seeds (point 5).
+
+The report holds, per group of seeds, the final policy's return on the 30 evaluation episodes (seeds
+10000+) as IQM and mean with rliable's 95 % intervals beside the best straight line on the same episodes,
+the seed-by-seed gaps, whether the goal holds and by how much it misses; the minutes each run took; curves
+of validation return (the trainer's 20 episodes from seed 20000, the only ones the search chose on) against
+training wall-clock, beside the paper learner's (``--paper``: a sweep of the paper learner, by default
+``~/sweeps/paper_static_5seeds``) and the best line on those validation episodes; the minutes each seed took
+to reach that line; and how the final N = 1 policies fly (commanded speed and heading error). Needs the
+``sweep`` extra (rliable, matplotlib).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from marl_uav.baselines import evaluate, speed_sweep, sweep_speeds_mps
+from marl_uav.checkpoint import load_trained
+from marl_uav.config import ConfigError, env_config_from_dict
+from marl_uav.envs import UAVNetworkEnv
+from marl_uav.evaluate import EVALUATION_SEED, FlightRecorder
+from marl_uav.sweep import load_sweep, run_sweep
+from marl_uav.sweep_report import baselines_for, group_trials, interval_estimates, read_trials, write_report
+from marl_uav.train import VALIDATION_SEED
+
+ROOT = Path(__file__).resolve().parent.parent
+SWEEPS = ROOT / "configs" / "sweeps"
+MAIN = ("learners_n1.yaml", "learners_n3.yaml")
+ABLATION = "learners_ablation.yaml"
+TOLERANCE_N1 = -2.0  # point 2: no seed more than 2 % below the best line
+BUDGET_MIN = 30.0  # point 4: minutes of wall-clock a run
+
+
+def validation_line(out: Path, env_dict: dict, episodes: int) -> tuple[float, float]:
+    """The best straight line (speed, return) of a 0.5-m/s sweep on the trainer's validation episodes, cached in
+    ``out/validation_line.json``: the reference the curves are read against, chosen on no evaluation episode."""
+    path = out / "validation_line.json"
+    cache = json.loads(path.read_text()) if path.is_file() else {}
+    key = json.dumps([env_dict, episodes], sort_keys=True)
+    if key not in cache:
+        env = UAVNetworkEnv(env_config_from_dict(env_dict, "a trial's config.yaml"))
+        points = speed_sweep(env, sweep_speeds_mps(env.config), episodes, seed=VALIDATION_SEED)
+        best = max(points, key=lambda p: p["team"]["return"][0])
+        cache[key] = [best["speed_mps"], best["team"]["return"][0]]
+        path.write_text(json.dumps(cache, indent=1))
+    speed, value = cache[key]
+    return float(speed), float(value)
+
+
+def curve(run_dir: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(training minutes, validation return) at each validation of a run: eval.csv's episodes read against the
+    cumulative wall-clock of metrics.csv (the episodes' time; validation itself is not in it)."""
+    with (run_dir / "metrics.csv").open() as fh:
+        wall = {int(r["episode"]): float(r["wall_s"]) for r in csv.DictReader(fh)}
+    with (run_dir / "eval.csv").open() as fh:
+        rows = [r for r in csv.DictReader(fh) if int(r["episode"]) in wall]
+    return (np.array([wall[int(r["episode"])] / 60 for r in rows]), np.array([float(r["return"]) for r in rows]))
+
+
+def minutes_to_reach(minutes: np.ndarray, returns: np.ndarray, line: float) -> float | None:
+    """The first validation's minutes at which the run returns at least ``line`` (None: never)."""
+    hits = np.nonzero(returns >= line)[0]
+    return float(minutes[hits[0]]) if len(hits) else None
+
+
+def run_minutes(run_dir: Path) -> float:
+    with (run_dir / "metrics.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    return float(rows[-1]["wall_s"]) / 60 if rows else float("nan")
+
+
+def _pct(value: float, line: float) -> float:
+    return 100 * (value - line) / abs(line)
+
+
+def goal_table(out: Path, sweep_file: str, n1: bool) -> tuple[list[str], dict]:
+    """The table of point 2 (``n1``) or 3 for one sweep, and its groups' trials for the other sections."""
+    sweep_dir = out / Path(sweep_file).stem
+    trials = read_trials(sweep_dir)
+    groups = group_trials(trials)
+    lines = [f"From `{sweep_dir.name}` (`{sweep_file}`), the final policy (`latest`) of each seed on "
+             f"the {trials[0]['episodes'] if trials else '?'} evaluation episodes:", "",
+             "| group | seeds | return, IQM [95 % CI] | mean [95 % CI] | best straight line | IQM gap | seeds' gaps "
+             "| goal | minutes per run (max) |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, members in groups.items():
+        baselines = baselines_for(sweep_dir, members[0]["env"], members[0]["episodes"])
+        label, line = next((k, v["return"]) for k, v in baselines.items() if k.startswith("best straight line"))
+        scores = np.array([t["results"]["latest"]["return"] for t in members])
+        est = interval_estimates(scores)
+        gaps = [_pct(s, line) for s in scores]
+        if n1:
+            met = est["iqm"][0] >= line and min(gaps) >= TOLERANCE_N1
+            verdict = "met" if met else (f"not met: IQM {_pct(est['iqm'][0], line):+.1f} %, worst seed "
+                                         f"{min(gaps):+.1f} % (allowed {TOLERANCE_N1:+.0f} %)")
+        else:
+            verdict = "met" if est["iqm"][0] >= line else f"not met by {_pct(est['iqm'][0], line):+.1f} %"
+        minutes = [run_minutes(sweep_dir / "trials" / t["name"]) for t in members]
+        lines.append(f"| {name} | {len(members)} | {_cell(est['iqm'])} | {_cell(est['mean'])} | {line:.4g} "
+                     f"({label.split('(')[1].rstrip(')')}) | {_pct(est['iqm'][0], line):+.1f} % | "
+                     + ", ".join(f"{g:+.1f}" for g in gaps) + f" | {verdict} | {np.mean(minutes):.1f} "
+                     f"({np.max(minutes):.1f}) |")
+    return lines, {"dir": sweep_dir, "groups": groups}
+
+
+def _cell(estimate: tuple[float, float, float]) -> str:
+    point, low, high = estimate
+    return f"{point:.4g} [{low:.4g}, {high:.4g}]"
+
+
+def curves_section(out: Path, images: Path, sweeps: list[dict], paper: Path | None) -> list[str]:
+    """One figure per env config: each group's validation curves against minutes, the paper learner's, the line."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    by_env: dict[str, list[tuple[str, Path, list[dict]]]] = {}
+    for sweep in sweeps:
+        for name, members in sweep["groups"].items():
+            by_env.setdefault(json.dumps(members[0]["env"], sort_keys=True), []).append((name, sweep["dir"], members))
+    paper_trials = read_trials(paper) if paper is not None and paper.is_dir() else []
+    paper_env = json.dumps(paper_trials[0]["env"], sort_keys=True) if paper_trials else None
+    lines = ["Validation return (20 episodes from seed 20000, noiseless policy) against the minutes of training; "
+             "thin lines are seeds, thick ones their mean at each validation; the dashed line is the best straight "
+             "line on the same validation episodes.", ""]
+    table = ["| env | group | seeds reaching the line | minutes to reach it, per seed |", "|---|---|---|---|"]
+    for k, (env_key, groups) in enumerate(by_env.items()):
+        env_dict = json.loads(env_key)
+        speed, line = validation_line(out, env_dict, 20)
+        fig, ax = plt.subplots(figsize=(8, 4.5))
+        entries = [(name, [d / "trials" / t["name"] for t in members]) for name, d, members in groups]
+        if env_key == paper_env:
+            entries.append(("paper learner (Algorithm 1)", [paper / "trials" / t["name"] for t in paper_trials]))
+        for color, (name, runs) in zip(plt.rcParams["axes.prop_cycle"].by_key()["color"], entries):
+            curves = [curve(r) for r in runs]
+            for minutes, returns in curves:
+                ax.plot(minutes, returns, color=color, alpha=0.25, linewidth=0.8)
+            size = min(len(c[0]) for c in curves)
+            ax.plot(np.mean([c[0][:size] for c in curves], axis=0), np.mean([c[1][:size] for c in curves], axis=0),
+                    color=color, linewidth=2, label=name)
+            reached = [minutes_to_reach(m, r, line) for m, r in curves]
+            table.append(f"| {env_dict['num_uavs']} UAV(s), {'static' if not env_dict['mobile_devices'] else 'mobile'}"
+                         f" | {name} | {sum(m is not None for m in reached)} of {len(reached)} | "
+                         + ", ".join("-" if m is None else f"{m:.1f}" for m in reached) + " |")
+        ax.axhline(line, color="black", linestyle="--", label=f"best straight line ({speed:.1f} m/s)")
+        ax.axvline(BUDGET_MIN, color="grey", linestyle=":", label=f"{BUDGET_MIN:.0f} min")
+        values = np.concatenate([curve(r)[1] for _, runs in entries for r in runs] + [[line]])
+        low, high = max(values.min(), line - 0.5 * abs(line)), values.max()  # early, far-off validations cut off
+        ax.set_ylim(low - 0.05 * (high - low), high + 0.05 * (high - low))
+        ax.set_xlabel("training wall-clock (min)")
+        ax.set_ylabel("validation return (w . r)")
+        ax.set_title(f"N = {env_dict['num_uavs']}, {env_dict['mobile_devices']} mobile devices")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="lower right")
+        fig.tight_layout()
+        path = images / f"learners-curves-{k}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        lines.append(f"![validation return against minutes]({path.relative_to(images.parent).as_posix()})")
+        lines.append("")
+    return lines + table + [""]
+
+
+def flight_section(sweep: dict) -> list[str]:
+    """How each N = 1 group's final policies fly over the evaluation episodes (mean over seeds)."""
+    lines = [f"On the steps begun more than {FlightRecorder.FAR_M:.0f} m from the target, over each seed's evaluation "
+             "episodes, mean over seeds (the straight line flies its speed with no heading error):", "",
+             "| group | commanded speed (m/s) | heading error, mean (deg) | median (deg) | steps more than 30 deg off |",
+             "|---|---|---|---|---|"]
+    for name, members in sweep["groups"].items():
+        if members[0]["env"]["num_uavs"] != 1:
+            continue
+        rows = []
+        for t in members:
+            experiment, learner, _ = load_trained(sweep["dir"] / "trials" / t["name"])
+            env = UAVNetworkEnv(experiment.env)
+            recorder = FlightRecorder(lambda obs, learner=learner: learner.act(obs, explore=False), env.config)
+            evaluate(env, recorder, t["episodes"], seed=EVALUATION_SEED)
+            rows.append(recorder.summary())
+        mean = {k: np.mean([r[k] for r in rows]) for k in rows[0]}
+        lines.append(f"| {name} | {mean['speed_mps']:.1f} | {mean['heading_error_deg']:.1f} | "
+                     f"{mean['median_heading_error_deg']:.1f} | {100 * mean['off_30_deg']:.0f} % |")
+    return lines + [""]
+
+
+def ablation_section(out: Path) -> list[str]:
+    sweep_dir = out / Path(ABLATION).stem
+    trials = read_trials(sweep_dir)
+    if not trials:
+        return ["The ablation has no finished trial yet.", ""]
+    lines = ["| trial (the preset with this undone) | seeds | final return, IQM [95 % CI] | against the best line | "
+             "best validated, IQM [95 % CI] |", "|---|---|---|---|---|"]
+    for name, members in group_trials(trials).items():
+        baselines = baselines_for(sweep_dir, members[0]["env"], members[0]["episodes"])
+        line = next(v["return"] for k, v in baselines.items() if k.startswith("best straight line"))
+        cells = {}
+        for which in ("latest", "best"):
+            scores = np.array([t["results"][which]["return"] for t in members if which in t["results"]])
+            cells[which] = interval_estimates(scores)["iqm"] if len(scores) else None
+        lines.append(f"| {name} | {len(members)} | {_cell(cells['latest'])} | {_pct(cells['latest'][0], line):+.1f} % "
+                     f"| {_cell(cells['best']) if cells['best'] else '-'} |")
+    return lines + [""]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path.home() / "sweeps", help="folder of the sweep directories")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="trials at once")
+    parser.add_argument("--report-only", action="store_true", help="write the report from the runs there are")
+    parser.add_argument("--paper", type=Path, default=Path.home() / "sweeps" / "paper_static_5seeds",
+                        help="a sweep of the paper learner, for its curve")
+    parser.add_argument("--report", type=Path, default=ROOT / "docs" / "results-learners.md")
+    parser.add_argument("--sweeps", type=Path, default=SWEEPS, help="folder of the three sweep files")
+    args = parser.parse_args()
+    try:
+        for name in (*MAIN, ABLATION):
+            sweep_dir = args.out / Path(name).stem
+            if not args.report_only:
+                print(f"sweep {name} -> {sweep_dir}", flush=True)
+                run_sweep(load_sweep(args.sweeps / name), sweep_dir, args.workers)
+            if (sweep_dir / "trials").is_dir() and read_trials(sweep_dir):
+                write_report(sweep_dir)
+        images = args.report.parent / "img"
+        images.mkdir(parents=True, exist_ok=True)
+        sections, sweeps = [], []
+        for name, n1 in zip(MAIN, (True, False)):
+            table, sweep = goal_table(args.out, name, n1)
+            sections += [f"## {'N = 1 (point 2)' if n1 else 'N = 3 (point 3)'}", "", *table, ""]
+            sweeps.append(sweep)
+        sections += ["## Validation return against wall-clock (point 4)", "",
+                     *curves_section(args.out, images, sweeps, args.paper)]
+        sections += ["## Ablation (point 5)", "", *ablation_section(args.out)]
+        sections += ["## How the N = 1 preset flies", "", *flight_section(sweeps[0])]
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    header = ["# Learners against the best straight line (issue 15)", "",
+              f"Written by `python benchmarks/learners.py --out {args.out}` (`--report-only` to rebuild it). The "
+              "preset, how it was chosen and every trial of the search: [learner-search.md](learner-search.md).", ""]
+    args.report.write_text("\n".join(header + sections) + "\n")
+    print(f"wrote {args.report}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
