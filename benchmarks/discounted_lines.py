@@ -1,6 +1,7 @@
 """The speed a discounting learner aims for: straight lines' discounted returns by speed and gamma.
 
     python benchmarks/discounted_lines.py --config configs/paper_static.yaml --speeds 10 11 12 12.5 13 14
+    python benchmarks/discounted_lines.py --slot-fitted --speeds 12 13 14 15
 
 A learner maximises the discounted return sum_k gamma^k r_{t+k} from each state it visits; the goal of
 issue 15 is the undiscounted episode return. For each constant-speed straight line this prints the episode
@@ -8,21 +9,49 @@ return and, for each gamma, the mean over the states of the first half of each e
 the mission is more than 250 steps away, past every horizon below) of the discounted return-to-go. If the
 speeds that maximise the two differ, a learner that finds its own optimum still flies at another speed
 than the best line. Runs on the trainer's validation episodes (seeds 20000+), never the evaluation ones.
+
+``--slot-fitted`` plays, in place of each line, a flight that a learner could find and a line cannot: each
+slot it takes the fewest whole slots that reach the D_dc disc (0.5 m inside its edge) at no more than the
+given speed, and flies the lowest speed that still takes that many. It wastes no part of a leg's last
+slot, so it shows what flying better than a constant-speed straight line is worth.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
 from marl_uav.baselines import StraightLinePolicy
-from marl_uav.config import resolve_env_config
+from marl_uav.config import EnvConfig, resolve_env_config
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.train import VALIDATION_SEED
 
 GAMMAS = (0.9, 0.95, 0.97, 0.99)
+DISC_MARGIN_M = 0.5  # the slot-fitted flight aims this far inside the D_dc disc
+
+
+class SlotFittedPolicy:
+    """Straight at the target, at the lowest speed that reaches the D_dc disc in as few whole slots as
+    ``speed_mps`` would (one UAV, the paper's observation)."""
+
+    def __init__(self, speed_mps: float, config: EnvConfig) -> None:
+        self.speed_mps, self._config = speed_mps, config
+
+    def __call__(self, observations: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        cfg, actions = self._config, {}
+        for agent, obs in observations.items():
+            dx_m, dy_m = float(obs[0]) * cfg.area_width_m, float(obs[1]) * cfg.area_height_m
+            to_disc_m = math.hypot(dx_m, dy_m) - cfg.dc_radius_m + DISC_MARGIN_M
+            speed = 0.0
+            if to_disc_m > 0:
+                slots = math.ceil(to_disc_m / (self.speed_mps * cfg.slot_s))
+                speed = min(to_disc_m / (slots * cfg.slot_s), cfg.max_speed_mps)
+            actions[agent] = np.array([speed / cfg.max_speed_mps, math.atan2(dy_m, dx_m) / math.pi])
+        return actions
 
 
 def returns_to_go(rewards: np.ndarray, gamma: float) -> np.ndarray:
@@ -39,13 +68,14 @@ def main() -> None:
     parser.add_argument("--config", type=Path, default=Path("configs/paper_static.yaml"))
     parser.add_argument("--speeds", type=float, nargs="+", default=[10.0, 11.0, 12.0, 12.5, 13.0, 13.5, 14.0])
     parser.add_argument("--episodes", type=int, default=20, help="validation episodes (seeds 20000+)")
+    parser.add_argument("--slot-fitted", action="store_true", help="slot-fitted flights in place of the lines")
     args = parser.parse_args()
     env = UAVNetworkEnv(resolve_env_config(args.config))
     if env.config.num_uavs != 1:
         raise SystemExit(f"error: {args.config}: num_uavs = {env.config.num_uavs}; this table is for one UAV")
     table = []
     for speed in args.speeds:
-        policy = StraightLinePolicy(speed, env.config)
+        policy = (SlotFittedPolicy if args.slot_fitted else StraightLinePolicy)(speed, env.config)
         episode_returns, values = [], {g: [] for g in GAMMAS}
         for k in range(args.episodes):
             obs, _ = env.reset(seed=VALIDATION_SEED + k)
@@ -59,7 +89,8 @@ def main() -> None:
                 values[g].append(returns_to_go(rewards, g)[: len(rewards) // 2].mean())
         table.append((speed, float(np.mean(episode_returns)), {g: float(np.mean(v)) for g, v in values.items()}))
         print(f"{speed:g} m/s done", flush=True)
-    print(f"\n{args.episodes} validation episodes of {args.config}\n")
+    flights = "slot-fitted flights (speed: the most they fly)" if args.slot_fitted else "straight lines"
+    print(f"\n{flights}, {args.episodes} validation episodes of {args.config}\n")
     print("| speed (m/s) | episode return | " + " | ".join(f"discounted, gamma {g}" for g in GAMMAS) + " |")
     print("|---|---|" + "---|" * len(GAMMAS))
     best = {"return": max(table, key=lambda r: r[1])[0],

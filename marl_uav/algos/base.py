@@ -100,8 +100,10 @@ class Learner:
     def __init__(self, spec: EnvSpec, config: DDPGConfig, seed: int) -> None:
         self.spec, self.config = spec, config
         self.num_agents = len(spec.agents)
-        # What the critics learn the return of: reward_scale * w . r (exactly w . r for the default scale 1).
-        self._reward_weights = torch.tensor(spec.weights, dtype=torch.float32) * config.reward_scale
+        # What the critics learn the return of: reward_scale * w . r (exactly w . r for the default scale 1), with
+        # train_weights in place of the env's w when they are given.
+        weights = config.train_weights or spec.weights
+        self._reward_weights = torch.tensor(weights, dtype=torch.float32) * config.reward_scale
         noise_seed, torch_seed = np.random.SeedSequence(seed).spawn(2)
         self.rng = np.random.default_rng(noise_seed)  # exploration noise and replay sampling
         self.generator = torch.Generator().manual_seed(int(torch_seed.generate_state(1)[0]))

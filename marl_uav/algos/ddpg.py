@@ -9,6 +9,7 @@ target copies, and knows the two losses; the algorithms only decide what the cri
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +31,10 @@ class DDPGConfig(Validated):
     reward_scale: float = param(1.0, "", "the critic learns the return of reward_scale * w . r: with the paper's "
                                 "weights w . r is about -650 a step and Q about -6500, which Adam at 1e-3 takes "
                                 "long to reach (the policy is the same for any scale > 0)")
+    train_weights: tuple[float, ...] = param((), "", "the 4 weights the learner scalarises the replay's reward vectors "
+                                             "with in place of the env's w (the objective, which evaluation keeps); "
+                                             "() = w. A discounting learner undervalues what lies far ahead: another "
+                                             "w_ec can put its optimum where the episode return's is")
     buffer_size: int = param(8000, "transitions", "replay capacity (per agent without sharing)")
     batch_size: int = param(64, "transitions", "minibatch size")
     actor_lr: float = param(1e-3, "", "Adam learning rate of the actor")
@@ -71,6 +76,8 @@ class DDPGConfig(Validated):
             ("noise_floor", self.noise_floor <= self.noise_sigma, f"must be <= noise_sigma ({self.noise_sigma}): "
              "the noise decays down to its floor"),
             ("learning_starts", self.learning_starts <= self.buffer_size, "must be <= buffer_size"),
+            ("train_weights", len(self.train_weights) in (0, 4) and all(map(math.isfinite, self.train_weights)),
+             "must be () or 4 finite weights [w_dc, w_eh, w_ec, w_aux]"),
             ("batch_size", self.batch_size <= self.buffer_size, "must be <= buffer_size"),
             ("actor_hidden", len(self.actor_hidden) >= 1 and min(self.actor_hidden) > 0, "must be one or more widths > 0"),
             ("critic_hidden", len(self.critic_hidden) >= 1 and min(self.critic_hidden) > 0, "must be one or more widths > 0"),
