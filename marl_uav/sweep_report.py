@@ -23,6 +23,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
+import re
 import warnings
 from pathlib import Path
 from typing import Any
@@ -44,8 +45,9 @@ HEADLINE = ("return", "served", "mean_flight_power_w", "sum_rate", "harvested_en
 
 
 def _axes(name: str) -> dict[str, str]:
-    """The axis values of a trial from its folder name ``axis=value,...``."""
-    return dict(part.split("=", 1) for part in name.split(",") if "=" in part)
+    """The axis values of a trial from its folder name ``axis=value,...``; a value may hold commas (a list,
+    ``algo.train_weights=[100.0,100.0,3.0,1.0]``): a part starts only where ``key=`` does."""
+    return dict(part.split("=", 1) for part in re.split(r",(?=[\w.]+=)", name) if "=" in part)
 
 
 def read_trials(out: Path) -> list[dict[str, Any]]:
