@@ -46,7 +46,7 @@ HEADLINE = ("return", "served", "mean_flight_power_w", "sum_rate", "harvested_en
 
 def _axes(name: str) -> dict[str, str]:
     """The axis values of a trial from its folder name ``axis=value,...``; a value may hold commas (a list,
-    ``algo.train_weights=[100.0,100.0,3.0,1.0]``): a part starts only where ``key=`` does."""
+    ``algo.weight_factors=[100.0,100.0,3.0,1.0]``): a part starts only where ``key=`` does."""
     return dict(part.split("=", 1) for part in re.split(r",(?=[\w.]+=)", name) if "=" in part)
 
 

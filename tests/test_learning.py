@@ -640,16 +640,17 @@ def test_reward_scale_multiplies_what_the_critic_learns():
         DDPGConfig(reward_scale=0.0)
 
 
-def test_train_weights_replace_the_envs_weights_in_what_the_critic_learns():
-    # [100, 100, 3, 1] . [1, 2, 3, 4] = 100 + 200 + 9 + 4 = 313, times 0.001; the env's w keeps 319 (above).
+def test_weight_factors_multiply_the_envs_weights_in_what_the_critic_learns():
+    # w * f = [100, 100, 5, 1] * [1, 1, 0.6, 1] = [100, 100, 3, 1]; . [1, 2, 3, 4] = 100 + 200 + 9 + 4 = 313,
+    # times 0.001. The env's w alone gives 319 (above).
     env = UAVNetworkEnv()
     small_nets = dict(actor_hidden=(16,), actor_head=8, critic_hidden=(16,))
-    learner = make_learner("moddpg", env, DDPGConfig(train_weights=(100.0, 100.0, 3.0, 1.0), reward_scale=0.001,
+    learner = make_learner("moddpg", env, DDPGConfig(weight_factors=(1.0, 1.0, 0.6, 1.0), reward_scale=0.001,
                                                      **small_nets), seed=0)
     assert learner.scalarise(torch.tensor([[1.0, 2.0, 3.0, 4.0]])).item() == pytest.approx(0.313, rel=1e-6)
     assert env.config.weights == (100.0, 100.0, 5.0, 1.0)  # the objective the env returns is untouched
-    with pytest.raises(ConfigError, match=r"train_weights = \(1.0, 2.0\): must be \(\) or 4 finite weights"):
-        DDPGConfig(train_weights=(1.0, 2.0))
+    with pytest.raises(ConfigError, match=r"weight_factors = \(1.0, 2.0\): must be \(\) or 4 finite factors"):
+        DDPGConfig(weight_factors=(1.0, 2.0))
 
 
 def test_exploration_wraps_the_yaw_with_the_vector_encoding_and_clips_it_with_the_angle():

@@ -61,12 +61,12 @@ evaluate:
 def test_a_list_valued_axis_is_one_axis_of_the_trials_name_in_the_report(tmp_path):
     from marl_uav.sweep_report import group_trials
 
-    path = write_sweep(tmp_path, "base: tiny.yaml\ntrials:\n  - {algo.train_weights: [1.0, 1.0, 3.0, 1.0], seed: 1}\n")
+    path = write_sweep(tmp_path, "base: tiny.yaml\ntrials:\n  - {algo.weight_factors: [1.0, 1.0, 3.0, 1.0], seed: 1}\n")
     (trial,) = load_sweep(path).trials
-    assert trial.name == "algo.train_weights=[1.0,1.0,3.0,1.0],seed=1"
+    assert trial.name == "algo.weight_factors=[1.0,1.0,3.0,1.0],seed=1"
     axes = sweep_report._axes(trial.name)
-    assert axes == {"algo.train_weights": "[1.0,1.0,3.0,1.0]", "seed": "1"}
-    assert list(group_trials([{"axes": axes}])) == ["algo.train_weights=[1.0,1.0,3.0,1.0]"]
+    assert axes == {"algo.weight_factors": "[1.0,1.0,3.0,1.0]", "seed": "1"}
+    assert list(group_trials([{"axes": axes}])) == ["algo.weight_factors=[1.0,1.0,3.0,1.0]"]
 
 
 def test_a_grid_is_every_combination_of_its_axes_in_order(tmp_path):

@@ -100,9 +100,8 @@ class Learner:
     def __init__(self, spec: EnvSpec, config: DDPGConfig, seed: int) -> None:
         self.spec, self.config = spec, config
         self.num_agents = len(spec.agents)
-        # What the critics learn the return of: reward_scale * w . r (exactly w . r for the default scale 1), with
-        # train_weights in place of the env's w when they are given.
-        weights = config.train_weights or spec.weights
+        # What the critics learn the return of: reward_scale * (w * weight_factors) . r (exactly w . r by default).
+        weights = np.multiply(spec.weights, config.weight_factors) if config.weight_factors else spec.weights
         self._reward_weights = torch.tensor(weights, dtype=torch.float32) * config.reward_scale
         noise_seed, torch_seed = np.random.SeedSequence(seed).spawn(2)
         self.rng = np.random.default_rng(noise_seed)  # exploration noise and replay sampling

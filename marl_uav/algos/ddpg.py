@@ -31,10 +31,11 @@ class DDPGConfig(Validated):
     reward_scale: float = param(1.0, "", "the critic learns the return of reward_scale * w . r: with the paper's "
                                 "weights w . r is about -650 a step and Q about -6500, which Adam at 1e-3 takes "
                                 "long to reach (the policy is the same for any scale > 0)")
-    train_weights: tuple[float, ...] = param((), "", "the 4 weights the learner scalarises the replay's reward vectors "
-                                             "with in place of the env's w (the objective, which evaluation keeps); "
-                                             "() = w. A discounting learner undervalues what lies far ahead: another "
-                                             "w_ec can put its optimum where the episode return's is")
+    weight_factors: tuple[float, ...] = param((), "", "4 factors on the env's w = [w_dc, w_eh, w_ec, w_aux]: the "
+                                              "learner scalarises its replay with w * factors, evaluation keeps w "
+                                              "(the objective); () = w itself. A discounting learner undervalues "
+                                              "what lies far ahead, and a smaller w_ec factor can put its optimum "
+                                              "where the episode return's is")
     buffer_size: int = param(8000, "transitions", "replay capacity (per agent without sharing)")
     batch_size: int = param(64, "transitions", "minibatch size")
     actor_lr: float = param(1e-3, "", "Adam learning rate of the actor")
@@ -76,8 +77,8 @@ class DDPGConfig(Validated):
             ("noise_floor", self.noise_floor <= self.noise_sigma, f"must be <= noise_sigma ({self.noise_sigma}): "
              "the noise decays down to its floor"),
             ("learning_starts", self.learning_starts <= self.buffer_size, "must be <= buffer_size"),
-            ("train_weights", len(self.train_weights) in (0, 4) and all(map(math.isfinite, self.train_weights)),
-             "must be () or 4 finite weights [w_dc, w_eh, w_ec, w_aux]"),
+            ("weight_factors", len(self.weight_factors) in (0, 4) and all(map(math.isfinite, self.weight_factors)),
+             "must be () or 4 finite factors, on [w_dc, w_eh, w_ec, w_aux]"),
             ("batch_size", self.batch_size <= self.buffer_size, "must be <= buffer_size"),
             ("actor_hidden", len(self.actor_hidden) >= 1 and min(self.actor_hidden) > 0, "must be one or more widths > 0"),
             ("critic_hidden", len(self.critic_hidden) >= 1 and min(self.critic_hidden) > 0, "must be one or more widths > 0"),
