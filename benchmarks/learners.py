@@ -81,9 +81,9 @@ def minutes_to_reach(minutes: np.ndarray, returns: np.ndarray, line: float) -> f
 
 
 def run_minutes(run_dir: Path) -> float:
-    with (run_dir / "metrics.csv").open() as fh:
-        rows = list(csv.DictReader(fh))
-    return float(rows[-1]["wall_s"]) / 60 if rows else float("nan")
+    """A finished run's minutes of wall-clock: its training episodes and its validations (summary.json)."""
+    summary = json.loads((run_dir / "summary.json").read_text())
+    return (summary["wall_s"] + summary.get("validation_s", 0.0)) / 60
 
 
 def _pct(value: float, line: float) -> float:

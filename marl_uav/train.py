@@ -206,7 +206,8 @@ def _train(experiment: Experiment, run_dir: Path, resume: bool, progress: bool, 
     torch.set_flush_denormal(experiment.train.flush_denormal)
     env = UAVNetworkEnv(experiment.env)
     learner = make_learner(experiment.algorithm, env, experiment.algo, experiment.train.seed)
-    timing = {"env_s": 0.0, "update_s": 0.0, "updates": 0, "env_steps": 0, "wall_s": 0.0}
+    # wall_s: the training episodes' time (metrics.csv's column); validation_s: the validations' beside it.
+    timing = {"env_s": 0.0, "update_s": 0.0, "updates": 0, "env_steps": 0, "wall_s": 0.0, "validation_s": 0.0}
     start, best = 0, None
     if resume:
         checkpoint = load_checkpoint(run_dir)
@@ -245,8 +246,10 @@ def _train(experiment: Experiment, run_dir: Path, resume: bool, progress: bool, 
             metrics.write(row)
             done, improved = episode + 1, False
             if every and done % every == 0:
+                began = time.perf_counter()
                 scores = {"episode": episode, "learning_steps": learner.learning_steps,
                           **validate(validation_env, learner, experiment.train.eval_episodes)}
+                timing["validation_s"] += time.perf_counter() - began
                 scores = {k: scores[k] for k in EVAL_COLUMNS}
                 validation.write(scores)
                 if best is None or scores["return"] > best["return"]:
@@ -296,6 +299,7 @@ def _summary(run_dir: Path, experiment: Experiment, timing: dict, best: dict | N
         "last_100_mean": {k: float(np.mean([float(r[k]) for r in last])) for k in TEAM_METRICS},
         "best_validation": best,  # the validation means of checkpoints/best.pt (None without validation)
         "wall_s": timing["wall_s"],
+        "validation_s": timing["validation_s"],
         "ms_per_update": 1e3 * timing["update_s"] / timing["updates"] if timing["updates"] else None,
         "env_steps_per_s": timing["env_steps"] / timing["env_s"] if timing["env_s"] else None,
         "train_steps_per_s": timing["env_steps"] / timing["wall_s"] if timing["wall_s"] else None,

@@ -192,6 +192,7 @@ def test_validation_keeps_the_best_policy_and_changes_nothing_learned(small, tmp
     returns = [float(r["return"]) for r in validation]
     best = int(np.argmax(returns))
     assert summary["best_validation"]["return"] == pytest.approx(max(returns))
+    assert summary["validation_s"] > 0 and json.loads((tmp_path / "plain" / "summary.json").read_text())["validation_s"] == 0
     experiment, learner, checkpoint = load_trained(tmp_path / "checked", "best")
     assert checkpoint["episodes_done"] == best + 1
     again = train_cli.validate(UAVNetworkEnv(experiment.env), learner, 2)  # the same policy on the same seeds
