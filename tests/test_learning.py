@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+import yaml
 
 from marl_uav import evaluate as evaluate_cli
 from marl_uav import plot as plot_cli
@@ -81,6 +82,25 @@ def test_moddpg_beats_random_on_a_small_map(small, tmp_path, yaw_encoding):
     run = tmp_path / "moddpg"
     train(load_experiment(small, [f"algo.yaw_encoding={yaw_encoding}"], episodes=40), run, progress=False)
     learned, chance = greedy_return(run), random_return(small)
+    assert learned > chance + 400, (learned, chance)  # random scores about -780 here
+
+
+@pytest.mark.parametrize("preset", sorted((CONFIGS / "learners").glob("*.yaml")), ids=lambda p: p.stem)
+def test_each_learner_preset_loads_on_an_env_and_beats_random_on_a_small_map(small, tmp_path, preset):
+    # The preset as a user puts it on an env (extends: [env, preset]), brought to the small map's scale: its
+    # missions are 100 steps, so the replay and its warm-up shrink, and its weights are the paper's / 100, so the
+    # reward scale grows 100-fold to keep the critic's values where the preset puts them. The rest is the preset's.
+    config = tmp_path / "preset_on_small.yaml"
+    config.write_text(f"extends: [{small}, {preset}]\n")
+    algo = yaml.safe_load(preset.read_text()).get("algo") or {}
+    scale = 100 * algo.get("reward_scale", 0.01)
+    experiment = load_experiment(config, ["algo.buffer_size=5000", "algo.learning_starts=500",
+                                          f"algo.reward_scale={scale}"], episodes=40)
+    for key, value in algo.items():
+        if key not in ("buffer_size", "learning_starts", "reward_scale"):
+            assert getattr(experiment.algo, key) == (tuple(value) if isinstance(value, list) else value), key
+    train(experiment, tmp_path / "run", progress=False)
+    learned, chance = greedy_return(tmp_path / "run"), random_return(small)
     assert learned > chance + 400, (learned, chance)  # random scores about -780 here
 
 
