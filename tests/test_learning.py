@@ -143,6 +143,8 @@ def assert_same_weights(a: Path, b: Path) -> None:
                  id="maddpg-vector-nstep-layernorm"),
     pytest.param(["num_uavs=2", "yaw_encoding=target", "share_parameters=true", "target_noise=0.2", "reward_scale=0.01"],
                  id="maddpg-shared-target"),
+    pytest.param(["num_uavs=1", "yaw_encoding=target", "lr_decay_steps=150", "weight_factors=[1.0,1.0,0.6,1.0]"],
+                 id="moddpg-lr-decay-weight-factors"),
 ])
 def test_resume_equals_an_uninterrupted_run(small, tmp_path, sets):
     sets = [*sets, "algo.learning_starts=100", "algo.batch_size=32", "train.eval_every=1", "train.eval_episodes=1"]
@@ -659,6 +661,23 @@ def test_reward_scale_multiplies_what_the_critic_learns():
         assert learner.scalarise(reward).item() == pytest.approx(expected, rel=1e-6)
     with pytest.raises(ConfigError, match="reward_scale"):
         DDPGConfig(reward_scale=0.0)
+
+
+def test_the_learning_rates_fall_linearly_to_their_final_fraction_and_stay(small, tmp_path):
+    config = DDPGConfig(lr_decay_steps=100, lr_final_fraction=0.1)
+    # 1 - (1 - 0.1) * 50 / 100 = 0.55 halfway; 0.1 from step 100 on.
+    assert [config.lr_fraction(k) for k in (0, 50, 100, 250)] == pytest.approx([1.0, 0.55, 0.1, 0.1])
+    assert DDPGConfig().lr_fraction(10**6) == 1.0  # the paper's constant rates
+    sets = ["algo.learning_starts=100", "algo.batch_size=32", "algo.lr_decay_steps=300", "algo.actor_lr=0.002"]
+    train(load_experiment(small, sets, episodes=3), tmp_path / "run", progress=False)
+    state = torch.load(tmp_path / "run" / "checkpoints" / "latest.pt", weights_only=True)["learner"]
+    steps, (core,) = state["learning_steps"], state["cores"]
+    assert steps > 0
+    fraction = max(1 - 0.9 * steps / 300, 0.1)
+    assert core["actor_optimizer"]["param_groups"][0]["lr"] == pytest.approx(0.002 * fraction)
+    assert core["critic_optimizer"]["param_groups"][0]["lr"] == pytest.approx(1e-3 * fraction)
+    with pytest.raises(ConfigError, match=r"lr_final_fraction = 1.5: must be in \[0, 1\]"):
+        DDPGConfig(lr_final_fraction=1.5)
 
 
 def test_weight_factors_multiply_the_envs_weights_in_what_the_critic_learns():

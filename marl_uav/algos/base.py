@@ -212,6 +212,9 @@ class Learner:
                     actor.append(a)
         self.noise.step()
         self.learning_steps += 1
+        if self.config.lr_decay_steps:
+            for core in self.cores:
+                core.set_lr_fraction(self.config.lr_fraction(self.learning_steps))
         return {"critic_loss": float(np.mean(critic)), "actor_loss": float(np.mean(actor)) if actor else float("nan")}
 
     def scalarise(self, reward_vectors: torch.Tensor) -> torch.Tensor:

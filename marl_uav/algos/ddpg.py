@@ -40,6 +40,9 @@ class DDPGConfig(Validated):
     batch_size: int = param(64, "transitions", "minibatch size")
     actor_lr: float = param(1e-3, "", "Adam learning rate of the actor")
     critic_lr: float = param(1e-3, "", "Adam learning rate of the critic")
+    lr_decay_steps: int = param(0, "learning steps", "actor_lr and critic_lr fall linearly over this many learning "
+                                "steps to lr_final_fraction of themselves, then stay there; 0 = constant (paper)")
+    lr_final_fraction: float = param(0.1, "", "with lr_decay_steps: the learning rates' last fraction of their start")
     tau: float = param(0.001, "", "soft target update rate")
     learning_starts: int = param(0, "transitions", "replay size before learning; 0 = when the replay is full (paper)")
     noise_sigma: float = param(2.0, "", "initial std of the Gaussian exploration noise on actions")
@@ -69,10 +72,11 @@ class DDPGConfig(Validated):
                     "policy_delay", "updates_per_step", "n_step"]
         rules = [(n, getattr(self, n) > 0, "must be > 0") for n in positive]
         rules += [(n, getattr(self, n) >= 0, "must be >= 0") for n in
-                  ("learning_starts", "noise_sigma", "noise_floor", "target_noise", "target_noise_clip", "grad_clip_norm")]
+                  ("lr_decay_steps", "learning_starts", "noise_sigma", "noise_floor", "target_noise", "target_noise_clip", "grad_clip_norm")]
         rules += [
             ("gamma", self.gamma < 1, "must be < 1: episodes are truncated, never terminated"),
             ("tau", self.tau <= 1, "must be <= 1"),
+            ("lr_final_fraction", 0 <= self.lr_final_fraction <= 1, "must be in [0, 1]"),
             ("noise_decay", 0 < self.noise_decay <= 1, "must be in (0, 1]"),
             ("noise_floor", self.noise_floor <= self.noise_sigma, f"must be <= noise_sigma ({self.noise_sigma}): "
              "the noise decays down to its floor"),
@@ -84,6 +88,13 @@ class DDPGConfig(Validated):
             ("critic_hidden", len(self.critic_hidden) >= 1 and min(self.critic_hidden) > 0, "must be one or more widths > 0"),
         ]
         return rules
+
+    def lr_fraction(self, learning_steps: int) -> float:
+        """The fraction of actor_lr and critic_lr in use after ``learning_steps`` (1 without a decay)."""
+        if not self.lr_decay_steps:
+            return 1.0
+        progress = min(learning_steps / self.lr_decay_steps, 1.0)
+        return 1.0 - (1.0 - self.lr_final_fraction) * progress
 
     @property
     def warmup(self) -> int:
@@ -240,6 +251,11 @@ class DDPGCore(nn.Module):
         if self.config.grad_clip_norm > 0:
             nn.utils.clip_grad_norm_(params, self.config.grad_clip_norm, foreach=True)
         adam_step(optimizer)
+
+    def set_lr_fraction(self, fraction: float) -> None:
+        """Both optimisers at ``fraction`` of their configured learning rates."""
+        self.actor_optimizer.param_groups[0]["lr"] = self.config.actor_lr * fraction
+        self.critic_optimizer.param_groups[0]["lr"] = self.config.critic_lr * fraction
 
     def full_state(self) -> dict:
         """Networks and optimisers, for checkpoints."""
