@@ -17,7 +17,7 @@ from marl_uav import plot as plot_cli
 from marl_uav import train as train_cli
 from marl_uav.algos import DDPGConfig, Learner, Transition, make_learner
 from marl_uav.algos.ddpg import ExplorationNoise, adam_step
-from marl_uav.algos.base import target_bearing, turn_yaw
+from marl_uav.algos.base import target_bearing, target_reach, turn_yaw
 from marl_uav.algos.networks import decode_action, encode_action
 from marl_uav.baselines import evaluate, make_baseline
 from marl_uav.checkpoint import hold_directory, load_trained, write_atomically
@@ -143,8 +143,9 @@ def assert_same_weights(a: Path, b: Path) -> None:
                  id="maddpg-vector-nstep-layernorm"),
     pytest.param(["num_uavs=2", "yaw_encoding=target", "share_parameters=true", "target_noise=0.2", "reward_scale=0.01"],
                  id="maddpg-shared-target"),
-    pytest.param(["num_uavs=1", "yaw_encoding=target", "lr_decay_steps=150", "weight_factors=[1.0,1.0,0.6,1.0]"],
-                 id="moddpg-lr-decay-weight-factors"),
+    pytest.param(["num_uavs=1", "yaw_encoding=target", "lr_decay_steps=150", "weight_factors=[1.0,1.0,0.6,1.0]",
+                  "stop_at_target=true"],
+                 id="moddpg-lr-decay-weight-factors-stop"),
 ])
 def test_resume_equals_an_uninterrupted_run(small, tmp_path, sets):
     sets = [*sets, "algo.learning_starts=100", "algo.batch_size=32", "train.eval_every=1", "train.eval_episodes=1"]
@@ -661,6 +662,27 @@ def test_reward_scale_multiplies_what_the_critic_learns():
         assert learner.scalarise(reward).item() == pytest.approx(expected, rel=1e-6)
     with pytest.raises(ConfigError, match="reward_scale"):
         DDPGConfig(reward_scale=0.0)
+
+
+def test_stop_at_target_caps_the_speed_at_the_targets_distance_in_one_slot():
+    # The paper's 400 m x 400 m area, V_max 20 m/s, 1-s slots: a target 6 m east and 8 m north is 10 m away, which
+    # one slot reaches at 10 m/s, the speed fraction 0.5; one 200 m away is beyond every speed's reach.
+    env = UAVNetworkEnv()
+    near, far = np.zeros(6, np.float32), np.zeros(6, np.float32)
+    near[:2] = [6 / 400, 8 / 400]
+    far[:2] = [120 / 400, 160 / 400]
+    assert target_reach(np.stack([near, far]), (400.0, 400.0), 20.0) == pytest.approx([0.5, 10.0])
+    small_nets = dict(actor_hidden=(16,), actor_head=8, critic_hidden=(16,))
+    capped, free = (make_learner("moddpg", env, DDPGConfig(stop_at_target=flag, **small_nets), seed=0)
+                    for flag in (True, False))
+    above_cap = 0
+    for obs, cap in ((near, 0.5), (far, None)):
+        for explore in [False] + [True] * 20:
+            speed = capped.act({"uav_0": obs}, explore=explore)["uav_0"][0]
+            unlimited = free.act({"uav_0": obs}, explore=explore)["uav_0"][0]  # the same seed: the same draws
+            assert speed == pytest.approx(unlimited if cap is None else min(unlimited, cap))
+            above_cap += cap is not None and unlimited > cap
+    assert above_cap > 0  # the cap did cut some speeds (the exploration noise's sigma is 2)
 
 
 def test_the_learning_rates_fall_linearly_to_their_final_fraction_and_stay(small, tmp_path):

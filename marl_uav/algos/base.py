@@ -36,6 +36,8 @@ class EnvSpec:
     action_dim: int = 2  # the env's: speed and yaw, then what its options add (climb, scores)
     #: The area's (X, Y) in metres: the observation's first two entries are the target's offset dx / X, dy / Y.
     target_scale: tuple[float, float] = (1.0, 1.0)
+    #: Metres a UAV flies in one slot at the speed fraction 1 (V_max * slot_s).
+    slot_reach_m: float = 1.0
 
     @classmethod
     def of(cls, env: ParallelEnv) -> EnvSpec:
@@ -43,7 +45,8 @@ class EnvSpec:
         agents = tuple(env.possible_agents)
         cfg = env.config
         return cls(agents, env.observation_space(agents[0]).shape[0], env.state_space.shape[0], tuple(cfg.weights),
-                   env.action_space(agents[0]).shape[0], (cfg.area_width_m, cfg.area_height_m))
+                   env.action_space(agents[0]).shape[0], (cfg.area_width_m, cfg.area_height_m),
+                   cfg.max_speed_mps * cfg.slot_s)
 
 
 @dataclass
@@ -79,6 +82,11 @@ def target_bearing(obs: np.ndarray, target_scale: tuple[float, float]) -> np.nda
     """Bearing of each UAV's target as a fraction of pi, read from the observations' first two entries
     (dx / X, dy / Y, with ``target_scale`` = (X, Y) in metres); 0 at the target itself (atan2(0, 0))."""
     return np.arctan2(obs[..., 1] * target_scale[1], obs[..., 0] * target_scale[0]) / np.pi
+
+
+def target_reach(obs: np.ndarray, target_scale: tuple[float, float], slot_reach_m: float) -> np.ndarray:
+    """The speed fraction (of V_max) that reaches each UAV's target in one slot: its distance / (V_max slot_s)."""
+    return np.hypot(obs[..., 0] * target_scale[0], obs[..., 1] * target_scale[1]) / slot_reach_m
 
 
 def turn_yaw(actions: np.ndarray, by: np.ndarray) -> np.ndarray:
@@ -158,6 +166,9 @@ class Learner:
         actions = actions.astype(np.float64)
         if explore:
             actions = self.noise.perturb(actions, self.rng)
+        if self.config.stop_at_target:  # no slot flies past the target; the replay keeps the speed flown
+            reach = target_reach(obs.numpy(), self.spec.target_scale, self.spec.slot_reach_m)
+            actions[:, 0] = np.minimum(actions[:, 0], reach)
         if self.target_frame:
             actions = turn_yaw(actions, target_bearing(obs.numpy(), self.spec.target_scale))
         return dict(zip(self.spec.agents, actions))

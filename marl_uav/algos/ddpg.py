@@ -54,6 +54,10 @@ class DDPGConfig(Validated):
     yaw_encoding: YawEncoding = param("angle", "", "actor's yaw: 'angle' (paper: tanh, a fraction of pi), "
                                       "'vector' (unit (cos, sin), no seam at +-180 deg) or 'target' (the vector encoding of "
                                       "the yaw measured from the bearing of the UAV's target, for actor and critic)")
+    stop_at_target: bool = param(False, "", "cap each commanded speed at the one that reaches the target in the slot "
+                                 "(as the straight line does): no move flies past it, or out of the area beyond a "
+                                 "target on its edge; actions beyond the cap fly as the cap, and the replay keeps "
+                                 "the speed flown")
     critic_hidden: tuple[int, ...] = param((400, 300), "units", "critic widths")
     layer_norm: bool = param(False, "", "layer-normalise every hidden layer of actors and critics before its ReLU")
     twin_critics: bool = param(False, "", "TD3: two critics, bootstrap from the smaller; they train on the sum of "
