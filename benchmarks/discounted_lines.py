@@ -2,6 +2,7 @@
 
     python benchmarks/discounted_lines.py --config configs/paper_static.yaml --speeds 10 11 12 12.5 13 14
     python benchmarks/discounted_lines.py --slot-fitted --speeds 12 13 14 15
+    python benchmarks/discounted_lines.py --weight-factors 1 1 0.6 1   # the discounted columns on w * factors
 
 A learner maximises the discounted return sum_k gamma^k r_{t+k} from each state it visits; the goal of
 issue 15 is the undiscounted episode return. For each constant-speed straight line this prints the episode
@@ -14,6 +15,9 @@ than the best line. Runs on the trainer's validation episodes (seeds 20000+), ne
 slot it takes the fewest whole slots that reach the D_dc disc (0.5 m inside its edge) at no more than the
 given speed, and flies the lowest speed that still takes that many. It wastes no part of a leg's last
 slot, so it shows what flying better than a constant-speed straight line is worth.
+
+``--weight-factors`` computes the discounted columns on the weights a learner with ``algo.weight_factors``
+trains on, w * factors; the episode return stays the objective's, w . r.
 """
 
 from __future__ import annotations
@@ -69,8 +73,12 @@ def main() -> None:
     parser.add_argument("--speeds", type=float, nargs="+", default=[10.0, 11.0, 12.0, 12.5, 13.0, 13.5, 14.0])
     parser.add_argument("--episodes", type=int, default=20, help="validation episodes (seeds 20000+)")
     parser.add_argument("--slot-fitted", action="store_true", help="slot-fitted flights in place of the lines")
+    parser.add_argument("--weight-factors", type=float, nargs=4, metavar="F",
+                        help="factors on w for the discounted columns (as algo.weight_factors)")
     args = parser.parse_args()
-    env = UAVNetworkEnv(resolve_env_config(args.config))
+    env = UAVNetworkEnv(resolve_env_config(args.config), vector_reward=True)
+    weights = np.asarray(env.config.weights)
+    trained = weights * (np.asarray(args.weight_factors) if args.weight_factors else 1.0)
     if env.config.num_uavs != 1:
         raise SystemExit(f"error: {args.config}: num_uavs = {env.config.num_uavs}; this table is for one UAV")
     table = []
@@ -79,18 +87,19 @@ def main() -> None:
         episode_returns, values = [], {g: [] for g in GAMMAS}
         for k in range(args.episodes):
             obs, _ = env.reset(seed=VALIDATION_SEED + k)
-            rewards = []
+            vectors = []
             while env.agents:
                 obs, reward, *_ = env.step(policy(obs))
-                rewards.append(float(reward["uav_0"]))
-            rewards = np.asarray(rewards)
-            episode_returns.append(rewards.sum())
+                vectors.append(reward["uav_0"])
+            vectors = np.asarray(vectors, dtype=np.float64)
+            episode_returns.append(float((vectors @ weights).sum()))
             for g in GAMMAS:
-                values[g].append(returns_to_go(rewards, g)[: len(rewards) // 2].mean())
+                values[g].append(returns_to_go(vectors @ trained, g)[: len(vectors) // 2].mean())
         table.append((speed, float(np.mean(episode_returns)), {g: float(np.mean(v)) for g, v in values.items()}))
         print(f"{speed:g} m/s done", flush=True)
     flights = "slot-fitted flights (speed: the most they fly)" if args.slot_fitted else "straight lines"
-    print(f"\n{flights}, {args.episodes} validation episodes of {args.config}\n")
+    on = f", discounted on w * {list(args.weight_factors)}" if args.weight_factors else ""
+    print(f"\n{flights}, {args.episodes} validation episodes of {args.config}{on}\n")
     print("| speed (m/s) | episode return | " + " | ".join(f"discounted, gamma {g}" for g in GAMMAS) + " |")
     print("|---|---|" + "---|" * len(GAMMAS))
     best = {"return": max(table, key=lambda r: r[1])[0],
