@@ -37,7 +37,9 @@ from marl_uav.config import ConfigError, env_config_from_dict
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.evaluate import EVALUATION_SEED, FlightRecorder
 from marl_uav.sweep import load_sweep, run_sweep
-from marl_uav.sweep_report import baselines_for, group_trials, interval_estimates, read_trials, write_report
+from marl_uav.sweep_report import (
+    baselines_for, best_line, format_estimate, group_trials, interval_estimates, read_trials, write_report,
+)
 from marl_uav.train import VALIDATION_SEED
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -46,6 +48,7 @@ MAIN = ("learners_n1.yaml", "learners_n3.yaml")
 ABLATION = "learners_ablation.yaml"
 TOLERANCE_N1 = -2.0  # point 2: no seed more than 2 % below the best line
 BUDGET_MIN = 30.0  # point 4: minutes of wall-clock a run
+VALIDATION_EPISODES = 20  # the trainer's train.eval_episodes in every config of the sweeps
 
 
 def validation_line(out: Path, env_dict: dict, episodes: int) -> tuple[float, float]:
@@ -101,7 +104,8 @@ def goal_table(out: Path, sweep_file: str, n1: bool) -> tuple[list[str], dict]:
              "| goal | minutes per run (max) |", "|---|---|---|---|---|---|---|---|---|"]
     for name, members in groups.items():
         baselines = baselines_for(sweep_dir, members[0]["env"], members[0]["episodes"])
-        label, line = next((k, v["return"]) for k, v in baselines.items() if k.startswith("best straight line"))
+        speed, line = best_line(baselines)
+        line = line["return"]
         scores = np.array([t["results"]["latest"]["return"] for t in members])
         est = interval_estimates(scores)
         gaps = [_pct(s, line) for s in scores]
@@ -112,16 +116,11 @@ def goal_table(out: Path, sweep_file: str, n1: bool) -> tuple[list[str], dict]:
         else:
             verdict = "met" if est["iqm"][0] >= line else f"not met by {_pct(est['iqm'][0], line):+.1f} %"
         minutes = [run_minutes(sweep_dir / "trials" / t["name"]) for t in members]
-        lines.append(f"| {name} | {len(members)} | {_cell(est['iqm'])} | {_cell(est['mean'])} | {line:.4g} "
-                     f"({label.split('(')[1].rstrip(')')}) | {_pct(est['iqm'][0], line):+.1f} % | "
+        lines.append(f"| {name} | {len(members)} | {format_estimate(est['iqm'])} | {format_estimate(est['mean'])} "
+                     f"| {line:.4g} {speed} | {_pct(est['iqm'][0], line):+.1f} % | "
                      + ", ".join(f"{g:+.1f}" for g in gaps) + f" | {verdict} | {np.mean(minutes):.1f} "
                      f"({np.max(minutes):.1f}) |")
     return lines, {"dir": sweep_dir, "groups": groups}
-
-
-def _cell(estimate: tuple[float, float, float]) -> str:
-    point, low, high = estimate
-    return f"{point:.4g} [{low:.4g}, {high:.4g}]"
 
 
 def curves_section(out: Path, images: Path, sweeps: list[dict], paper: Path | None) -> list[str]:
@@ -137,19 +136,18 @@ def curves_section(out: Path, images: Path, sweeps: list[dict], paper: Path | No
             by_env.setdefault(json.dumps(members[0]["env"], sort_keys=True), []).append((name, sweep["dir"], members))
     paper_trials = read_trials(paper) if paper is not None and paper.is_dir() else []
     paper_env = json.dumps(paper_trials[0]["env"], sort_keys=True) if paper_trials else None
-    lines = ["Validation return (20 episodes from seed 20000, noiseless policy) against the minutes of training; "
+    lines = [f"Validation return ({VALIDATION_EPISODES} episodes from seed {VALIDATION_SEED}, noiseless policy) against the minutes of training; "
              "thin lines are seeds, thick ones their mean at each validation; the dashed line is the best straight "
              "line on the same validation episodes.", ""]
     table = ["| env | group | seeds reaching the line | minutes to reach it, per seed |", "|---|---|---|---|"]
     for k, (env_key, groups) in enumerate(by_env.items()):
         env_dict = json.loads(env_key)
-        speed, line = validation_line(out, env_dict, 20)
+        speed, line = validation_line(out, env_dict, VALIDATION_EPISODES)
         fig, ax = plt.subplots(figsize=(8, 4.5))
-        entries = [(name, [d / "trials" / t["name"] for t in members]) for name, d, members in groups]
+        entries = [(name, [curve(d / "trials" / t["name"]) for t in members]) for name, d, members in groups]
         if env_key == paper_env:
-            entries.append(("paper learner (Algorithm 1)", [paper / "trials" / t["name"] for t in paper_trials]))
-        for color, (name, runs) in zip(plt.rcParams["axes.prop_cycle"].by_key()["color"], entries):
-            curves = [curve(r) for r in runs]
+            entries.append(("paper learner (Algorithm 1)", [curve(paper / "trials" / t["name"]) for t in paper_trials]))
+        for color, (name, curves) in zip(plt.rcParams["axes.prop_cycle"].by_key()["color"], entries):
             for minutes, returns in curves:
                 ax.plot(minutes, returns, color=color, alpha=0.25, linewidth=0.8)
             size = min(len(c[0]) for c in curves)
@@ -159,9 +157,9 @@ def curves_section(out: Path, images: Path, sweeps: list[dict], paper: Path | No
             table.append(f"| {env_dict['num_uavs']} UAV(s), {'static' if not env_dict['mobile_devices'] else 'mobile'}"
                          f" | {name} | {sum(m is not None for m in reached)} of {len(reached)} | "
                          + ", ".join("-" if m is None else f"{m:.1f}" for m in reached) + " |")
-        ax.axhline(line, color="black", linestyle="--", label=f"best straight line ({speed:.1f} m/s)")
+        ax.axhline(line, color="black", linestyle="--", label=f"best straight line ({speed:g} m/s)")
         ax.axvline(BUDGET_MIN, color="grey", linestyle=":", label=f"{BUDGET_MIN:.0f} min")
-        values = np.concatenate([curve(r)[1] for _, runs in entries for r in runs] + [[line]])
+        values = np.concatenate([returns for _, curves in entries for _, returns in curves] + [[line]])
         low, high = max(values.min(), line - 0.5 * abs(line)), values.max()  # early, far-off validations cut off
         ax.set_ylim(low - 0.05 * (high - low), high + 0.05 * (high - low))
         ax.set_xlabel("training wall-clock (min)")
@@ -209,13 +207,13 @@ def ablation_section(out: Path) -> list[str]:
              "best validated, IQM [95 % CI] |", "|---|---|---|---|---|"]
     for name, members in group_trials(trials).items():
         baselines = baselines_for(sweep_dir, members[0]["env"], members[0]["episodes"])
-        line = next(v["return"] for k, v in baselines.items() if k.startswith("best straight line"))
+        line = best_line(baselines)[1]["return"]
         cells = {}
         for which in ("latest", "best"):
             scores = np.array([t["results"][which]["return"] for t in members if which in t["results"]])
             cells[which] = interval_estimates(scores)["iqm"] if len(scores) else None
-        lines.append(f"| {name} | {len(members)} | {_cell(cells['latest'])} | {_pct(cells['latest'][0], line):+.1f} % "
-                     f"| {_cell(cells['best']) if cells['best'] else '-'} |")
+        lines.append(f"| {name} | {len(members)} | {format_estimate(cells['latest'])} | "
+                     f"{_pct(cells['latest'][0], line):+.1f} % | {format_estimate(cells['best']) if cells['best'] else '-'} |")
     return lines + [""]
 
 

@@ -87,12 +87,14 @@ class FlightRecorder:
                 "median_heading_error_deg": float(np.median(errors)), "off_30_deg": float(np.mean(errors > 30))}
 
     def row(self, name: str) -> str:
-        errors, seam = np.array(self.heading_errors_deg), np.array(self.near_seam, dtype=bool)
-        if not len(errors):
+        """A Markdown row: :meth:`summary`, then the mean error on the steps whose target lies near the seam."""
+        summary = self.summary()
+        if not summary:
             return f"| {name} | - | - | - | - | - |"
+        errors, seam = np.array(self.heading_errors_deg), np.array(self.near_seam, dtype=bool)
         at_seam = f"{errors[seam].mean():.1f} ({100 * seam.mean():.0f} % of steps)" if seam.any() else "-"
-        return (f"| {name} | {np.mean(self.speeds_mps):.1f} | {errors.mean():.1f} | {np.median(errors):.1f} | "
-                f"{100 * np.mean(errors > 30):.0f} % | {at_seam} |")
+        return (f"| {name} | {summary['speed_mps']:.1f} | {summary['heading_error_deg']:.1f} | "
+                f"{summary['median_heading_error_deg']:.1f} | {100 * summary['off_30_deg']:.0f} % | {at_seam} |")
 
 
 def physical_bounds(config: EnvConfig) -> dict[str, float]:

@@ -26,7 +26,8 @@ failed (``failed.json``: its exit status and the end of its log) is left alone u
 ``--retry-failed``; a failing trial never stops the others. Ctrl-C or SIGTERM (also when the sweep
 came in with SIGINT ignored, under ``nohup ... &``) stops every running trial the way Ctrl-C stops
 ``train`` (each keeps its last finished episode) and the sweep exits with status 130. The sweep holds
-``DIR``'s lock, and each trial its run directory's: a second sweep on ``DIR`` stops, naming the first. The progress bar counts the episodes of all trials and shows trials done / running / failed.
+``DIR``'s lock, and each trial its run directory's: a second sweep on ``DIR`` stops, naming the first.
+The progress bar counts the episodes of all trials and shows trials done / running / failed.
 Each run of the command appends a line to ``invocations.jsonl`` (start, minutes, workers, trials by
 status), so that the wall-clock time of a sweep that spans sessions is their sum.
 With ``--engine ray`` each trial is a Ray task of one CPU running the same commands, on the cluster at

@@ -41,6 +41,7 @@ from marl_uav.metrics import TEAM_METRICS
 BOOTSTRAP_REPS = 10_000
 CONFIDENCE = 0.95
 BASELINES_FILE = "baselines.json"
+BEST_LINE = "best straight line"  # the key of the best constant speed in baselines_for's result, "... (12.5 m/s)"
 HEADLINE = ("return", "served", "mean_flight_power_w", "sum_rate", "harvested_energy_uj")
 
 
@@ -118,13 +119,20 @@ def baselines_for(out: Path, env_dict: dict[str, Any], episodes: int) -> dict[st
         best = max(means, key=lambda speed: means[speed]["return"])
         lines = {f"{name} ({baseline_speed_mps(name, env.config):.1f} m/s)":
                  means[baseline_speed_mps(name, env.config)] for name in ("vmax", "vme", "vmr")}
-        lines[f"best straight line ({best:g} m/s)"] = means[best]
+        lines[f"{BEST_LINE} ({best:g} m/s)"] = means[best]
         cache[key] = lines
         path.write_text(json.dumps(cache, indent=1))
     return cache[key]
 
 
-def _cell(estimate: tuple[float, float, float]) -> str:
+def best_line(baselines: dict[str, dict[str, float]]) -> tuple[str, dict[str, float]]:
+    """The best straight line of :func:`baselines_for`'s result: its speed as "(12.5 m/s)", and its metrics."""
+    name = next(k for k in baselines if k.startswith(BEST_LINE))
+    return name.removeprefix(BEST_LINE).strip(), baselines[name]
+
+
+def format_estimate(estimate: tuple[float, float, float]) -> str:
+    """``point [low, high]``, four significant digits each."""
     point, low, high = estimate
     return f"{point:.4g} [{low:.4g}, {high:.4g}]"
 
@@ -152,7 +160,7 @@ def write_report(out: Path) -> Path:
             raise ConfigError(f"{out}: the trials of group {name!r} have different env configs; they differ in more "
                               "than their seed")
         baselines = baselines_for(out, members[0]["env"], episodes)
-        best_line = next(v for k, v in baselines.items() if k.startswith("best straight line"))
+        _, line_metrics = best_line(baselines)
         seeds = ", ".join(sorted((t["axes"].get("seed", "?") for t in members), key=str))
         lines += [f"## {name}", "", f"{len(members)} seed(s) ({seeds}), {episodes} evaluation episodes each, "
                   f"N = {members[0]['env']['num_uavs']}.", ""]
@@ -165,12 +173,13 @@ def write_report(out: Path) -> Path:
                     continue
                 estimates = interval_estimates(scores)
                 if metric == "return":
-                    figure.append((f"{name}, {which}", estimates["iqm"], best_line["return"]))
+                    figure.append((f"{name}, {which}", estimates["iqm"], line_metrics["return"]))
                 row = " | ".join(f"{baselines[b][metric]:.4g}" for b in baselines)
-                lines.append(f"| {which} | {metric} | {_cell(estimates['iqm'])} | {_cell(estimates['mean'])} | {row} |")
+                lines.append(f"| {which} | {metric} | {format_estimate(estimates['iqm'])} | "
+                             f"{format_estimate(estimates['mean'])} | {row} |")
         for which in checkpoints:
             returns = np.array([t["results"][which]["return"] for t in members if which in t["results"]])
-            gap = 100 * (returns - best_line["return"]) / abs(best_line["return"])
+            gap = 100 * (returns - line_metrics["return"]) / abs(line_metrics["return"])
             lines += ["", f"`{which}` against the best straight line, seed by seed: "
                       + ", ".join(f"{g:+.1f} %" for g in gap)]
         lines.append("")

@@ -168,7 +168,7 @@ class Learner:
             actions = self.noise.perturb(actions, self.rng)
         if self.config.stop_at_target:  # no slot flies past the target; the replay keeps the speed flown
             reach = target_reach(obs.numpy(), self.spec.target_scale, self.spec.slot_reach_m)
-            actions[:, 0] = np.minimum(actions[:, 0], reach)
+            np.minimum(actions[:, 0], reach, out=actions[:, 0])
         if self.target_frame:
             actions = turn_yaw(actions, target_bearing(obs.numpy(), self.spec.target_scale))
         return dict(zip(self.spec.agents, actions))
@@ -224,8 +224,9 @@ class Learner:
         self.noise.step()
         self.learning_steps += 1
         if self.config.lr_decay_steps:
+            fraction = self.config.lr_fraction(self.learning_steps)
             for core in self.cores:
-                core.set_lr_fraction(self.config.lr_fraction(self.learning_steps))
+                core.set_lr_fraction(fraction)
         return {"critic_loss": float(np.mean(critic)), "actor_loss": float(np.mean(actor)) if actor else float("nan")}
 
     def scalarise(self, reward_vectors: torch.Tensor) -> torch.Tensor:
