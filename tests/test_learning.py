@@ -141,7 +141,8 @@ def assert_same_weights(a: Path, b: Path) -> None:
                   "grad_clip_norm=10"], id="maddpg-shared-td3"),
     pytest.param(["num_uavs=2", "yaw_encoding=vector", "target_noise=0.2", "n_step=3", "layer_norm=true"],
                  id="maddpg-vector-nstep-layernorm"),
-    pytest.param(["num_uavs=2", "yaw_encoding=target", "share_parameters=true", "target_noise=0.2", "reward_scale=0.01"],
+    pytest.param(["num_uavs=2", "yaw_encoding=target", "share_parameters=true", "target_noise=0.2", "reward_scale=0.01",
+                  "heading_limit_deg=45"],
                  id="maddpg-shared-target"),
     pytest.param(["num_uavs=1", "yaw_encoding=target", "lr_decay_steps=150", "weight_factors=[1.0,1.0,0.6,1.0]",
                   "stop_at_target=true"],
@@ -685,6 +686,28 @@ def test_stop_at_target_caps_the_speed_at_the_targets_distance_in_one_slot():
     assert above_cap > 0  # the cap did cut some speeds (the exploration noise's sigma is 2)
 
 
+def test_the_heading_limit_keeps_every_move_within_the_limit_of_the_targets_bearing():
+    # A target 100 m due north (bearing +90 deg, the yaw fraction +0.5). With a 30 deg limit every heading flown,
+    # with or without exploration noise (sigma 2, far wider than the limit), lies in [60, 120] deg, and the replay
+    # stores it measured from the bearing, within +- 30 deg (+- 1/6 of pi).
+    env = UAVNetworkEnv()
+    obs = np.zeros(6, np.float32)
+    obs[:2] = [0.0, 100 / 400]
+    config = DDPGConfig(yaw_encoding="target", heading_limit_deg=30.0, actor_hidden=(16,), actor_head=8,
+                        critic_hidden=(16,))
+    learner = make_learner("moddpg", env, config, seed=0)
+    yaws = np.array([learner.act({"uav_0": obs}, explore=explore)["uav_0"][1] for explore in [False] + [True] * 200])
+    assert yaws.min() >= 0.5 - 1 / 6 - 1e-9 and yaws.max() <= 0.5 + 1 / 6 + 1e-9
+    assert np.mean(np.isclose(yaws, 0.5 + 1 / 6)) > 0.2  # the noise was clipped at the limit, not wrapped
+    core = learner.cores[0]
+    outputs = core.actor(torch.randn(500, learner.spec.obs_dim, generator=torch.Generator().manual_seed(1)) * 50)
+    assert core.env_action(outputs)[:, 1].abs().max().item() <= 1 / 6 + 1e-6
+    with pytest.raises(ConfigError, match=r"heading_limit_deg = 30.0: must be 180 with yaw_encoding 'angle'"):
+        DDPGConfig(heading_limit_deg=30.0)
+    with pytest.raises(ConfigError, match=r"heading_limit_deg = 0.0: must be in \(0, 180\]"):
+        DDPGConfig(yaw_encoding="target", heading_limit_deg=0.0)
+
+
 def test_the_learning_rates_fall_linearly_to_their_final_fraction_and_stay(small, tmp_path):
     config = DDPGConfig(lr_decay_steps=100, lr_final_fraction=0.1)
     # 1 - (1 - 0.1) * 50 / 100 = 0.55 halfway; 0.1 from step 100 on.
@@ -871,9 +894,10 @@ def test_a_trainer_started_with_sigint_ignored_still_saves_and_stops_on_sigint(s
     # As under `nohup ... &`: the process inherits an ignored SIGINT.
     process = subprocess.Popen(argv, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
                                stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 600  # a first episode takes seconds; minutes on a loaded machine
     while not (run / "checkpoints" / "latest.pt").is_file() and time.monotonic() < deadline:
         time.sleep(0.2)
+    assert (run / "checkpoints" / "latest.pt").is_file(), "the trainer saved no episode in 10 min"
     process.send_signal(signal.SIGINT)
     assert process.wait(timeout=60) == 130
     assert "Continue with: python -m marl_uav.train --resume" in process.stderr.read()

@@ -58,6 +58,9 @@ class DDPGConfig(Validated):
                                  "(as the straight line does): no move flies past it, or out of the area beyond a "
                                  "target on its edge; actions beyond the cap fly as the cap, and the replay keeps "
                                  "the speed flown")
+    heading_limit_deg: float = param(180.0, "deg", "with yaw_encoding 'target': the actor flies at most this far off "
+                                     "its target's bearing (a tanh yaw head scaled to +-limit; exploration noise is "
+                                     "clipped there); 180 = any heading")
     critic_hidden: tuple[int, ...] = param((400, 300), "units", "critic widths")
     layer_norm: bool = param(False, "", "layer-normalise every hidden layer of actors and critics before its ReLU")
     twin_critics: bool = param(False, "", "TD3: two critics, bootstrap from the smaller; they train on the sum of "
@@ -80,6 +83,10 @@ class DDPGConfig(Validated):
         rules += [
             ("gamma", self.gamma < 1, "must be < 1: episodes are truncated, never terminated"),
             ("tau", self.tau <= 1, "must be <= 1"),
+            ("heading_limit_deg", 0 < self.heading_limit_deg <= 180, "must be in (0, 180]"),
+            ("heading_limit_deg", self.heading_limit_deg == 180 or self.yaw_encoding == "target",
+             f"must be 180 with yaw_encoding {self.yaw_encoding!r}: a limit is measured from the target's bearing, "
+             "which only the 'target' encoding uses"),
             ("lr_final_fraction", 0 <= self.lr_final_fraction <= 1, "must be in [0, 1]"),
             ("noise_decay", 0 < self.noise_decay <= 1, "must be in (0, 1]"),
             ("noise_floor", self.noise_floor <= self.noise_sigma, f"must be <= noise_sigma ({self.noise_sigma}): "
@@ -101,18 +108,27 @@ class DDPGConfig(Validated):
         return 1.0 - (1.0 - self.lr_final_fraction) * progress
 
     @property
+    def yaw_limit(self) -> float:
+        """heading_limit_deg as a fraction of pi, the unit of the env's yaw."""
+        return self.heading_limit_deg / 180.0
+
+    @property
     def warmup(self) -> int:
         """Replay size at which learning starts."""
         return self.learning_starts or self.buffer_size
 
 
-def limit_action(env_action: torch.Tensor, encoding: YawEncoding) -> torch.Tensor:
+def limit_action(env_action: torch.Tensor, encoding: YawEncoding, yaw_limit: float = 1.0) -> torch.Tensor:
     """A perturbed env action brought back into the box: clipped (paper), or with the vector
-    encoding the yaw wrapped around the circle, which has no edge there."""
+    encodings the yaw wrapped around the circle, which has no edge there; with a ``yaw_limit`` < 1
+    (a fraction of pi, the target frame's heading limit) the yaw is clipped to +- it."""
     speed = env_action[..., :1].clamp(0.0, 1.0)
     if encoding == "angle":
         return torch.cat([speed, env_action[..., 1:].clamp(-1.0, 1.0)], dim=-1)
-    yaw = torch.remainder(env_action[..., 1:2] + 1.0, 2.0) - 1.0
+    if yaw_limit < 1.0:
+        yaw = env_action[..., 1:2].clamp(-yaw_limit, yaw_limit)
+    else:
+        yaw = torch.remainder(env_action[..., 1:2] + 1.0, 2.0) - 1.0
     return torch.cat([speed, yaw, env_action[..., 2:].clamp(-1.0, 1.0)], dim=-1)
 
 
@@ -146,7 +162,7 @@ class ExplorationNoise:
     def __init__(self, config: DDPGConfig) -> None:
         self.sigma = config.noise_sigma
         self._decay, self._floor = config.noise_decay, config.noise_floor
-        self._encoding = config.yaw_encoding
+        self._encoding, self._yaw_limit = config.yaw_encoding, config.yaw_limit
         self._low: dict[int, np.ndarray] = {}  # the box's lower corner, per action width
 
     def perturb(self, env_action: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -156,7 +172,7 @@ class ExplorationNoise:
             if low is None:  # [0, -1, -1, ...]: speed in [0, 1], every other part in [-1, 1]
                 low = self._low[noisy.shape[-1]] = np.array([0.0] + [-1.0] * (noisy.shape[-1] - 1))
             return np.clip(noisy, low, 1.0)
-        return limit_action(torch.from_numpy(noisy), self._encoding).numpy()
+        return limit_action(torch.from_numpy(noisy), self._encoding, self._yaw_limit).numpy()
 
     def step(self) -> None:
         self.sigma = max(self.sigma * self._decay, self._floor)
@@ -176,12 +192,12 @@ class DDPGCore(nn.Module):
         self.config = config
         norm = config.layer_norm
         self.actor = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding, extra_actions,
-                           norm)
+                           norm, config.yaw_limit)
         self.critics = nn.ModuleList(
             Critic(critic_input_dim, config.critic_hidden, generator, norm) for _ in range(2 if config.twin_critics else 1)
         )
         self.actor_target = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding,
-                                  extra_actions, norm)
+                                  extra_actions, norm, config.yaw_limit)
         self.critics_target = nn.ModuleList(
             Critic(critic_input_dim, config.critic_hidden, generator, norm) for _ in self.critics
         )
@@ -216,7 +232,8 @@ class DDPGCore(nn.Module):
             env_action = self.env_action(action)
             noise = torch.randn(env_action.shape, generator=generator) * self.config.target_noise
             clip = self.config.target_noise_clip
-            action = self.critic_action(limit_action(env_action + noise.clamp(-clip, clip), self.config.yaw_encoding))
+            noisy = env_action + noise.clamp(-clip, clip)
+            action = self.critic_action(limit_action(noisy, self.config.yaw_encoding, self.config.yaw_limit))
         return action
 
     def update_critic(

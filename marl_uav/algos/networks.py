@@ -7,6 +7,9 @@ linear units normalised to (cos theta, sin theta): a target due west of the UAV 
 +-180 deg) no longer asks a continuous network for a jump from +1 to -1. ``"target"`` is the vector
 encoding of a yaw measured from the bearing of the UAV's target (the learner's frame, see
 :mod:`marl_uav.algos.base`): flying straight at the target is then a constant output, (1, 0).
+With a heading limit (``heading_limit_deg`` < 180, target frame only) the yaw head is one tanh unit
+scaled to +- the limit, turned into (cos, sin) of that angle: the actor cannot fly further than
+the limit off its target's bearing, and the critic sees the same encoding as without one.
 :func:`encode_action` and :func:`decode_action` translate between the actions a learner stores and
 what the actor outputs and the critic sees. Env options that add to the action (a climb rate, candidate or channel scores: the
 parts after speed and yaw) get a third head of tanh units, in [-1, 1] like the env's box; the
@@ -75,20 +78,28 @@ class Actor(nn.Module):
 
     def __init__(
         self, obs_dim: int, hidden: tuple[int, ...], head: int, generator: torch.Generator,
-        yaw_encoding: YawEncoding = "angle", extra: int = 0, layer_norm: bool = False,
+        yaw_encoding: YawEncoding = "angle", extra: int = 0, layer_norm: bool = False, yaw_limit: float = 1.0,
     ) -> None:
         super().__init__()
         self.yaw_encoding = yaw_encoding
+        self.limited = yaw_encoding == "target" and yaw_limit < 1.0
+        self.yaw_limit_rad = yaw_limit * math.pi
         trunk = [mlp([obs_dim, *hidden], generator, layer_norm), *([nn.LayerNorm(hidden[-1])] if layer_norm else [])]
         self.trunk = nn.Sequential(*trunk, nn.ReLU())
         self.speed = mlp([hidden[-1], head, 1], generator, layer_norm)
-        self.yaw = mlp([hidden[-1], head, ACTION_DIM[yaw_encoding] - 1], generator, layer_norm)
+        self.yaw = mlp([hidden[-1], head, 1 if self.limited else ACTION_DIM[yaw_encoding] - 1], generator, layer_norm)
         self.extra = mlp([hidden[-1], head, extra], generator, layer_norm) if extra else None
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         z = self.trunk(obs)
         yaw = self.yaw(z)
-        yaw = torch.tanh(yaw) if self.yaw_encoding == "angle" else F.normalize(yaw, dim=-1, eps=1e-6)
+        if self.limited:
+            angle = torch.tanh(yaw) * self.yaw_limit_rad
+            yaw = torch.cat([torch.cos(angle), torch.sin(angle)], dim=-1)
+        elif self.yaw_encoding == "angle":
+            yaw = torch.tanh(yaw)
+        else:
+            yaw = F.normalize(yaw, dim=-1, eps=1e-6)
         parts = [torch.sigmoid(self.speed(z)), yaw]
         if self.extra is not None:
             parts.append(torch.tanh(self.extra(z)))
