@@ -2,6 +2,7 @@
 
 import csv
 import json
+import math
 import os
 import pickle
 import signal
@@ -17,7 +18,7 @@ from marl_uav import plot as plot_cli
 from marl_uav import train as train_cli
 from marl_uav.algos import DDPGConfig, Learner, Transition, make_learner
 from marl_uav.algos.ddpg import ExplorationNoise, adam_step
-from marl_uav.algos.base import target_bearing, target_reach, turn_yaw
+from marl_uav.algos.base import area_reach, target_bearing, target_reach, turn_yaw
 from marl_uav.algos.networks import decode_action, encode_action
 from marl_uav.baselines import evaluate, make_baseline
 from marl_uav.checkpoint import hold_directory, load_trained, write_atomically
@@ -145,7 +146,7 @@ def assert_same_weights(a: Path, b: Path) -> None:
                   "heading_limit_deg=45"],
                  id="maddpg-shared-target"),
     pytest.param(["num_uavs=1", "yaw_encoding=target", "lr_decay_steps=150", "weight_factors=[1.0,1.0,0.6,1.0]",
-                  "stop_at_target=true"],
+                  "stop_at_target=true", "stay_in_area=true"],
                  id="moddpg-lr-decay-weight-factors-stop"),
 ])
 def test_resume_equals_an_uninterrupted_run(small, tmp_path, sets):
@@ -684,6 +685,28 @@ def test_stop_at_target_caps_the_speed_at_the_targets_distance_in_one_slot():
             assert speed == pytest.approx(unlimited if cap is None else min(unlimited, cap))
             above_cap += cap is not None and unlimited > cap
     assert above_cap > 0  # the cap did cut some speeds (the exploration noise's sigma is 2)
+
+
+def test_stay_in_area_caps_the_speed_at_the_areas_edge_along_the_heading():
+    # 400 m x 400 m, V_max 20 m/s, 1-s slots; a UAV at (390, 200): due east the edge is 10 m away (fraction 0.5);
+    # at 45 deg it is 10 / cos 45 = 14.14 m away through x = 400 (y = 400 is 200 / sin 45 = 283 m); due west 390 m.
+    obs = np.zeros((3, 6), np.float32)
+    obs[:, 2:4] = [390 / 400, 200 / 400]
+    reach = area_reach(obs, np.array([0.0, 0.25, 1.0]), (400.0, 400.0), 20.0)
+    assert reach == pytest.approx([0.5, 10 * math.sqrt(2) / 20, 19.5], rel=1e-5)
+    env = UAVNetworkEnv()
+    small_nets = dict(actor_hidden=(16,), actor_head=8, critic_hidden=(16,))
+    inside, free = (make_learner("moddpg", env, DDPGConfig(stay_in_area=flag, **small_nets), seed=0)
+                    for flag in (True, False))
+    near_edge = {"uav_0": obs[0]}
+    capped = 0
+    for explore in [False] + [True] * 50:
+        a, b = inside.act(near_edge, explore=explore)["uav_0"], free.act(near_edge, explore=explore)["uav_0"]
+        assert a[1] == b[1] and a[0] == pytest.approx(min(b[0], area_reach(obs[0], b[1], (400.0, 400.0), 20.0)))
+        x = 390 + a[0] * 20 * math.cos(a[1] * math.pi)
+        assert 0 <= x <= 400 + 1e-6  # the env would not reject this move
+        capped += a[0] < b[0]
+    assert capped > 0  # some of the noisy moves east were cut at the edge
 
 
 def test_the_heading_limit_keeps_every_move_within_the_limit_of_the_targets_bearing():

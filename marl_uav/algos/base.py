@@ -89,6 +89,19 @@ def target_reach(obs: np.ndarray, target_scale: tuple[float, float], slot_reach_
     return np.hypot(obs[..., 0] * target_scale[0], obs[..., 1] * target_scale[1]) / slot_reach_m
 
 
+def area_reach(obs: np.ndarray, yaw: np.ndarray, area_m: tuple[float, float], slot_reach_m: float) -> np.ndarray:
+    """The speed fraction (of V_max) that takes each UAV, from its position (the observations' entries 2 and 3:
+    x / X, y / Y, with ``area_m`` = (X, Y)), to the area's edge in one slot along its world-frame ``yaw`` (a
+    fraction of pi): the longest move the env does not reject."""
+    width, height = area_m
+    x, y = obs[..., 2] * width, obs[..., 3] * height
+    ux, uy = np.cos(yaw * np.pi), np.sin(yaw * np.pi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        to_x = np.where(ux > 1e-12, (width - x) / ux, np.where(ux < -1e-12, -x / ux, np.inf))
+        to_y = np.where(uy > 1e-12, (height - y) / uy, np.where(uy < -1e-12, -y / uy, np.inf))
+    return np.maximum(np.minimum(to_x, to_y), 0.0) / slot_reach_m
+
+
 def turn_yaw(actions: np.ndarray, by: np.ndarray) -> np.ndarray:
     """``actions`` (..., A) with the yaw fraction (index 1) turned by ``by`` (a fraction of pi), wrapped into
     [-1, 1)."""
@@ -171,6 +184,9 @@ class Learner:
             np.minimum(actions[:, 0], reach, out=actions[:, 0])
         if self.target_frame:
             actions = turn_yaw(actions, target_bearing(obs.numpy(), self.spec.target_scale))
+        if self.config.stay_in_area:  # no move leaves the area, so none is rejected
+            reach = area_reach(obs.numpy(), actions[:, 1], self.spec.target_scale, self.spec.slot_reach_m)
+            np.minimum(actions[:, 0], reach, out=actions[:, 0])
         return dict(zip(self.spec.agents, actions))
 
     def store(self, agent: int, transition: Transition) -> None:
