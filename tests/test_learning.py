@@ -18,7 +18,7 @@ from marl_uav import plot as plot_cli
 from marl_uav import train as train_cli
 from marl_uav.algos import DDPGConfig, Learner, Transition, make_learner
 from marl_uav.algos.ddpg import ExplorationNoise, adam_step
-from marl_uav.algos.base import area_reach, target_bearing, target_reach, turn_yaw
+from marl_uav.algos.base import project_into_area, target_bearing, target_reach, turn_yaw
 from marl_uav.algos.networks import decode_action, encode_action
 from marl_uav.baselines import evaluate, make_baseline
 from marl_uav.checkpoint import hold_directory, load_trained, write_atomically
@@ -687,26 +687,38 @@ def test_stop_at_target_caps_the_speed_at_the_targets_distance_in_one_slot():
     assert above_cap > 0  # the cap did cut some speeds (the exploration noise's sigma is 2)
 
 
-def test_stay_in_area_caps_the_speed_at_the_areas_edge_along_the_heading():
-    # 400 m x 400 m, V_max 20 m/s, 1-s slots; a UAV at (390, 200): due east the edge is 10 m away (fraction 0.5);
-    # at 45 deg it is 10 / cos 45 = 14.14 m away through x = 400 (y = 400 is 200 / sin 45 = 283 m); due west 390 m.
+def test_stay_in_area_slides_a_move_that_would_leave_along_the_edge():
+    # 400 m x 400 m, V_max 20 m/s, 1-s slots; a UAV at (390, 200). Due east at 20 m/s it would end at x = 410: it
+    # ends 1 cm inside the edge, at (399.99, 200), 9.99 m flown (fraction 0.4995), yaw still 0. At 45 deg and
+    # 20 m/s it would end at (404.14, 214.14): it slides to (399.99, 214.14), a move of (9.99, 14.14) m, 17.32 m
+    # at atan2(14.14, 9.99) = 54.76 deg. Due west it stays inside and is unchanged, bit for bit.
     obs = np.zeros((3, 6), np.float32)
     obs[:, 2:4] = [390 / 400, 200 / 400]
-    reach = area_reach(obs, np.array([0.0, 0.25, 1.0]), (400.0, 400.0), 20.0)
-    assert reach == pytest.approx([0.5, 10 * math.sqrt(2) / 20, 19.5], rel=1e-5)
+    actions = np.array([[1.0, 0.0], [1.0, 0.25], [0.7, 1.0]])
+    projected = project_into_area(obs, actions, (400.0, 400.0), 20.0)
+    x0 = float(obs[0, 2]) * 400  # 390 as float32 reads it
+    rise = 20 * math.sin(math.pi / 4)
+    assert projected[0] == pytest.approx([(399.99 - x0) / 20, 0.0])
+    assert projected[1, 0] == pytest.approx(math.hypot(399.99 - x0, rise) / 20)
+    assert projected[1, 1] * 180 == pytest.approx(math.degrees(math.atan2(rise, 399.99 - x0)))
+    assert math.degrees(math.atan2(rise, 9.99)) == pytest.approx(54.76, abs=0.01)
+    assert np.array_equal(projected[2], actions[2])
     env = UAVNetworkEnv()
     small_nets = dict(actor_hidden=(16,), actor_head=8, critic_hidden=(16,))
     inside, free = (make_learner("moddpg", env, DDPGConfig(stay_in_area=flag, **small_nets), seed=0)
                     for flag in (True, False))
-    near_edge = {"uav_0": obs[0]}
-    capped = 0
-    for explore in [False] + [True] * 50:
-        a, b = inside.act(near_edge, explore=explore)["uav_0"], free.act(near_edge, explore=explore)["uav_0"]
-        assert a[1] == b[1] and a[0] == pytest.approx(min(b[0], area_reach(obs[0], b[1], (400.0, 400.0), 20.0)))
+    changed = 0
+    for explore in [False] + [True] * 50:  # the same seed: the same draws
+        a, b = inside.act({"uav_0": obs[0]}, explore=explore)["uav_0"], free.act({"uav_0": obs[0]}, explore=explore)["uav_0"]
         x = 390 + a[0] * 20 * math.cos(a[1] * math.pi)
-        assert 0 <= x <= 400 + 1e-6  # the env would not reject this move
-        capped += a[0] < b[0]
-    assert capped > 0  # some of the noisy moves east were cut at the edge
+        assert 0 <= x <= 400  # the env would not reject this move
+        changed += not np.array_equal(a, b)
+    assert changed > 0  # some of the noisy moves east were brought inside
+    for learner, expected in ((free, lambda n: n > 0), (inside, lambda n: n == 0)):  # a whole noisy episode
+        observations, _ = env.reset(seed=0)
+        while env.agents:
+            observations, *_ = env.step(learner.act(observations, explore=True))
+        assert expected(env.stats.per_uav["rejected_moves"][0]), env.stats.per_uav["rejected_moves"]
 
 
 def test_the_heading_limit_keeps_every_move_within_the_limit_of_the_targets_bearing():

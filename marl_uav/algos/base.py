@@ -89,17 +89,30 @@ def target_reach(obs: np.ndarray, target_scale: tuple[float, float], slot_reach_
     return np.hypot(obs[..., 0] * target_scale[0], obs[..., 1] * target_scale[1]) / slot_reach_m
 
 
-def area_reach(obs: np.ndarray, yaw: np.ndarray, area_m: tuple[float, float], slot_reach_m: float) -> np.ndarray:
-    """The speed fraction (of V_max) that takes each UAV, from its position (the observations' entries 2 and 3:
-    x / X, y / Y, with ``area_m`` = (X, Y)), to the area's edge in one slot along its world-frame ``yaw`` (a
-    fraction of pi): the longest move the env does not reject."""
+#: How far inside the area's edge a projected move ends: the observation's float32 position is off by up to
+#: ~1e-5 m (400 m x 6e-8), and a move that the learner ends on the edge itself could end outside in the env.
+AREA_MARGIN_M = 0.01
+
+
+def project_into_area(obs: np.ndarray, actions: np.ndarray, area_m: tuple[float, float], slot_reach_m: float,
+                      margin_m: float = AREA_MARGIN_M) -> np.ndarray:
+    """Each UAV's move (``actions`` (..., A): speed fraction, world-frame yaw fraction) with its end point
+    projected onto the area (``area_m`` = (X, Y), less ``margin_m`` each side), from its position in the
+    observations' entries 2 and 3 (x / X, y / Y): a move that would leave slides along the edge instead, one that
+    stays is unchanged. Returns the speed and yaw of the projected move, which the env never rejects."""
     width, height = area_m
-    x, y = obs[..., 2] * width, obs[..., 3] * height
-    ux, uy = np.cos(yaw * np.pi), np.sin(yaw * np.pi)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        to_x = np.where(ux > 1e-12, (width - x) / ux, np.where(ux < -1e-12, -x / ux, np.inf))
-        to_y = np.where(uy > 1e-12, (height - y) / uy, np.where(uy < -1e-12, -y / uy, np.inf))
-    return np.maximum(np.minimum(to_x, to_y), 0.0) / slot_reach_m
+    x0, y0 = obs[..., 2] * width, obs[..., 3] * height
+    step_m = actions[..., 0] * slot_reach_m
+    yaw = actions[..., 1] * np.pi
+    x_end, y_end = x0 + step_m * np.cos(yaw), y0 + step_m * np.sin(yaw)
+    x, y = np.clip(x_end, margin_m, width - margin_m), np.clip(y_end, margin_m, height - margin_m)
+    projected = np.array(actions, dtype=np.float64)
+    out = (x != x_end) | (y != y_end)  # the moves that would end within margin_m of the edge or beyond
+    dx, dy = x[out] - x0[out], y[out] - y0[out]
+    moved = np.hypot(dx, dy)
+    projected[out, 0] = np.clip(moved / slot_reach_m, 0.0, 1.0)
+    projected[out, 1] = np.where(moved > 0, np.arctan2(dy, dx) / np.pi, projected[out, 1])
+    return projected
 
 
 def turn_yaw(actions: np.ndarray, by: np.ndarray) -> np.ndarray:
@@ -185,8 +198,7 @@ class Learner:
         if self.target_frame:
             actions = turn_yaw(actions, target_bearing(obs.numpy(), self.spec.target_scale))
         if self.config.stay_in_area:  # no move leaves the area, so none is rejected
-            reach = area_reach(obs.numpy(), actions[:, 1], self.spec.target_scale, self.spec.slot_reach_m)
-            np.minimum(actions[:, 0], reach, out=actions[:, 0])
+            actions = project_into_area(obs.numpy(), actions, self.spec.target_scale, self.spec.slot_reach_m)
         return dict(zip(self.spec.agents, actions))
 
     def store(self, agent: int, transition: Transition) -> None:

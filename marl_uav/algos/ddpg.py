@@ -58,10 +58,10 @@ class DDPGConfig(Validated):
                                  "(as the straight line does): no move flies past it, or out of the area beyond a "
                                  "target on its edge; actions beyond the cap fly as the cap, and the replay keeps "
                                  "the speed flown")
-    stay_in_area: bool = param(False, "", "cap each commanded speed at the one that ends the slot on the area's edge "
-                               "along its heading, so that no move leaves the area and none is rejected (a rejected "
-                               "move leaves the observation all but unchanged, and a deterministic policy repeats "
-                               "it); the replay keeps the speed flown")
+    stay_in_area: bool = param(False, "", "a move that would leave the area ends 1 cm inside its edge instead (its end "
+                               "point projected onto the area: it slides along the edge), so that none is rejected (a "
+                               "rejected move leaves the observation all but unchanged, and a deterministic policy "
+                               "repeats it); the replay keeps the move flown")
     heading_limit_deg: float = param(180.0, "deg", "with yaw_encoding 'target': the actor flies at most this far off "
                                      "its target's bearing (a tanh yaw head scaled to +-limit; exploration noise is "
                                      "clipped there); 180 = any heading")

@@ -1,0 +1,16 @@
+# Issue 15's tuned learner: MODDPG (N = 1) and MADDPG / independent MODDPG (N > 1) with the changes its
+# search chose on validation episodes (docs/learner-search.md), each undone in
+# configs/sweeps/learners_ablation.yaml. Only algo and train: it sits on an env config,
+# `extends: [paper_static.yaml, learners/tuned.yaml]` (configs/*_tuned.yaml). The paper learner stays the
+# default; its values are those of Algorithm 1.
+algo:
+  yaw_encoding: target               # the learner's yaw is measured from its target's bearing (actor, replay, critic)
+  reward_scale: 0.001                # the critic learns Q of about -6.5 instead of -6500
+  buffer_size: 100000                # 170 episodes of experience instead of 13
+  learning_starts: 5000
+  weight_factors: [1.0, 1.0, 0.6, 1.0]  # w_ec x 0.6 in what the critic learns: gamma 0.9's optimum flies at 13 m/s
+  stop_at_target: true               # no move flies past its target
+  stay_in_area: true                 # no move leaves the area, so none is rejected
+  lr_decay_steps: 160000             # the learning rates fall to a tenth over the run's ~165k learning steps
+train:
+  episodes: 300                      # about 25 min with two runs on the machine's two cores
