@@ -141,6 +141,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=EVALUATION_SEED,
                         help=f"seed of the first episode; the others follow it (default {EVALUATION_SEED})")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    parser.add_argument("--flight", action="store_true",
+                        help=f"also how the policy flies on steps begun more than {FlightRecorder.FAR_M:g} m from its "
+                             "target: commanded speed and heading error against the target's bearing")
     add_rerun_arguments(parser, training=False)
     args = parser.parse_args(argv)
     logger = None
@@ -169,7 +172,8 @@ def main(argv: list[str] | None = None) -> int:
             env = UAVNetworkEnv(config)
         if args.rerun:
             logger = make_logger(args.rerun, config, f"evaluate {args.run_dir or args.baseline}")
-        result = evaluate(env, policy, args.episodes, args.seed, observer=logger)
+        recorder = FlightRecorder(policy, config) if args.flight else None
+        result = evaluate(env, recorder or policy, args.episodes, args.seed, observer=logger)
     except (ConfigError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -184,9 +188,15 @@ def main(argv: list[str] | None = None) -> int:
                    "bounds": bounds}
         if config.num_uavs == 1:
             payload |= {"reference_yu_et_al": YU_TRAINED, "reference_thesis_table_5_3": THESIS_TABLE_5_3}
+        if recorder is not None:
+            payload["flight"] = recorder.summary()
         print(json.dumps(payload, indent=2))
     else:
         print(format_report(result, title, bounds, config.num_uavs))
+        if recorder is not None:
+            flight = recorder.summary()
+            print(f"flight, steps begun more than {FlightRecorder.FAR_M:g} m from the target: "
+                  + (", ".join(f"{k} {v:.3f}" for k, v in flight.items()) if flight else "none"))
     return 0
 
 

@@ -101,3 +101,14 @@ def test_evaluate_shows_the_single_uav_references_for_one_uav_only(capsys):
     assert evaluate_cli.main([*argv, "--uavs", "3"]) == 0
     table = capsys.readouterr().out
     assert "Yu et al." not in table.splitlines()[1] and "165.70" not in table and "N = 1 only" in table
+
+
+def test_evaluate_flight_shows_the_straight_line_at_its_speed_with_no_heading_error(capsys):
+    # More than 20 m from its target a line at V_mr never slows (a slot flies at most V_max x 1 s = 20 m) and
+    # heads straight at it.
+    assert evaluate_cli.main(["--baseline", "vmr", "--episodes", "1", "--flight", "--json"]) == 0
+    flight = json.loads(capsys.readouterr().out)["flight"]
+    assert flight["speed_mps"] == pytest.approx(baseline_speed_mps("vmr", EnvConfig()))
+    assert flight["heading_error_deg"] == pytest.approx(0.0, abs=1e-6) and flight["off_30_deg"] == 0.0
+    assert evaluate_cli.main(["--baseline", "vmr", "--episodes", "1", "--flight"]) == 0
+    assert "flight, steps begun more than 20 m from the target: speed_mps" in capsys.readouterr().out
