@@ -739,8 +739,22 @@ def test_the_heading_limit_keeps_every_move_within_the_limit_of_the_targets_bear
     assert core.env_action(outputs)[:, 1].abs().max().item() <= 1 / 6 + 1e-6
     with pytest.raises(ConfigError, match=r"heading_limit_deg = 30.0: must be 180 with yaw_encoding 'angle'"):
         DDPGConfig(heading_limit_deg=30.0)
-    with pytest.raises(ConfigError, match=r"heading_limit_deg = 0.0: must be in \(0, 180\]"):
-        DDPGConfig(yaw_encoding="target", heading_limit_deg=0.0)
+    with pytest.raises(ConfigError, match=r"heading_limit_deg = -1.0: must be in \[0, 180\]"):
+        DDPGConfig(yaw_encoding="target", heading_limit_deg=-1.0)
+
+
+def test_a_heading_limit_of_zero_flies_straight_at_the_target_with_or_without_noise():
+    # The target 30 m east and 40 m south of the UAV: bearing atan2(-40, 30) = -53.13 deg, every yaw flown.
+    env = UAVNetworkEnv()
+    obs = np.zeros(6, np.float32)
+    obs[:2] = [30 / 400, -40 / 400]
+    config = DDPGConfig(yaw_encoding="target", heading_limit_deg=0.0, actor_hidden=(16,), actor_head=8,
+                        critic_hidden=(16,))
+    learner = make_learner("moddpg", env, config, seed=0)
+    assert learner.cores[0].actor.yaw is None  # no yaw head to learn
+    acts = [learner.act({"uav_0": obs}, explore=explore)["uav_0"] for explore in [False] + [True] * 50]
+    assert [a[1] * 180 for a in acts] == pytest.approx([math.degrees(math.atan2(-40, 30))] * 51)
+    assert len({round(a[0], 6) for a in acts}) > 10  # the speed still explores
 
 
 def test_the_learning_rates_fall_linearly_to_their_final_fraction_and_stay(small, tmp_path):

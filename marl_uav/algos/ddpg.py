@@ -64,7 +64,8 @@ class DDPGConfig(Validated):
                                "repeats it); the replay keeps the move flown")
     heading_limit_deg: float = param(180.0, "deg", "with yaw_encoding 'target': the actor flies at most this far off "
                                      "its target's bearing (a tanh yaw head scaled to +-limit; exploration noise is "
-                                     "clipped there); 180 = any heading")
+                                     "clipped there); 0 = straight at the target, the actor learning only its speed "
+                                     "(and the env's extra action parts); 180 = any heading")
     critic_hidden: tuple[int, ...] = param((400, 300), "units", "critic widths")
     layer_norm: bool = param(False, "", "layer-normalise every hidden layer of actors and critics before its ReLU")
     twin_critics: bool = param(False, "", "TD3: two critics, bootstrap from the smaller; they train on the sum of "
@@ -87,7 +88,7 @@ class DDPGConfig(Validated):
         rules += [
             ("gamma", self.gamma < 1, "must be < 1: episodes are truncated, never terminated"),
             ("tau", self.tau <= 1, "must be <= 1"),
-            ("heading_limit_deg", 0 < self.heading_limit_deg <= 180, "must be in (0, 180]"),
+            ("heading_limit_deg", 0 <= self.heading_limit_deg <= 180, "must be in [0, 180]"),
             ("heading_limit_deg", self.heading_limit_deg == 180 or self.yaw_encoding == "target",
              f"must be 180 with yaw_encoding {self.yaw_encoding!r}: a limit is measured from the target's bearing, "
              "which only the 'target' encoding uses"),

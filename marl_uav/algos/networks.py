@@ -9,7 +9,8 @@ encoding of a yaw measured from the bearing of the UAV's target (the learner's f
 :mod:`marl_uav.algos.base`): flying straight at the target is then a constant output, (1, 0).
 With a heading limit (``heading_limit_deg`` < 180, target frame only) the yaw head is one tanh unit
 scaled to +- the limit, turned into (cos, sin) of that angle: the actor cannot fly further than
-the limit off its target's bearing, and the critic sees the same encoding as without one.
+the limit off its target's bearing, and the critic sees the same encoding as without one. A limit of
+0 has no yaw head: the actor flies straight at its target, (1, 0), and learns its speed alone.
 :func:`encode_action` and :func:`decode_action` translate between the actions a learner stores and
 what the actor outputs and the critic sees. Env options that add to the action (a climb rate, candidate or channel scores: the
 parts after speed and yaw) get a third head of tanh units, in [-1, 1] like the env's box; the
@@ -87,19 +88,21 @@ class Actor(nn.Module):
         trunk = [mlp([obs_dim, *hidden], generator, layer_norm), *([nn.LayerNorm(hidden[-1])] if layer_norm else [])]
         self.trunk = nn.Sequential(*trunk, nn.ReLU())
         self.speed = mlp([hidden[-1], head, 1], generator, layer_norm)
-        self.yaw = mlp([hidden[-1], head, 1 if self.limited else ACTION_DIM[yaw_encoding] - 1], generator, layer_norm)
+        self.yaw = None if self.limited and yaw_limit == 0 else mlp(
+            [hidden[-1], head, 1 if self.limited else ACTION_DIM[yaw_encoding] - 1], generator, layer_norm)
         self.extra = mlp([hidden[-1], head, extra], generator, layer_norm) if extra else None
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         z = self.trunk(obs)
-        yaw = self.yaw(z)
-        if self.limited:
-            angle = torch.tanh(yaw) * self.yaw_limit_rad
+        if self.yaw is None:  # straight at the target: (cos 0, sin 0)
+            yaw = torch.cat([torch.ones_like(z[..., :1]), torch.zeros_like(z[..., :1])], dim=-1)
+        elif self.limited:
+            angle = torch.tanh(self.yaw(z)) * self.yaw_limit_rad
             yaw = torch.cat([torch.cos(angle), torch.sin(angle)], dim=-1)
         elif self.yaw_encoding == "angle":
-            yaw = torch.tanh(yaw)
+            yaw = torch.tanh(self.yaw(z))
         else:
-            yaw = F.normalize(yaw, dim=-1, eps=1e-6)
+            yaw = F.normalize(self.yaw(z), dim=-1, eps=1e-6)
         parts = [torch.sigmoid(self.speed(z)), yaw]
         if self.extra is not None:
             parts.append(torch.tanh(self.extra(z)))

@@ -1,0 +1,43 @@
+# Issue 15, point 5: the tuned learner (configs/learners/tuned.yaml) on paper_static.yaml with each of
+# its changes undone (back to the paper learner's value), 3 seeds each; the preset itself is
+# configs/sweeps/learners_n1.yaml's paper_static_tuned trials (seeds 1-5, of which this uses the same
+# first three). About 20 min a trial with two on the machine's two cores: the 24 trials take about 4 h
+# with 2 workers. benchmarks/learners.py runs it; to run it alone, or to resume it:
+#   python -m marl_uav.sweep configs/sweeps/learners_ablation.yaml --out ~/sweeps/learners_ablation --workers 2
+base: ../paper_static_tuned.yaml
+trials:
+  # undone: the target frame (and its heading limit): the paper's tanh yaw
+  - {algo.yaw_encoding: angle, algo.heading_limit_deg: 180, seed: 1}
+  - {algo.yaw_encoding: angle, algo.heading_limit_deg: 180, seed: 2}
+  - {algo.yaw_encoding: angle, algo.heading_limit_deg: 180, seed: 3}
+  # undone: the heading limit
+  - {algo.heading_limit_deg: 180, seed: 1}
+  - {algo.heading_limit_deg: 180, seed: 2}
+  - {algo.heading_limit_deg: 180, seed: 3}
+  # undone: the reward scale
+  - {algo.reward_scale: 1.0, seed: 1}
+  - {algo.reward_scale: 1.0, seed: 2}
+  - {algo.reward_scale: 1.0, seed: 3}
+  # undone: the larger replay: the paper's 8000 transitions, learning once full
+  - {algo.buffer_size: 8000, algo.learning_starts: 0, seed: 1}
+  - {algo.buffer_size: 8000, algo.learning_starts: 0, seed: 2}
+  - {algo.buffer_size: 8000, algo.learning_starts: 0, seed: 3}
+  # undone: the weight factors
+  - {algo.weight_factors: [], seed: 1}
+  - {algo.weight_factors: [], seed: 2}
+  - {algo.weight_factors: [], seed: 3}
+  # undone: stop_at_target
+  - {algo.stop_at_target: false, seed: 1}
+  - {algo.stop_at_target: false, seed: 2}
+  - {algo.stop_at_target: false, seed: 3}
+  # undone: stay_in_area
+  - {algo.stay_in_area: false, seed: 1}
+  - {algo.stay_in_area: false, seed: 2}
+  - {algo.stay_in_area: false, seed: 3}
+  # undone: the learning-rate decay
+  - {algo.lr_decay_steps: 0, seed: 1}
+  - {algo.lr_decay_steps: 0, seed: 2}
+  - {algo.lr_decay_steps: 0, seed: 3}
+evaluate:
+  episodes: 30
+  checkpoints: [latest, best]
