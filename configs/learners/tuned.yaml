@@ -8,9 +8,10 @@ algo:
   reward_scale: 0.001                # the critic learns Q of about -6.5 instead of -6500
   buffer_size: 100000                # 170 episodes of experience instead of 13
   learning_starts: 5000
-  weight_factors: [1.0, 1.0, 0.6, 1.0]  # w_ec x 0.6 in what the critic learns: gamma 0.9's optimum flies at 13 m/s
+  weight_factors: [1.0, 1.0, 0.6, 1.0]  # w_ec x 0.6 for the critic: gamma 0.9's optimum moves to 12.5-13 m/s
   stop_at_target: true               # no move flies past its target
   stay_in_area: true                 # no move leaves the area, so none is rejected
+  heading_limit_deg: 0               # straight at the target: the actor learns its speed alone
   lr_decay_steps: 160000             # the learning rates fall to a tenth over the run's ~165k learning steps
 train:
-  episodes: 300                      # about 25 min with two runs on the machine's two cores
+  episodes: 300                      # about 15 min with two runs on the machine's two cores
