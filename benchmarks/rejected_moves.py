@@ -1,0 +1,57 @@
+"""Where does a trained policy's move get rejected? The state and the action of each rejected move.
+
+    python benchmarks/rejected_moves.py RUN_DIR [--episodes 3] [--checkpoint latest|best]
+
+Plays the run's policy without noise on the trainer's validation episodes (seeds 20000+) and prints, for
+each move the env rejects (the move would leave the area), the episode, the UAV's position, its distance
+to its target, the commanded speed and the heading error against the target's bearing, then the number
+of rejected moves an episode. Runs of rejected moves at one position are a deterministic policy repeating
+a move that leaves its observation all but unchanged.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from marl_uav.checkpoint import load_trained
+from marl_uav.envs import UAVNetworkEnv
+from marl_uav.train import VALIDATION_SEED
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("--episodes", type=int, default=3)
+    parser.add_argument("--checkpoint", choices=["latest", "best"], default="latest")
+    parser.add_argument("--show", type=int, default=40, help="rejected moves to print")
+    args = parser.parse_args()
+    experiment, learner, _ = load_trained(args.run_dir, args.checkpoint)
+    env = UAVNetworkEnv(experiment.env)
+    cfg = env.config
+    rows, total = [], 0
+    for episode in range(args.episodes):
+        observations, _ = env.reset(seed=VALIDATION_SEED + episode)
+        while env.agents:
+            actions = learner.act(observations, explore=False)
+            before = list(env.stats.per_uav["rejected_moves"])
+            current = observations
+            observations, *_ = env.step(actions)
+            for i, agent in enumerate(current):
+                if env.stats.per_uav["rejected_moves"][i] > before[i]:
+                    obs = current[agent]
+                    dx, dy = float(obs[0]) * cfg.area_width_m, float(obs[1]) * cfg.area_height_m
+                    speed, yaw = actions[agent][:2]
+                    error = (yaw * math.pi - math.atan2(dy, dx) + math.pi) % (2 * math.pi) - math.pi
+                    rows.append((episode, agent, float(obs[2]) * cfg.area_width_m, float(obs[3]) * cfg.area_height_m,
+                                 math.hypot(dx, dy), speed * cfg.max_speed_mps, math.degrees(error)))
+        total += sum(env.stats.per_uav["rejected_moves"])
+    print(f"{len(rows)} rejected moves in {args.episodes} validation episode(s), {total / args.episodes:.1f} an episode")
+    print("episode  uav     x (m)   y (m)  to target (m)  speed (m/s)  heading error (deg)")
+    for episode, agent, x, y, distance, speed, error in rows[: args.show]:
+        print(f"{episode:>7}  {agent:<6}{x:>7.1f} {y:>7.1f} {distance:>14.1f} {speed:>12.1f} {error:>20.0f}")
+
+
+if __name__ == "__main__":
+    main()
