@@ -4,6 +4,7 @@
 # `extends: [paper_static.yaml, learners/tuned.yaml]` (configs/*_tuned.yaml). The paper learner stays the
 # default; its values are those of Algorithm 1.
 algo:
+  gamma: 0.95                        # the critic sees further: 13 m/s is then 0.25 % above 12.5 in its return
   yaw_encoding: target               # the learner's yaw is measured from its target's bearing (actor, replay, critic)
   reward_scale: 0.001                # the critic learns Q of about -6.5 instead of -6500
   buffer_size: 100000                # 170 episodes of experience instead of 13

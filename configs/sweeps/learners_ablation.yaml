@@ -1,11 +1,15 @@
 # Issue 15, point 5: the tuned learner (configs/learners/tuned.yaml) on paper_static.yaml with each of
 # its changes undone (back to the paper learner's value), 3 seeds each; the preset itself is
 # configs/sweeps/learners_n1.yaml's paper_static_tuned trials (seeds 1-5, of which this uses the same
-# first three). About 15 min a trial with two on the machine's two cores: the 24 trials take about 3 h
+# first three). About 15 min a trial with two on the machine's two cores: the 27 trials take about 3 h 30 min
 # with 2 workers. benchmarks/learners.py runs it; to run it alone, or to resume it:
 #   python -m marl_uav.sweep configs/sweeps/learners_ablation.yaml --out ~/sweeps/learners_ablation --workers 2
 base: ../paper_static_tuned.yaml
 trials:
+  # undone: the longer discount (the paper's gamma 0.9)
+  - {algo.gamma: 0.9, seed: 1}
+  - {algo.gamma: 0.9, seed: 2}
+  - {algo.gamma: 0.9, seed: 3}
   # undone: the target frame (and its heading limit): the paper's tanh yaw
   - {algo.yaw_encoding: angle, algo.heading_limit_deg: 180, seed: 1}
   - {algo.yaw_encoding: angle, algo.heading_limit_deg: 180, seed: 2}
