@@ -98,6 +98,9 @@ def goal_table(out: Path, sweep_file: str, n1: bool) -> tuple[list[str], dict]:
     sweep_dir = out / Path(sweep_file).stem
     trials = read_trials(sweep_dir)
     groups = group_trials(trials)
+    if not trials:
+        return [f"`{sweep_file}` has no finished trial yet (`python -m marl_uav.sweep configs/sweeps/{sweep_file} "
+                f"--out {sweep_dir}` runs or resumes it)."], {"dir": sweep_dir, "groups": groups}
     lines = [f"From `{sweep_dir.name}` (`{sweep_file}`), the final policy (`latest`) of each seed on "
              f"the {trials[0]['episodes'] if trials else '?'} evaluation episodes:", "",
              "| group | seeds | return, IQM [95 % CI] | mean [95 % CI] | best straight line | IQM gap | seeds' gaps "
