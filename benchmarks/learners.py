@@ -27,6 +27,7 @@ import csv
 import json
 import os
 import sys
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +39,8 @@ from marl_uav.envs import UAVNetworkEnv
 from marl_uav.evaluate import EVALUATION_SEED, FlightRecorder
 from marl_uav.sweep import load_sweep, run_sweep
 from marl_uav.sweep_report import (
-    baselines_for, best_line, format_estimate, group_trials, interval_estimates, read_trials, write_report,
+    baselines_for, best_line, format_estimate, format_number, group_trials, interval_estimates, read_trials,
+    write_report,
 )
 from marl_uav.train import VALIDATION_SEED
 
@@ -65,6 +67,12 @@ def validation_line(out: Path, env_dict: dict, episodes: int) -> tuple[float, fl
         path.write_text(json.dumps(cache, indent=1))
     speed, value = cache[key]
     return float(speed), float(value)
+
+
+def env_key(env_dict: dict) -> str:
+    """One env's identity across runs: its config.yaml's env section with every field an older run's file
+    lacks at its default (the paper learner's sweep predates the env's later options)."""
+    return json.dumps(asdict(env_config_from_dict(env_dict, "a trial's config.yaml")), sort_keys=True)
 
 
 def curve(run_dir: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -120,7 +128,7 @@ def goal_table(out: Path, sweep_file: str, n1: bool) -> tuple[list[str], dict]:
             verdict = "met" if est["iqm"][0] >= line else f"not met by {_pct(est['iqm'][0], line):+.1f} %"
         minutes = [run_minutes(sweep_dir / "trials" / t["name"]) for t in members]
         lines.append(f"| {name} | {len(members)} | {format_estimate(est['iqm'])} | {format_estimate(est['mean'])} "
-                     f"| {line:.4g} {speed} | {_pct(est['iqm'][0], line):+.1f} % | "
+                     f"| {format_number(line)} {speed} | {_pct(est['iqm'][0], line):+.1f} % | "
                      + ", ".join(f"{g:+.1f}" for g in gaps) + f" | {verdict} | {np.mean(minutes):.1f} "
                      f"({np.max(minutes):.1f}) |")
     return lines, {"dir": sweep_dir, "groups": groups}
@@ -136,19 +144,19 @@ def curves_section(out: Path, images: Path, sweeps: list[dict], paper: Path | No
     by_env: dict[str, list[tuple[str, Path, list[dict]]]] = {}
     for sweep in sweeps:
         for name, members in sweep["groups"].items():
-            by_env.setdefault(json.dumps(members[0]["env"], sort_keys=True), []).append((name, sweep["dir"], members))
+            by_env.setdefault(env_key(members[0]["env"]), []).append((name, sweep["dir"], members))
     paper_trials = read_trials(paper) if paper is not None and paper.is_dir() else []
-    paper_env = json.dumps(paper_trials[0]["env"], sort_keys=True) if paper_trials else None
+    paper_env = env_key(paper_trials[0]["env"]) if paper_trials else None
     lines = [f"Validation return ({VALIDATION_EPISODES} episodes from seed {VALIDATION_SEED}, noiseless policy) against the minutes of training; "
              "thin lines are seeds, thick ones their mean at each validation; the dashed line is the best straight "
              "line on the same validation episodes.", ""]
     table = ["| env | group | seeds reaching the line | minutes to reach it, per seed |", "|---|---|---|---|"]
-    for k, (env_key, groups) in enumerate(by_env.items()):
-        env_dict = json.loads(env_key)
+    for k, (key, groups) in enumerate(by_env.items()):
+        env_dict = json.loads(key)
         speed, line = validation_line(out, env_dict, VALIDATION_EPISODES)
         fig, ax = plt.subplots(figsize=(8, 4.5))
         entries = [(name, [curve(d / "trials" / t["name"]) for t in members]) for name, d, members in groups]
-        if env_key == paper_env:
+        if key == paper_env:
             entries.append(("paper learner (Algorithm 1)", [curve(paper / "trials" / t["name"]) for t in paper_trials]))
         for color, (name, curves) in zip(plt.rcParams["axes.prop_cycle"].by_key()["color"], entries):
             for minutes, returns in curves:
@@ -253,7 +261,7 @@ def main() -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     header = ["# Learners against the best straight line (issue 15)", "",
-              f"Written by `python benchmarks/learners.py --out {args.out}` (`--report-only` to rebuild it). The "
+              f"Written by `python benchmarks/learners.py --out {str(args.out).replace(str(Path.home()), '~')}` (`--report-only` to rebuild it). The "
               "preset, how it was chosen and every trial of the search: [learner-search.md](learner-search.md).", ""]
     args.report.write_text("\n".join(header + sections) + "\n")
     print(f"wrote {args.report}")

@@ -131,10 +131,14 @@ def best_line(baselines: dict[str, dict[str, float]]) -> tuple[str, dict[str, fl
     return name.removeprefix(BEST_LINE).strip(), baselines[name]
 
 
+def format_number(value: float) -> str:
+    """Four significant digits, but whole numbers from 10,000 on (a return of -386012, not -3.86e+05)."""
+    return f"{value:.0f}" if abs(value) >= 1e4 else f"{value:.4g}"
+
+
 def format_estimate(estimate: tuple[float, float, float]) -> str:
-    """``point [low, high]``, four significant digits each."""
-    point, low, high = estimate
-    return f"{point:.4g} [{low:.4g}, {high:.4g}]"
+    """``point [low, high]``, each as :func:`format_number` writes it."""
+    return " ".join([format_number(estimate[0]), f"[{format_number(estimate[1])}, {format_number(estimate[2])}]"])
 
 
 def write_report(out: Path) -> Path:
@@ -174,7 +178,7 @@ def write_report(out: Path) -> Path:
                 estimates = interval_estimates(scores)
                 if metric == "return":
                     figure.append((f"{name}, {which}", estimates["iqm"], line_metrics["return"]))
-                row = " | ".join(f"{baselines[b][metric]:.4g}" for b in baselines)
+                row = " | ".join(format_number(baselines[b][metric]) for b in baselines)
                 lines.append(f"| {which} | {metric} | {format_estimate(estimates['iqm'])} | "
                              f"{format_estimate(estimates['mean'])} | {row} |")
         for which in checkpoints:
