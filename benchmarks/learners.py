@@ -147,9 +147,9 @@ def curves_section(out: Path, images: Path, sweeps: list[dict], paper: Path | No
             by_env.setdefault(env_key(members[0]["env"]), []).append((name, sweep["dir"], members))
     paper_trials = read_trials(paper) if paper is not None and paper.is_dir() else []
     paper_env = env_key(paper_trials[0]["env"]) if paper_trials else None
-    lines = [f"Validation return ({VALIDATION_EPISODES} episodes from seed {VALIDATION_SEED}, noiseless policy) against the minutes of training; "
-             "thin lines are seeds, thick ones their mean at each validation; the dashed line is the best straight "
-             "line on the same validation episodes.", ""]
+    lines = [f"Validation return ({VALIDATION_EPISODES} episodes from seed {VALIDATION_SEED}, noiseless policy) "
+             "against the minutes of training; thin lines are seeds, thick ones their mean at each validation; "
+             "the dashed line is the best straight line on the same validation episodes.", ""]
     table = ["| env | group | seeds reaching the line | minutes to reach it, per seed |", "|---|---|---|---|"]
     for k, (key, groups) in enumerate(by_env.items()):
         env_dict = json.loads(key)
@@ -260,8 +260,9 @@ def main() -> int:
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    out = str(args.out).replace(str(Path.home()), "~")
     header = ["# Learners against the best straight line (issue 15)", "",
-              f"Written by `python benchmarks/learners.py --out {str(args.out).replace(str(Path.home()), '~')}` (`--report-only` to rebuild it). The "
+              f"Written by `python benchmarks/learners.py --out {out}` (`--report-only` to rebuild it). The "
               "preset, how it was chosen and every trial of the search: [learner-search.md](learner-search.md).", ""]
     args.report.write_text("\n".join(header + sections) + "\n")
     print(f"wrote {args.report}")

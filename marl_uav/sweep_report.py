@@ -138,7 +138,8 @@ def format_number(value: float) -> str:
 
 def format_estimate(estimate: tuple[float, float, float]) -> str:
     """``point [low, high]``, each as :func:`format_number` writes it."""
-    return " ".join([format_number(estimate[0]), f"[{format_number(estimate[1])}, {format_number(estimate[2])}]"])
+    point, low, high = map(format_number, estimate)
+    return f"{point} [{low}, {high}]"
 
 
 def write_report(out: Path) -> Path:
