@@ -29,32 +29,31 @@ from pathlib import Path
 
 import numpy as np
 
+from marl_uav.algos.base import fit_to_slots
 from marl_uav.baselines import StraightLinePolicy
 from marl_uav.config import EnvConfig, resolve_env_config
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.train import VALIDATION_SEED
 
 GAMMAS = (0.9, 0.95, 0.97, 0.99)
-DISC_MARGIN_M = 0.5  # the slot-fitted flight aims this far inside the D_dc disc
 
 
 class SlotFittedPolicy:
     """Straight at the target, at the lowest speed that reaches the D_dc disc in as few whole slots as
-    ``speed_mps`` would (one UAV, the paper's observation)."""
+    ``speed_mps`` would (one UAV, the paper's observation): the learners' ``algo.fit_slots`` at a constant
+    commanded speed."""
 
     def __init__(self, speed_mps: float, config: EnvConfig) -> None:
         self.speed_mps, self._config = speed_mps, config
 
     def __call__(self, observations: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         cfg, actions = self._config, {}
+        area_m, reach_m = (cfg.area_width_m, cfg.area_height_m), cfg.max_speed_mps * cfg.slot_s
         for agent, obs in observations.items():
+            speed = fit_to_slots(np.array([self.speed_mps / cfg.max_speed_mps]), obs[None], area_m, reach_m,
+                                 cfg.dc_radius_m)
             dx_m, dy_m = float(obs[0]) * cfg.area_width_m, float(obs[1]) * cfg.area_height_m
-            to_disc_m = math.hypot(dx_m, dy_m) - cfg.dc_radius_m + DISC_MARGIN_M
-            speed = 0.0
-            if to_disc_m > 0:
-                slots = math.ceil(to_disc_m / (self.speed_mps * cfg.slot_s))
-                speed = min(to_disc_m / (slots * cfg.slot_s), cfg.max_speed_mps)
-            actions[agent] = np.array([speed / cfg.max_speed_mps, math.atan2(dy_m, dx_m) / math.pi])
+            actions[agent] = np.array([speed[0], math.atan2(dy_m, dx_m) / math.pi])
         return actions
 
 

@@ -18,7 +18,7 @@ from marl_uav import plot as plot_cli
 from marl_uav import train as train_cli
 from marl_uav.algos import DDPGConfig, Learner, Transition, make_learner
 from marl_uav.algos.ddpg import ExplorationNoise, adam_step
-from marl_uav.algos.base import project_into_area, target_bearing, target_reach, turn_yaw
+from marl_uav.algos.base import fit_to_slots, project_into_area, target_bearing, target_reach, turn_yaw
 from marl_uav.algos.networks import decode_action, encode_action
 from marl_uav.baselines import evaluate, make_baseline
 from marl_uav.checkpoint import hold_directory, load_trained, write_atomically
@@ -146,7 +146,7 @@ def assert_same_weights(a: Path, b: Path) -> None:
                   "heading_limit_deg=45"],
                  id="maddpg-shared-target"),
     pytest.param(["num_uavs=1", "yaw_encoding=target", "lr_decay_steps=150", "weight_factors=[1.0,1.0,0.6,1.0]",
-                  "stop_at_target=true", "stay_in_area=true"],
+                  "stop_at_target=true", "stay_in_area=true", "fit_slots=true"],
                  id="moddpg-lr-decay-weight-factors-stop"),
 ])
 def test_resume_equals_an_uninterrupted_run(small, tmp_path, sets):
@@ -685,6 +685,26 @@ def test_stop_at_target_caps_the_speed_at_the_targets_distance_in_one_slot():
             assert speed == pytest.approx(unlimited if cap is None else min(unlimited, cap))
             above_cap += cap is not None and unlimited > cap
     assert above_cap > 0  # the cap did cut some speeds (the exploration noise's sigma is 2)
+
+
+def test_fit_slots_flies_the_least_speed_that_arrives_on_the_same_slot():
+    # V_max 20 m/s, 1-s slots (R = 20 m), D_dc 10 m. A target 40 m east: the disc, 0.5 m inside its edge, is
+    # l = 30.5 m away. At 13 m/s that takes ceil(30.5 / 13) = 3 slots, flown at 30.5 / 3 = 10.17 m/s; at 20 m/s
+    # ceil(1.525) = 2 slots at 15.25 m/s; at 5 m/s ceil(6.1) = 7 slots at 4.36 m/s. A target 10.2 m away is
+    # 0.7 m from the disc: one slot at 0.7 m/s. One 8 m away is inside the disc: at most its distance, 8 m/s.
+    obs = np.zeros((6, 6), np.float32)
+    obs[:4, 0], obs[4, 0], obs[5, 0] = 40 / 400, 10.2 / 400, 8 / 400
+    speed = np.array([13, 20, 5, 0, 13, 13]) / 20
+    fitted = fit_to_slots(speed, obs, (400.0, 400.0), 20.0, 10.0) * 20
+    assert fitted == pytest.approx([30.5 / 3, 15.25, 30.5 / 7, 0.0, 0.7, 8.0], abs=1e-4)
+    env = UAVNetworkEnv()
+    assert env.config.dc_radius_m == 10.0
+    small_nets = dict(actor_hidden=(16,), actor_head=8, critic_hidden=(16,))
+    fit, free = (make_learner("moddpg", env, DDPGConfig(fit_slots=flag, **small_nets), seed=0) for flag in (True, False))
+    for explore in [False] + [True] * 20:  # the same seed: the same draws
+        a, b = fit.act({"uav_0": obs[0]}, explore=explore)["uav_0"], free.act({"uav_0": obs[0]}, explore=explore)["uav_0"]
+        legs = 30.5 / 20
+        assert a[0] == pytest.approx(legs / math.ceil(legs / b[0]) if b[0] > 0 else 0.0, abs=1e-6) and a[1] == b[1]
 
 
 def test_stay_in_area_slides_a_move_that_would_leave_along_the_edge():

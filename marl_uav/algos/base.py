@@ -38,6 +38,8 @@ class EnvSpec:
     target_scale: tuple[float, float] = (1.0, 1.0)
     #: Metres a UAV flies in one slot at the speed fraction 1 (V_max * slot_s).
     slot_reach_m: float = 1.0
+    #: Horizontal radius D_dc within which a free UAV at the end of a slot starts to hover over its target.
+    dc_radius_m: float = 0.0
 
     @classmethod
     def of(cls, env: ParallelEnv) -> EnvSpec:
@@ -46,7 +48,7 @@ class EnvSpec:
         cfg = env.config
         return cls(agents, env.observation_space(agents[0]).shape[0], env.state_space.shape[0], tuple(cfg.weights),
                    env.action_space(agents[0]).shape[0], (cfg.area_width_m, cfg.area_height_m),
-                   cfg.max_speed_mps * cfg.slot_s)
+                   cfg.max_speed_mps * cfg.slot_s, cfg.dc_radius_m)
 
 
 @dataclass
@@ -87,6 +89,27 @@ def target_bearing(obs: np.ndarray, target_scale: tuple[float, float]) -> np.nda
 def target_reach(obs: np.ndarray, target_scale: tuple[float, float], slot_reach_m: float) -> np.ndarray:
     """The speed fraction (of V_max) that reaches each UAV's target in one slot: its distance / (V_max slot_s)."""
     return np.hypot(obs[..., 0] * target_scale[0], obs[..., 1] * target_scale[1]) / slot_reach_m
+
+
+#: How far inside the D_dc disc a slot-fitted leg ends, so that the observation's float32 offset cannot leave it
+#: just outside (and cost the leg one more slot).
+DISC_MARGIN_M = 0.5
+
+
+def fit_to_slots(speed: np.ndarray, obs: np.ndarray, target_scale: tuple[float, float], slot_reach_m: float,
+                 dc_radius_m: float, margin_m: float = DISC_MARGIN_M) -> np.ndarray:
+    """Each speed fraction lowered to the least that reaches the target's D_dc disc (``margin_m`` inside its
+    edge) in as many whole slots as the speed itself would: k = ceil(l / (v R)) slots for the l metres to the
+    disc at R = V_max slot_s metres a slot per unit fraction v, flown at l / (k R). The UAV arrives on the same
+    slot as at the commanded speed, flying slower (on less power) and stopping inside the disc's edge instead
+    of over the device. Never above ``speed``; a UAV already within ``margin_m`` of the disc flies at most the
+    target's distance (the cap of :func:`target_reach`)."""
+    to_disc = np.hypot(obs[..., 0] * target_scale[0], obs[..., 1] * target_scale[1]) - dc_radius_m + margin_m
+    fitted = np.minimum(speed, target_reach(obs, target_scale, slot_reach_m))
+    ahead = (to_disc > 0) & (speed > 0)
+    legs = to_disc[ahead] / slot_reach_m  # the leg in units of one slot's reach at full speed
+    fitted[ahead] = legs / np.ceil(legs / speed[ahead])
+    return fitted
 
 
 #: How far inside the area's edge a projected move ends: the observation's float32 position is off by up to
@@ -192,7 +215,10 @@ class Learner:
         actions = actions.astype(np.float64)
         if explore:
             actions = self.noise.perturb(actions, self.rng)
-        if self.config.stop_at_target:  # no slot flies past the target; the replay keeps the speed flown
+        if self.config.fit_slots:  # each leg ends at a slot's end; the replay keeps the speed flown
+            actions[:, 0] = fit_to_slots(actions[:, 0], obs.numpy(), self.spec.target_scale, self.spec.slot_reach_m,
+                                         self.spec.dc_radius_m)
+        elif self.config.stop_at_target:  # no slot flies past the target; the replay keeps the speed flown
             reach = target_reach(obs.numpy(), self.spec.target_scale, self.spec.slot_reach_m)
             np.minimum(actions[:, 0], reach, out=actions[:, 0])
         if self.target_frame:

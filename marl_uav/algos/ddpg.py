@@ -58,6 +58,10 @@ class DDPGConfig(Validated):
                                  "(as the straight line does): no move flies past it, or out of the area beyond a "
                                  "target on its edge; actions beyond the cap fly as the cap, and the replay keeps "
                                  "the speed flown")
+    fit_slots: bool = param(False, "", "lower each commanded speed to the least that reaches the target's D_dc disc "
+                            "(0.5 m inside its edge) in as many whole slots as the commanded speed would: it "
+                            "arrives on the same slot on less power, and no move flies past the disc (nearer than "
+                            "stop_at_target's cap, which it replaces); the replay keeps the speed flown")
     stay_in_area: bool = param(False, "", "a move that would leave the area ends 1 cm inside its edge instead (its end "
                                "point projected onto the area: it slides along the edge), so that none is rejected (a "
                                "rejected move leaves the observation all but unchanged, and a deterministic policy "
