@@ -10,7 +10,7 @@ algo:
   buffer_size: 100000                # 170 episodes of experience instead of 13
   learning_starts: 5000
   weight_factors: [1.0, 1.0, 0.6, 1.0]  # w_ec x 0.6 for the critic: gamma 0.9's optimum moves to 12.5-13 m/s
-  stop_at_target: true               # no move flies past its target
+  fit_slots: true                    # each leg at the least speed that arrives on the same slot, inside the D_dc disc
   stay_in_area: true                 # no move leaves the area, so none is rejected
   heading_limit_deg: 0               # straight at the target: the actor learns its speed alone
   lr_decay_steps: 160000             # the learning rates fall to a tenth over the run's ~165k learning steps

@@ -1,7 +1,7 @@
 # Issue 15, point 5: the tuned learner (configs/learners/tuned.yaml) on paper_static.yaml with each of
 # its changes undone (back to the paper learner's value), 3 seeds each; the preset itself is
 # configs/sweeps/learners_n1.yaml's paper_static_tuned trials (seeds 1-5, of which this uses the same
-# first three). About 15 min a trial with two on the machine's two cores: the 27 trials take about 3 h 30 min
+# first three). About 15 min a trial with two on the machine's two cores: the 30 trials take about 4 h
 # with 2 workers. benchmarks/learners.py runs it; to run it alone, or to resume it:
 #   python -m marl_uav.sweep configs/sweeps/learners_ablation.yaml --out ~/sweeps/learners_ablation --workers 2
 base: ../paper_static_tuned.yaml
@@ -30,10 +30,14 @@ trials:
   - {algo.weight_factors: [], seed: 1}
   - {algo.weight_factors: [], seed: 2}
   - {algo.weight_factors: [], seed: 3}
-  # undone: stop_at_target
-  - {algo.stop_at_target: false, seed: 1}
-  - {algo.stop_at_target: false, seed: 2}
-  - {algo.stop_at_target: false, seed: 3}
+  # undone: the slot fit, back to stop_at_target's cap at the target (the preset before round 10)
+  - {algo.fit_slots: false, algo.stop_at_target: true, seed: 1}
+  - {algo.fit_slots: false, algo.stop_at_target: true, seed: 2}
+  - {algo.fit_slots: false, algo.stop_at_target: true, seed: 3}
+  # undone: every speed cap (neither the slot fit nor stop_at_target)
+  - {algo.fit_slots: false, seed: 1}
+  - {algo.fit_slots: false, seed: 2}
+  - {algo.fit_slots: false, seed: 3}
   # undone: stay_in_area
   - {algo.stay_in_area: false, seed: 1}
   - {algo.stay_in_area: false, seed: 2}
