@@ -18,7 +18,7 @@ from marl_uav import plot as plot_cli
 from marl_uav import train as train_cli
 from marl_uav.algos import DDPGConfig, Learner, Transition, make_learner
 from marl_uav.algos.ddpg import ExplorationNoise, adam_step
-from marl_uav.algos.base import fit_to_slots, project_into_area, target_bearing, target_reach, turn_yaw
+from marl_uav.algos.base import fit_to_slots, project_into_area, slot_range_middle, target_bearing, target_reach, turn_yaw
 from marl_uav.algos.networks import decode_action, encode_action
 from marl_uav.baselines import evaluate, make_baseline
 from marl_uav.checkpoint import hold_directory, load_trained, write_atomically
@@ -143,8 +143,8 @@ def assert_same_weights(a: Path, b: Path) -> None:
     pytest.param(["num_uavs=2", "yaw_encoding=vector", "target_noise=0.2", "n_step=3", "layer_norm=true"],
                  id="maddpg-vector-nstep-layernorm"),
     pytest.param(["num_uavs=2", "yaw_encoding=target", "share_parameters=true", "target_noise=0.2", "reward_scale=0.01",
-                  "heading_limit_deg=45"],
-                 id="maddpg-shared-target"),
+                  "heading_limit_deg=45", "fit_slots=true"],
+                 id="maddpg-shared-target-fit-slots"),
     pytest.param(["num_uavs=1", "yaw_encoding=target", "lr_decay_steps=150", "weight_factors=[1.0,1.0,0.6,1.0]",
                   "stop_at_target=true", "stay_in_area=true", "fit_slots=true"],
                  id="moddpg-lr-decay-weight-factors-stop"),
@@ -705,6 +705,23 @@ def test_fit_slots_flies_the_least_speed_that_arrives_on_the_same_slot():
         a, b = fit.act({"uav_0": obs[0]}, explore=explore)["uav_0"], free.act({"uav_0": obs[0]}, explore=explore)["uav_0"]
         legs = 30.5 / 20
         assert a[0] == pytest.approx(legs / math.ceil(legs / b[0]) if b[0] > 0 else 0.0, abs=1e-6) and a[1] == b[1]
+
+
+def test_fit_slots_replay_keeps_the_middle_of_the_commands_that_fly_the_move():
+    # R = 20 m, D_dc 10 m, a target 40 m east: l = 30.5 m. Flown 10.17 m/s (3 slots) is what every command in
+    # [30.5 / 3, 30.5 / 2) = [10.17, 15.25) m/s flies: the replay keeps 12.71 m/s. Flown 15.25 (2 slots): commands
+    # [15.25, 30.5) capped at V_max 20, kept as 17.625. A speed no slot count fits (12 m/s) is kept as it is.
+    obs = np.zeros((3, 6), np.float32)
+    obs[:, 0] = 40 / 400
+    flown = np.array([30.5 / 3, 15.25, 12.0]) / 20
+    kept = slot_range_middle(flown, obs, (400.0, 400.0), 20.0, 10.0) * 20
+    assert kept == pytest.approx([(30.5 / 3 + 15.25) / 2, (15.25 + 20) / 2, 12.0], abs=1e-4)
+    assert fit_to_slots(kept[:2] / 20, obs[:2], (400.0, 400.0), 20.0, 10.0) == pytest.approx(flown[:2], abs=1e-6)  # same moves
+    env = UAVNetworkEnv()
+    small_nets = dict(actor_hidden=(16,), actor_head=8, critic_hidden=(16,))
+    learner = make_learner("moddpg", env, DDPGConfig(fit_slots=True, **small_nets), seed=0)
+    learner.store(0, Transition(obs[0], np.array([flown[0], 0.0]), np.zeros(4), obs[0], 0.9, None, None, None, None))
+    assert learner.buffers[0].data["action"][0, 0] == pytest.approx(kept[0] / 20, abs=1e-6)
 
 
 def test_stay_in_area_slides_a_move_that_would_leave_along_the_edge():

@@ -112,6 +112,22 @@ def fit_to_slots(speed: np.ndarray, obs: np.ndarray, target_scale: tuple[float, 
     return fitted
 
 
+def slot_range_middle(speed: np.ndarray, obs: np.ndarray, target_scale: tuple[float, float], slot_reach_m: float,
+                      dc_radius_m: float, margin_m: float = DISC_MARGIN_M) -> np.ndarray:
+    """Each slot-fitted speed (:func:`fit_to_slots`'s l / (k R)) replaced by the middle of the commanded speeds
+    that fly it, [l / (k R), l / ((k - 1) R)) up to V_max (the fraction 1); other speeds unchanged. What the
+    replay keeps under ``fit_slots``: an actor that learned to command the fitted speed itself would sit on
+    the lower edge of its range, where a command a hair lower costs the leg one more slot."""
+    to_disc = np.hypot(obs[..., 0] * target_scale[0], obs[..., 1] * target_scale[1]) - dc_radius_m + margin_m
+    legs = np.where(to_disc > 0, to_disc, 0.0) / slot_reach_m
+    speed = np.asarray(speed, dtype=np.float64)
+    slots = np.round(np.divide(legs, speed, out=np.zeros_like(speed), where=speed > 0))
+    fitted = (slots >= 1) & np.isclose(speed * slots, legs, rtol=1e-6, atol=0.0)
+    low = np.divide(legs, slots, out=np.zeros_like(speed), where=fitted)
+    high = np.minimum(np.divide(legs, slots - 1, out=np.ones_like(speed), where=fitted & (slots > 1)), 1.0)
+    return np.where(fitted, (low + high) / 2, speed)
+
+
 #: How far inside the area's edge a projected move ends: the observation's float32 position is off by up to
 #: ~1e-5 m (400 m x 6e-8), and a move that the learner ends on the edge itself could end outside in the env.
 AREA_MARGIN_M = 0.01
@@ -215,7 +231,7 @@ class Learner:
         actions = actions.astype(np.float64)
         if explore:
             actions = self.noise.perturb(actions, self.rng)
-        if self.config.fit_slots:  # each leg ends at a slot's end; the replay keeps the speed flown
+        if self.config.fit_slots:  # each leg ends at a slot's end; the replay keeps its commands' middle (_add)
             actions[:, 0] = fit_to_slots(actions[:, 0], obs.numpy(), self.spec.target_scale, self.spec.slot_reach_m,
                                          self.spec.dc_radius_m)
         elif self.config.stop_at_target:  # no slot flies past the target; the replay keeps the speed flown
@@ -248,6 +264,9 @@ class Learner:
 
     def _add(self, agent: int, transition: Transition) -> None:
         t = transition
+        if self.config.fit_slots:  # each flown speed as the middle of the commands that fly it
+            t = replace(t, action=self._commanded(t.action, t.obs),
+                        joint_action=None if t.joint_action is None else self._commanded(t.joint_action, t.obs_all))
         if self.target_frame:  # the env's world-frame yaws, measured again from each UAV's target bearing
             scale = self.spec.target_scale
             joint = t.joint_action
@@ -258,6 +277,15 @@ class Learner:
                 joint = turn_yaw(joint, -target_bearing(t.obs_all, scale))
             t = replace(t, action=turn_yaw(t.action, -target_bearing(t.obs, scale)), joint_action=joint)
         self.buffers[0 if self.shared else agent].add(**self._row(agent, t))
+
+    def _commanded(self, actions: np.ndarray, obs: np.ndarray | None) -> np.ndarray:
+        if obs is None:
+            raise ValueError("fit_slots with a centralised critic needs Transition.obs_all, every UAV's observation "
+                             "on the step it acted")
+        out = np.array(actions, dtype=np.float64)
+        out[..., 0] = slot_range_middle(out[..., 0], obs, self.spec.target_scale, self.spec.slot_reach_m,
+                                        self.spec.dc_radius_m)
+        return out
 
     def ready(self) -> bool:
         """Whether every replay holds enough transitions to learn (the paper: a full replay)."""

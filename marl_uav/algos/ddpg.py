@@ -61,7 +61,8 @@ class DDPGConfig(Validated):
     fit_slots: bool = param(False, "", "lower each commanded speed to the least that reaches the target's D_dc disc "
                             "(0.5 m inside its edge) in as many whole slots as the commanded speed would: it "
                             "arrives on the same slot on less power, and no move flies past the disc (nearer than "
-                            "stop_at_target's cap, which it replaces); the replay keeps the speed flown")
+                            "stop_at_target's cap, which it replaces); the replay keeps the middle of the "
+                            "commanded speeds that fly the same move, not the lower edge where the actor would sit")
     stay_in_area: bool = param(False, "", "a move that would leave the area ends 1 cm inside its edge instead (its end "
                                "point projected onto the area: it slides along the edge), so that none is rejected (a "
                                "rejected move leaves the observation all but unchanged, and a deterministic policy "
