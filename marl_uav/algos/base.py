@@ -86,9 +86,14 @@ def target_bearing(obs: np.ndarray, target_scale: tuple[float, float]) -> np.nda
     return np.arctan2(obs[..., 1] * target_scale[1], obs[..., 0] * target_scale[0]) / np.pi
 
 
+def target_distance_m(obs: np.ndarray, target_scale: tuple[float, float]) -> np.ndarray:
+    """Each UAV's horizontal distance to its target, from the observations' first two entries."""
+    return np.hypot(obs[..., 0] * target_scale[0], obs[..., 1] * target_scale[1])
+
+
 def target_reach(obs: np.ndarray, target_scale: tuple[float, float], slot_reach_m: float) -> np.ndarray:
     """The speed fraction (of V_max) that reaches each UAV's target in one slot: its distance / (V_max slot_s)."""
-    return np.hypot(obs[..., 0] * target_scale[0], obs[..., 1] * target_scale[1]) / slot_reach_m
+    return target_distance_m(obs, target_scale) / slot_reach_m
 
 
 #: How far inside the D_dc disc a slot-fitted leg ends, so that the observation's float32 offset cannot leave it
@@ -104,7 +109,7 @@ def fit_to_slots(speed: np.ndarray, obs: np.ndarray, target_scale: tuple[float, 
     slot as at the commanded speed, flying slower (on less power) and stopping inside the disc's edge instead
     of over the device. Never above ``speed``; a UAV already within ``margin_m`` of the disc flies at most the
     target's distance (the cap of :func:`target_reach`)."""
-    to_disc = np.hypot(obs[..., 0] * target_scale[0], obs[..., 1] * target_scale[1]) - dc_radius_m + margin_m
+    to_disc = target_distance_m(obs, target_scale) - dc_radius_m + margin_m
     fitted = np.minimum(speed, target_reach(obs, target_scale, slot_reach_m))
     ahead = (to_disc > 0) & (speed > 0)
     legs = to_disc[ahead] / slot_reach_m  # the leg in units of one slot's reach at full speed
@@ -118,7 +123,7 @@ def slot_range_middle(speed: np.ndarray, obs: np.ndarray, target_scale: tuple[fl
     that fly it, [l / (k R), l / ((k - 1) R)) up to V_max (the fraction 1); other speeds unchanged. What the
     replay keeps under ``fit_slots``: an actor that learned to command the fitted speed itself would sit on
     the lower edge of its range, where a command a hair lower costs the leg one more slot."""
-    to_disc = np.hypot(obs[..., 0] * target_scale[0], obs[..., 1] * target_scale[1]) - dc_radius_m + margin_m
+    to_disc = target_distance_m(obs, target_scale) - dc_radius_m + margin_m
     legs = np.where(to_disc > 0, to_disc, 0.0) / slot_reach_m
     speed = np.asarray(speed, dtype=np.float64)
     slots = np.round(np.divide(legs, speed, out=np.zeros_like(speed), where=speed > 0))
