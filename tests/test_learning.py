@@ -146,7 +146,7 @@ def assert_same_weights(a: Path, b: Path) -> None:
                   "heading_limit_deg=45", "fit_slots=true"],
                  id="maddpg-shared-target-fit-slots"),
     pytest.param(["num_uavs=1", "yaw_encoding=target", "lr_decay_steps=150", "weight_factors=[1.0,1.0,0.6,1.0]",
-                  "stop_at_target=true", "stay_in_area=true", "fit_slots=true"],
+                  "stop_at_target=true", "stay_in_area=true"],
                  id="moddpg-lr-decay-weight-factors-stop"),
 ])
 def test_resume_equals_an_uninterrupted_run(small, tmp_path, sets):
@@ -705,6 +705,8 @@ def test_fit_slots_flies_the_least_speed_that_arrives_on_the_same_slot():
         a, b = fit.act({"uav_0": obs[0]}, explore=explore)["uav_0"], free.act({"uav_0": obs[0]}, explore=explore)["uav_0"]
         legs = 30.5 / 20
         assert a[0] == pytest.approx(legs / math.ceil(legs / b[0]) if b[0] > 0 else 0.0, abs=1e-6) and a[1] == b[1]
+    with pytest.raises(ConfigError, match="stop_at_target = True: must be false with fit_slots"):
+        DDPGConfig(fit_slots=True, stop_at_target=True)
 
 
 def test_fit_slots_replay_keeps_the_middle_of_the_commands_that_fly_the_move():

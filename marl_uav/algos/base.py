@@ -109,7 +109,7 @@ def fit_to_slots(speed: np.ndarray, obs: np.ndarray, target_scale: tuple[float, 
     slot as at the commanded speed, flying slower (on less power) and stopping inside the disc's edge instead
     of over the device. Never above ``speed``; a UAV already within ``margin_m`` of the disc flies at most the
     target's distance (the cap of :func:`target_reach`)."""
-    to_disc = target_distance_m(obs, target_scale) - dc_radius_m + margin_m
+    to_disc = target_distance_m(obs, target_scale) - dc_radius_m + margin_m  # l, the metres to the disc
     fitted = np.minimum(speed, target_reach(obs, target_scale, slot_reach_m))
     ahead = (to_disc > 0) & (speed > 0)
     legs = to_disc[ahead] / slot_reach_m  # the leg in units of one slot's reach at full speed
@@ -123,7 +123,7 @@ def slot_range_middle(speed: np.ndarray, obs: np.ndarray, target_scale: tuple[fl
     that fly it, [l / (k R), l / ((k - 1) R)) up to V_max (the fraction 1); other speeds unchanged. What the
     replay keeps under ``fit_slots``: an actor that learned to command the fitted speed itself would sit on
     the lower edge of its range, where a command a hair lower costs the leg one more slot."""
-    to_disc = target_distance_m(obs, target_scale) - dc_radius_m + margin_m
+    to_disc = target_distance_m(obs, target_scale) - dc_radius_m + margin_m  # l, the metres to the disc
     legs = np.where(to_disc > 0, to_disc, 0.0) / slot_reach_m
     speed = np.asarray(speed, dtype=np.float64)
     slots = np.round(np.divide(legs, speed, out=np.zeros_like(speed), where=speed > 0))

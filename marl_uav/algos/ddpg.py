@@ -94,6 +94,8 @@ class DDPGConfig(Validated):
             ("gamma", self.gamma < 1, "must be < 1: episodes are truncated, never terminated"),
             ("tau", self.tau <= 1, "must be <= 1"),
             ("heading_limit_deg", 0 <= self.heading_limit_deg <= 180, "must be in [0, 180]"),
+            ("stop_at_target", not (self.stop_at_target and self.fit_slots),
+             "must be false with fit_slots, whose cap at the D_dc disc replaces it"),
             ("heading_limit_deg", self.heading_limit_deg == 180 or self.yaw_encoding == "target",
              f"must be 180 with yaw_encoding {self.yaw_encoding!r}: a limit is measured from the target's bearing, "
              "which only the 'target' encoding uses"),
