@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from marl_uav.baselines import RewardTotals, StraightLinePolicy, evaluate
-from marl_uav.checkpoint import load_trained
+from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.envs import UAVNetworkEnv
-from marl_uav.evaluate import FlightRecorder
-from marl_uav.train import VALIDATION_SEED
+from marl_uav.experiment.evaluate import FlightRecorder
+from marl_uav.experiment.train import VALIDATION_SEED
 
 TERMS = ("w_dc r_dc", "w_eh r_eh", "w_ec r_ec", "w_aux r_aux")
 

@@ -29,11 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
-from marl_uav.algos.base import fit_to_slots
+from marl_uav.algos.moves import fit_to_slots
 from marl_uav.baselines import StraightLinePolicy
 from marl_uav.config import EnvConfig, resolve_env_config
 from marl_uav.envs import UAVNetworkEnv
-from marl_uav.train import VALIDATION_SEED
+from marl_uav.experiment.train import VALIDATION_SEED
 
 GAMMAS = (0.9, 0.95, 0.97, 0.99)
 

@@ -33,16 +33,16 @@ from pathlib import Path
 import numpy as np
 
 from marl_uav.baselines import evaluate, speed_sweep, sweep_speeds_mps
-from marl_uav.checkpoint import load_trained
+from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.config import ConfigError, env_config_from_dict
 from marl_uav.envs import UAVNetworkEnv
-from marl_uav.evaluate import EVALUATION_SEED, FlightRecorder
-from marl_uav.sweep import load_sweep, run_sweep
-from marl_uav.sweep_report import (
+from marl_uav.experiment.evaluate import EVALUATION_SEED, FlightRecorder
+from marl_uav.experiment.sweep import load_sweep, run_sweep
+from marl_uav.experiment.sweep_report import (
     baselines_for, best_line, format_estimate, format_number, group_trials, interval_estimates, read_trials,
     write_report,
 )
-from marl_uav.train import VALIDATION_SEED
+from marl_uav.experiment.train import VALIDATION_SEED
 
 ROOT = Path(__file__).resolve().parent.parent
 SWEEPS = ROOT / "configs" / "sweeps"

@@ -44,7 +44,7 @@ from torch.profiler import ProfilerActivity, profile
 
 from marl_uav.algos import Learner, Transition, make_learner
 from marl_uav.algos.ddpg import adam_step
-from marl_uav.checkpoint import load_trained
+from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment import load_experiment
 
 ROOT = Path(__file__).resolve().parent.parent

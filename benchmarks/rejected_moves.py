@@ -15,9 +15,9 @@ import argparse
 import math
 from pathlib import Path
 
-from marl_uav.checkpoint import load_trained
+from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.envs import UAVNetworkEnv
-from marl_uav.train import VALIDATION_SEED
+from marl_uav.experiment.train import VALIDATION_SEED
 
 
 def main() -> None:

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from marl_uav import evaluate as evaluate_cli
+from marl_uav.experiment import evaluate as evaluate_cli
 from marl_uav.baselines import (
     RandomPolicy,
     StraightLinePolicy,

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
-from marl_uav import sweep as sweep_cli
-from marl_uav import sweep_report
+from marl_uav.experiment import sweep as sweep_cli
+from marl_uav.experiment import sweep_report
 from marl_uav.config import ConfigError
-from marl_uav.checkpoint import hold_directory
-from marl_uav.sweep import load_sweep, run_sweep, status
+from marl_uav.experiment.checkpoint import hold_directory
+from marl_uav.experiment.sweep import load_sweep, run_sweep, status
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
@@ -59,7 +59,7 @@ evaluate:
 
 
 def test_a_list_valued_axis_is_one_axis_of_the_trials_name_in_the_report(tmp_path):
-    from marl_uav.sweep_report import group_trials
+    from marl_uav.experiment.sweep_report import group_trials
 
     path = write_sweep(tmp_path, "base: tiny.yaml\ntrials:\n  - {algo.weight_factors: [1.0, 1.0, 3.0, 1.0], seed: 1}\n")
     (trial,) = load_sweep(path).trials
@@ -210,7 +210,7 @@ def test_the_reports_iqm_and_interval_are_rlibles_on_the_same_numbers():
     from rliable import library as rly
     from rliable import metrics
 
-    from marl_uav.sweep_report import interval_estimates
+    from marl_uav.experiment.sweep_report import interval_estimates
 
     scores = np.array([1.0, 2.0, 3.0, 4.0, 10.0])
     estimates = interval_estimates(scores, seed=0)

@@ -15,8 +15,8 @@ import yaml
 from pettingzoo.test import render_test
 from rerun.chunk import RrdReader
 
-from marl_uav import evaluate as evaluate_cli
-from marl_uav import train as train_cli
+from marl_uav.experiment import evaluate as evaluate_cli
+from marl_uav.experiment import train as train_cli
 from marl_uav.baselines import make_baseline
 from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv, env as aec_env

@@ -34,7 +34,7 @@ import yaml
 from marl_uav.baselines import baseline_speed_mps, speed_sweep, sweep_speeds_mps
 from marl_uav.config import ConfigError, env_config_from_dict
 from marl_uav.envs import UAVNetworkEnv
-from marl_uav.evaluate import EVALUATION_SEED
+from marl_uav.experiment.evaluate import EVALUATION_SEED
 from marl_uav.metrics import TEAM_METRICS
 
 #: Bootstrap resamples of each interval (rliable's default is 50,000; 10,000 gives the same two digits here).

@@ -20,7 +20,7 @@ import torch
 from marl_uav.algos import Learner, make_learner
 from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv
-from marl_uav.experiment import Experiment, experiment_from_sections, load_experiment
+from marl_uav.experiment.experiment import Experiment, experiment_from_sections, load_experiment
 
 CHECKPOINT = Path("checkpoints") / "latest.pt"
 BEST_CHECKPOINT = Path("checkpoints") / "best.pt"

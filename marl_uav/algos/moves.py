@@ -1,0 +1,99 @@
+"""How a learner's commanded moves become the env's actions, and what its replay keeps of them.
+
+Pure numpy over the UAVs' observations (the target's offset dx / X, dy / Y in entries 0 and 1, the
+position x / X, y / Y in 2 and 3) and actions (speed fraction of V_max, yaw fraction of pi): the
+target frame (``yaw_encoding: target``), the speed caps of ``stop_at_target`` and ``fit_slots``, and
+``stay_in_area``'s projection onto the area. :class:`~marl_uav.algos.base.Learner` applies them in
+``act`` and undoes what it must in ``store``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def target_bearing(obs: np.ndarray, target_scale: tuple[float, float]) -> np.ndarray:
+    """Bearing of each UAV's target as a fraction of pi, read from the observations' first two entries
+    (dx / X, dy / Y, with ``target_scale`` = (X, Y) in metres); 0 at the target itself (atan2(0, 0))."""
+    return np.arctan2(obs[..., 1] * target_scale[1], obs[..., 0] * target_scale[0]) / np.pi
+
+
+def target_distance_m(obs: np.ndarray, target_scale: tuple[float, float]) -> np.ndarray:
+    """Each UAV's horizontal distance to its target, from the observations' first two entries."""
+    return np.hypot(obs[..., 0] * target_scale[0], obs[..., 1] * target_scale[1])
+
+
+def target_reach(obs: np.ndarray, target_scale: tuple[float, float], slot_reach_m: float) -> np.ndarray:
+    """The speed fraction (of V_max) that reaches each UAV's target in one slot: its distance / (V_max slot_s)."""
+    return target_distance_m(obs, target_scale) / slot_reach_m
+
+
+#: How far inside the D_dc disc a slot-fitted leg ends, so that the observation's float32 offset cannot leave it
+#: just outside (and cost the leg one more slot).
+DISC_MARGIN_M = 0.5
+
+
+def fit_to_slots(speed: np.ndarray, obs: np.ndarray, target_scale: tuple[float, float], slot_reach_m: float,
+                 dc_radius_m: float, margin_m: float = DISC_MARGIN_M) -> np.ndarray:
+    """Each speed fraction lowered to the least that reaches the target's D_dc disc (``margin_m`` inside its
+    edge) in as many whole slots as the speed itself would: k = ceil(l / (v R)) slots for the l metres to the
+    disc at R = V_max slot_s metres a slot per unit fraction v, flown at l / (k R). The UAV arrives on the same
+    slot as at the commanded speed, flying slower (on less power) and stopping inside the disc's edge instead
+    of over the device. Never above ``speed``; a UAV already within ``margin_m`` of the disc flies at most the
+    target's distance (the cap of :func:`target_reach`)."""
+    to_disc = target_distance_m(obs, target_scale) - dc_radius_m + margin_m  # l, the metres to the disc
+    fitted = np.minimum(speed, target_reach(obs, target_scale, slot_reach_m))
+    ahead = (to_disc > 0) & (speed > 0)
+    legs = to_disc[ahead] / slot_reach_m  # the leg in units of one slot's reach at full speed
+    fitted[ahead] = legs / np.ceil(legs / speed[ahead])
+    return fitted
+
+
+def slot_range_middle(speed: np.ndarray, obs: np.ndarray, target_scale: tuple[float, float], slot_reach_m: float,
+                      dc_radius_m: float, margin_m: float = DISC_MARGIN_M) -> np.ndarray:
+    """Each slot-fitted speed (:func:`fit_to_slots`'s l / (k R)) replaced by the middle of the commanded speeds
+    that fly it, [l / (k R), l / ((k - 1) R)) up to V_max (the fraction 1); other speeds unchanged. What the
+    replay keeps under ``fit_slots``: an actor that learned to command the fitted speed itself would sit on
+    the lower edge of its range, where a command a hair lower costs the leg one more slot."""
+    to_disc = target_distance_m(obs, target_scale) - dc_radius_m + margin_m  # l, the metres to the disc
+    legs = np.where(to_disc > 0, to_disc, 0.0) / slot_reach_m
+    speed = np.asarray(speed, dtype=np.float64)
+    slots = np.round(np.divide(legs, speed, out=np.zeros_like(speed), where=speed > 0))
+    fitted = (slots >= 1) & np.isclose(speed * slots, legs, rtol=1e-6, atol=0.0)
+    low = np.divide(legs, slots, out=np.zeros_like(speed), where=fitted)
+    high = np.minimum(np.divide(legs, slots - 1, out=np.ones_like(speed), where=fitted & (slots > 1)), 1.0)
+    return np.where(fitted, (low + high) / 2, speed)
+
+
+#: How far inside the area's edge a projected move ends: the observation's float32 position is off by up to
+#: ~1e-5 m (400 m x 6e-8), and a move that the learner ends on the edge itself could end outside in the env.
+AREA_MARGIN_M = 0.01
+
+
+def project_into_area(obs: np.ndarray, actions: np.ndarray, area_m: tuple[float, float], slot_reach_m: float,
+                      margin_m: float = AREA_MARGIN_M) -> np.ndarray:
+    """Each UAV's move (``actions`` (..., A): speed fraction, world-frame yaw fraction) with its end point
+    projected onto the area (``area_m`` = (X, Y), less ``margin_m`` each side), from its position in the
+    observations' entries 2 and 3 (x / X, y / Y): a move that would leave slides along the edge instead, one that
+    stays is unchanged. Returns the speed and yaw of the projected move, which the env never rejects."""
+    width, height = area_m
+    x0, y0 = obs[..., 2] * width, obs[..., 3] * height
+    step_m = actions[..., 0] * slot_reach_m
+    yaw = actions[..., 1] * np.pi
+    x_end, y_end = x0 + step_m * np.cos(yaw), y0 + step_m * np.sin(yaw)
+    x, y = np.clip(x_end, margin_m, width - margin_m), np.clip(y_end, margin_m, height - margin_m)
+    projected = np.array(actions, dtype=np.float64)
+    out = (x != x_end) | (y != y_end)  # the moves that would end within margin_m of the edge or beyond
+    dx, dy = x[out] - x0[out], y[out] - y0[out]
+    moved = np.hypot(dx, dy)
+    projected[out, 0] = np.clip(moved / slot_reach_m, 0.0, 1.0)
+    projected[out, 1] = np.where(moved > 0, np.arctan2(dy, dx) / np.pi, projected[out, 1])
+    return projected
+
+
+def turn_yaw(actions: np.ndarray, by: np.ndarray) -> np.ndarray:
+    """``actions`` (..., A) with the yaw fraction (index 1) turned by ``by`` (a fraction of pi), wrapped into
+    [-1, 1)."""
+    turned = np.array(actions, dtype=np.float64)
+    turned[..., 1] = np.remainder(turned[..., 1] + by + 1.0, 2.0) - 1.0
+    return turned
