@@ -33,14 +33,14 @@ from pathlib import Path
 import numpy as np
 
 from marl_uav.baselines import evaluate, speed_sweep, sweep_speeds_mps
-from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.config import ConfigError, env_config_from_dict
 from marl_uav.envs import UAVNetworkEnv
+from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED, FlightRecorder
 from marl_uav.experiment.sweep import load_sweep, run_sweep
 from marl_uav.experiment.sweep_report import (
-    baselines_for, best_line, format_estimate, format_number, group_trials, interval_estimates, read_trials,
-    write_report,
+    baselines_for, best_line, format_estimate, format_number, group_trials, interval_estimates, iqm_difference,
+    read_trials, write_report,
 )
 from marl_uav.experiment.train import VALIDATION_SEED
 
@@ -131,7 +131,39 @@ def goal_table(out: Path, sweep_file: str, n1: bool) -> tuple[list[str], dict]:
                      f"| {format_number(line)} {speed} | {_pct(est['iqm'][0], line):+.1f} % | "
                      + ", ".join(f"{g:+.1f}" for g in gaps) + f" | {verdict} | {np.mean(minutes):.1f} "
                      f"({np.max(minutes):.1f}) |")
+    if not n1:
+        lines += ["", *winners(sweep_dir, groups)]
     return lines, {"dir": sweep_dir, "groups": groups}
+
+
+def _differing(trial: dict, other: dict) -> str:
+    """The axes of ``trial`` whose values ``other`` does not share (seed aside): what names its group apart."""
+    return ", ".join(f"{k}={v}" for k, v in trial["axes"].items() if k != "seed" and other["axes"].get(k) != v)
+
+
+def winners(sweep_dir: Path, groups: dict[str, list[dict]]) -> list[str]:
+    """Point 3's comparison: per env config with two groups, the one with the higher final IQM, by how much (its
+    IQM less the other's, with rliable's 95 % interval) and whether it matches the best line."""
+    by_env: dict[str, list[tuple[dict, np.ndarray]]] = {}
+    for members in groups.values():
+        scores = np.array([t["results"]["latest"]["return"] for t in members])
+        by_env.setdefault(env_key(members[0]["env"]), []).append((members[0], scores))
+    lines = []
+    for entries in by_env.values():
+        if len(entries) != 2:
+            continue
+        (first, a), (second, b) = sorted(entries, key=lambda e: -interval_estimates(e[1])["iqm"][0])
+        gap = iqm_difference(a, b)
+        line = best_line(baselines_for(sweep_dir, first["env"], first["episodes"]))[1]["return"]
+        iqm = interval_estimates(a)["iqm"][0]
+        env = f"{first['env']['num_uavs']} UAVs, {first['env']['mobile_devices'] or 'no'} mobile devices"
+        lines.append(f"- {env}: **{_differing(first, second)}** wins over {_differing(second, first)} by "
+                     f"{format_number(gap[0])} [{format_number(gap[1])}, {format_number(gap[2])}] in IQM "
+                     f"({100 * gap[0] / abs(line):+.1f} % of the line's return"
+                     + ("" if gap[1] > 0 else "; the interval holds 0: these seeds do not tell the two apart")
+                     + "); the winner " + ("matches the best line." if iqm >= line
+                                           else f"misses the best line by {_pct(iqm, line):+.1f} %."))
+    return lines
 
 
 def curves_section(out: Path, images: Path, sweeps: list[dict], paper: Path | None) -> list[str]:

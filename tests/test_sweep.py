@@ -230,6 +230,22 @@ def test_the_reports_iqm_and_interval_are_rlibles_on_the_same_numbers():
     assert estimates["iqm"][1] < 3.0 < estimates["iqm"][2]
 
 
+def test_iqm_difference_is_the_gap_of_the_two_iqms_with_an_interval_around_it():
+    import numpy as np
+
+    from marl_uav.experiment.sweep_report import iqm_difference
+
+    better = np.array([10.0, 11.0, 12.0, 13.0, 30.0])  # IQM (11 + 12 + 13) / 3 = 12
+    worse = np.array([0.0, 1.0, 2.0, 3.0, 4.0])  # IQM (1 + 2 + 3) / 3 = 2
+    point, low, high = iqm_difference(better, worse, seed=0)
+    assert point == pytest.approx(10.0)
+    assert 0.0 < low < 10.0 < high  # no resample of these seeds closes the gap
+    assert iqm_difference(better, worse, seed=0) == (point, low, high)  # repeatable
+    assert iqm_difference(worse, better, seed=0)[0] == pytest.approx(-10.0)
+    same = iqm_difference(better, better, seed=0)
+    assert same[0] == 0.0 and same[1] < 0.0 < same[2]  # equal groups: an interval around no gap
+
+
 def test_report_rebuilds_csv_markdown_and_figure_from_the_run_directories(tmp_path, capsys):
     import yaml
 

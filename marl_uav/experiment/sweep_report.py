@@ -81,30 +81,50 @@ def group_trials(trials: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]
     return groups
 
 
-def interval_estimates(per_seed: np.ndarray, seed: int = 0) -> dict[str, tuple[float, float, float]]:
-    """IQM and mean over seeds of ``per_seed`` (shape (seeds,)), each with its 95 % stratified-bootstrap interval:
-    ``{"iqm": (point, low, high), "mean": (...)}``, from rliable."""
+def _bootstrap(scores: np.ndarray | tuple[np.ndarray, ...], aggregate, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """rliable's point estimates and 95 % percentile intervals of ``aggregate`` over ``scores``: one (runs, 1)
+    array (a stratified bootstrap over its runs) or a tuple of them (each resampled on its own)."""
     from rliable import library as rly
-    from rliable import metrics
 
-    def aggregate(scores: np.ndarray) -> np.ndarray:
-        return np.array([metrics.aggregate_iqm(scores), metrics.aggregate_mean(scores)])
-
-    # rliable 1.2's StratifiedBootstrap draws its resamples from numpy's global generator (np.random.choice in its
-    # update_indices), whatever random_state it is given. So that a report is repeatable, that generator is seeded
-    # for this call alone and given back its state afterwards: nothing else of the process sees it change.
+    # rliable 1.2's bootstraps draw their resamples from numpy's global generator (np.random.choice in their
+    # update_indices), whatever random_state they are given. So that a report is repeatable, that generator is
+    # seeded for this call alone and given back its state afterwards: nothing else of the process sees it change.
     saved = np.random.get_state()
     try:
         np.random.seed(seed)
         with warnings.catch_warnings():  # arch, below rliable, would rather have a Generator than a RandomState
             warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
             points, intervals = rly.get_interval_estimates(
-                {"x": per_seed.reshape(-1, 1)}, aggregate, reps=BOOTSTRAP_REPS, confidence_interval_size=CONFIDENCE,
+                {"x": scores}, aggregate, reps=BOOTSTRAP_REPS, confidence_interval_size=CONFIDENCE,
                 random_state=np.random.RandomState(seed))
     finally:
         np.random.set_state(saved)
-    return {name: (float(points["x"][k]), float(intervals["x"][0, k]), float(intervals["x"][1, k]))
+    return np.atleast_1d(points["x"]), np.asarray(intervals["x"]).reshape(2, -1)
+
+
+def interval_estimates(per_seed: np.ndarray, seed: int = 0) -> dict[str, tuple[float, float, float]]:
+    """IQM and mean over seeds of ``per_seed`` (shape (seeds,)), each with its 95 % stratified-bootstrap interval:
+    ``{"iqm": (point, low, high), "mean": (...)}``, from rliable."""
+    from rliable import metrics
+
+    def aggregate(scores: np.ndarray) -> np.ndarray:
+        return np.array([metrics.aggregate_iqm(scores), metrics.aggregate_mean(scores)])
+
+    points, intervals = _bootstrap(per_seed.reshape(-1, 1), aggregate, seed)
+    return {name: (float(points[k]), float(intervals[0, k]), float(intervals[1, k]))
             for k, name in enumerate(("iqm", "mean"))}
+
+
+def iqm_difference(first: np.ndarray, second: np.ndarray, seed: int = 0) -> tuple[float, float, float]:
+    """IQM of ``first``'s seeds less that of ``second``'s, with its 95 % interval: rliable's independent stratified
+    bootstrap, each group's seeds resampled on their own (two learners' seeds share no randomness)."""
+    from rliable import metrics
+
+    def aggregate(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.array([metrics.aggregate_iqm(a) - metrics.aggregate_iqm(b)])
+
+    points, intervals = _bootstrap((first.reshape(-1, 1), second.reshape(-1, 1)), aggregate, seed)
+    return float(points[0]), float(intervals[0, 0]), float(intervals[1, 0])
 
 
 def baselines_for(out: Path, env_dict: dict[str, Any], episodes: int) -> dict[str, dict[str, float]]:
