@@ -31,10 +31,12 @@ from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from marl_uav.baselines import evaluate, speed_sweep, sweep_speeds_mps
 from marl_uav.config import ConfigError, env_config_from_dict
 from marl_uav.envs import UAVNetworkEnv
+from marl_uav.experiment import TrainConfig
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED, FlightRecorder
 from marl_uav.experiment.sweep import load_sweep, run_sweep
@@ -50,7 +52,6 @@ MAIN = ("learners_n1.yaml", "learners_n3.yaml")
 ABLATION = "learners_ablation.yaml"
 TOLERANCE_N1 = -2.0  # point 2: no seed more than 2 % below the best line
 BUDGET_MIN = 30.0  # point 4: minutes of wall-clock a run
-VALIDATION_EPISODES = 20  # the trainer's train.eval_episodes in every config of the sweeps
 
 
 def validation_line(out: Path, env_dict: dict, episodes: int) -> tuple[float, float]:
@@ -83,6 +84,12 @@ def curve(run_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     with (run_dir / "eval.csv").open() as fh:
         rows = [r for r in csv.DictReader(fh) if int(r["episode"]) in wall]
     return (np.array([wall[int(r["episode"])] / 60 for r in rows]), np.array([float(r["return"]) for r in rows]))
+
+
+def validation_episodes(run_dir: Path) -> int:
+    """The episodes of each of a run's validations: its config.yaml's train.eval_episodes."""
+    train = yaml.safe_load((run_dir / "config.yaml").read_text()).get("train", {})
+    return int(train.get("eval_episodes", TrainConfig().eval_episodes))
 
 
 def minutes_to_reach(minutes: np.ndarray, returns: np.ndarray, line: float) -> float | None:
@@ -179,13 +186,19 @@ def curves_section(out: Path, images: Path, sweeps: list[dict], paper: Path | No
             by_env.setdefault(env_key(members[0]["env"]), []).append((name, sweep["dir"], members))
     paper_trials = read_trials(paper) if paper is not None and paper.is_dir() else []
     paper_env = env_key(paper_trials[0]["env"]) if paper_trials else None
-    lines = [f"Validation return ({VALIDATION_EPISODES} episodes from seed {VALIDATION_SEED}, noiseless policy) "
+    episodes = {validation_episodes(d / "trials" / t["name"]) for groups in by_env.values() for _, d, members in groups
+                for t in members} | {validation_episodes(paper / "trials" / t["name"]) for t in paper_trials}
+    if len(episodes) != 1:
+        raise ConfigError(f"the runs validate on different numbers of episodes ({sorted(episodes)}): their curves "
+                          "cannot share one straight line")
+    (episodes,) = episodes
+    lines = [f"Validation return ({episodes} episodes from seed {VALIDATION_SEED}, noiseless policy) "
              "against the minutes of training; thin lines are seeds, thick ones their mean at each validation; "
              "the dashed line is the best straight line on the same validation episodes.", ""]
     table = ["| env | group | seeds reaching the line | minutes to reach it, per seed |", "|---|---|---|---|"]
     for k, (key, groups) in enumerate(by_env.items()):
         env_dict = json.loads(key)
-        speed, line = validation_line(out, env_dict, VALIDATION_EPISODES)
+        speed, line = validation_line(out, env_dict, episodes)
         fig, ax = plt.subplots(figsize=(8, 4.5))
         entries = [(name, [curve(d / "trials" / t["name"]) for t in members]) for name, d, members in groups]
         if key == paper_env:
