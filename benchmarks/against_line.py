@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from marl_uav.baselines import RewardTotals, StraightLinePolicy, evaluate
-from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.envs import UAVNetworkEnv
+from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import FlightRecorder
 from marl_uav.experiment.train import VALIDATION_SEED
 

@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.envs import UAVNetworkEnv
+from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.train import VALIDATION_SEED
 
 FAR_M = 40.0  # nearer than this the best speed depends on the landing, not on the cruise

@@ -44,8 +44,8 @@ from torch.profiler import ProfilerActivity, profile
 
 from marl_uav.algos import Learner, Transition, make_learner
 from marl_uav.algos.ddpg import adam_step
-from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment import load_experiment
+from marl_uav.experiment.checkpoint import load_trained
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_RUN_LEARNING_STEPS = 891_142  # learning steps of the 1600-episode run on paper_static.yaml

@@ -15,8 +15,8 @@ import argparse
 import math
 from pathlib import Path
 
-from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.envs import UAVNetworkEnv
+from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.train import VALIDATION_SEED
 
 

@@ -24,13 +24,13 @@ from pathlib import Path
 import numpy as np
 
 from marl_uav.baselines import baseline_speed_mps, evaluate, speed_sweep, sweep_speeds_mps
-from marl_uav.experiment.checkpoint import BEST_CHECKPOINT, CHECKPOINT, load_trained
 from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.envs import UAVNetworkEnv
+from marl_uav.experiment import load_experiment
+from marl_uav.experiment.checkpoint import BEST_CHECKPOINT, CHECKPOINT, load_trained
 from marl_uav.experiment.evaluate import (
     EVALUATION_SEED, GOAL_FLIGHT_POWER_W, GOAL_SERVED, YU_TRAINED, FlightRecorder, meets_goal, physical_bounds,
 )
-from marl_uav.experiment import load_experiment
 from marl_uav.experiment.plot import plot_run
 from marl_uav.experiment.train import VALIDATION_SEED, train
 

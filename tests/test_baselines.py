@@ -5,7 +5,6 @@ import json
 import numpy as np
 import pytest
 
-from marl_uav.experiment import evaluate as evaluate_cli
 from marl_uav.baselines import (
     RandomPolicy,
     StraightLinePolicy,
@@ -17,6 +16,7 @@ from marl_uav.baselines import (
 )
 from marl_uav.config import EnvConfig
 from marl_uav.envs import UAVNetworkEnv
+from marl_uav.experiment import evaluate as evaluate_cli
 
 
 def test_baseline_speeds_are_vmax_vme_and_vmr():

@@ -13,18 +13,18 @@ import pytest
 import torch
 import yaml
 
-from marl_uav.experiment import evaluate as evaluate_cli
-from marl_uav.experiment import plot as plot_cli
-from marl_uav.experiment import train as train_cli
 from marl_uav.algos import DDPGConfig, Learner, Transition, make_learner
 from marl_uav.algos.ddpg import ExplorationNoise, adam_step
 from marl_uav.algos.moves import fit_to_slots, project_into_area, slot_range_middle, target_bearing, target_reach, turn_yaw
 from marl_uav.algos.networks import decode_action, encode_action
 from marl_uav.baselines import evaluate, make_baseline
-from marl_uav.experiment.checkpoint import hold_directory, load_trained, write_atomically
 from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv
+from marl_uav.experiment import evaluate as evaluate_cli
+from marl_uav.experiment import plot as plot_cli
+from marl_uav.experiment import train as train_cli
 from marl_uav.experiment import load_experiment
+from marl_uav.experiment.checkpoint import hold_directory, load_trained, write_atomically
 from marl_uav.experiment.train import run_episode, train
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"

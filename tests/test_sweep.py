@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
+from marl_uav.config import ConfigError
 from marl_uav.experiment import sweep as sweep_cli
 from marl_uav.experiment import sweep_report
-from marl_uav.config import ConfigError
 from marl_uav.experiment.checkpoint import hold_directory
 from marl_uav.experiment.sweep import load_sweep, run_sweep, status
 

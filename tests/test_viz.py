@@ -15,11 +15,11 @@ import yaml
 from pettingzoo.test import render_test
 from rerun.chunk import RrdReader
 
-from marl_uav.experiment import evaluate as evaluate_cli
-from marl_uav.experiment import train as train_cli
 from marl_uav.baselines import make_baseline
 from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv, env as aec_env
+from marl_uav.experiment import evaluate as evaluate_cli
+from marl_uav.experiment import train as train_cli
 from marl_uav.viz import draw_frame, rerun_logger, scene_of, world_to_pixel
 from marl_uav.viz.cli import RerunSink
 from marl_uav.viz.rerun_logger import RerunLogger, RerunUnavailable, end_within, open_recording

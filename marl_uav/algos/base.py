@@ -10,7 +10,8 @@ With ``yaw_encoding: target`` the learner works in its target's frame: the yaw i
 its replay stores and its critics see is measured from the bearing of the UAV's target, which it
 reads from the observation's first two entries (the target's offset dx / X, dy / Y). :meth:`act`
 turns it into the env's world-frame yaw and :meth:`store` turns the env's actions back; that and the
-other shaping of moves (the speed caps, the area projection) are the pure functions of ``moves.py``.
+other shaping of moves (the speed caps, the slot fit, the area projection) are the pure functions of
+``moves.py``.
 """
 
 from __future__ import annotations
@@ -22,7 +23,9 @@ import torch
 from pettingzoo import ParallelEnv
 
 from marl_uav.algos.ddpg import DDPGConfig, DDPGCore, ExplorationNoise
-from marl_uav.algos.moves import fit_to_slots, project_into_area, slot_range_middle, target_bearing, target_reach, turn_yaw
+from marl_uav.algos.moves import (
+    fit_to_slots, project_into_area, slot_range_middle, target_bearing, target_reach, turn_yaw,
+)
 from marl_uav.algos.networks import ACTION_DIM
 from marl_uav.algos.replay import ReplayBuffer
 
@@ -35,13 +38,13 @@ class EnvSpec:
     obs_dim: int
     state_dim: int
     weights: tuple[float, ...]
-    action_dim: int = 2  # the env's: speed and yaw, then what its options add (climb, scores)
+    action_dim: int  # the env's: speed and yaw, then what its options add (climb, scores)
     #: The area's (X, Y) in metres: the observation's first two entries are the target's offset dx / X, dy / Y.
-    target_scale: tuple[float, float] = (1.0, 1.0)
+    target_scale: tuple[float, float]
     #: Metres a UAV flies in one slot at the speed fraction 1 (V_max * slot_s).
-    slot_reach_m: float = 1.0
+    slot_reach_m: float
     #: Horizontal radius D_dc within which a free UAV at the end of a slot starts to hover over its target.
-    dc_radius_m: float = 0.0
+    dc_radius_m: float
 
     @classmethod
     def of(cls, env: ParallelEnv) -> EnvSpec:

@@ -34,14 +34,14 @@ DISC_MARGIN_M = 0.5
 
 
 def fit_to_slots(speed: np.ndarray, obs: np.ndarray, target_scale: tuple[float, float], slot_reach_m: float,
-                 dc_radius_m: float, margin_m: float = DISC_MARGIN_M) -> np.ndarray:
-    """Each speed fraction lowered to the least that reaches the target's D_dc disc (``margin_m`` inside its
+                 dc_radius_m: float) -> np.ndarray:
+    """Each speed fraction lowered to the least that reaches the target's D_dc disc (``DISC_MARGIN_M`` inside its
     edge) in as many whole slots as the speed itself would: k = ceil(l / (v R)) slots for the l metres to the
     disc at R = V_max slot_s metres a slot per unit fraction v, flown at l / (k R). The UAV arrives on the same
     slot as at the commanded speed, flying slower (on less power) and stopping inside the disc's edge instead
-    of over the device. Never above ``speed``; a UAV already within ``margin_m`` of the disc flies at most the
+    of over the device. Never above ``speed``; a UAV already within ``DISC_MARGIN_M`` of the disc flies at most the
     target's distance (the cap of :func:`target_reach`)."""
-    to_disc = target_distance_m(obs, target_scale) - dc_radius_m + margin_m  # l, the metres to the disc
+    to_disc = target_distance_m(obs, target_scale) - dc_radius_m + DISC_MARGIN_M  # l, the metres to the disc
     fitted = np.minimum(speed, target_reach(obs, target_scale, slot_reach_m))
     ahead = (to_disc > 0) & (speed > 0)
     legs = to_disc[ahead] / slot_reach_m  # the leg in units of one slot's reach at full speed
@@ -50,12 +50,12 @@ def fit_to_slots(speed: np.ndarray, obs: np.ndarray, target_scale: tuple[float, 
 
 
 def slot_range_middle(speed: np.ndarray, obs: np.ndarray, target_scale: tuple[float, float], slot_reach_m: float,
-                      dc_radius_m: float, margin_m: float = DISC_MARGIN_M) -> np.ndarray:
+                      dc_radius_m: float) -> np.ndarray:
     """Each slot-fitted speed (:func:`fit_to_slots`'s l / (k R)) replaced by the middle of the commanded speeds
     that fly it, [l / (k R), l / ((k - 1) R)) up to V_max (the fraction 1); other speeds unchanged. What the
     replay keeps under ``fit_slots``: an actor that learned to command the fitted speed itself would sit on
     the lower edge of its range, where a command a hair lower costs the leg one more slot."""
-    to_disc = target_distance_m(obs, target_scale) - dc_radius_m + margin_m  # l, the metres to the disc
+    to_disc = target_distance_m(obs, target_scale) - dc_radius_m + DISC_MARGIN_M  # l, the metres to the disc
     legs = np.where(to_disc > 0, to_disc, 0.0) / slot_reach_m
     speed = np.asarray(speed, dtype=np.float64)
     slots = np.round(np.divide(legs, speed, out=np.zeros_like(speed), where=speed > 0))
@@ -70,10 +70,10 @@ def slot_range_middle(speed: np.ndarray, obs: np.ndarray, target_scale: tuple[fl
 AREA_MARGIN_M = 0.01
 
 
-def project_into_area(obs: np.ndarray, actions: np.ndarray, area_m: tuple[float, float], slot_reach_m: float,
-                      margin_m: float = AREA_MARGIN_M) -> np.ndarray:
+def project_into_area(obs: np.ndarray, actions: np.ndarray, area_m: tuple[float, float],
+                      slot_reach_m: float) -> np.ndarray:
     """Each UAV's move (``actions`` (..., A): speed fraction, world-frame yaw fraction) with its end point
-    projected onto the area (``area_m`` = (X, Y), less ``margin_m`` each side), from its position in the
+    projected onto the area (``area_m`` = (X, Y), less ``AREA_MARGIN_M`` each side), from its position in the
     observations' entries 2 and 3 (x / X, y / Y): a move that would leave slides along the edge instead, one that
     stays is unchanged. Returns the speed and yaw of the projected move, which the env never rejects."""
     width, height = area_m
@@ -81,9 +81,10 @@ def project_into_area(obs: np.ndarray, actions: np.ndarray, area_m: tuple[float,
     step_m = actions[..., 0] * slot_reach_m
     yaw = actions[..., 1] * np.pi
     x_end, y_end = x0 + step_m * np.cos(yaw), y0 + step_m * np.sin(yaw)
-    x, y = np.clip(x_end, margin_m, width - margin_m), np.clip(y_end, margin_m, height - margin_m)
+    margin = AREA_MARGIN_M
+    x, y = np.clip(x_end, margin, width - margin), np.clip(y_end, margin, height - margin)
     projected = np.array(actions, dtype=np.float64)
-    out = (x != x_end) | (y != y_end)  # the moves that would end within margin_m of the edge or beyond
+    out = (x != x_end) | (y != y_end)  # the moves that would end within the margin of the edge or beyond
     dx, dy = x[out] - x0[out], y[out] - y0[out]
     moved = np.hypot(dx, dy)
     projected[out, 0] = np.clip(moved / slot_reach_m, 0.0, 1.0)

@@ -117,8 +117,8 @@ from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from marl_uav.config import EnvConfig, resolve_env_config
-from marl_uav.metrics import EpisodeStats
 from marl_uav.envs.uplinks import Uplink, Uplinks
+from marl_uav.metrics import EpisodeStats
 from marl_uav.physics import (
     PowerCurve,
     SlotArrivals,
@@ -131,9 +131,9 @@ from marl_uav.physics import (
     harvested_power_w,
     lost_packets,
     received_power_w,
-    upload_priority,
-    uplink_rate_bps,
     uniform_positions_m,
+    uplink_rate_bps,
+    upload_priority,
     walk_m,
 )
 from marl_uav.viz.raster import draw_frame

@@ -24,9 +24,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from marl_uav.baselines import BASELINES, evaluate, make_baseline, overhead_rate_bps
-from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.config import ConfigError, EnvConfig, resolve_env_config
 from marl_uav.envs import UAVNetworkEnv
+from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.physics import max_endurance_speed_mps, propulsion_power_w
 from marl_uav.viz.cli import add_rerun_arguments, make_logger
 

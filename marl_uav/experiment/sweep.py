@@ -56,8 +56,8 @@ from typing import Any
 
 import yaml
 
-from marl_uav.experiment.checkpoint import BEST_CHECKPOINT, CHECKPOINT, hold_directory
 from marl_uav.config import ConfigError
+from marl_uav.experiment.checkpoint import BEST_CHECKPOINT, CHECKPOINT, hold_directory
 from marl_uav.experiment.evaluate import EVALUATION_SEED
 from marl_uav.experiment.experiment import Experiment, load_experiment
 
@@ -67,7 +67,6 @@ SWEEP_COPY = "sweep.yaml"  # the sweep file as the directory was started with, t
 EVALUATION = "evaluation.json"
 INVOCATIONS = "invocations.jsonl"  # one line per run of the sweep command: when, how, and what it left
 FAILED = "failed.json"
-LOG = "train.log"
 CHECKPOINTS = ("latest", "best")
 
 

@@ -42,7 +42,6 @@ BOOTSTRAP_REPS = 10_000
 CONFIDENCE = 0.95
 BASELINES_FILE = "baselines.json"
 BEST_LINE = "best straight line"  # the key of the best constant speed in baselines_for's result, "... (12.5 m/s)"
-HEADLINE = ("return", "served", "mean_flight_power_w", "sum_rate", "harvested_energy_uj")
 
 
 def _axes(name: str) -> dict[str, str]:

@@ -11,7 +11,7 @@ episode, the team's and, with N > 1, each UAV's as ``uav_i.served`` etc.; flushe
 ``summary.json`` and ``checkpoints/latest.pt`` (written atomically after every
 ``checkpoint_every`` episodes; model, optimisers, replay, noise and RNG states).
 Every ``eval_every`` episodes the noiseless policy plays ``eval_episodes`` validation episodes
-(seeds 20000+, apart from the 10000+ of :mod:`marl_uav.evaluate` so that the choice does not grade
+(seeds 20000+, apart from the 10000+ of :mod:`marl_uav.experiment.evaluate` so that the choice does not grade
 itself) on an env of its own; their means go to ``eval.csv`` and the best by return is kept in
 ``checkpoints/best.pt``. Validation draws nothing from the training's generators, so what is
 learned is the same with it or without it.
@@ -43,12 +43,12 @@ import yaml
 
 from marl_uav.algos import Learner, Transition, make_learner
 from marl_uav.baselines import EpisodeObserver, evaluate
+from marl_uav.config import ConfigError
+from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import (
     BEST_CHECKPOINT, CHECKPOINT, CHECKPOINT_FORMAT, LOCK, check_run_dir, check_same_run, hold_directory,
     load_checkpoint, restore, restore_best, save_checkpoint, write_atomically,
 )
-from marl_uav.config import ConfigError
-from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.experiment import Experiment, load_experiment
 from marl_uav.metrics import TEAM_METRICS, UAV_METRICS
 from marl_uav.viz.cli import add_rerun_arguments, make_logger

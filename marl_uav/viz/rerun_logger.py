@@ -548,11 +548,6 @@ class HumanViewer:
         self._logger = None if recording is None else RerunLogger(recording, config, flush_every=1)
         self._episode = -1
 
-    @property
-    def showing(self) -> bool:
-        """Whether a viewer receives the steps."""
-        return self._logger is not None
-
     def reset(self, env: UAVNetworkEnv, infos: Infos) -> None:
         self._episode += 1
         if self._logger is not None:
