@@ -16,7 +16,7 @@ the seed-by-seed gaps, whether the goal holds and by how much it misses; the min
 of validation return (the trainer's 20 episodes from seed 20000, the only ones the search chose on) against
 training wall-clock, beside the paper learner's (``--paper``: a sweep of the paper learner, by default
 ``~/sweeps/paper_static_5seeds``) and the best line on those validation episodes; the minutes each seed took
-to reach that line; and how the final N = 1 policies fly (commanded speed and heading error). Needs the
+to reach that line; and how the final policies fly (speed flown and heading error). Needs the
 ``sweep`` extra (rliable, matplotlib).
 """
 
@@ -108,11 +108,21 @@ def _pct(value: float, line: float) -> float:
     return 100 * (value - line) / abs(line)
 
 
+def named_groups(trials: list[dict]) -> dict[str, list[dict]]:
+    """The sweep report's groups of seeds, each named by the axes it does not share with every other group
+    (``train.algo=maddpg, config=multi_uav_tuned`` rather than the whole trial name)."""
+    groups = group_trials(trials)
+    firsts = [members[0]["axes"] for members in groups.values()]
+    shared = {k: v for k, v in firsts[0].items() if all(f.get(k) == v for f in firsts)} if len(firsts) > 1 else {}
+    return {", ".join(f"{k}={v}" for k, v in members[0]["axes"].items() if k != "seed" and k not in shared) or "all":
+            members for members in groups.values()}
+
+
 def goal_table(out: Path, sweep_file: str, n1: bool) -> tuple[list[str], dict]:
     """The table of point 2 (``n1``) or 3 for one sweep, and its groups' trials for the other sections."""
     sweep_dir = out / Path(sweep_file).stem
     trials = read_trials(sweep_dir)
-    groups = group_trials(trials)
+    groups = named_groups(trials)
     if not trials:
         return [f"`{sweep_file}` has no finished trial yet (`python -m marl_uav.sweep configs/sweeps/{sweep_file} "
                 f"--out {sweep_dir}` runs or resumes it)."], {"dir": sweep_dir, "groups": groups}
@@ -232,25 +242,27 @@ def curves_section(out: Path, images: Path, sweeps: list[dict], paper: Path | No
     return lines + table + [""]
 
 
-def flight_section(sweep: dict) -> list[str]:
-    """How each N = 1 group's final policies fly over the evaluation episodes (mean over seeds)."""
+def flight_section(sweeps: list[dict]) -> list[str]:
+    """How each group's final policies fly over the evaluation episodes (mean over seeds and UAVs)."""
     lines = [f"On the steps begun more than {FlightRecorder.FAR_M:.0f} m from the target, over each seed's evaluation "
-             "episodes, mean over seeds (the straight line flies its speed with no heading error):", "",
-             "| group | commanded speed (m/s) | heading error, mean (deg) | median (deg) | steps more than 30 deg off |",
-             "|---|---|---|---|---|"]
-    for name, members in sweep["groups"].items():
-        if members[0]["env"]["num_uavs"] != 1:
-            continue
-        rows = []
-        for t in members:
-            experiment, learner, _ = load_trained(sweep["dir"] / "trials" / t["name"])
-            env = UAVNetworkEnv(experiment.env)
-            recorder = FlightRecorder(lambda obs, learner=learner: learner.act(obs, explore=False), env.config)
-            evaluate(env, recorder, t["episodes"], seed=EVALUATION_SEED)
-            rows.append(recorder.summary())
-        mean = {k: np.mean([r[k] for r in rows]) for k in rows[0]}
-        lines.append(f"| {name} | {mean['speed_mps']:.1f} | {mean['heading_error_deg']:.1f} | "
-                     f"{mean['median_heading_error_deg']:.1f} | {100 * mean['off_30_deg']:.0f} % |")
+             "episodes, mean over seeds and UAVs (the straight line flies its speed with no heading error; the speed "
+             "is the one flown, after the slot fit):", "",
+             "| group | speed flown (m/s) | the best line's (m/s) | heading error, mean (deg) | median (deg) | "
+             "steps more than 30 deg off |", "|---|---|---|---|---|---|"]
+    for sweep in sweeps:
+        for name, members in sweep["groups"].items():
+            rows = []
+            for t in members:
+                experiment, learner, _ = load_trained(sweep["dir"] / "trials" / t["name"])
+                env = UAVNetworkEnv(experiment.env)
+                recorder = FlightRecorder(lambda obs, learner=learner: learner.act(obs, explore=False), env.config)
+                evaluate(env, recorder, t["episodes"], seed=EVALUATION_SEED)
+                rows.append(recorder.summary())
+            mean = {k: np.mean([r[k] for r in rows]) for k in rows[0]}
+            speed = best_line(baselines_for(sweep["dir"], members[0]["env"], members[0]["episodes"]))[0]
+            lines.append(f"| {name} | {mean['speed_mps']:.1f} | {speed.strip('()').removesuffix(' m/s')} | "
+                         f"{mean['heading_error_deg']:.1f} | {mean['median_heading_error_deg']:.1f} | "
+                         f"{100 * mean['off_30_deg']:.0f} % |")
     return lines + [""]
 
 
@@ -261,7 +273,7 @@ def ablation_section(out: Path) -> list[str]:
         return ["The ablation has no finished trial yet.", ""]
     lines = ["| trial (the preset with this undone) | seeds | final return, IQM [95 % CI] | against the best line | "
              "best validated, IQM [95 % CI] |", "|---|---|---|---|---|"]
-    for name, members in group_trials(trials).items():
+    for name, members in named_groups(trials).items():
         baselines = baselines_for(sweep_dir, members[0]["env"], members[0]["episodes"])
         line = best_line(baselines)[1]["return"]
         cells = {}
@@ -301,7 +313,7 @@ def main() -> int:
         sections += ["## Validation return against wall-clock (point 4)", "",
                      *curves_section(args.out, images, sweeps, args.paper)]
         sections += ["## Ablation (point 5)", "", *ablation_section(args.out)]
-        sections += ["## How the N = 1 preset flies", "", *flight_section(sweeps[0])]
+        sections += ["## How the final policies fly", "", *flight_section(sweeps)]
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
