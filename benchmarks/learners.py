@@ -8,15 +8,18 @@ The sweeps (configs/sweeps/, each resumable with the same command) are
 - ``learners_n1.yaml``: the chosen preset on ``paper_static.yaml`` and ``paper.yaml``, 5 seeds (point 2);
 - ``learners_n3.yaml``: MADDPG and independent MODDPG learners on ``multi_uav.yaml`` and its static
   variant, 5 seeds (point 3);
-- ``learners_ablation.yaml``: the preset with each of its changes undone, 3 seeds (point 5).
+- ``learners_ablation.yaml``: the preset with each of its changes undone, 3 seeds (point 5);
+- ``learners_n3_paper.yaml``: the paper's learner (MADDPG, Algorithm 1's hyperparameters) at N = 3 for
+  the same budget, 3 seeds, for its validation curves (point 4).
 
 The report holds, per group of seeds, the final policy's return on the 30 evaluation episodes (seeds
 10000+) as IQM and mean with rliable's 95 % intervals beside the best straight line on the same episodes,
-the seed-by-seed gaps, whether the goal holds and by how much it misses; the minutes each run took; curves
-of validation return (the trainer's 20 episodes from seed 20000, the only ones the search chose on) against
-training wall-clock, beside the paper learner's (``--paper``: a sweep of the paper learner, by default
-``~/sweeps/paper_static_5seeds``) and the best line on those validation episodes; the minutes each seed took
-to reach that line; and how the final policies fly (speed flown and heading error). Needs the
+the seed-by-seed gaps, whether the goal holds and by how much it misses; at N = 3, which learner wins and
+by how much; the minutes each run took; curves of validation return (the trainer's 20 episodes from seed
+20000, the only ones the search chose on) against training wall-clock, beside the paper learner's
+(``--paper``: sweeps of the paper learner, by default ``OUT/paper_static_5seeds`` at N = 1 and
+``OUT/learners_n3_paper`` at N = 3) and the best line on those validation episodes; the minutes each seed
+took to reach that line; and how the final policies fly (speed flown and heading error). Needs the
 ``sweep`` extra (rliable, matplotlib).
 """
 
@@ -50,6 +53,7 @@ ROOT = Path(__file__).resolve().parent.parent
 SWEEPS = ROOT / "configs" / "sweeps"
 MAIN = ("learners_n1.yaml", "learners_n3.yaml")
 ABLATION = "learners_ablation.yaml"
+PAPER_N3 = "learners_n3_paper.yaml"
 TOLERANCE_N1 = -2.0  # point 2: no seed more than 2 % below the best line
 BUDGET_MIN = 30.0  # point 4: minutes of wall-clock a run
 
@@ -183,7 +187,7 @@ def winners(sweep_dir: Path, groups: dict[str, list[dict]]) -> list[str]:
     return lines
 
 
-def curves_section(out: Path, images: Path, sweeps: list[dict], paper: Path | None) -> list[str]:
+def curves_section(out: Path, images: Path, sweeps: list[dict], papers: list[Path]) -> list[str]:
     """One figure per env config: each group's validation curves against minutes, the paper learner's, the line."""
     import matplotlib
 
@@ -194,10 +198,12 @@ def curves_section(out: Path, images: Path, sweeps: list[dict], paper: Path | No
     for sweep in sweeps:
         for name, members in sweep["groups"].items():
             by_env.setdefault(env_key(members[0]["env"]), []).append((name, sweep["dir"], members))
-    paper_trials = read_trials(paper) if paper is not None and paper.is_dir() else []
-    paper_env = env_key(paper_trials[0]["env"]) if paper_trials else None
+    paper_runs: dict[str, list[Path]] = {}  # the paper learner's run directories by env
+    for paper in papers:
+        for t in read_trials(paper) if paper.is_dir() else []:
+            paper_runs.setdefault(env_key(t["env"]), []).append(paper / "trials" / t["name"])
     episodes = {validation_episodes(d / "trials" / t["name"]) for groups in by_env.values() for _, d, members in groups
-                for t in members} | {validation_episodes(paper / "trials" / t["name"]) for t in paper_trials}
+                for t in members} | {validation_episodes(run) for runs in paper_runs.values() for run in runs}
     if len(episodes) != 1:
         raise ConfigError(f"the runs validate on different numbers of episodes ({sorted(episodes)}): their curves "
                           "cannot share one straight line")
@@ -211,8 +217,8 @@ def curves_section(out: Path, images: Path, sweeps: list[dict], paper: Path | No
         speed, line = validation_line(out, env_dict, episodes)
         fig, ax = plt.subplots(figsize=(8, 4.5))
         entries = [(name, [curve(d / "trials" / t["name"]) for t in members]) for name, d, members in groups]
-        if key == paper_env:
-            entries.append(("paper learner (Algorithm 1)", [curve(paper / "trials" / t["name"]) for t in paper_trials]))
+        if key in paper_runs:
+            entries.append(("paper learner (Algorithm 1)", [curve(run) for run in paper_runs[key]]))
         for color, (name, curves) in zip(plt.rcParams["axes.prop_cycle"].by_key()["color"], entries):
             for minutes, returns in curves:
                 ax.plot(minutes, returns, color=color, alpha=0.25, linewidth=0.8)
@@ -290,13 +296,15 @@ def main() -> int:
     parser.add_argument("--out", type=Path, default=Path.home() / "sweeps", help="folder of the sweep directories")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="trials at once")
     parser.add_argument("--report-only", action="store_true", help="write the report from the runs there are")
-    parser.add_argument("--paper", type=Path, default=Path.home() / "sweeps" / "paper_static_5seeds",
-                        help="a sweep of the paper learner, for its curve")
+    parser.add_argument("--paper", type=Path, nargs="*", help="sweeps of the paper learner, for its curves "
+                        "(default: OUT/paper_static_5seeds and OUT/learners_n3_paper)")
     parser.add_argument("--report", type=Path, default=ROOT / "docs" / "results-learners.md")
-    parser.add_argument("--sweeps", type=Path, default=SWEEPS, help="folder of the three sweep files")
+    parser.add_argument("--sweeps", type=Path, default=SWEEPS, help="folder of the sweep files")
     args = parser.parse_args()
+    papers = args.paper if args.paper is not None else [args.out / "paper_static_5seeds",
+                                                         args.out / Path(PAPER_N3).stem]
     try:
-        for name in (*MAIN, ABLATION):
+        for name in (*MAIN, PAPER_N3, ABLATION):
             sweep_dir = args.out / Path(name).stem
             if not args.report_only:
                 print(f"sweep {name} -> {sweep_dir}", flush=True)
@@ -311,7 +319,7 @@ def main() -> int:
             sections += [f"## {'N = 1 (point 2)' if n1 else 'N = 3 (point 3)'}", "", *table, ""]
             sweeps.append(sweep)
         sections += ["## Validation return against wall-clock (point 4)", "",
-                     *curves_section(args.out, images, sweeps, args.paper)]
+                     *curves_section(args.out, images, sweeps, papers)]
         sections += ["## Ablation (point 5)", "", *ablation_section(args.out)]
         sections += ["## How the final policies fly", "", *flight_section(sweeps)]
     except ConfigError as exc:
