@@ -42,6 +42,14 @@ def test_presets_extend_the_paper(name, checks):
         assert getattr(config, key) == value
 
 
+@pytest.mark.parametrize("path", sorted([*CONFIGS.glob("*.yaml"), *(CONFIGS / "learners").glob("*.yaml")]),
+                         ids=lambda p: p.relative_to(CONFIGS).as_posix())
+def test_every_committed_config_loads_as_an_experiment(path):
+    from marl_uav.experiment import load_experiment
+
+    load_experiment(path)  # each section validated, every extends: found
+
+
 def test_yaml_reads_exponent_floats(tmp_path):
     path = write(tmp_path, "env:\n  bandwidth_hz: 2e6\n  noise_power_w: 1e-13\n")
     config = load_env_config(path)

@@ -18,6 +18,12 @@ from marl_uav.experiment.sweep import load_sweep, run_sweep, status
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
+
+@pytest.mark.parametrize("path", sorted((CONFIGS / "sweeps").glob("*.yaml")), ids=lambda p: p.name)
+def test_every_committed_sweep_file_loads_with_all_its_trials(path):
+    sweep = load_sweep(path)  # checks every trial's experiment, as a sweep does before it starts any
+    assert sweep.trials
+
 TINY = f"""
 extends: {CONFIGS / 'paper.yaml'}
 env:
