@@ -15,7 +15,9 @@ import yaml
 
 from marl_uav.algos import DDPGConfig, Learner, Transition, make_learner
 from marl_uav.algos.ddpg import ExplorationNoise, adam_step
-from marl_uav.algos.moves import fit_to_slots, project_into_area, slot_range_middle, target_bearing, target_reach, turn_yaw
+from marl_uav.algos.moves import (
+    disc_legs, fit_to_slots, project_into_area, slot_range_middle, target_bearing, target_reach, turn_yaw,
+)
 from marl_uav.algos.networks import decode_action, encode_action
 from marl_uav.baselines import evaluate, make_baseline
 from marl_uav.config import ConfigError
@@ -695,6 +697,7 @@ def test_fit_slots_flies_the_least_speed_that_arrives_on_the_same_slot():
     obs = np.zeros((6, 6), np.float32)
     obs[:4, 0], obs[4, 0], obs[5, 0] = 40 / 400, 10.2 / 400, 8 / 400
     speed = np.array([13, 20, 5, 0, 13, 13]) / 20
+    assert disc_legs(obs, (400.0, 400.0), 20.0, 10.0)[[0, 4, 5]] == pytest.approx([30.5 / 20, 0.7 / 20, -1.5 / 20])
     fitted = fit_to_slots(speed, obs, (400.0, 400.0), 20.0, 10.0) * 20
     assert fitted == pytest.approx([30.5 / 3, 15.25, 30.5 / 7, 0.0, 0.7, 8.0], abs=1e-4)
     env = UAVNetworkEnv()
@@ -707,6 +710,22 @@ def test_fit_slots_flies_the_least_speed_that_arrives_on_the_same_slot():
         assert a[0] == pytest.approx(legs / math.ceil(legs / b[0]) if b[0] > 0 else 0.0, abs=1e-6) and a[1] == b[1]
     with pytest.raises(ConfigError, match="stop_at_target = True: must be false with fit_slots"):
         DDPGConfig(fit_slots=True, stop_at_target=True)
+
+
+def test_act_is_the_actors_command_then_the_move_shaping():
+    env = UAVNetworkEnv(num_uavs=2, num_devices=10, mobile_devices=0)
+    config = DDPGConfig(fit_slots=True, stay_in_area=True, yaw_encoding="target", actor_hidden=(16,), actor_head=8,
+                        critic_hidden=(16,))
+    acting, commanding = (make_learner("maddpg", env, config, seed=3) for _ in range(2))
+    observations, _ = env.reset(seed=0)
+    obs = np.stack([observations[a] for a in env.possible_agents])
+    for explore in (False, True, True):  # the same seed: the same noise draws
+        acted = acting.act(observations, explore=explore)
+        commands = commanding.command(obs, explore=explore)
+        assert commands.shape == (2, 2)
+        shaped = commanding.shape(commands, obs)
+        assert np.array_equal(np.stack([acted[a] for a in env.possible_agents]), shaped)
+    assert not np.allclose(commands, shaped)  # the target frame turned the yaws
 
 
 def test_fit_slots_replay_keeps_the_middle_of_the_commands_that_fly_the_move():

@@ -142,29 +142,42 @@ class Learner:
         ids = torch.as_tensor(agent).expand(obs.shape[:-1]).long()
         return torch.cat([obs, torch.nn.functional.one_hot(ids, self.num_agents).float()], dim=-1)
 
-    @torch.inference_mode()
     def act(self, observations: dict[str, np.ndarray], explore: bool) -> dict[str, np.ndarray]:
-        """Each agent's action for its observation, with exploration noise when ``explore``."""
-        obs = torch.from_numpy(np.stack([observations[a] for a in self.spec.agents]))
+        """Each agent's env action for its observation, with exploration noise when ``explore``: its
+        :meth:`command`, then :meth:`shape`."""
+        obs = np.stack([observations[a] for a in self.spec.agents])
+        return dict(zip(self.spec.agents, self.shape(self.command(obs, explore), obs)))
+
+    @torch.inference_mode()
+    def command(self, obs: np.ndarray, explore: bool) -> np.ndarray:
+        """The actors' actions (N, A) for the agents' observations (N, obs_dim), with exploration noise when
+        ``explore``: speed fraction and yaw fraction, in the target's frame with ``yaw_encoding: target``."""
+        observations = torch.from_numpy(obs)
         if self.shared:
             core = self.cores[0]
-            actions = core.env_action(core.actor(self.policy_input(obs, torch.arange(self.num_agents)))).numpy()
+            actions = core.env_action(core.actor(self.policy_input(observations, torch.arange(self.num_agents))))
+            actions = actions.numpy()
         else:
-            actions = np.stack([core.env_action(core.actor(obs[i : i + 1]))[0].numpy() for i, core in enumerate(self.cores)])
+            actions = np.stack([core.env_action(core.actor(observations[i : i + 1]))[0].numpy()
+                                for i, core in enumerate(self.cores)])
         actions = actions.astype(np.float64)
-        if explore:
-            actions = self.noise.perturb(actions, self.rng)
+        return self.noise.perturb(actions, self.rng) if explore else actions
+
+    def shape(self, commands: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        """The env actions (N, A) of the actors' ``commands`` (:meth:`command`) by the config's move shaping
+        (moves.py), in this order: the speed cap (fit_slots or stop_at_target), the target frame turned into
+        the world's, the projection into the area (stay_in_area)."""
+        actions = np.array(commands, dtype=np.float64)
+        spec = self.spec
         if self.config.fit_slots:  # each leg ends at a slot's end; the replay keeps its commands' middle (_add)
-            actions[:, 0] = fit_to_slots(actions[:, 0], obs.numpy(), self.spec.target_scale, self.spec.slot_reach_m,
-                                         self.spec.dc_radius_m)
+            actions[:, 0] = fit_to_slots(actions[:, 0], obs, spec.target_scale, spec.slot_reach_m, spec.dc_radius_m)
         elif self.config.stop_at_target:  # no slot flies past the target; the replay keeps the speed flown
-            reach = target_reach(obs.numpy(), self.spec.target_scale, self.spec.slot_reach_m)
-            np.minimum(actions[:, 0], reach, out=actions[:, 0])
+            np.minimum(actions[:, 0], target_reach(obs, spec.target_scale, spec.slot_reach_m), out=actions[:, 0])
         if self.target_frame:
-            actions = turn_yaw(actions, target_bearing(obs.numpy(), self.spec.target_scale))
+            actions = turn_yaw(actions, target_bearing(obs, spec.target_scale))
         if self.config.stay_in_area:  # no move leaves the area, so none is rejected
-            actions = project_into_area(obs.numpy(), actions, self.spec.target_scale, self.spec.slot_reach_m)
-        return dict(zip(self.spec.agents, actions))
+            actions = project_into_area(obs, actions, spec.target_scale, spec.slot_reach_m)
+        return actions
 
     def store(self, agent: int, transition: Transition) -> None:
         """Add a UAV's finished decision; with ``n_step`` > 1 what reaches the replay is the chain of its last

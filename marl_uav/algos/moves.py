@@ -33,6 +33,14 @@ def target_reach(obs: np.ndarray, target_scale: tuple[float, float], slot_reach_
 DISC_MARGIN_M = 0.5
 
 
+def disc_legs(obs: np.ndarray, target_scale: tuple[float, float], slot_reach_m: float,
+              dc_radius_m: float) -> np.ndarray:
+    """Each UAV's way to its target's D_dc disc (``DISC_MARGIN_M`` inside its edge), l, in units of one slot's
+    reach at full speed R = V_max slot_s: l / R, so that a speed fraction v takes ceil(l / (R v)) whole slots
+    to it; 0 or less inside the disc."""
+    return (target_distance_m(obs, target_scale) - dc_radius_m + DISC_MARGIN_M) / slot_reach_m
+
+
 def fit_to_slots(speed: np.ndarray, obs: np.ndarray, target_scale: tuple[float, float], slot_reach_m: float,
                  dc_radius_m: float) -> np.ndarray:
     """Each speed fraction lowered to the least that reaches the target's D_dc disc (``DISC_MARGIN_M`` inside its
@@ -41,11 +49,10 @@ def fit_to_slots(speed: np.ndarray, obs: np.ndarray, target_scale: tuple[float, 
     slot as at the commanded speed, flying slower (on less power) and stopping inside the disc's edge instead
     of over the device. Never above ``speed``; a UAV already within ``DISC_MARGIN_M`` of the disc flies at most the
     target's distance (the cap of :func:`target_reach`)."""
-    to_disc = target_distance_m(obs, target_scale) - dc_radius_m + DISC_MARGIN_M  # l, the metres to the disc
+    legs = disc_legs(obs, target_scale, slot_reach_m, dc_radius_m)
     fitted = np.minimum(speed, target_reach(obs, target_scale, slot_reach_m))
-    ahead = (to_disc > 0) & (speed > 0)
-    legs = to_disc[ahead] / slot_reach_m  # the leg in units of one slot's reach at full speed
-    fitted[ahead] = legs / np.ceil(legs / speed[ahead])
+    ahead = (legs > 0) & (speed > 0)
+    fitted[ahead] = legs[ahead] / np.ceil(legs[ahead] / speed[ahead])
     return fitted
 
 
@@ -55,8 +62,7 @@ def slot_range_middle(speed: np.ndarray, obs: np.ndarray, target_scale: tuple[fl
     that fly it, [l / (k R), l / ((k - 1) R)) up to V_max (the fraction 1); other speeds unchanged. What the
     replay keeps under ``fit_slots``: an actor that learned to command the fitted speed itself would sit on
     the lower edge of its range, where a command a hair lower costs the leg one more slot."""
-    to_disc = target_distance_m(obs, target_scale) - dc_radius_m + DISC_MARGIN_M  # l, the metres to the disc
-    legs = np.where(to_disc > 0, to_disc, 0.0) / slot_reach_m
+    legs = np.maximum(disc_legs(obs, target_scale, slot_reach_m, dc_radius_m), 0.0)
     speed = np.asarray(speed, dtype=np.float64)
     slots = np.round(np.divide(legs, speed, out=np.zeros_like(speed), where=speed > 0))
     fitted = (slots >= 1) & np.isclose(speed * slots, legs, rtol=1e-6, atol=0.0)
