@@ -30,7 +30,7 @@ from discounted_lines import SlotFittedPolicy
 from marl_uav.algos import Learner
 from marl_uav.algos.moves import disc_legs, slot_range_middle, target_distance_m
 from marl_uav.baselines import StraightLinePolicy, evaluate
-from marl_uav.config import resolve_env_config
+from marl_uav.config import ConfigError, resolve_env_config
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.train import VALIDATION_SEED
@@ -124,7 +124,11 @@ def main() -> int:
         print(head + (" return | critic's slot counts |" if args.critic_choice else "")
               + "\n|---|---|---|---|" + ("---|---|" if args.critic_choice else ""))
     for run in args.runs:
-        experiment, learner, _ = load_trained(run)
+        try:
+            experiment, learner, _ = load_trained(run)
+        except ConfigError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
         if not learner.config.fit_slots:
             print(f"error: {run}: trained without algo.fit_slots", file=sys.stderr)
             return 2
