@@ -112,14 +112,20 @@ def _pct(value: float, line: float) -> float:
     return 100 * (value - line) / abs(line)
 
 
+def _label(axes: dict[str, str], among: list[dict[str, str]]) -> str:
+    """The axes (seed aside) whose values not every one of ``among`` shares: what sets ``axes`` apart from them
+    (all of them when ``among`` is ``axes`` alone)."""
+    apart = [f"{k}={v}" for k, v in axes.items()
+             if k != "seed" and (len(among) < 2 or not all(other.get(k) == v for other in among))]
+    return ", ".join(apart) or "all"
+
+
 def named_groups(trials: list[dict]) -> dict[str, list[dict]]:
     """The sweep report's groups of seeds, each named by the axes it does not share with every other group
     (``train.algo=maddpg, config=multi_uav_tuned`` rather than the whole trial name)."""
-    groups = group_trials(trials)
-    firsts = [members[0]["axes"] for members in groups.values()]
-    shared = {k: v for k, v in firsts[0].items() if all(f.get(k) == v for f in firsts)} if len(firsts) > 1 else {}
-    return {", ".join(f"{k}={v}" for k, v in members[0]["axes"].items() if k != "seed" and k not in shared) or "all":
-            members for members in groups.values()}
+    groups = list(group_trials(trials).values())
+    firsts = [members[0]["axes"] for members in groups]
+    return {_label(members[0]["axes"], firsts): members for members in groups}
 
 
 def goal_table(out: Path, sweep_file: str, n1: bool) -> tuple[list[str], dict]:
@@ -157,11 +163,6 @@ def goal_table(out: Path, sweep_file: str, n1: bool) -> tuple[list[str], dict]:
     return lines, {"dir": sweep_dir, "groups": groups}
 
 
-def _differing(trial: dict, other: dict) -> str:
-    """The axes of ``trial`` whose values ``other`` does not share (seed aside): what names its group apart."""
-    return ", ".join(f"{k}={v}" for k, v in trial["axes"].items() if k != "seed" and other["axes"].get(k) != v)
-
-
 def winners(sweep_dir: Path, groups: dict[str, list[dict]]) -> list[str]:
     """Point 3's comparison: per env config with two groups, the one with the higher final IQM, by how much (its
     IQM less the other's, with rliable's 95 % interval) and whether it matches the best line."""
@@ -173,12 +174,14 @@ def winners(sweep_dir: Path, groups: dict[str, list[dict]]) -> list[str]:
     for entries in by_env.values():
         if len(entries) != 2:
             continue
-        (first, a), (second, b) = sorted(entries, key=lambda e: -interval_estimates(e[1])["iqm"][0])
+        ranked = sorted(((interval_estimates(scores)["iqm"][0], trial, scores) for trial, scores in entries),
+                        key=lambda e: -e[0])
+        (iqm, first, a), (_, second, b) = ranked
         gap = iqm_difference(a, b)
         line = best_line(baselines_for(sweep_dir, first["env"], first["episodes"]))[1]["return"]
-        iqm = interval_estimates(a)["iqm"][0]
+        pair = [first["axes"], second["axes"]]
         env = f"{first['env']['num_uavs']} UAVs, {first['env']['mobile_devices'] or 'no'} mobile devices"
-        lines.append(f"- {env}: **{_differing(first, second)}** wins over {_differing(second, first)} by "
+        lines.append(f"- {env}: **{_label(first['axes'], pair)}** wins over {_label(second['axes'], pair)} by "
                      f"{format_number(gap[0])} [{format_number(gap[1])}, {format_number(gap[2])}] in IQM "
                      f"({100 * gap[0] / abs(line):+.1f} % of the line's return"
                      + ("" if gap[1] > 0 else "; the interval holds 0: these seeds do not tell the two apart")

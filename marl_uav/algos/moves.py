@@ -4,7 +4,7 @@ Pure numpy over the UAVs' observations (the target's offset dx / X, dy / Y in en
 position x / X, y / Y in 2 and 3) and actions (speed fraction of V_max, yaw fraction of pi): the
 target frame (``yaw_encoding: target``), the speed caps of ``stop_at_target`` and ``fit_slots``, and
 ``stay_in_area``'s projection onto the area. :class:`~marl_uav.algos.base.Learner` applies them in
-``act`` and undoes what it must in ``store``.
+``shape`` and undoes what it must in ``store``.
 """
 
 from __future__ import annotations
