@@ -6,7 +6,7 @@
 # seed 0, validation episodes) separate MADDPG validated at -992415 to -996946 (-1.2 % against the best
 # line, -981310, at the end) over 80 episodes and shared MADDPG at -994737 to -1016623 (-2.2 % at the end)
 # over 250, in about the same wall-clock. Both get 80 episodes, the learning-rate decay over the run
-# (80 x 600 steps, less the warm-up) and a validation every 20 episodes: MADDPG took 19-20 min a run and
+# (80 x 600 steps, less the warm-up) and a validation every 20 episodes: MADDPG took 15-20 min a run and
 # independent MODDPG, whose critics see one UAV's observation, 11.6-13.5 (two trials on the machine's two
 # cores). About 2 h 45 min with 2 workers. benchmarks/learners.py runs it; to run it alone, or to resume it:
 #   python -m marl_uav.sweep configs/sweeps/learners_n3.yaml --out ~/sweeps/learners_n3 --workers 2
