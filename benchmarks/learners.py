@@ -1,7 +1,7 @@
 """Issue 15's learners against the best straight line: runs their sweeps and writes docs/results-learners.md.
 
-    python benchmarks/learners.py --out ~/sweeps            # run (or resume) every sweep, then write the report
-    python benchmarks/learners.py --out ~/sweeps --report-only
+    python benchmarks/learners.py --out ~/sweeps            # run what is not recorded yet, then write the report
+    python benchmarks/learners.py --report-only              # the report from the records alone
 
 The sweeps (configs/sweeps/, each resumable with the same command) are
 
@@ -12,21 +12,26 @@ The sweeps (configs/sweeps/, each resumable with the same command) are
 - ``learners_n3_paper.yaml``: the paper's learner (MADDPG, Algorithm 1's hyperparameters) at N = 3 for
   the same budget, 3 seeds, for its validation curves (point 4).
 
+Each finished trial is kept as a record in ``benchmarks/results/<sweep>/trials.json``
+(marl_uav/experiment/records.py), committed: the sweeps take hours more than one machine is held, so a
+later machine runs only the trials that have no record (or whose record a changed preset made stale) and
+the report is written from the records alone. The straight lines of the records' envs are cached beside
+them (``baselines.json``, ``validation_line.json``).
+
 The report holds, per group of seeds, the final policy's return on the 30 evaluation episodes (seeds
 10000+) as IQM and mean with rliable's 95 % intervals beside the best straight line on the same episodes,
 the seed-by-seed gaps, whether the goal holds and by how much it misses; at N = 3, which learner wins and
 by how much; the minutes each run took; curves of validation return (the trainer's 20 episodes from seed
-20000, the only ones the search chose on) against training wall-clock, beside the paper learner's
-(``--paper``: sweeps of the paper learner, by default ``OUT/paper_static_5seeds`` at N = 1 and
-``OUT/learners_n3_paper`` at N = 3) and the best line on those validation episodes; the minutes each seed
-took to reach that line; and how the final policies fly (speed flown and heading error). Needs the
+20000, the only ones the search chose on) against training wall-clock, beside the paper learner's (the
+records of ``learners_n3_paper.yaml`` at N = 3 and, at N = 1, of ``paper_static_5seeds.yaml``, which this
+script records when ``OUT/paper_static_5seeds`` holds it but does not run: 4 h) and the best line on those
+validation episodes; the minutes each seed took to reach that line; and how the final policies fly (speed flown and heading error). Needs the
 ``sweep`` extra (rliable, matplotlib).
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import sys
@@ -34,78 +39,62 @@ from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from marl_uav.baselines import evaluate, speed_sweep, sweep_speeds_mps
+from marl_uav.baselines import speed_sweep, sweep_speeds_mps
 from marl_uav.config import ConfigError, env_config_from_dict
 from marl_uav.envs import UAVNetworkEnv
-from marl_uav.experiment import TrainConfig
-from marl_uav.experiment.checkpoint import load_trained
-from marl_uav.experiment.evaluate import EVALUATION_SEED, FlightRecorder
+from marl_uav.experiment.evaluate import FlightRecorder
+from marl_uav.experiment.records import read_records, update_records
 from marl_uav.experiment.sweep import load_sweep, run_sweep
 from marl_uav.experiment.sweep_report import (
     baselines_for, best_line, format_estimate, format_number, group_trials, interval_estimates, iqm_difference,
-    read_trials, write_report,
+    write_report,
 )
 from marl_uav.experiment.train import VALIDATION_SEED
 
 ROOT = Path(__file__).resolve().parent.parent
 SWEEPS = ROOT / "configs" / "sweeps"
+RECORDS = ROOT / "benchmarks" / "results"
 MAIN = ("learners_n1.yaml", "learners_n3.yaml")
 ABLATION = "learners_ablation.yaml"
 PAPER_N3 = "learners_n3_paper.yaml"
+PAPER_N1 = "paper_static_5seeds.yaml"  # recorded from OUT when there, never run here (5 trials of 90 min)
 TOLERANCE_N1 = -2.0  # point 2: no seed more than 2 % below the best line
 BUDGET_MIN = 30.0  # point 4: minutes of wall-clock a run
 
 
-def validation_line(out: Path, env_dict: dict, episodes: int) -> tuple[float, float]:
+def validation_line(records: Path, env_dict: dict, episodes: int) -> tuple[float, float]:
     """The best straight line (speed, return) of a 0.5-m/s sweep on the trainer's validation episodes, cached in
-    ``out/validation_line.json``: the reference the curves are read against, chosen on no evaluation episode."""
-    path = out / "validation_line.json"
+    ``records/validation_line.json``: the reference the curves are read against, chosen on no evaluation
+    episode."""
+    path = records / "validation_line.json"
     cache = json.loads(path.read_text()) if path.is_file() else {}
     key = json.dumps([env_dict, episodes], sort_keys=True)
     if key not in cache:
-        env = UAVNetworkEnv(env_config_from_dict(env_dict, "a trial's config.yaml"))
+        env = UAVNetworkEnv(env_config_from_dict(env_dict, "a trial's record"))
         points = speed_sweep(env, sweep_speeds_mps(env.config), episodes, seed=VALIDATION_SEED)
         best = max(points, key=lambda p: p["team"]["return"][0])
         cache[key] = [best["speed_mps"], best["team"]["return"][0]]
-        path.write_text(json.dumps(cache, indent=1))
+        path.write_text(json.dumps(cache, indent=1) + "\n")
     speed, value = cache[key]
     return float(speed), float(value)
 
 
 def env_key(env_dict: dict) -> str:
-    """One env's identity across runs: its config.yaml's env section with every field an older run's file
-    lacks at its default (the paper learner's sweep predates the env's later options)."""
-    return json.dumps(asdict(env_config_from_dict(env_dict, "a trial's config.yaml")), sort_keys=True)
+    """One env's identity across runs: its config's env section with every field an older run's file lacks at its
+    default (the paper learner's sweep predates the env's later options)."""
+    return json.dumps(asdict(env_config_from_dict(env_dict, "a trial's record")), sort_keys=True)
 
 
-def curve(run_dir: Path) -> tuple[np.ndarray, np.ndarray]:
-    """(training minutes, validation return) at each validation of a run: eval.csv's episodes read against the
-    cumulative wall-clock of metrics.csv (the episodes' time; validation itself is not in it)."""
-    with (run_dir / "metrics.csv").open() as fh:
-        wall = {int(r["episode"]): float(r["wall_s"]) for r in csv.DictReader(fh)}
-    with (run_dir / "eval.csv").open() as fh:
-        rows = [r for r in csv.DictReader(fh) if int(r["episode"]) in wall]
-    return (np.array([wall[int(r["episode"])] / 60 for r in rows]), np.array([float(r["return"]) for r in rows]))
-
-
-def validation_episodes(run_dir: Path) -> int:
-    """The episodes of each of a run's validations: its config.yaml's train.eval_episodes."""
-    train = yaml.safe_load((run_dir / "config.yaml").read_text()).get("train", {})
-    return int(train.get("eval_episodes", TrainConfig().eval_episodes))
+def curve(record: dict) -> tuple[np.ndarray, np.ndarray]:
+    """(training minutes, validation return) at each validation of a recorded run."""
+    return np.array(record["validation"]["minutes"]), np.array(record["validation"]["returns"])
 
 
 def minutes_to_reach(minutes: np.ndarray, returns: np.ndarray, line: float) -> float | None:
     """The first validation's minutes at which the run returns at least ``line`` (None: never)."""
     hits = np.nonzero(returns >= line)[0]
     return float(minutes[hits[0]]) if len(hits) else None
-
-
-def run_minutes(run_dir: Path) -> float:
-    """A finished run's minutes of wall-clock: its training episodes and its validations (summary.json)."""
-    summary = json.loads((run_dir / "summary.json").read_text())
-    return (summary["wall_s"] + summary.get("validation_s", 0.0)) / 60
 
 
 def _pct(value: float, line: float) -> float:
@@ -128,21 +117,25 @@ def named_groups(trials: list[dict]) -> dict[str, list[dict]]:
     return {_label(members[0]["axes"], firsts): members for members in groups}
 
 
-def goal_table(out: Path, sweep_file: str, n1: bool) -> tuple[list[str], dict]:
-    """The table of point 2 (``n1``) or 3 for one sweep, and its groups' trials for the other sections."""
-    sweep_dir = out / Path(sweep_file).stem
-    trials = read_trials(sweep_dir)
+def _rerun(sweep_file: str) -> str:
+    return (f"`python benchmarks/learners.py --out ~/sweeps` runs what is missing (alone: `python -m marl_uav.sweep "
+            f"configs/sweeps/{sweep_file} --out ~/sweeps/{Path(sweep_file).stem}`)")
+
+
+def goal_table(records: Path, sweep_file: str, n1: bool, expected: int) -> tuple[list[str], dict]:
+    """The table of point 2 (``n1``) or 3 for one sweep of ``expected`` trials, and its groups for the others."""
+    folder = records / Path(sweep_file).stem
+    trials = list(read_records(folder).values())
     groups = named_groups(trials)
     if not trials:
-        return [f"`{sweep_file}` has no finished trial yet (`python -m marl_uav.sweep configs/sweeps/{sweep_file} "
-                f"--out {sweep_dir}` runs or resumes it)."], {"dir": sweep_dir, "groups": groups}
-    lines = [f"From `{sweep_dir.name}` (`{sweep_file}`), the final policy (`latest`) of each seed on "
-             f"the {trials[0]['episodes'] if trials else '?'} evaluation episodes:", "",
+        return [f"`{sweep_file}` has no recorded trial yet: {_rerun(sweep_file)}."], {"dir": folder, "groups": {}}
+    lines = [f"From `{sweep_file}` ({len(trials)} of its {expected} trials recorded in "
+             f"`benchmarks/results/{folder.name}/`), the final policy (`latest`) of each seed on the "
+             f"{trials[0]['episodes']} evaluation episodes:", "",
              "| group | seeds | return, IQM [95 % CI] | mean [95 % CI] | best straight line | IQM gap | seeds' gaps "
              "| goal | minutes per run (max) |", "|---|---|---|---|---|---|---|---|---|"]
     for name, members in groups.items():
-        baselines = baselines_for(sweep_dir, members[0]["env"], members[0]["episodes"])
-        speed, line = best_line(baselines)
+        speed, line = best_line(baselines_for(folder, members[0]["env"], members[0]["episodes"]))
         line = line["return"]
         scores = np.array([t["results"]["latest"]["return"] for t in members])
         est = interval_estimates(scores)
@@ -153,17 +146,19 @@ def goal_table(out: Path, sweep_file: str, n1: bool) -> tuple[list[str], dict]:
                                          f"{min(gaps):+.1f} % (allowed {TOLERANCE_N1:+.0f} %)")
         else:
             verdict = "met" if est["iqm"][0] >= line else f"not met by {_pct(est['iqm'][0], line):+.1f} %"
-        minutes = [run_minutes(sweep_dir / "trials" / t["name"]) for t in members]
+        minutes = [t["minutes"] for t in members]
         lines.append(f"| {name} | {len(members)} | {format_estimate(est['iqm'])} | {format_estimate(est['mean'])} "
                      f"| {format_number(line)} {speed} | {_pct(est['iqm'][0], line):+.1f} % | "
                      + ", ".join(f"{g:+.1f}" for g in gaps) + f" | {verdict} | {np.mean(minutes):.1f} "
                      f"({np.max(minutes):.1f}) |")
+    if len(trials) < expected:
+        lines += ["", f"The other {expected - len(trials)} trials have no record yet: {_rerun(sweep_file)}."]
     if not n1:
-        lines += ["", *winners(sweep_dir, groups)]
-    return lines, {"dir": sweep_dir, "groups": groups}
+        lines += ["", *winners(folder, groups)]
+    return lines, {"dir": folder, "groups": groups}
 
 
-def winners(sweep_dir: Path, groups: dict[str, list[dict]]) -> list[str]:
+def winners(folder: Path, groups: dict[str, list[dict]]) -> list[str]:
     """Point 3's comparison: per env config with two groups, the one with the higher final IQM, by how much (its
     IQM less the other's, with rliable's 95 % interval) and whether it matches the best line."""
     by_env: dict[str, list[tuple[dict, np.ndarray]]] = {}
@@ -178,7 +173,7 @@ def winners(sweep_dir: Path, groups: dict[str, list[dict]]) -> list[str]:
                         key=lambda e: -e[0])
         (iqm, first, a), (_, second, b) = ranked
         gap = iqm_difference(a, b)
-        line = best_line(baselines_for(sweep_dir, first["env"], first["episodes"]))[1]["return"]
+        line = best_line(baselines_for(folder, first["env"], first["episodes"]))[1]["return"]
         pair = [first["axes"], second["axes"]]
         env = f"{first['env']['num_uavs']} UAVs, {first['env']['mobile_devices'] or 'no'} mobile devices"
         lines.append(f"- {env}: **{_label(first['axes'], pair)}** wins over {_label(second['axes'], pair)} by "
@@ -190,23 +185,29 @@ def winners(sweep_dir: Path, groups: dict[str, list[dict]]) -> list[str]:
     return lines
 
 
-def curves_section(out: Path, images: Path, sweeps: list[dict], papers: list[Path]) -> list[str]:
+def _env_name(env_dict: dict) -> str:
+    return f"{env_dict['num_uavs']} UAV(s), {'static' if not env_dict['mobile_devices'] else 'mobile'}"
+
+
+def curves_section(records: Path, images: Path, sweeps: list[dict], papers: list[Path]) -> list[str]:
     """One figure per env config: each group's validation curves against minutes, the paper learner's, the line."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    by_env: dict[str, list[tuple[str, Path, list[dict]]]] = {}
+    by_env: dict[str, list[tuple[str, list[dict]]]] = {}
     for sweep in sweeps:
         for name, members in sweep["groups"].items():
-            by_env.setdefault(env_key(members[0]["env"]), []).append((name, sweep["dir"], members))
-    paper_runs: dict[str, list[Path]] = {}  # the paper learner's run directories by env
+            by_env.setdefault(env_key(members[0]["env"]), []).append((name, members))
+    paper_runs: dict[str, list[dict]] = {}  # the paper learner's records by env
     for paper in papers:
-        for t in read_trials(paper) if paper.is_dir() else []:
-            paper_runs.setdefault(env_key(t["env"]), []).append(paper / "trials" / t["name"])
-    episodes = {validation_episodes(d / "trials" / t["name"]) for groups in by_env.values() for _, d, members in groups
-                for t in members} | {validation_episodes(run) for runs in paper_runs.values() for run in runs}
+        for record in read_records(paper).values():
+            paper_runs.setdefault(env_key(record["env"]), []).append(record)
+    if not by_env:
+        return ["No run is recorded yet.", ""]
+    episodes = {t["validation"]["episodes"] for groups in by_env.values() for _, members in groups for t in members}
+    episodes |= {r["validation"]["episodes"] for runs in paper_runs.values() for r in runs}
     if len(episodes) != 1:
         raise ConfigError(f"the runs validate on different numbers of episodes ({sorted(episodes)}): their curves "
                           "cannot share one straight line")
@@ -217,11 +218,11 @@ def curves_section(out: Path, images: Path, sweeps: list[dict], papers: list[Pat
     table = ["| env | group | seeds reaching the line | minutes to reach it, per seed |", "|---|---|---|---|"]
     for k, (key, groups) in enumerate(by_env.items()):
         env_dict = json.loads(key)
-        speed, line = validation_line(out, env_dict, episodes)
+        speed, line = validation_line(records, env_dict, episodes)
         fig, ax = plt.subplots(figsize=(8, 4.5))
-        entries = [(name, [curve(d / "trials" / t["name"]) for t in members]) for name, d, members in groups]
+        entries = [(name, [curve(t) for t in members]) for name, members in groups]
         if key in paper_runs:
-            entries.append(("paper learner (Algorithm 1)", [curve(run) for run in paper_runs[key]]))
+            entries.append(("paper learner (Algorithm 1)", [curve(r) for r in paper_runs[key]]))
         for color, (name, curves) in zip(plt.rcParams["axes.prop_cycle"].by_key()["color"], entries):
             for minutes, returns in curves:
                 ax.plot(minutes, returns, color=color, alpha=0.25, linewidth=0.8)
@@ -229,9 +230,8 @@ def curves_section(out: Path, images: Path, sweeps: list[dict], papers: list[Pat
             ax.plot(np.mean([c[0][:size] for c in curves], axis=0), np.mean([c[1][:size] for c in curves], axis=0),
                     color=color, linewidth=2, label=name)
             reached = [minutes_to_reach(m, r, line) for m, r in curves]
-            table.append(f"| {env_dict['num_uavs']} UAV(s), {'static' if not env_dict['mobile_devices'] else 'mobile'}"
-                         f" | {name} | {sum(m is not None for m in reached)} of {len(reached)} | "
-                         + ", ".join("-" if m is None else f"{m:.1f}" for m in reached) + " |")
+            table.append(f"| {_env_name(env_dict)} | {name} | {sum(m is not None for m in reached)} of "
+                         f"{len(reached)} | " + ", ".join("-" if m is None else f"{m:.1f}" for m in reached) + " |")
         ax.axhline(line, color="black", linestyle="--", label=f"best straight line ({speed:g} m/s)")
         ax.axvline(BUDGET_MIN, color="grey", linestyle=":", label=f"{BUDGET_MIN:.0f} min")
         values = np.concatenate([returns for _, curves in entries for _, returns in curves] + [[line]])
@@ -252,86 +252,89 @@ def curves_section(out: Path, images: Path, sweeps: list[dict], papers: list[Pat
 
 
 def flight_section(sweeps: list[dict]) -> list[str]:
-    """How each group's final policies fly over the evaluation episodes (mean over seeds and UAVs)."""
+    """How each group's final policies flew over the evaluation episodes (mean over seeds and UAVs, as recorded)."""
     lines = [f"On the steps begun more than {FlightRecorder.FAR_M:.0f} m from the target, over each seed's evaluation "
              "episodes, mean over seeds and UAVs (the straight line flies its speed with no heading error; the speed "
              "is the one flown, after the slot fit):", "",
-             "| group | speed flown (m/s) | the best line's (m/s) | heading error, mean (deg) | median (deg) | "
-             "steps more than 30 deg off |", "|---|---|---|---|---|---|"]
+             "| env | group | speed flown (m/s) | the best line's (m/s) | heading error, mean (deg) | median (deg) | "
+             "steps more than 30 deg off |", "|---|---|---|---|---|---|---|"]
     for sweep in sweeps:
         for name, members in sweep["groups"].items():
-            rows = []
-            for t in members:
-                experiment, learner, _ = load_trained(sweep["dir"] / "trials" / t["name"])
-                env = UAVNetworkEnv(experiment.env)
-                recorder = FlightRecorder(lambda obs, learner=learner: learner.act(obs, explore=False), env.config)
-                evaluate(env, recorder, t["episodes"], seed=EVALUATION_SEED)
-                rows.append(recorder.summary())
-            mean = {k: np.mean([r[k] for r in rows]) for k in rows[0]}
+            mean = {k: np.mean([t["flight"][k] for t in members]) for k in members[0]["flight"]}
             speed = best_line(baselines_for(sweep["dir"], members[0]["env"], members[0]["episodes"]))[0]
-            lines.append(f"| {name} | {mean['speed_mps']:.1f} | {speed.strip('()').removesuffix(' m/s')} | "
-                         f"{mean['heading_error_deg']:.1f} | {mean['median_heading_error_deg']:.1f} | "
-                         f"{100 * mean['off_30_deg']:.0f} % |")
+            lines.append(f"| {_env_name(members[0]['env'])} | {name} | {mean['speed_mps']:.1f} | "
+                         f"{speed.strip('()').removesuffix(' m/s')} | {mean['heading_error_deg']:.1f} | "
+                         f"{mean['median_heading_error_deg']:.1f} | {100 * mean['off_30_deg']:.0f} % |")
     return lines + [""]
 
 
-def ablation_section(out: Path) -> list[str]:
-    sweep_dir = out / Path(ABLATION).stem
-    trials = read_trials(sweep_dir)
+def ablation_section(records: Path) -> list[str]:
+    folder = records / Path(ABLATION).stem
+    trials = list(read_records(folder).values())
     if not trials:
-        return ["The ablation has no finished trial yet.", ""]
+        return [f"The ablation has no recorded trial yet: {_rerun(ABLATION)}.", ""]
     lines = ["| trial (the preset with this undone) | seeds | final return, IQM [95 % CI] | against the best line | "
              "best validated, IQM [95 % CI] |", "|---|---|---|---|---|"]
     for name, members in named_groups(trials).items():
-        baselines = baselines_for(sweep_dir, members[0]["env"], members[0]["episodes"])
-        line = best_line(baselines)[1]["return"]
+        line = best_line(baselines_for(folder, members[0]["env"], members[0]["episodes"]))[1]["return"]
         cells = {}
         for which in ("latest", "best"):
             scores = np.array([t["results"][which]["return"] for t in members if which in t["results"]])
             cells[which] = interval_estimates(scores)["iqm"] if len(scores) else None
+        best = format_estimate(cells["best"]) if cells["best"] else "-"
         lines.append(f"| {name} | {len(members)} | {format_estimate(cells['latest'])} | "
-                     f"{_pct(cells['latest'][0], line):+.1f} % | {format_estimate(cells['best']) if cells['best'] else '-'} |")
+                     f"{_pct(cells['latest'][0], line):+.1f} % | {best} |")
     return lines + [""]
+
+
+def record(sweep_file: Path, out: Path, records: Path, workers: int, run: bool) -> int:
+    """Run (``run``) the trials of ``sweep_file`` that ``records`` holds no current record of, in ``out``'s sweep
+    directory, then record every finished one there; return the number of its trials."""
+    sweep = load_sweep(sweep_file)
+    sweep_dir, folder = out / sweep_file.stem, records / sweep_file.stem
+    todo = [t.name for t in sweep.trials if t.name not in update_records(sweep, sweep_dir, folder)]
+    if run and todo:
+        print(f"sweep {sweep_file.name} -> {sweep_dir}: {len(todo)} trial(s) to run", flush=True)
+        run_sweep(sweep, sweep_dir, workers, only=todo)
+        update_records(sweep, sweep_dir, folder)
+    if (sweep_dir / "trials").is_dir() and any((sweep_dir / "trials").glob("*/evaluation.json")):
+        write_report(sweep_dir)
+    return len(sweep.trials)
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path.home() / "sweeps", help="folder of the sweep directories")
+    parser.add_argument("--records", type=Path, default=RECORDS, help="folder of the sweeps' records")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="trials at once")
-    parser.add_argument("--report-only", action="store_true", help="write the report from the runs there are")
-    parser.add_argument("--paper", type=Path, nargs="*", help="sweeps of the paper learner, for its curves "
-                        "(default: OUT/paper_static_5seeds and OUT/learners_n3_paper)")
+    parser.add_argument("--report-only", action="store_true", help="run nothing: record what OUT holds, then report")
     parser.add_argument("--report", type=Path, default=ROOT / "docs" / "results-learners.md")
     parser.add_argument("--sweeps", type=Path, default=SWEEPS, help="folder of the sweep files")
     args = parser.parse_args()
-    papers = args.paper if args.paper is not None else [args.out / "paper_static_5seeds",
-                                                         args.out / Path(PAPER_N3).stem]
     try:
-        for name in (*MAIN, PAPER_N3, ABLATION):
-            sweep_dir = args.out / Path(name).stem
-            if not args.report_only:
-                print(f"sweep {name} -> {sweep_dir}", flush=True)
-                run_sweep(load_sweep(args.sweeps / name), sweep_dir, args.workers)
-            if (sweep_dir / "trials").is_dir() and read_trials(sweep_dir):
-                write_report(sweep_dir)
+        expected = {name: record(args.sweeps / name, args.out, args.records, args.workers, not args.report_only)
+                    for name in (*MAIN, PAPER_N3, ABLATION)}
+        record(args.sweeps / PAPER_N1, args.out, args.records, args.workers, run=False)
         images = args.report.parent / "img"
         images.mkdir(parents=True, exist_ok=True)
         sections, sweeps = [], []
         for name, n1 in zip(MAIN, (True, False)):
-            table, sweep = goal_table(args.out, name, n1)
+            table, sweep = goal_table(args.records, name, n1, expected[name])
             sections += [f"## {'N = 1 (point 2)' if n1 else 'N = 3 (point 3)'}", "", *table, ""]
             sweeps.append(sweep)
+        papers = [args.records / Path(PAPER_N1).stem, args.records / Path(PAPER_N3).stem]
         sections += ["## Validation return against wall-clock (point 4)", "",
-                     *curves_section(args.out, images, sweeps, papers)]
-        sections += ["## Ablation (point 5)", "", *ablation_section(args.out)]
+                     *curves_section(args.records, images, sweeps, papers)]
+        sections += ["## Ablation (point 5)", "", *ablation_section(args.records)]
         sections += ["## How the final policies fly", "", *flight_section(sweeps)]
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     out = str(args.out).replace(str(Path.home()), "~")
     header = ["# Learners against the best straight line (issue 15)", "",
-              f"Written by `python benchmarks/learners.py --out {out}` (`--report-only` to rebuild it). The "
-              "preset, how it was chosen and every trial of the search: [learner-search.md](learner-search.md).", ""]
+              f"Written by `python benchmarks/learners.py --out {out}` (`--report-only` to rebuild it from the records "
+              "in `benchmarks/results/` alone). The preset, how it was chosen and every trial of the search: "
+              "[learner-search.md](learner-search.md).", ""]
     args.report.write_text("\n".join(header + sections) + "\n")
     print(f"wrote {args.report}")
     return 0

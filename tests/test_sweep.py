@@ -294,3 +294,38 @@ def test_the_ray_engine_runs_a_two_trial_sweep_on_a_local_instance(tmp_path):
         run_dir = out / "trials" / f"seed={seed}"
         assert len(rows(run_dir)) == 2 and "latest" in json.loads((run_dir / "evaluation.json").read_text())
     assert run_sweep(load_sweep(path), out, workers=2, progress=False, engine="ray") == {"done": 2}  # resumed: skipped
+
+
+def test_only_runs_the_named_trials_and_refuses_a_name_the_sweep_lacks(tmp_path):
+    sweep = load_sweep(write_sweep(tmp_path, GRID))
+    out = tmp_path / "out"
+    assert run_sweep(sweep, out, workers=1, progress=False, only=["seed=1"]) == {"done": 1, "new": 1}
+    assert status(out / "trials" / "seed=1") == "done" and status(out / "trials" / "seed=0") == "new"
+    with pytest.raises(ConfigError, match="no trial named 'seed=7'"):
+        run_sweep(sweep, out, workers=1, progress=False, only=["seed=7"])
+
+
+def test_a_record_outlives_its_run_directory_and_a_changed_preset_drops_it(tmp_path):
+    import shutil
+
+    from marl_uav.experiment.records import read_records, update_records
+
+    path = write_sweep(tmp_path, GRID)
+    out, folder = tmp_path / "out", tmp_path / "records"
+    sweep = load_sweep(path)
+    assert update_records(sweep, out, folder) == {}  # no run directory yet: nothing to record
+    run_sweep(sweep, out, workers=2, progress=False)
+    records = update_records(sweep, out, folder)
+    assert sorted(records) == ["seed=0", "seed=1"]
+    evaluation = json.loads((out / "trials" / "seed=0" / "evaluation.json").read_text())
+    record = records["seed=0"]
+    assert record["results"]["latest"]["return"] == evaluation["latest"]["team"]["return"][0]
+    assert record["episodes"] == 2 and record["train"]["seed"] == 0 and record["env"]["num_devices"] == 10
+    assert len(record["validation"]["returns"]) == 2 == len(record["validation"]["minutes"])  # eval_every 1, 2 episodes
+    assert record["validation"]["episodes"] == 1 and record["minutes"] > 0
+    assert set(record["flight"]) == {"speed_mps", "heading_error_deg", "median_heading_error_deg", "off_30_deg"}
+    shutil.rmtree(out)  # the machine is gone; the records stay
+    assert update_records(sweep, out, folder) == read_records(folder) == records
+    (tmp_path / "tiny.yaml").write_text(TINY.replace("batch_size: 16", "batch_size: 8"))
+    assert update_records(load_sweep(path), out, folder) == {}  # trained with batch 16, the sweep now makes 8
+    assert read_records(folder) == {}

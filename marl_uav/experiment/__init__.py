@@ -6,6 +6,7 @@
 - ``checkpoint.py``: the run directory's checkpoints, written atomically, and loading a trained run.
 - ``evaluate.py``: a trained run or a baseline on the evaluation episodes (``python -m marl_uav.evaluate``).
 - ``sweep.py`` and ``sweep_report.py``: grids of runs and their report (``python -m marl_uav.sweep``).
+- ``records.py``: a sweep's finished trials as a small JSON file that outlives their run directories.
 - ``plot.py``: a run's training curves (``python -m marl_uav.plot``).
 
 The envs, learners and physics know nothing of this layer; it joins them.

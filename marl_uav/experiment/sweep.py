@@ -49,6 +49,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Collection
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -341,24 +342,30 @@ def _run_on_ray(sweep: Sweep, out: Path, todo: list[Trial], workers: int, addres
 
 
 def run_sweep(sweep: Sweep, out: Path, workers: int, retry_failed: bool = False, progress: bool = True,
-              engine: str = "local", address: str | None = None) -> dict:
+              engine: str = "local", address: str | None = None, only: Collection[str] | None = None) -> dict:
     """Run every trial of ``sweep`` not yet done under ``out`` with ``engine`` ('local': ``workers`` processes on
     this machine; 'ray': Ray tasks, on the cluster at ``address`` or a local instance); return the count of
-    trials by status. The sweep holds ``out``'s lock while it runs: a second sweep on it stops with a ConfigError."""
+    trials by status. ``only``: the names of the trials to run, the others left as they stand (a report that
+    holds some trials' records from an earlier machine runs the rest). The sweep holds ``out``'s lock while it
+    runs: a second sweep on it stops with a ConfigError."""
+    if only is not None:
+        unknown = sorted(set(only) - {t.name for t in sweep.trials})
+        if unknown:
+            raise ConfigError(f"{sweep.path} has no trial named {', '.join(map(repr, unknown))}")
     prepare(sweep, out)
     with hold_directory(out, "marl_uav.sweep"):
-        return _run_sweep(sweep, out, workers, retry_failed, progress, engine, address)
+        return _run_sweep(sweep, out, workers, retry_failed, progress, engine, address, only)
 
 
 def _run_sweep(sweep: Sweep, out: Path, workers: int, retry_failed: bool, progress: bool, engine: str,
-               address: str | None) -> dict:
+               address: str | None, only: Collection[str] | None) -> dict:
     states = {t.name: status(out / "trials" / t.name) for t in sweep.trials}
     if retry_failed:
         for trial in sweep.trials:
             if states[trial.name] == "failed":
                 (out / "trials" / trial.name / FAILED).unlink()
                 states[trial.name] = status(out / "trials" / trial.name)
-    todo = [t for t in sweep.trials if states[t.name] in ("new", "interrupted")]
+    todo = [t for t in sweep.trials if states[t.name] in ("new", "interrupted") and (only is None or t.name in only)]
     total = sum(t.experiment.train.episodes for t in sweep.trials)
     bar = _SweepProgress(total, progress)
     try:

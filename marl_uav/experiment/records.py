@@ -1,0 +1,101 @@
+"""A sweep's finished trials as one small JSON file that outlives their run directories.
+
+A run directory holds megabytes of checkpoints and lives outside the repository, on a machine that a later
+session may not get back. A report that spans sweeps of many hours (``benchmarks/learners.py``) instead reads
+records: for each finished trial, what the report needs of it and nothing else, a few kilobytes kept in git
+beside the documents they make.
+
+A record holds the trial's name and axes, its env config, its evaluation episodes and each evaluated
+checkpoint's mean team metrics (the fields of :func:`~marl_uav.experiment.sweep_report.read_trials`), its
+validation curve (training minutes and validation return at each validation), its minutes of wall-clock, and
+how its final policy flies on the evaluation episodes (:class:`~marl_uav.experiment.evaluate.FlightRecorder`'s
+summary, measured once, when the trial is recorded). A records folder holds ``trials.json`` and the
+straight-line baselines of its trials' envs (``baselines.json``, :func:`~marl_uav.experiment.sweep_report.
+baselines_for`'s cache), so the report's lines travel with it. A record also keeps the trial's algo and train
+configs: one whose configs the sweep would no longer make (a preset changed since) is dropped, and its trial
+runs again.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from marl_uav.baselines import evaluate
+from marl_uav.envs import UAVNetworkEnv
+from marl_uav.experiment.checkpoint import load_trained
+from marl_uav.experiment.evaluate import EVALUATION_SEED, FlightRecorder
+from marl_uav.experiment.experiment import TrainConfig
+from marl_uav.experiment.sweep import Sweep
+from marl_uav.experiment.sweep_report import read_trials
+
+TRIALS_FILE = "trials.json"
+
+
+def validation_curve(run_dir: Path) -> dict[str, Any]:
+    """A run's validations: their episodes each, and the training minutes and return at each (eval.csv's
+    episodes read against the cumulative wall-clock of metrics.csv, the episodes' time without validation's)."""
+    with (run_dir / "metrics.csv").open() as fh:
+        wall = {int(r["episode"]): float(r["wall_s"]) for r in csv.DictReader(fh)}
+    with (run_dir / "eval.csv").open() as fh:
+        rows = [r for r in csv.DictReader(fh) if int(r["episode"]) in wall]
+    train = yaml.safe_load((run_dir / "config.yaml").read_text()).get("train", {})
+    return {"episodes": int(train.get("eval_episodes", TrainConfig().eval_episodes)),
+            "minutes": [wall[int(r["episode"])] / 60 for r in rows], "returns": [float(r["return"]) for r in rows]}
+
+
+def run_minutes(run_dir: Path) -> float:
+    """A finished run's minutes of wall-clock: its training episodes and its validations (summary.json)."""
+    summary = json.loads((run_dir / "summary.json").read_text())
+    return (summary["wall_s"] + summary.get("validation_s", 0.0)) / 60
+
+
+def flight(run_dir: Path, episodes: int) -> dict[str, float]:
+    """How the run's final policy flies over ``episodes`` evaluation episodes (FlightRecorder's summary)."""
+    experiment, learner, _ = load_trained(run_dir)
+    env = UAVNetworkEnv(experiment.env)
+    recorder = FlightRecorder(lambda obs: learner.act(obs, explore=False), env.config)
+    evaluate(env, recorder, episodes, seed=EVALUATION_SEED)
+    return recorder.summary()
+
+
+def read_records(folder: Path) -> dict[str, dict[str, Any]]:
+    """The records in ``folder`` by trial name (none when it holds no trials.json)."""
+    path = folder / TRIALS_FILE
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def _plain(config: dict) -> str:
+    return json.dumps(json.loads(json.dumps(config)), sort_keys=True)
+
+
+def current(records: dict[str, dict[str, Any]], sweep: Sweep) -> dict[str, dict[str, Any]]:
+    """The records of ``sweep``'s trials as the sweep file and its configs make them now: a record of a trial the
+    file no longer holds, or one trained with other values (a preset changed since), is left out."""
+    configs = {t.name: _plain(t.experiment.to_dict()) for t in sweep.trials}
+    return {name: r for name, r in records.items()
+            if name in configs and _plain({k: r[k] for k in ("env", "algo", "train")}) == configs[name]}
+
+
+def update_records(sweep: Sweep, sweep_dir: Path, folder: Path) -> dict[str, dict[str, Any]]:
+    """Bring ``folder``'s records in line with ``sweep``: drop those :func:`current` leaves out, record every
+    finished trial in ``sweep_dir`` (a run directory of the sweep, possibly absent) that ``folder`` lacks, write
+    trials.json when anything changed, and return the records."""
+    held = read_records(folder)
+    records = current(held, sweep)
+    finished = read_trials(sweep_dir) if (sweep_dir / "trials").is_dir() else []
+    for trial in (t for t in finished if t["name"] not in records):
+        run_dir = sweep_dir / "trials" / trial["name"]
+        config = yaml.safe_load((run_dir / "config.yaml").read_text())
+        record = trial | {"algo": config["algo"], "train": config["train"], "validation": validation_curve(run_dir),
+                          "minutes": run_minutes(run_dir), "flight": flight(run_dir, trial["episodes"])}
+        if current({trial["name"]: record}, sweep):
+            records[trial["name"]] = record
+    if records != held:
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / TRIALS_FILE).write_text(json.dumps(dict(sorted(records.items())), indent=1) + "\n")
+    return records
