@@ -148,7 +148,7 @@ def goal_table(records: Path, sweep_file: str, n1: bool, expected: int) -> tuple
             verdict = "met" if est["iqm"][0] >= line else f"not met by {_pct(est['iqm'][0], line):+.1f} %"
         minutes = [t["minutes"] for t in members]
         lines.append(f"| {name} | {len(members)} | {format_estimate(est['iqm'])} | {format_estimate(est['mean'])} "
-                     f"| {format_number(line)} {speed} | {_pct(est['iqm'][0], line):+.1f} % | "
+                     f"| {format_number(line)} ({speed:g} m/s) | {_pct(est['iqm'][0], line):+.1f} % | "
                      + ", ".join(f"{g:+.1f}" for g in gaps) + f" | {verdict} | {np.mean(minutes):.1f} "
                      f"({np.max(minutes):.1f}) |")
     if len(trials) < expected:
@@ -263,7 +263,7 @@ def flight_section(sweeps: list[dict]) -> list[str]:
             mean = {k: np.mean([t["flight"][k] for t in members]) for k in members[0]["flight"]}
             speed = best_line(baselines_for(sweep["dir"], members[0]["env"], members[0]["episodes"]))[0]
             lines.append(f"| {_env_name(members[0]['env'])} | {name} | {mean['speed_mps']:.1f} | "
-                         f"{speed.strip('()').removesuffix(' m/s')} | {mean['heading_error_deg']:.1f} | "
+                         f"{speed:g} | {mean['heading_error_deg']:.1f} | "
                          f"{mean['median_heading_error_deg']:.1f} | {100 * mean['off_30_deg']:.0f} % |")
     return lines + [""]
 

@@ -280,7 +280,9 @@ def test_report_rebuilds_csv_markdown_and_figure_from_the_run_directories(tmp_pa
     (row,) = [line for line in report.splitlines() if line.startswith("| latest | return |")]
     assert row.split(" | ")[2].startswith("-300 [") and row.split(" | ")[3].startswith("-300 [")  # IQM = mean of 3
     assert "best straight line (" in report and (out / "report.png").stat().st_size > 5000
-    assert (out / "baselines.json").is_file()
+    (baselines,) = json.loads((out / "baselines.json").read_text()).values()
+    speed, line = sweep_report.best_line(baselines)
+    assert baselines[f"best straight line ({speed:g} m/s)"] == line and 0 < speed <= 20.0
     (tmp_path / "empty").mkdir()
     assert sweep_cli.main(["report", str(tmp_path / "empty")]) == 2
     assert "not a sweep directory" in capsys.readouterr().err

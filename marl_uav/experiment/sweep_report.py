@@ -144,10 +144,11 @@ def baselines_for(out: Path, env_dict: dict[str, Any], episodes: int) -> dict[st
     return cache[key]
 
 
-def best_line(baselines: dict[str, dict[str, float]]) -> tuple[str, dict[str, float]]:
-    """The best straight line of :func:`baselines_for`'s result: its speed as "(12.5 m/s)", and its metrics."""
+def best_line(baselines: dict[str, dict[str, float]]) -> tuple[float, dict[str, float]]:
+    """The best straight line of :func:`baselines_for`'s result: its speed (m/s), read off its key "... (12.5 m/s)",
+    and its metrics."""
     name = next(k for k in baselines if k.startswith(BEST_LINE))
-    return name.removeprefix(BEST_LINE).strip(), baselines[name]
+    return float(name.removeprefix(BEST_LINE).strip().removeprefix("(").removesuffix(" m/s)")), baselines[name]
 
 
 def format_number(value: float) -> str:
