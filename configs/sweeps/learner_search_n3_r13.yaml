@@ -16,10 +16,10 @@
 #   python -m marl_uav.sweep configs/sweeps/learner_search_n3_r13.yaml --out ~/sweeps/learner_search_n3_r13 --workers 2
 base: ../multi_uav_static_tuned.yaml
 trials:
-  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000}
-  - {train.algo: moddpg, train.episodes: 160, train.eval_every: 20, algo.lr_decay_steps: 91000}
-  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.noise_floor: 0.05}
-  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.n_step: 3}
+  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.actor_lr: 0.001}
+  - {train.algo: moddpg, train.episodes: 160, train.eval_every: 20, algo.lr_decay_steps: 91000, algo.actor_lr: 0.001}
+  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.noise_floor: 0.05, algo.actor_lr: 0.001}
+  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.n_step: 3, algo.actor_lr: 0.001}
 evaluate:
   episodes: 30
   checkpoints: [latest]

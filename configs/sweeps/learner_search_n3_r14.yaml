@@ -12,16 +12,16 @@
 #   python -m marl_uav.sweep configs/sweeps/learner_search_n3_r14.yaml --out ~/sweeps/learner_search_n3_r14 --workers 2
 base: ../multi_uav_static_tuned.yaml
 trials:
-  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, seed: 6}
-  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, seed: 7}
-  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.n_step: 3, seed: 6}
-  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.n_step: 3, seed: 7}
+  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.actor_lr: 0.001, seed: 6}
+  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.actor_lr: 0.001, seed: 7}
+  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.n_step: 3, algo.actor_lr: 0.001, seed: 6}
+  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.n_step: 3, algo.actor_lr: 0.001, seed: 7}
   - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.actor_lr: 0.0001, seed: 6}
   - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.actor_lr: 0.0001, seed: 7}
-  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.batch_size: 256, seed: 6}
-  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.batch_size: 256, seed: 7}
-  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.layer_norm: true, seed: 6}
-  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.layer_norm: true, seed: 7}
+  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.batch_size: 256, algo.actor_lr: 0.001, seed: 6}
+  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.batch_size: 256, algo.actor_lr: 0.001, seed: 7}
+  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.layer_norm: true, algo.actor_lr: 0.001, seed: 6}
+  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.layer_norm: true, algo.actor_lr: 0.001, seed: 7}
 evaluate:
   episodes: 30
   checkpoints: [latest]

@@ -8,9 +8,9 @@
 #   python -m marl_uav.sweep configs/sweeps/learner_search_n3_tuned.yaml --out ~/sweeps/learner_search_n3_tuned --workers 2
 base: ../multi_uav_static_tuned.yaml
 trials:
-  - {train.algo: maddpg, algo.share_parameters: true, train.episodes: 250, algo.lr_decay_steps: 145000}
-  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000}
-  - {train.algo: moddpg, train.episodes: 100, train.eval_every: 20, algo.lr_decay_steps: 55000}
+  - {train.algo: maddpg, algo.share_parameters: true, train.episodes: 250, algo.lr_decay_steps: 145000, algo.actor_lr: 0.001, train.eval_every: 50}
+  - {train.algo: maddpg, train.episodes: 80, train.eval_every: 20, algo.lr_decay_steps: 43000, algo.actor_lr: 0.001}
+  - {train.algo: moddpg, train.episodes: 100, train.eval_every: 20, algo.lr_decay_steps: 55000, algo.actor_lr: 0.001}
 evaluate:
   episodes: 30
   checkpoints: [latest, best]
