@@ -328,6 +328,9 @@ def test_a_record_outlives_its_run_directory_and_a_changed_preset_drops_it(tmp_p
     assert set(record["flight"]) == {"speed_mps", "heading_error_deg", "median_heading_error_deg", "off_30_deg"}
     shutil.rmtree(out)  # the machine is gone; the records stay
     assert update_records(sweep, out, folder) == read_records(folder) == records
+    older = {name: r | {"algo": {k: v for k, v in r["algo"].items() if k != "layer_norm"}} for name, r in records.items()}
+    (folder / "trials.json").write_text(json.dumps(older))  # recorded before layer_norm existed: at its default
+    assert sorted(update_records(sweep, out, folder)) == ["seed=0", "seed=1"]
     (tmp_path / "tiny.yaml").write_text(TINY.replace("batch_size: 16", "batch_size: 8"))
     assert update_records(load_sweep(path), out, folder) == {}  # trained with batch 16, the sweep now makes 8
     assert read_records(folder) == {}

@@ -26,10 +26,11 @@ from typing import Any
 import yaml
 
 from marl_uav.baselines import evaluate
+from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED, FlightRecorder
-from marl_uav.experiment.experiment import TrainConfig
+from marl_uav.experiment.experiment import SECTION_TYPES, TrainConfig, experiment_from_sections
 from marl_uav.experiment.sweep import Sweep
 from marl_uav.experiment.sweep_report import read_trials
 
@@ -73,12 +74,20 @@ def _plain(config: dict) -> str:
     return json.dumps(json.loads(json.dumps(config)), sort_keys=True)
 
 
+def _recorded_config(record: dict[str, Any]) -> str | None:
+    """A record's configs as today's config types make them (a field added since at its default), or None
+    where they no longer load (a field removed since)."""
+    try:
+        return _plain(experiment_from_sections({k: record[k] for k in SECTION_TYPES}, "a record").to_dict())
+    except ConfigError:
+        return None
+
+
 def current(records: dict[str, dict[str, Any]], sweep: Sweep) -> dict[str, dict[str, Any]]:
     """The records of ``sweep``'s trials as the sweep file and its configs make them now: a record of a trial the
     file no longer holds, or one trained with other values (a preset changed since), is left out."""
     configs = {t.name: _plain(t.experiment.to_dict()) for t in sweep.trials}
-    return {name: r for name, r in records.items()
-            if name in configs and _plain({k: r[k] for k in ("env", "algo", "train")}) == configs[name]}
+    return {name: r for name, r in records.items() if name in configs and _recorded_config(r) == configs[name]}
 
 
 def update_records(sweep: Sweep, sweep_dir: Path, folder: Path) -> dict[str, dict[str, Any]]:
