@@ -25,8 +25,8 @@ by how much; the minutes each run took; curves of validation return (the trainer
 20000, the only ones the search chose on) against training wall-clock, beside the paper learner's (the
 records of ``learners_n3_paper.yaml`` at N = 3 and, at N = 1, of ``paper_static_5seeds.yaml``, which this
 script records when ``OUT/paper_static_5seeds`` holds it but does not run: 4 h) and the best line on those
-validation episodes; the minutes each seed took to reach that line; and how the final policies fly (speed flown and heading error). Needs the
-``sweep`` extra (rliable, matplotlib).
+validation episodes; the minutes each seed took to reach that line; and how the final policies fly (speed
+flown and heading error). Needs the ``sweep`` extra (rliable, matplotlib).
 """
 
 from __future__ import annotations
@@ -175,8 +175,8 @@ def winners(folder: Path, groups: dict[str, list[dict]]) -> list[str]:
         gap = iqm_difference(a, b)
         line = best_line(baselines_for(folder, first["env"], first["episodes"]))[1]["return"]
         pair = [first["axes"], second["axes"]]
-        env = f"{first['env']['num_uavs']} UAVs, {first['env']['mobile_devices'] or 'no'} mobile devices"
-        lines.append(f"- {env}: **{_label(first['axes'], pair)}** wins over {_label(second['axes'], pair)} by "
+        lines.append(f"- {_env_name(first['env'])}: **{_label(first['axes'], pair)}** wins over "
+                     f"{_label(second['axes'], pair)} by "
                      f"{format_number(gap[0])} [{format_number(gap[1])}, {format_number(gap[2])}] in IQM "
                      f"({100 * gap[0] / abs(line):+.1f} % of the line's return"
                      + ("" if gap[1] > 0 else "; the interval holds 0: these seeds do not tell the two apart")

@@ -298,10 +298,11 @@ def test_the_ray_engine_runs_a_two_trial_sweep_on_a_local_instance(tmp_path):
     assert run_sweep(load_sweep(path), out, workers=2, progress=False, engine="ray") == {"done": 2}  # resumed: skipped
 
 
-def test_only_runs_the_named_trials_and_refuses_a_name_the_sweep_lacks(tmp_path):
+def test_only_runs_the_named_trials_and_refuses_a_name_the_sweep_lacks(tmp_path, capsys):
     sweep = load_sweep(write_sweep(tmp_path, GRID))
     out = tmp_path / "out"
-    assert run_sweep(sweep, out, workers=1, progress=False, only=["seed=1"]) == {"done": 1, "new": 1}
+    assert run_sweep(sweep, out, workers=1, progress=True, only=["seed=1"]) == {"done": 1, "new": 1}
+    assert "2/2" in capsys.readouterr().err  # the bar counts the named trial's 2 episodes, not the sweep's 4
     assert status(out / "trials" / "seed=1") == "done" and status(out / "trials" / "seed=0") == "new"
     with pytest.raises(ConfigError, match="no trial named 'seed=7'"):
         run_sweep(sweep, out, workers=1, progress=False, only=["seed=7"])

@@ -7,5 +7,5 @@ algo:
   actor_lr: 0.0001                   # round 14: +0.75 and +1.27 % against the line at 1e-4, +0.19 and +0.06 % at 1e-3
   lr_decay_steps: 43000              # the learning rates fall to a tenth over the run's ~43k learning steps
 train:
-  episodes: 80                       # 20-22 min for MADDPG with two runs on the machine's two cores
+  episodes: 80                       # 19-22 min for MADDPG with two runs on the machine's two cores
   eval_every: 20

@@ -5,8 +5,8 @@
 # policies' team return on the 30 evaluation episodes. Separate parameters, not shared: in the screen
 # (configs/sweeps/learner_search_n3_tuned.yaml, seed 0, validation episodes) separate MADDPG validated at
 # -992415 to -996946 (-1.2 % against the best line, -981310, at the end) over 80 episodes and shared MADDPG at
-# -994737 to -1016623 (-2.2 % at the end) over 250, in about the same wall-clock. MADDPG takes 20-22 min a run
-# and independent MODDPG, whose critics see one UAV's observation, 12-14 (two trials on the machine's two
+# -994737 to -1016623 (-2.2 % at the end) over 250, in about the same wall-clock. MADDPG took 19-22 min a run
+# and independent MODDPG, whose critics see one UAV's observation, 15.6 (seed 1; two trials on the machine's two
 # cores): about 3 h with 2 workers. benchmarks/learners.py runs what has no record in benchmarks/results/; to
 # run it alone, or to resume it:
 #   python -m marl_uav.sweep configs/sweeps/learners_n3.yaml --out ~/sweeps/learners_n3 --workers 2

@@ -30,23 +30,21 @@ from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED, FlightRecorder
-from marl_uav.experiment.experiment import SECTION_TYPES, TrainConfig, experiment_from_sections
+from marl_uav.experiment.experiment import SECTION_TYPES, experiment_from_sections
 from marl_uav.experiment.sweep import Sweep
 from marl_uav.experiment.sweep_report import read_trials
 
 TRIALS_FILE = "trials.json"
 
 
-def validation_curve(run_dir: Path) -> dict[str, Any]:
-    """A run's validations: their episodes each, and the training minutes and return at each (eval.csv's
-    episodes read against the cumulative wall-clock of metrics.csv, the episodes' time without validation's)."""
+def validation_curve(run_dir: Path) -> dict[str, list[float]]:
+    """A run's training minutes and validation return at each validation (eval.csv's episodes read against the
+    cumulative wall-clock of metrics.csv, the episodes' time without validation's)."""
     with (run_dir / "metrics.csv").open() as fh:
         wall = {int(r["episode"]): float(r["wall_s"]) for r in csv.DictReader(fh)}
     with (run_dir / "eval.csv").open() as fh:
         rows = [r for r in csv.DictReader(fh) if int(r["episode"]) in wall]
-    train = yaml.safe_load((run_dir / "config.yaml").read_text()).get("train", {})
-    return {"episodes": int(train.get("eval_episodes", TrainConfig().eval_episodes)),
-            "minutes": [wall[int(r["episode"])] / 60 for r in rows], "returns": [float(r["return"]) for r in rows]}
+    return {"minutes": [wall[int(r["episode"])] / 60 for r in rows], "returns": [float(r["return"]) for r in rows]}
 
 
 def run_minutes(run_dir: Path) -> float:
@@ -100,10 +98,12 @@ def update_records(sweep: Sweep, sweep_dir: Path, folder: Path) -> dict[str, dic
     for trial in (t for t in finished if t["name"] not in records):
         run_dir = sweep_dir / "trials" / trial["name"]
         config = yaml.safe_load((run_dir / "config.yaml").read_text())
-        record = trial | {"algo": config["algo"], "train": config["train"], "validation": validation_curve(run_dir),
-                          "minutes": run_minutes(run_dir), "flight": flight(run_dir, trial["episodes"])}
-        if current({trial["name"]: record}, sweep):
-            records[trial["name"]] = record
+        record = trial | {"algo": config["algo"], "train": config["train"]}
+        if not current({trial["name"]: record}, sweep):
+            continue  # trained with other values than the sweep makes now: not worth the replay below
+        curve = validation_curve(run_dir) | {"episodes": int(config["train"]["eval_episodes"])}
+        records[trial["name"]] = record | {"validation": curve, "minutes": run_minutes(run_dir),
+                                           "flight": flight(run_dir, trial["episodes"])}
     if records != held:
         folder.mkdir(parents=True, exist_ok=True)
         (folder / TRIALS_FILE).write_text(json.dumps(dict(sorted(records.items())), indent=1) + "\n")

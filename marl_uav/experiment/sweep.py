@@ -330,7 +330,7 @@ def _run_on_ray(sweep: Sweep, out: Path, todo: list[Trial], workers: int, addres
         try:
             while pending:
                 _, pending = ray.wait(pending, num_returns=len(pending), timeout=1.0)
-                bar.show(sweep, out, running=min(len(pending), workers))
+                bar.show(out, running=min(len(pending), workers))
         except KeyboardInterrupt:
             for ref in refs:
                 ray.cancel(ref)  # a KeyboardInterrupt in the task, which stops its trial with SIGINT
@@ -365,16 +365,16 @@ def _run_sweep(sweep: Sweep, out: Path, workers: int, retry_failed: bool, progre
             if states[trial.name] == "failed":
                 (out / "trials" / trial.name / FAILED).unlink()
                 states[trial.name] = status(out / "trials" / trial.name)
-    todo = [t for t in sweep.trials if states[t.name] in ("new", "interrupted") and (only is None or t.name in only)]
-    total = sum(t.experiment.train.episodes for t in sweep.trials)
-    bar = _SweepProgress(total, progress)
+    chosen = [t for t in sweep.trials if only is None or t.name in only]
+    todo = [t for t in chosen if states[t.name] in ("new", "interrupted")]
+    bar = _SweepProgress(chosen, progress)
     try:
         if todo and engine == "ray":
             states |= _run_on_ray(sweep, out, todo, workers, address, bar)
         elif todo:
             states |= _run_here(sweep, out, todo, workers, bar)
     finally:
-        bar.show(sweep, out, running=0)
+        bar.show(out, running=0)
         bar.close()
     counts = {s: list(states.values()).count(s) for s in ("done", "failed", "interrupted", "new")}
     return {k: v for k, v in counts.items() if v}
@@ -387,7 +387,7 @@ def _run_here(sweep: Sweep, out: Path, todo: list[Trial], workers: int, bar: _Sw
         futures = {pool.submit(runner.run, t): t for t in todo}
         try:
             while any(not f.done() for f in futures):
-                bar.show(sweep, out, running=sum(1 for f in futures if f.running()))
+                bar.show(out, running=sum(1 for f in futures if f.running()))
                 time.sleep(1.0)
         except KeyboardInterrupt:
             runner.stop()
@@ -411,24 +411,26 @@ def prepare(sweep: Sweep, out: Path) -> None:
 
 
 class _SweepProgress:
-    """A tqdm bar of the episodes of all trials, with trials done / running / failed (nothing when off)."""
+    """A tqdm bar of the episodes of the trials this run of the sweep covers (all, or those ``only`` names), with
+    trials done / running / failed (nothing when off)."""
 
-    def __init__(self, total: int, enabled: bool) -> None:
+    def __init__(self, trials: list[Trial], enabled: bool) -> None:
         self._bar = None
-        self._started = time.monotonic()
+        self._trials = trials
         if enabled:
             from tqdm import tqdm
 
+            total = sum(t.experiment.train.episodes for t in trials)
             self._bar = tqdm(total=total, unit="ep", dynamic_ncols=True, file=sys.stderr)
 
-    def show(self, sweep: Sweep, out: Path, running: int) -> None:
+    def show(self, out: Path, running: int) -> None:
         if self._bar is None:
             return
-        done = sum(1 for t in sweep.trials if status(out / "trials" / t.name) == "done")
-        failed = sum(1 for t in sweep.trials if status(out / "trials" / t.name) == "failed")
+        done = sum(1 for t in self._trials if status(out / "trials" / t.name) == "done")
+        failed = sum(1 for t in self._trials if status(out / "trials" / t.name) == "failed")
         self._bar.n = sum(min(episodes_done(out / "trials" / t.name), t.experiment.train.episodes)
-                          for t in sweep.trials)
-        self._bar.set_postfix(done=done, running=running, failed=failed, trials=len(sweep.trials), refresh=False)
+                          for t in self._trials)
+        self._bar.set_postfix(done=done, running=running, failed=failed, trials=len(self._trials), refresh=False)
         self._bar.refresh()
 
     def close(self) -> None:
