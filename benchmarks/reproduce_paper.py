@@ -21,10 +21,9 @@ import shutil
 import time
 from pathlib import Path
 
-import numpy as np
 
 from marl_uav.baselines import baseline_speed_mps, evaluate, speed_sweep, sweep_speeds_mps
-from marl_uav.config import ConfigError, EnvConfig
+from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment import load_experiment
 from marl_uav.experiment.checkpoint import BEST_CHECKPOINT, CHECKPOINT, load_trained

@@ -15,7 +15,6 @@ import argparse
 import csv
 import itertools
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
