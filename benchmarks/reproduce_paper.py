@@ -21,7 +21,6 @@ import shutil
 import time
 from pathlib import Path
 
-
 from marl_uav.baselines import baseline_speed_mps, evaluate, speed_sweep, sweep_speeds_mps
 from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv
