@@ -9,8 +9,9 @@ The sweeps (configs/sweeps/, each resumable with the same command) are
 - ``learners_n3.yaml``: MADDPG and independent MODDPG learners on ``multi_uav.yaml`` and its static
   variant, 5 seeds (point 3);
 - ``learners_ablation.yaml``: the preset with each of its changes undone, 3 seeds (point 5);
-- ``learners_n3_paper.yaml``: the paper's learner (MADDPG, Algorithm 1's hyperparameters) at N = 3 for
-  the same budget, 3 seeds, for its validation curves (point 4).
+- ``learners_n1_paper.yaml`` and ``learners_n3_paper.yaml``: the paper's learner (Algorithm 1's
+  hyperparameters; MODDPG at N = 1, MADDPG at N = 3) for about the same budget, 3 seeds, for its validation
+  curves (point 4).
 
 Each finished trial is kept as a record in ``benchmarks/results/<sweep>/trials.json``
 (marl_uav/experiment/records.py), committed: the sweeps take hours more than one machine is held, so a
@@ -23,9 +24,8 @@ The report holds, per group of seeds, the final policy's return on the 30 evalua
 the seed-by-seed gaps, whether the goal holds and by how much it misses; at N = 3, which learner wins and
 by how much; the minutes each run took; curves of validation return (the trainer's 20 episodes from seed
 20000, the only ones the search chose on) against training wall-clock, beside the paper learner's (the
-records of ``learners_n3_paper.yaml`` at N = 3 and, at N = 1, of ``paper_static_5seeds.yaml``, which this
-script records when ``OUT/paper_static_5seeds`` holds it but does not run: 4 h) and the best line on those
-validation episodes; the minutes each seed took to reach that line; and how the final policies fly (speed
+records of ``learners_n1_paper.yaml`` and ``learners_n3_paper.yaml``) and the best line on those validation
+episodes; the minutes each seed took to reach that line; and how the final policies fly (speed
 flown and heading error). Needs the ``sweep`` extra (rliable, matplotlib).
 """
 
@@ -57,8 +57,7 @@ SWEEPS = ROOT / "configs" / "sweeps"
 RECORDS = ROOT / "benchmarks" / "results"
 MAIN = ("learners_n1.yaml", "learners_n3.yaml")
 ABLATION = "learners_ablation.yaml"
-PAPER_N3 = "learners_n3_paper.yaml"
-PAPER_N1 = "paper_static_5seeds.yaml"  # recorded from OUT when there, never run here (5 trials of 90 min)
+PAPERS = ("learners_n1_paper.yaml", "learners_n3_paper.yaml")
 TOLERANCE_N1 = -2.0  # point 2: no seed more than 2 % below the best line
 BUDGET_MIN = 30.0  # point 4: minutes of wall-clock a run
 
@@ -313,8 +312,7 @@ def main() -> int:
     args = parser.parse_args()
     try:
         expected = {name: record(args.sweeps / name, args.out, args.records, args.workers, not args.report_only)
-                    for name in (*MAIN, PAPER_N3, ABLATION)}
-        record(args.sweeps / PAPER_N1, args.out, args.records, args.workers, run=False)
+                    for name in (*MAIN, *PAPERS, ABLATION)}
         images = args.report.parent / "img"
         images.mkdir(parents=True, exist_ok=True)
         sections, sweeps = [], []
@@ -322,7 +320,7 @@ def main() -> int:
             table, sweep = goal_table(args.records, name, n1, expected[name])
             sections += [f"## {'N = 1 (point 2)' if n1 else 'N = 3 (point 3)'}", "", *table, ""]
             sweeps.append(sweep)
-        papers = [args.records / Path(PAPER_N1).stem, args.records / Path(PAPER_N3).stem]
+        papers = [args.records / Path(name).stem for name in PAPERS]
         sections += ["## Validation return against wall-clock (point 4)", "",
                      *curves_section(args.records, images, sweeps, papers)]
         sections += ["## Ablation (point 5)", "", *ablation_section(args.records)]
