@@ -29,7 +29,10 @@ def test_serve_shows_the_run_in_a_headless_browser_and_exits_with_it(tmp_path):
             pytest.fail(missing)
         pytest.skip(missing)
     shot = tmp_path / "viewer.png"
+    # Software WebGL on a loaded 2-core machine took 148 s to draw the map (within the default 90 s when idle): the
+    # stages' timeout is generous because this test is about what the viewer shows, not how fast.
     done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "web_viewer.py"), "--out", str(shot),
-                           "--chromium", CHROMIUM, "--driver", DRIVER], capture_output=True, text=True, timeout=400)
+                           "--chromium", CHROMIUM, "--driver", DRIVER, "--timeout", "300"],
+                          capture_output=True, text=True, timeout=1000)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "the web viewer showed the recording" in done.stdout and shot.stat().st_size > 10_000
