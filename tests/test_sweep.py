@@ -158,13 +158,21 @@ def test_a_second_sweep_on_a_sweep_directory_in_use_stops_naming_the_holder(tmp_
     assert run_sweep(load_sweep(path), out, workers=2, progress=False) == {"done": 2}
 
 
+# A script that calls run_sweep itself, as benchmarks/learners.py does.
+SCRIPT = ("import sys; from pathlib import Path; from marl_uav.experiment.sweep import load_sweep, run_sweep\n"
+          "try:\n    run_sweep(load_sweep(Path(sys.argv[1])), Path(sys.argv[2]), 2, progress=False)\n"
+          "except KeyboardInterrupt:\n    sys.exit(130)\n")
+
+
+@pytest.mark.parametrize("entry", ["cli", "script"])
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
-def test_a_sweep_started_with_sigint_ignored_stops_its_trials_on_sigint_or_sigterm(tmp_path, stop):
+def test_a_sweep_started_with_sigint_ignored_stops_its_trials_on_sigint_or_sigterm(tmp_path, stop, entry):
     path = write_sweep(tmp_path, GRID.replace("episodes: 2\ngrid", "episodes: 2000\ngrid"))
     out = tmp_path / "out"
+    argv = ([sys.executable, "-m", "marl_uav.sweep", str(path), "--out", str(out), "--workers", "2", "--no-progress"]
+            if entry == "cli" else [sys.executable, "-c", SCRIPT, str(path), str(out)])
     # As under `nohup ... &`: the sweep, and through it its trials, inherit an ignored SIGINT.
-    process = subprocess.Popen([sys.executable, "-m", "marl_uav.sweep", str(path), "--out", str(out), "--workers", "2",
-                                "--no-progress"], preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
+    process = subprocess.Popen(argv, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     trials = [out / "trials" / f"seed={seed}" for seed in (0, 1)]
     deadline = time.monotonic() + 120

@@ -49,8 +49,9 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Collection
+from collections.abc import Collection, Iterator
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -353,8 +354,29 @@ def run_sweep(sweep: Sweep, out: Path, workers: int, retry_failed: bool = False,
         if unknown:
             raise ConfigError(f"{sweep.path} has no trial named {', '.join(map(repr, unknown))}")
     prepare(sweep, out)
-    with hold_directory(out, "marl_uav.sweep"):
+    with hold_directory(out, "marl_uav.sweep"), _stop_on_signals():
         return _run_sweep(sweep, out, workers, retry_failed, progress, engine, address, only)
+
+
+@contextmanager
+def _stop_on_signals() -> Iterator[None]:
+    """Ctrl-C and SIGTERM both raise KeyboardInterrupt while a sweep runs, so that it stops its trials (each saves),
+    even where SIGINT came in ignored: a sweep started with nohup or `&`, from the CLI or a script such as
+    benchmarks/learners.py, whose trials would otherwise inherit the ignored SIGINT and outlive it. A handler can
+    only be set in the main thread; elsewhere the caller's signals stand."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
 
 
 def _run_sweep(sweep: Sweep, out: Path, workers: int, retry_failed: bool, progress: bool, engine: str,
@@ -476,21 +498,6 @@ def main(argv: list[str] | None = None) -> int:
                                           "local Ray instance of --workers CPUs")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
-    # Ctrl-C and SIGTERM both stop the sweep as Ctrl-C does (each trial saves), even where SIGINT came in ignored
-    # (a sweep started with nohup or `&`, whose trials would inherit the ignored SIGINT and never stop).
-    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        return _main(args)
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-
-
-def _interrupt(signum: int, frame: Any) -> None:
-    raise KeyboardInterrupt
-
-
-def _main(args: argparse.Namespace) -> int:
     try:
         if args.workers < 1:
             raise ConfigError(f"--workers {args.workers}: must be >= 1")
