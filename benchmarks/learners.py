@@ -288,7 +288,9 @@ def ablation_section(records: Path) -> list[str]:
 
 def record(sweep_file: Path, out: Path, records: Path, workers: int, run: bool) -> int:
     """Run (``run``) the trials of ``sweep_file`` that ``records`` holds no current record of, in ``out``'s sweep
-    directory, then record every finished one there; return the number of its trials."""
+    directory, then record every finished one there; return the number of its trials. The sweep directory's own
+    report (``python -m marl_uav.sweep report``) is rewritten only when an evaluation is newer than it: at N = 3
+    it takes minutes."""
     sweep = load_sweep(sweep_file)
     sweep_dir, folder = out / sweep_file.stem, records / sweep_file.stem
     todo = [t.name for t in sweep.trials if t.name not in update_records(sweep, sweep_dir, folder)]
@@ -296,7 +298,9 @@ def record(sweep_file: Path, out: Path, records: Path, workers: int, run: bool) 
         print(f"sweep {sweep_file.name} -> {sweep_dir}: {len(todo)} trial(s) to run", flush=True)
         run_sweep(sweep, sweep_dir, workers, only=todo)
         update_records(sweep, sweep_dir, folder)
-    if (sweep_dir / "trials").is_dir() and any((sweep_dir / "trials").glob("*/evaluation.json")):
+    evaluated = [p.stat().st_mtime for p in (sweep_dir / "trials").glob("*/evaluation.json")]
+    report = sweep_dir / "report.md"
+    if evaluated and (not report.is_file() or report.stat().st_mtime < max(evaluated)):
         write_report(sweep_dir)
     return len(sweep.trials)
 
