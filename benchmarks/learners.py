@@ -44,11 +44,9 @@ from marl_uav.baselines import speed_sweep, sweep_speeds_mps
 from marl_uav.config import ConfigError, env_config_from_dict
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.evaluate import FlightRecorder
-from marl_uav.experiment.records import read_records, update_records
-from marl_uav.experiment.sweep import load_sweep, run_sweep
+from marl_uav.experiment.records import read_records, run_and_record
 from marl_uav.experiment.sweep_report import (
     baselines_for, best_line, format_estimate, format_number, group_trials, interval_estimates, iqm_difference,
-    write_report,
 )
 from marl_uav.experiment.train import VALIDATION_SEED
 
@@ -286,25 +284,6 @@ def ablation_section(records: Path) -> list[str]:
     return lines + [""]
 
 
-def record(sweep_file: Path, out: Path, records: Path, workers: int, run: bool) -> int:
-    """Run (``run``) the trials of ``sweep_file`` that ``records`` holds no current record of, in ``out``'s sweep
-    directory, then record every finished one there; return the number of its trials. The sweep directory's own
-    report (``python -m marl_uav.sweep report``) is rewritten only when an evaluation is newer than it: at N = 3
-    it takes minutes."""
-    sweep = load_sweep(sweep_file)
-    sweep_dir, folder = out / sweep_file.stem, records / sweep_file.stem
-    todo = [t.name for t in sweep.trials if t.name not in update_records(sweep, sweep_dir, folder)]
-    if run and todo:
-        print(f"sweep {sweep_file.name} -> {sweep_dir}: {len(todo)} trial(s) to run", flush=True)
-        run_sweep(sweep, sweep_dir, workers, only=todo)
-        update_records(sweep, sweep_dir, folder)
-    evaluated = [p.stat().st_mtime for p in (sweep_dir / "trials").glob("*/evaluation.json")]
-    report = sweep_dir / "report.md"
-    if evaluated and (not report.is_file() or report.stat().st_mtime < max(evaluated)):
-        write_report(sweep_dir)
-    return len(sweep.trials)
-
-
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path.home() / "sweeps", help="folder of the sweep directories")
@@ -315,7 +294,8 @@ def main() -> int:
     parser.add_argument("--sweeps", type=Path, default=SWEEPS, help="folder of the sweep files")
     args = parser.parse_args()
     try:
-        expected = {name: record(args.sweeps / name, args.out, args.records, args.workers, not args.report_only)
+        expected = {name: len(run_and_record(args.sweeps / name, args.out / Path(name).stem,
+                                             args.records / Path(name).stem, args.workers, not args.report_only).trials)
                     for name in (*MAIN, *PAPERS, ABLATION)}
         images = args.report.parent / "img"
         images.mkdir(parents=True, exist_ok=True)

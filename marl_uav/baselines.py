@@ -204,20 +204,24 @@ def run_episode(
     return env.episode_summary()
 
 
+def play(
+    env: UAVNetworkEnv, policy: Policy, episodes: int, seed: int = 0, observer: EpisodeObserver | None = None
+) -> list[dict]:
+    """The summaries (``env.episode_summary()``) of ``episodes`` episodes, seeds seed, seed+1, ...; ``observer``
+    sees every episode."""
+    if episodes < 1:
+        raise ValueError(f"episodes = {episodes}: must be >= 1")
+    return [run_episode(env, policy, seed + k, observer, episode=k) for k in range(episodes)]
+
+
 def evaluate(
     env: UAVNetworkEnv, policy: Policy, episodes: int, seed: int = 0, observer: EpisodeObserver | None = None
 ) -> dict:
     """Mean and std over ``episodes`` episodes (seeds seed, seed+1, ...) of the team metrics,
     the per-UAV metrics and the weighted team return; ``observer`` sees every episode."""
-    if episodes < 1:
-        raise ValueError(f"episodes = {episodes}: must be >= 1")
-    teams, per_uav = [], {a: [] for a in env.possible_agents}
-    for k in range(episodes):
-        summary = run_episode(env, policy, seed + k, observer, episode=k)
-        teams.append(summary["team"])
-        for agent, metrics in summary["per_uav"].items():
-            per_uav[agent].append(metrics)
-    return {"team": mean_std(teams), "per_uav": {a: mean_std(m) for a, m in per_uav.items()}}
+    summaries = play(env, policy, episodes, seed, observer)
+    per_uav = {a: mean_std([s["per_uav"][a] for s in summaries]) for a in env.possible_agents}
+    return {"team": mean_std([s["team"] for s in summaries]), "per_uav": per_uav}
 
 
 class RewardTotals:

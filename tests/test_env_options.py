@@ -198,6 +198,17 @@ def test_uplinks_on_different_channels_do_not_interfere():
     assert env.started_hovers["uav_1"].channel == 1
 
 
+def test_co_channel_with_a_fixed_channel_per_uav_plays_the_episodes_of_orthogonal_uplinks():
+    """configs/sweeps/multi_uav_slices.yaml counts on it: with C = N fixed channels (UAV i on channel i) no
+    uplink shares a channel, so every metric of every episode is that of interference 'none'."""
+    summaries = []
+    for options in ({}, {"interference": "co_channel", "num_channels": 4}):
+        env = UAVNetworkEnv(num_uavs=4, device_layout="clustered", mission_s=120.0, **options)
+        policy = StraightLinePolicy(13.0, env.config)
+        summaries.append([run_episode(env, policy, seed) for seed in (0, 1)])
+    assert summaries[0] == summaries[1]
+
+
 def test_a_learned_channel_is_the_highest_scoring_one():
     env = quiet_env(num_uavs=2, interference="co_channel", num_channels=3, channel_choice="learned")
     pin(env, [[100.0, 100.0], [104.0, 100.0]], [[100.0, 100.0], [104.0, 100.0], [300.0, 300.0]], [1000.0, 3000.0, 0.0])

@@ -19,6 +19,7 @@ from marl_uav.physics import (
     lost_packets,
     max_endurance_speed_mps,
     max_range_speed_mps,
+    offered_bits,
     propulsion_power_w,
     upload_priority,
     uplink_rate_bps,
@@ -136,6 +137,13 @@ def test_slot_arrivals_follow_the_poisson_pmf(mean):
     freq = np.bincount(draws.astype(int), minlength=len(k))[: len(k)] / draws.size
     assert np.max(np.abs(freq - pmf)) < 5 * math.sqrt(pmf.max() / draws.size) + 1e-12
     assert draws.mean() == pytest.approx(mean, abs=5 * math.sqrt(max(mean, 1e-9) / draws.size) + 1e-12)
+
+
+def test_offered_data_is_initial_buffers_plus_expected_arrivals():
+    # Two devices with 100 and 300 packets at rates 4 and 20 packets/s over 600 s:
+    # 100 + 300 + (4 + 20) 600 = 14800 packets at 10 Mbit / 5000 packets = 2000 bit each: 29.6 Mbit.
+    bits = offered_bits(np.array([100.0, 300.0]), np.array([4.0, 20.0]), 600.0, 5000.0, 10e6)
+    assert bits == pytest.approx(29.6e6, rel=1e-12)
 
 
 def test_slot_arrivals_keep_each_device_on_its_own_rate():

@@ -31,8 +31,8 @@ from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED, FlightRecorder
 from marl_uav.experiment.experiment import SECTION_TYPES, experiment_from_sections
-from marl_uav.experiment.sweep import Sweep
-from marl_uav.experiment.sweep_report import read_trials
+from marl_uav.experiment.sweep import Sweep, load_sweep, run_sweep
+from marl_uav.experiment.sweep_report import read_trials, write_report
 
 TRIALS_FILE = "trials.json"
 
@@ -108,3 +108,20 @@ def update_records(sweep: Sweep, sweep_dir: Path, folder: Path) -> dict[str, dic
         folder.mkdir(parents=True, exist_ok=True)
         (folder / TRIALS_FILE).write_text(json.dumps(dict(sorted(records.items())), indent=1) + "\n")
     return records
+
+
+def run_and_record(sweep_file: Path, sweep_dir: Path, folder: Path, workers: int, run: bool = True) -> Sweep:
+    """Run (``run``) the trials of ``sweep_file`` that ``folder`` holds no current record of, in ``sweep_dir``, then
+    record every finished one there; return the sweep. The sweep directory's own report (``python -m marl_uav.sweep
+    report``) is rewritten only when an evaluation is newer than it: at N > 1 it takes minutes."""
+    sweep = load_sweep(sweep_file)
+    todo = [t.name for t in sweep.trials if t.name not in update_records(sweep, sweep_dir, folder)]
+    if run and todo:
+        print(f"sweep {sweep_file.name} -> {sweep_dir}: {len(todo)} trial(s) to run", flush=True)
+        run_sweep(sweep, sweep_dir, workers, only=todo)
+        update_records(sweep, sweep_dir, folder)
+    evaluated = [p.stat().st_mtime for p in (sweep_dir / "trials").glob("*/evaluation.json")]
+    report = sweep_dir / "report.md"
+    if evaluated and (not report.is_file() or report.stat().st_mtime < max(evaluated)):
+        write_report(sweep_dir)
+    return sweep

@@ -23,7 +23,14 @@ from marl_uav.physics.propulsion import (
     max_range_speed_mps,
     propulsion_power_w,
 )
-from marl_uav.physics.traffic import SlotArrivals, buffer_packets, data_bits, lost_packets, upload_priority
+from marl_uav.physics.traffic import (
+    SlotArrivals,
+    buffer_packets,
+    data_bits,
+    lost_packets,
+    offered_bits,
+    upload_priority,
+)
 
 __all__ = [
     "PowerCurve",
@@ -40,6 +47,7 @@ __all__ = [
     "lost_packets",
     "max_endurance_speed_mps",
     "max_range_speed_mps",
+    "offered_bits",
     "propulsion_power_w",
     "received_power_w",
     "uniform_positions_m",

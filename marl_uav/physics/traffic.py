@@ -32,6 +32,15 @@ def data_bits(buffer_packets: NDArray[np.float64], capacity_packets: float, full
     return full_buffer_bits * buffer_packets / capacity_packets
 
 
+def offered_bits(initial_packets: NDArray[np.float64], arrival_rate_pps: NDArray[np.float64], mission_s: float,
+                 capacity_packets: float, full_buffer_bits: float) -> float:
+    """Data the devices offer over a mission of ``mission_s``: their initial buffers plus the expectation of their
+    Poisson arrivals, sum_j (L_j(0) + lambda_j T) Q / L_max bits (eqs 3.1-3.2 before the buffers clip). No number of
+    UAVs collects more; what overflows a buffer before a UAV comes is lost on the way."""
+    packets = np.sum(initial_packets) + np.sum(arrival_rate_pps) * mission_s
+    return float(full_buffer_bits * packets / capacity_packets)
+
+
 def upload_priority(
     buffer_packets: NDArray[np.float64], arrival_rate_pps: NDArray[np.float64], capacity_packets: float
 ) -> NDArray[np.float64]:

@@ -1,0 +1,438 @@
+"""Issue 17's multi-UAV experiments: runs their sweeps, plays the heuristics and writes docs/results-multi-uav.md.
+
+    python benchmarks/multi_uav.py --out ~/sweeps                # run what is not recorded yet, then write the report
+    python benchmarks/multi_uav.py --report-only                 # the report from the records alone
+    python benchmarks/multi_uav.py --report-only --recordings ~/recordings/multi_uav   # and the Rerun recordings
+
+The sweeps (configs/sweeps/, each resumable with the same command) are
+
+- ``multi_uav_n1.yaml``: issue 15's N = 1 preset over clustered devices (the N = 1 uniform cell is the paper_tuned
+  group of ``learners_n1.yaml``, the same env, seeds and evaluation episodes);
+- ``multi_uav_main.yaml``: issue 15's N > 1 preset (MADDPG) at N = 2, 4 and 8 over uniform and clustered devices;
+- ``multi_uav_slices.yaml``: at N = 4 over clustered devices, one thing changed at a time: the association rule,
+  interference and the channel choice, the learner, 3-D flight.
+
+As in ``benchmarks/learners.py``, each finished trial is kept as a record in ``benchmarks/results/<sweep>/`` (in
+git), so that the sweeps may span machines; the report is written from the records alone. The heuristics of
+every cell, played on the same 30 evaluation episodes (seeds 10000+), are kept beside them in
+``benchmarks/results/multi_uav/heuristics.json``: the straight line at the best constant speed of a 0.5-m/s sweep
+(picked on those episodes, which favours it) and the centralised assignment baseline
+(:class:`~marl_uav.baselines.AssignmentPolicy`) at that speed, on the cell's env with association 'learned' (the
+planner sets the targets through the candidates' scores).
+
+Learners are given as the IQM over seeds of each seed's mean over the evaluation episodes, with rliable's 95 %
+stratified-bootstrap interval over seeds; heuristics, deterministic policies, as the mean over the episodes with
+the bootstrap interval over episodes. ``--recordings DIR`` writes, for each N, a Rerun recording of one evaluation
+episode of the learner (seed 1, from its run directory when the machine still holds it) and of the heuristic with
+the higher return, and a PNG of the learner's map half-way through the mission into docs/img. Needs the ``sweep``
+extra (rliable, matplotlib).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from marl_uav.baselines import AssignmentPolicy, Policy, StraightLinePolicy, play
+from marl_uav.config import ConfigError, EnvConfig, env_config_from_dict
+from marl_uav.envs import UAVNetworkEnv
+from marl_uav.experiment.checkpoint import load_trained
+from marl_uav.experiment.evaluate import EVALUATION_SEED
+from marl_uav.experiment.records import read_records, run_and_record
+from marl_uav.experiment.sweep_report import (
+    baselines_for, best_line, format_estimate, format_number, group_trials, interval_estimates,
+)
+from marl_uav.physics import offered_bits
+from marl_uav.viz.raster import draw_frame
+from marl_uav.viz.scene import scene_of
+
+ROOT = Path(__file__).resolve().parent.parent
+SWEEPS = ROOT / "configs" / "sweeps"
+RECORDS = ROOT / "benchmarks" / "results"
+SWEEP_FILES = ("multi_uav_n1.yaml", "multi_uav_main.yaml", "multi_uav_slices.yaml")
+N1_UNIFORM = ("learners_n1", "config=paper_tuned")  # records folder and group of the N = 1 uniform cell
+HEURISTICS = "multi_uav"  # the records folder of the heuristics (and of their speed sweeps' baselines.json)
+UAV_COUNTS = (1, 2, 4, 8)
+LAYOUTS = ("uniform", "clustered")
+METHODS = ("learner", "straight line", "assignment")
+METRICS = {"return": "team return", "data_collected_mbit": "data collected (Mbit)", "packets_lost": "packets lost",
+           "energy_per_mbit_j": "energy per Mbit (J)", "fairness": "fairness (Jain)",
+           "near_collisions": "near-collision pairs"}
+SCALING_GOAL = 0.85  # point 3: team data at N >= this times N times the N = 1 figure, until the network saturates
+SATURATED = 0.85  # the network is saturated where the team collects this share of the data the devices offer
+SEEDS = 5
+FRAME_AT_S = 300.0  # the map of the PNGs: half-way through the 600-s mission
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One env and the learner's records on it: a cell of the main table (``n``, ``layout``) or a slice."""
+
+    label: str
+    env: dict[str, Any]
+    records: tuple[dict[str, Any], ...]
+    episodes: int
+
+
+def _key(env_dict: dict[str, Any], episodes: int) -> str:
+    return hashlib.sha256(json.dumps([env_dict, episodes], sort_keys=True).encode()).hexdigest()[:16]
+
+
+def offered_mbit(config: EnvConfig, episodes: int) -> float:
+    """The data the devices offer over a mission (:func:`~marl_uav.physics.offered_bits`), mean over the evaluation
+    episodes: the ceiling of what any number of UAVs can collect."""
+    env = UAVNetworkEnv(config)
+    bits = []
+    for k in range(episodes):
+        env.reset(seed=EVALUATION_SEED + k)
+        bits.append(offered_bits(env.buffers_packets, env.arrival_rates_pps, config.mission_s,
+                                 config.buffer_capacity_packets, config.full_buffer_bits))
+    return float(np.mean(bits)) / 1e6
+
+
+def heuristics(folder: Path, cell: Cell) -> dict[str, Any]:
+    """The straight line at the best speed of the cell's speed sweep and the assignment baseline at that speed, each
+    over the cell's evaluation episodes (per episode, the reported metrics), the data the devices offer, and the
+    minutes it took; cached in ``folder/heuristics.json`` by env and episodes."""
+    path = folder / "heuristics.json"
+    cache = json.loads(path.read_text()) if path.is_file() else {}
+    key = _key(cell.env, cell.episodes)
+    if key not in cache:
+        start = time.perf_counter()
+        print(f"heuristics of {cell.label}: a speed sweep, then the best line and the assignment", flush=True)
+        folder.mkdir(parents=True, exist_ok=True)
+        speed = best_line(baselines_for(folder, cell.env, cell.episodes))[0]
+        config = env_config_from_dict(cell.env, f"the records of {cell.label}")
+        env = UAVNetworkEnv(config)
+        planned = UAVNetworkEnv(replace(config, association="learned"))
+        runs = {"straight line": play(env, StraightLinePolicy(speed, config), cell.episodes, EVALUATION_SEED),
+                "assignment": play(planned, AssignmentPolicy(planned, speed), cell.episodes, EVALUATION_SEED)}
+        cache[key] = {"label": cell.label, "speed_mps": speed,
+                      "offered_mbit": offered_mbit(config, cell.episodes),
+                      **{name: [{m: s["team"][m] for m in METRICS} for s in summaries]
+                         for name, summaries in runs.items()},
+                      "minutes": (time.perf_counter() - start) / 60}
+        path.write_text(json.dumps(cache, indent=1) + "\n")
+    return cache[key]
+
+
+_FIGURES: dict[tuple[str, str], dict[str, tuple[float, float, float] | None]] = {}
+
+
+def estimates(cell: Cell, played: dict[str, Any], metric: str) -> dict[str, tuple[float, float, float] | None]:
+    """Each method's figure of ``metric`` in ``cell``: the learner's IQM over seeds, a heuristic's mean over
+    episodes, each with its 95 % interval (None: no record yet). Bootstrapped once per cell and metric."""
+    key = (cell.label, metric)
+    if key not in _FIGURES:
+        learner = np.array([r["results"]["latest"][metric] for r in cell.records])
+        figures: dict[str, tuple[float, float, float] | None] = {
+            "learner": interval_estimates(learner)["iqm"] if len(learner) else None}
+        for name in METHODS[1:]:
+            figures[name] = interval_estimates(np.array([e[metric] for e in played[name]]))["mean"]
+        _FIGURES[key] = figures
+    return _FIGURES[key]
+
+
+def _cell_text(estimate: tuple[float, float, float] | None, seeds: int | None = None) -> str:
+    if estimate is None:
+        return "-"
+    return format_estimate(estimate) + (f" ({seeds} seeds)" if seeds is not None and seeds < SEEDS else "")
+
+
+def metrics_table(rows: list[tuple[str, Cell, dict[str, Any]]], methods: tuple[str, ...] = METHODS) -> list[str]:
+    """A table of every metric: a row per (row label, method)."""
+    lines = ["| cell | method | " + " | ".join(METRICS.values()) + " |", "|---|---|" + "---|" * len(METRICS)]
+    for label, cell, played in rows:
+        figures = {metric: estimates(cell, played, metric) for metric in METRICS}
+        for method in methods:
+            seeds = len(cell.records) if method == "learner" else None
+            lines.append(f"| {label} | {method} | "
+                         + " | ".join(_cell_text(figures[m][method], seeds) for m in METRICS) + " |")
+    return lines + [""]
+
+
+def verdict(cell: Cell, played: dict[str, Any], metric: str) -> str:
+    """The learner against the better heuristic on ``metric`` (higher is better): the difference of the learner's
+    IQM and that heuristic's mean (in % of it for a positive metric), and whether the learner's interval lies above
+    it, below it or spans it."""
+    figures = estimates(cell, played, metric)
+    if figures["learner"] is None:
+        return "no record yet"
+    name = max(METHODS[1:], key=lambda m: figures[m][0])
+    point, low, high = figures["learner"]
+    other = figures[name][0]
+    word = "above" if low > other else "below" if high < other else "level with (its interval spans it)"
+    share = f" ({100 * (point - other) / other:+.1f} %)" if other > 0 else ""
+    return f"{word} the {name}, by {format_number(point - other)}{share}, against {format_number(other)}"
+
+
+def _layout_of(env: dict[str, Any]) -> str:
+    return env["device_layout"]
+
+
+def main_cells(records: Path) -> dict[tuple[int, str], Cell]:
+    """The main table's cells by (N, layout), from the records of the three sweeps that make it."""
+    trials = [*read_records(records / "multi_uav_n1").values(), *read_records(records / "multi_uav_main").values()]
+    folder, group = N1_UNIFORM
+    trials += group_trials(list(read_records(records / folder).values())).get(group, [])
+    by_cell: dict[tuple[int, str], list[dict[str, Any]]] = {}
+    for trial in trials:
+        by_cell.setdefault((trial["env"]["num_uavs"], _layout_of(trial["env"])), []).append(trial)
+    return {key: Cell(f"N = {key[0]}, {key[1]}", members[0]["env"], tuple(members), members[0]["episodes"])
+            for key, members in sorted(by_cell.items())}
+
+
+def slice_cells(records: Path) -> dict[str, Cell]:
+    """The slices by the axes that set them apart from the main cell at N = 4 over clustered devices."""
+    trials = list(read_records(records / "multi_uav_slices").values())
+    cells = {}
+    for name, members in group_trials(trials).items():
+        label = ", ".join(f"{k}={v}" for k, v in members[0]["axes"].items()
+                          if k not in ("seed", "num_uavs", "device_layout"))
+        cells[label] = Cell(label, members[0]["env"], tuple(members), members[0]["episodes"])
+    return cells
+
+
+def plot_against_n(path: Path, cells: dict[tuple[int, str], Cell], played: dict[str, dict], layout: str) -> None:
+    """Each metric against N over ``layout``: one line per method, its interval shaded."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7))
+    for ax, (metric, title) in zip(axes.ravel(), METRICS.items()):
+        for method, colour in zip(METHODS, ("tab:blue", "tab:orange", "tab:green")):
+            points = [(n, estimates(cells[(n, layout)], played[cells[(n, layout)].label], metric)[method])
+                      for n in UAV_COUNTS if (n, layout) in cells]
+            points = [(n, e) for n, e in points if e is not None]
+            if not points:
+                continue
+            n, e = np.array([p[0] for p in points]), np.array([p[1] for p in points])
+            ax.plot(n, e[:, 0], "o-", color=colour, label=method)
+            ax.fill_between(n, e[:, 1], e[:, 2], color=colour, alpha=0.2)
+        ax.set_xscale("log", base=2)
+        ax.set_xticks(UAV_COUNTS, [str(n) for n in UAV_COUNTS])
+        ax.set_xlabel("UAVs N")
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend()
+    fig.suptitle(f"{layout} devices: learner IQM over seeds, heuristics mean over episodes, 95 % intervals shaded")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def scaling_section(cells: dict[tuple[int, str], Cell], played: dict[str, dict]) -> list[str]:
+    """Point 3: team data collected as N grows, against N times the N = 1 figure and the data the devices offer."""
+    lines = [f"Team data collected (Mbit; the learner's IQM over seeds, a heuristic's mean over episodes) at each N, "
+             f"per UAV, as a share of N times the same method's N = 1 figure (the goal: at least {SCALING_GOAL:g} "
+             "until the network saturates) and as a share of the data the devices offer over the mission (initial "
+             f"buffers and expected arrivals; the network is *saturated* once a method collects {SATURATED:.0%} of "
+             "it: more UAVs cannot add much).", "",
+             "| layout | method | N | data (Mbit) | per UAV | / (N x N = 1) | / offered |",
+             "|---|---|---|---|---|---|---|"]
+    summary = []
+    for layout in LAYOUTS:
+        for method in METHODS:
+            rows = []
+            for n in UAV_COUNTS:
+                cell = cells.get((n, layout))
+                figure = estimates(cell, played[cell.label], "data_collected_mbit")[method] if cell else None
+                if figure is not None:
+                    rows.append((n, figure[0], played[cell.label]["offered_mbit"]))
+            if not rows or rows[0][0] != 1:
+                continue
+            base = rows[0][1]
+            saturated = next((n for n, data, offered in rows if data >= SATURATED * offered), None)
+            below = [(n, data) for n, data, _ in rows if saturated is None or n < saturated]
+            short = [n for n, data in below if data < SCALING_GOAL * n * base]
+            for n, data, offered in rows:
+                lines.append(f"| {layout} | {method} | {n} | {data:.1f} | {data / n:.1f} | {data / (n * base):.2f} | "
+                             f"{data / offered:.2f} |")
+            summary.append(f"- {layout}, {method}: " + (f"saturated at N = {saturated}" if saturated else
+                                                         f"not saturated at N <= {rows[-1][0]}")
+                           + ("; the goal holds below it" if not short else
+                              f"; below it the goal fails at N = {', '.join(map(str, short))}"))
+    return lines + [""] + summary + [""]
+
+
+class MapAt:
+    """An episode observer that keeps the map (an rgb_array frame) of the first step at or after ``at_s``."""
+
+    def __init__(self, at_s: float) -> None:
+        self.at_s, self.frame = at_s, None
+
+    def reset(self, env: UAVNetworkEnv, infos: dict, episode: int) -> None:
+        self.frame = None
+
+    def step(self, env: UAVNetworkEnv, infos: dict) -> None:
+        if self.frame is None and env.mission_time_s >= self.at_s:
+            self.frame = draw_frame(scene_of(env), 512)
+
+
+class Both:
+    """Two episode observers as one."""
+
+    def __init__(self, *observers: Any) -> None:
+        self.observers = observers
+
+    def reset(self, env: UAVNetworkEnv, infos: dict, episode: int) -> None:
+        for observer in self.observers:
+            observer.reset(env, infos, episode)
+
+    def step(self, env: UAVNetworkEnv, infos: dict) -> None:
+        for observer in self.observers:
+            observer.step(env, infos)
+
+
+def learner_run(out: Path, n: int) -> Path:
+    """The run directory of the learner's seed 1 at N over uniform devices (it may be gone)."""
+    if n == 1:
+        return out / N1_UNIFORM[0] / "trials" / f"{N1_UNIFORM[1]},seed=1"
+    return out / "multi_uav_main" / "trials" / f"seed=1,num_uavs={n},device_layout=uniform"
+
+
+def write_recordings(directory: Path, images: Path, out: Path, cells: dict[tuple[int, str], Cell],
+                     played: dict[str, dict]) -> list[str]:
+    """For each N: one evaluation episode of the learner (seed 1, when its run directory is here) and of the
+    heuristic with the higher return, as Rerun recordings in ``directory``; the learner's map at FRAME_AT_S as a
+    PNG in ``images``. Returns what was written and what was not."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from marl_uav.viz.cli import make_logger
+
+    done = []
+    for n in UAV_COUNTS:
+        cell = cells.get((n, "uniform"))
+        if cell is None:
+            continue
+        config = env_config_from_dict(cell.env, cell.label)
+        name = max(METHODS[1:], key=lambda m: estimates(cell, played[cell.label], "return")[m][0])
+        speed = played[cell.label]["speed_mps"]
+        policies: dict[str, tuple[EnvConfig, Any]] = {}
+        if name == "assignment":
+            planned = replace(config, association="learned")
+            policies[name] = (planned, lambda env: AssignmentPolicy(env, speed))
+        else:
+            policies[name] = (config, lambda env: StraightLinePolicy(speed, env.config))
+        run = learner_run(out, n)
+        if (run / "evaluation.json").is_file():
+            _, learner, _ = load_trained(run)
+            policies["learner"] = (config, lambda env: (lambda obs: learner.act(obs, explore=False)))
+        else:
+            done.append(f"N = {n}: no learner recording: {run} is not here")
+        for method, (env_config, make) in policies.items():
+            env = UAVNetworkEnv(env_config)
+            policy: Policy = make(env)
+            path = directory / f"n{n}_{method.replace(' ', '_')}.rrd"
+            logger = make_logger(["save", str(path)], env_config, f"N = {n}, {method}")
+            frame = MapAt(FRAME_AT_S)
+            try:
+                play(env, policy, 1, EVALUATION_SEED, Both(logger, frame))
+            finally:
+                logger.close()
+            done.append(f"N = {n}: {path}")
+            if method == "learner":
+                png = images / f"multi_uav_n{n}.png"
+                plt.imsave(png, frame.frame)
+                done.append(f"N = {n}: {png}")
+    return done
+
+
+def frames_section(images: Path, doc: Path) -> list[str]:
+    lines = []
+    for n in UAV_COUNTS:
+        png = images / f"multi_uav_n{n}.png"
+        if png.is_file():
+            lines.append(f"![N = {n}, the learner at {FRAME_AT_S:.0f} s]({os.path.relpath(png, doc.parent)})")
+    return lines or ["No frame yet: `--recordings DIR` writes them from the learners' run directories."]
+
+
+def compute_section(records: Path, played: dict[str, dict]) -> list[str]:
+    lines = ["| part | trials recorded | training minutes (one worker) |", "|---|---|---|"]
+    for name in SWEEP_FILES:
+        trials = list(read_records(records / Path(name).stem).values())
+        lines.append(f"| `{name}` | {len(trials)} | {sum(t['minutes'] for t in trials):.0f} |")
+    lines.append(f"| heuristics (speed sweeps, the best line, the assignment) | {len(played)} envs | "
+                 f"{sum(p['minutes'] for p in played.values()):.0f} |")
+    return lines + ["", "Two trials run at once on the machine's two cores, so the wall-clock is about half the "
+                        "training minutes; the evaluation of each trial (30 episodes, a few minutes) comes on top."]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path.home() / "sweeps", help="folder of the sweep directories")
+    parser.add_argument("--records", type=Path, default=RECORDS, help="folder of the sweeps' records")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="trials at once")
+    parser.add_argument("--report-only", action="store_true", help="run no trial: record what OUT holds, then report")
+    parser.add_argument("--recordings", type=Path, help="also write the Rerun recordings (and the PNGs) here")
+    parser.add_argument("--report", type=Path, default=ROOT / "docs" / "results-multi-uav.md")
+    parser.add_argument("--sweeps", type=Path, default=SWEEPS, help="folder of the sweep files")
+    args = parser.parse_args()
+    try:
+        for name in SWEEP_FILES:
+            run_and_record(args.sweeps / name, args.out / Path(name).stem, args.records / Path(name).stem,
+                           args.workers, not args.report_only)
+        cells, slices = main_cells(args.records), slice_cells(args.records)
+        folder = args.records / HEURISTICS
+        played = {cell.label: heuristics(folder, cell) for cell in [*cells.values(), *slices.values()]}
+        images = args.report.parent / "img"
+        for layout in LAYOUTS:
+            plot_against_n(images / f"multi_uav_{layout}.png", cells, played, layout)
+        done = (write_recordings(args.recordings, images, args.out, cells, played) if args.recordings else [])
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for line in done:
+        print(line)
+    args.report.write_text("\n".join(report(args, cells, slices, played, images)) + "\n")
+    print(f"wrote {args.report}")
+    return 0
+
+
+def report(args: argparse.Namespace, cells: dict[tuple[int, str], Cell], slices: dict[str, Cell],
+           played: dict[str, dict], images: Path) -> list[str]:
+    out = str(args.out).replace(str(Path.home()), "~")
+    lines = ["# Multi-UAV experiments (issue 17)", "",
+             f"Written by `python benchmarks/multi_uav.py --out {out}` (`--report-only` to rebuild it from the records "
+             "in `benchmarks/results/` alone). Learners: the IQM over seeds of each seed's mean over the 30 "
+             "evaluation episodes (seeds 10000+), with its 95 % interval over seeds (5 seeds unless a cell says "
+             "fewer); heuristics: the mean over the same episodes with its 95 % interval over episodes.", ""]
+    for layout in LAYOUTS:
+        rows = [(f"N = {n}", cells[(n, layout)], played[cells[(n, layout)].label])
+                for n in UAV_COUNTS if (n, layout) in cells]
+        lines += [f"## Main table, {layout} devices", "", *metrics_table(rows),
+                  f"![{layout}]({os.path.relpath(images / f'multi_uav_{layout}.png', args.report.parent)})", ""]
+    lines += ["## Where the learner beats the heuristics", ""]
+    for cell in [*cells.values(), *slices.values()]:
+        lines.append(f"- {cell.label}: return {verdict(cell, played[cell.label], 'return')}; data collected "
+                     f"{verdict(cell, played[cell.label], 'data_collected_mbit')}")
+    lines += ["", "## Scaling", "", *scaling_section(cells, played)]
+    main = cells.get((4, "clustered"))
+    rows = ([("main cell", main, played[main.label])] if main else []) + [
+        (label, cell, played[cell.label]) for label, cell in slices.items()]
+    lines += ["## Slices at N = 4, clustered devices", "", *metrics_table(rows)]
+    lines += ["## Recordings", "", "`python benchmarks/multi_uav.py --report-only --recordings ~/recordings/multi_uav` "
+              "writes, for each N over uniform devices, `nN_learner.rrd` (seed 1) and the recording of the heuristic "
+              "with the higher return; `rerun ~/recordings/multi_uav/n4_learner.rrd` opens one.", "",
+              *frames_section(images, args.report), ""]
+    lines += ["## Compute", "", *compute_section(args.records, played), ""]
+    return lines
+
+
+if __name__ == "__main__":
+    sys.exit(main())
