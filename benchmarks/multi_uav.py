@@ -411,7 +411,8 @@ def report(args: argparse.Namespace, cells: dict[tuple[int, str], Cell], slices:
              f"Written by `python benchmarks/multi_uav.py --out {out}` (`--report-only` to rebuild it from the records "
              "in `benchmarks/results/` alone). Learners: the IQM over seeds of each seed's mean over the 30 "
              "evaluation episodes (seeds 10000+), with its 95 % interval over seeds (5 seeds unless a cell says "
-             "fewer); heuristics: the mean over the same episodes with its 95 % interval over episodes.", ""]
+             "fewer); heuristics: the mean over the same episodes with its 95 % interval over episodes.", "",
+             *methods_section(), ""]
     for layout in LAYOUTS:
         rows = [(f"N = {n}", cells[(n, layout)], played[cells[(n, layout)].label])
                 for n in UAV_COUNTS if (n, layout) in cells]
@@ -431,7 +432,54 @@ def report(args: argparse.Namespace, cells: dict[tuple[int, str], Cell], slices:
               "with the higher return; `rerun ~/recordings/multi_uav/n4_learner.rrd` opens one.", "",
               *frames_section(images, args.report), ""]
     lines += ["## Compute", "", *compute_section(args.records, played), ""]
+    lines += ["## How to run your own", "", *own_section(cells, slices), ""]
     return lines
+
+
+def methods_section() -> list[str]:
+    return [
+        "## What is compared", "",
+        "- **learner**: issue 15's best learner (docs/results-learners.md): at N = 1 its N = 1 preset "
+        "(`configs/paper_tuned.yaml`, MODDPG, 300 episodes), for N > 1 its N > 1 preset "
+        "(`configs/multi_uav_tuned.yaml`: MADDPG with separate parameters, 80 episodes), which beat independent "
+        "MODDPG learners at N = 3. The final policy, played without noise; nothing chosen on evaluation episodes.",
+        "- **straight line**: every UAV flies straight at its target at one constant speed, the best of a 0.5-m/s "
+        "sweep on the cell's evaluation episodes (which favours it), with the cell's own association rule.",
+        "- **assignment**: a centralised planner on the env's state (`marl_uav.baselines.AssignmentPolicy`): on "
+        "every step the free UAVs are matched to devices among their 8 nearest by a minimum-cost assignment of "
+        "upload priority per second of UAV time (flight, upload, the slot of the hover start), flown straight at "
+        "the straight line's speed. It sets targets through the candidates' scores, so it plays the cell's env "
+        "with association 'learned'.",
+        "",
+        "The team return is the paper's reward summed over the UAVs, and it counts hovers: each hover start earns "
+        "w_dc R/W (about 460, whatever the buffer holds), 500 of r_aux and w_eh for each device it charges, against "
+        "w_ec times the propulsion power of every slot. A target rule that hovers more often over emptier buffers "
+        "(the nearest device, or the assignment's nearby ones) earns more return while it may collect less data; "
+        "read the return beside data collected and packets lost, not alone.",
+    ]
+
+
+def own_section(cells: dict[tuple[int, str], Cell], slices: dict[str, Cell]) -> list[str]:
+    """How to run a study of one's own, with the minutes a trial took here at each N."""
+    minutes = {}
+    for cell in [*cells.values(), *slices.values()]:
+        for record in cell.records:
+            minutes.setdefault(record["env"]["num_uavs"], []).append(record["minutes"])
+    took = ", ".join(f"N = {n}: {np.median(m):.0f} min" for n, m in sorted(minutes.items())) or "none recorded yet"
+    return [
+        "Copy a sweep file, change its trials (any `--set` key of `docs/config.md` is an axis; `config` picks "
+        "another base file, `num_uavs` and `seed` are axes too), and run it; it resumes when run again:", "",
+        "```bash",
+        "cp configs/sweeps/multi_uav_slices.yaml configs/sweeps/my_study.yaml",
+        "python -m marl_uav.sweep configs/sweeps/my_study.yaml --out ~/sweeps/my_study --workers 2",
+        "python -m marl_uav.sweep report ~/sweeps/my_study        # report.md: IQM and intervals beside the lines",
+        "python -m marl_uav.sweep configs/sweeps/my_study.yaml --out ~/sweeps/my_study --engine ray --workers 16",
+        "```", "",
+        f"A trial's training took, median over the trials here (two at once on this 2-core machine): {took}; its "
+        "evaluation adds a few minutes. With two workers a sweep takes about half the sum of its trials' minutes; "
+        "with `--engine ray` on K cores about 2/K of that (each trial is one single-threaded process, so the "
+        "speed-up is the number of trials at once, up to the number of trials).",
+    ]
 
 
 if __name__ == "__main__":

@@ -110,6 +110,7 @@ trials:
     ("base: tiny.yaml\ngrid:\n  seed: [0]\nrepeats: 3\n", "unknown key(s) ['repeats']"),
     ("grid:\n  seed: [0]\n", "base = None"),
     ("base: tiny.yaml\ngrid:\n  seed: [0]\nevaluate:\n  checkpoints: [final]\n", "evaluate.checkpoints"),
+    ("base: tiny.yaml\ngrid:\n  seed: [0]\nevaluate:\n  keep_checkpoints: [best]\n", "keep_checkpoints = ['best']"),
 ])
 def test_bad_sweep_files_name_the_file_and_the_key(tmp_path, body, message):
     path = write_sweep(tmp_path, body)
@@ -145,6 +146,15 @@ def test_trials_run_in_parallel_are_ordinary_runs_and_a_rerun_skips_them(tmp_pat
     before = (out / "trials" / "seed=0" / "evaluation.json").stat().st_mtime_ns
     assert run_sweep(load_sweep(path), out, workers=2, progress=False) == {"done": 2}
     assert (out / "trials" / "seed=0" / "evaluation.json").stat().st_mtime_ns == before  # nothing ran again
+
+
+def test_a_trial_keeps_only_the_checkpoints_its_sweep_keeps_once_it_is_evaluated(tmp_path):
+    path = write_sweep(tmp_path, GRID.replace("  episodes: 2\n", "  episodes: 2\n  keep_checkpoints: [latest]\n"))
+    out = tmp_path / "out"
+    assert run_sweep(load_sweep(path), out, workers=2, progress=False) == {"done": 2}
+    run_dir = out / "trials" / "seed=0"
+    assert set(json.loads((run_dir / "evaluation.json").read_text())) == {"latest", "best"}  # evaluated, then gone
+    assert (run_dir / "checkpoints" / "latest.pt").is_file() and not (run_dir / "checkpoints" / "best.pt").exists()
 
 
 def test_a_second_sweep_on_a_sweep_directory_in_use_stops_naming_the_holder(tmp_path, capsys):

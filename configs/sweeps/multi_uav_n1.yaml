@@ -11,3 +11,4 @@ grid:
 evaluate:
   episodes: 30
   checkpoints: [latest]
+  keep_checkpoints: [latest]   # best.pt (hundreds of MB: the replay) is not evaluated, so not kept

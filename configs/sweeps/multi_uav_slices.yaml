@@ -62,3 +62,4 @@ trials:
 evaluate:
   episodes: 30
   checkpoints: [latest]
+  keep_checkpoints: [latest]   # best.pt (hundreds of MB: the replay) is not evaluated, so not kept

@@ -16,6 +16,7 @@ A sweep file (YAML)::
     evaluate:
       episodes: 30                    # evaluation episodes (seeds 10000+) of each trial at its end
       checkpoints: [latest, best]     # the final policy, and the best validated one
+      keep_checkpoints: [latest]      # once evaluated, delete best.pt (hundreds of MB with a large replay); default both
 
 Each trial trains in ``DIR/trials/<axis=value,...>`` with ``python -m marl_uav.train`` (so
 ``evaluate``, ``plot`` and ``--resume`` work on it as on any run) and then writes
@@ -99,6 +100,7 @@ class Sweep:
     trials: tuple[Trial, ...]
     eval_episodes: int
     eval_checkpoints: tuple[str, ...]
+    keep_checkpoints: tuple[str, ...]
     raw: dict = field(compare=False)
 
 
@@ -132,8 +134,8 @@ def load_sweep(path: str | Path) -> Sweep:
     if repeated:
         raise ConfigError(f"{path}: trials {repeated} appear more than once")
     evaluation = raw.get("evaluate") or {}
-    if not isinstance(evaluation, dict) or set(evaluation) - {"episodes", "checkpoints"}:
-        raise ConfigError(f"{path}: evaluate = {evaluation!r}: takes 'episodes' and 'checkpoints'")
+    if not isinstance(evaluation, dict) or set(evaluation) - {"episodes", "checkpoints", "keep_checkpoints"}:
+        raise ConfigError(f"{path}: evaluate = {evaluation!r}: takes 'episodes', 'checkpoints' and 'keep_checkpoints'")
     eval_episodes = evaluation.get("episodes", 30)
     if isinstance(eval_episodes, bool) or not isinstance(eval_episodes, int) or eval_episodes < 1:
         raise ConfigError(f"{path}: evaluate.episodes = {eval_episodes!r}: must be an integer >= 1")
@@ -142,7 +144,11 @@ def load_sweep(path: str | Path) -> Sweep:
         raise ConfigError(f"{path}: evaluate.checkpoints = {checkpoints!r}: a list of {list(CHECKPOINTS)}")
     if "best" in checkpoints and any(t.experiment.train.eval_every == 0 for t in trials):
         raise ConfigError(f"{path}: evaluate.checkpoints has 'best', but a trial never validates (train.eval_every = 0)")
-    return Sweep(path, base, episodes, trials, eval_episodes, tuple(checkpoints), raw)
+    keep = evaluation.get("keep_checkpoints", list(CHECKPOINTS))
+    if not isinstance(keep, list) or "latest" not in keep or set(keep) - set(CHECKPOINTS):
+        raise ConfigError(f"{path}: evaluate.keep_checkpoints = {keep!r}: a list of {list(CHECKPOINTS)} with 'latest' "
+                          "(a trial's record replays its final policy)")
+    return Sweep(path, base, episodes, trials, eval_episodes, tuple(checkpoints), tuple(keep), raw)
 
 
 def _axis_values(path: Path, key: Any, values: Any, where: str) -> list:
@@ -289,6 +295,8 @@ class _Runner:
             results[which] = json.loads(out_file.read_text())
             out_file.unlink()
         (run_dir / EVALUATION).write_text(json.dumps(results, indent=1))
+        if "best" not in self.sweep.keep_checkpoints:
+            (run_dir / BEST_CHECKPOINT).unlink(missing_ok=True)
         return "done"
 
     def _ended(self, run_dir: Path, log: Path, code: int, stage: str) -> str:
