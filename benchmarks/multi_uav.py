@@ -148,10 +148,10 @@ def _cell_text(estimate: tuple[float, float, float] | None, seeds: int | None = 
     return format_estimate(estimate) + (f" ({seeds} seeds)" if seeds is not None and seeds < SEEDS else "")
 
 
-def metrics_table(rows: list[tuple[str, Cell, dict[str, Any]]], methods: tuple[str, ...] = METHODS) -> list[str]:
-    """A table of every metric: a row per (row label, method)."""
+def metrics_table(rows: list[tuple[str, Cell, dict[str, Any], tuple[str, ...]]]) -> list[str]:
+    """A table of every metric: a row per (row label, method) for the methods each row names."""
     lines = ["| cell | method | " + " | ".join(METRICS.values()) + " |", "|---|---|" + "---|" * len(METRICS)]
-    for label, cell, played in rows:
+    for label, cell, played, methods in rows:
         figures = {metric: estimates(cell, played, metric) for metric in METRICS}
         for method in methods:
             seeds = len(cell.records) if method == "learner" else None
@@ -414,7 +414,7 @@ def report(args: argparse.Namespace, cells: dict[tuple[int, str], Cell], slices:
              "fewer); heuristics: the mean over the same episodes with its 95 % interval over episodes.", "",
              *methods_section(), ""]
     for layout in LAYOUTS:
-        rows = [(f"N = {n}", cells[(n, layout)], played[cells[(n, layout)].label])
+        rows = [(f"N = {n}", cells[(n, layout)], played[cells[(n, layout)].label], METHODS)
                 for n in UAV_COUNTS if (n, layout) in cells]
         lines += [f"## Main table, {layout} devices", "", *metrics_table(rows),
                   f"![{layout}]({os.path.relpath(images / f'multi_uav_{layout}.png', args.report.parent)})", ""]
@@ -424,9 +424,16 @@ def report(args: argparse.Namespace, cells: dict[tuple[int, str], Cell], slices:
                      f"{verdict(cell, played[cell.label], 'data_collected_mbit')}")
     lines += ["", "## Scaling", "", *scaling_section(cells, played)]
     main = cells.get((4, "clustered"))
-    rows = ([("main cell", main, played[main.label])] if main else []) + [
-        (label, cell, played[cell.label]) for label, cell in slices.items()]
-    lines += ["## Slices at N = 4, clustered devices", "", *metrics_table(rows)]
+    rows = [("main cell", main, played[main.label], METHODS)] if main else []
+    rows += [(label, cell, played[cell.label], ("learner",) if main and cell.env == main.env else METHODS)
+             for label, cell in slices.items()]
+    lines += ["## Slices at N = 4, clustered devices", "",
+              "The main cell (priority association, orthogonal uplinks, MADDPG with separate parameters, 2-D) with "
+              "one thing changed at a time. A slice that changes only the learner plays the main cell's env, so its "
+              "heuristics are the main cell's. Co-channel interference with a fixed channel per UAV (C = N = 4, "
+              "UAV i on channel i) is the main cell itself: no two uplinks share a channel, and its episodes are "
+              "those of orthogonal uplinks, metric for metric (tests/test_env_options.py checks it).", "",
+              *metrics_table(rows)]
     lines += ["## Recordings", "", "`python benchmarks/multi_uav.py --report-only --recordings ~/recordings/multi_uav` "
               "writes, for each N over uniform devices, `nN_learner.rrd` (seed 1) and the recording of the heuristic "
               "with the higher return; `rerun ~/recordings/multi_uav/n4_learner.rrd` opens one.", "",

@@ -353,3 +353,24 @@ def test_a_record_outlives_its_run_directory_and_a_changed_preset_drops_it(tmp_p
     (tmp_path / "tiny.yaml").write_text(TINY.replace("batch_size: 16", "batch_size: 8"))
     assert update_records(load_sweep(path), out, folder) == {}  # trained with batch 16, the sweep now makes 8
     assert read_records(folder) == {}
+
+
+def test_run_and_record_records_each_batch_of_trials_before_the_next_starts(tmp_path, monkeypatch):
+    from marl_uav.experiment import records as records_module
+
+    path = write_sweep(tmp_path, GRID)
+    out, folder = tmp_path / "out", tmp_path / "records"
+    batches, recorded_before = [], []
+
+    def run_batch(sweep, sweep_dir, workers, only):
+        batches.append(list(only))
+        recorded_before.append(sorted(records_module.read_records(folder)))
+        return run_sweep(sweep, sweep_dir, workers, progress=False, only=only)
+
+    monkeypatch.setattr(records_module, "run_sweep", run_batch)
+    records_module.run_and_record(path, out, folder, workers=1)
+    assert batches == [["seed=0"], ["seed=1"]]
+    assert recorded_before == [[], ["seed=0"]]  # the first trial's record was written before the second ran
+    assert sorted(records_module.read_records(folder)) == ["seed=0", "seed=1"]
+    records_module.run_and_record(path, out, folder, workers=1)
+    assert len(batches) == 2  # every trial recorded: nothing runs again

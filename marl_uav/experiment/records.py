@@ -112,14 +112,18 @@ def update_records(sweep: Sweep, sweep_dir: Path, folder: Path) -> dict[str, dic
 
 def run_and_record(sweep_file: Path, sweep_dir: Path, folder: Path, workers: int, run: bool = True) -> Sweep:
     """Run (``run``) the trials of ``sweep_file`` that ``folder`` holds no current record of, in ``sweep_dir``, then
-    record every finished one there; return the sweep. The sweep directory's own report (``python -m marl_uav.sweep
-    report``) is rewritten only when an evaluation is newer than it: at N > 1 it takes minutes."""
+    record every finished one there; return the sweep. The trials run ``workers`` at a time, in the sweep's order,
+    and each batch is recorded as soon as it ends: a machine lost mid-sweep loses at most the batch it was running
+    (a sweep file that puts trials of about the same length side by side loses little to the batches' ends). The
+    sweep directory's own report (``python -m marl_uav.sweep report``) is rewritten only when an evaluation is newer
+    than it: at N > 1 it takes minutes."""
     sweep = load_sweep(sweep_file)
     todo = [t.name for t in sweep.trials if t.name not in update_records(sweep, sweep_dir, folder)]
     if run and todo:
-        print(f"sweep {sweep_file.name} -> {sweep_dir}: {len(todo)} trial(s) to run", flush=True)
-        run_sweep(sweep, sweep_dir, workers, only=todo)
-        update_records(sweep, sweep_dir, folder)
+        print(f"sweep {sweep_file.name} -> {sweep_dir}: {len(todo)} trial(s) to run, {workers} at a time", flush=True)
+        for start in range(0, len(todo), workers):
+            run_sweep(sweep, sweep_dir, workers, only=todo[start:start + workers])  # Ctrl-C / SIGTERM: raises
+            update_records(sweep, sweep_dir, folder)
     evaluated = [p.stat().st_mtime for p in (sweep_dir / "trials").glob("*/evaluation.json")]
     report = sweep_dir / "report.md"
     if evaluated and (not report.is_file() or report.stat().st_mtime < max(evaluated)):
