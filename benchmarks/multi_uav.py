@@ -268,17 +268,18 @@ def scaling_section(cells: dict[tuple[int, str], Cell], played: dict[str, dict])
 
 
 class MapAt:
-    """An episode observer that keeps the map (an rgb_array frame) of the first step at or after ``at_s``."""
+    """An episode observer that keeps the map (an rgb_array frame) of the first step at or after ``at_s``, or of the
+    last step of an episode that ends before it."""
 
     def __init__(self, at_s: float) -> None:
-        self.at_s, self.frame = at_s, None
+        self.at_s, self.frame, self._held = at_s, None, False
 
     def reset(self, env: UAVNetworkEnv, infos: dict, episode: int) -> None:
-        self.frame = None
+        self.frame, self._held = None, False
 
     def step(self, env: UAVNetworkEnv, infos: dict) -> None:
-        if self.frame is None and env.mission_time_s >= self.at_s:
-            self.frame = draw_frame(scene_of(env), 512)
+        if not self._held and (env.mission_time_s >= self.at_s or not env.agents):
+            self.frame, self._held = draw_frame(scene_of(env), 512), True
 
 
 class Both:
@@ -347,6 +348,7 @@ def write_recordings(directory: Path, images: Path, out: Path, cells: dict[tuple
                 logger.close()
             done.append(f"N = {n}: {path}")
             if method == "learner":
+                images.mkdir(parents=True, exist_ok=True)
                 png = images / f"multi_uav_n{n}.png"
                 plt.imsave(png, frame.frame)
                 done.append(f"N = {n}: {png}")
