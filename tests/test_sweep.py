@@ -368,6 +368,7 @@ def test_run_and_record_records_each_batch_of_trials_before_the_next_starts(tmp_
         return run_sweep(sweep, sweep_dir, workers, progress=False, only=only)
 
     monkeypatch.setattr(records_module, "run_sweep", run_batch)
+    monkeypatch.setattr(records_module, "write_report", lambda out: None)  # the sweep's own report: minutes of bootstrap
     records_module.run_and_record(path, out, folder, workers=1)
     assert batches == [["seed=0"], ["seed=1"]]
     assert recorded_before == [[], ["seed=0"]]  # the first trial's record was written before the second ran
