@@ -175,10 +175,6 @@ def verdict(cell: Cell, played: dict[str, Any], metric: str) -> str:
     return f"{word} the {name}, by {format_number(point - other)}{share}, against {format_number(other)}"
 
 
-def _layout_of(env: dict[str, Any]) -> str:
-    return env["device_layout"]
-
-
 def main_cells(records: Path) -> dict[tuple[int, str], Cell]:
     """The main table's cells by (N, layout), from the records of the three sweeps that make it."""
     trials = [*read_records(records / "multi_uav_n1").values(), *read_records(records / "multi_uav_main").values()]
@@ -186,7 +182,7 @@ def main_cells(records: Path) -> dict[tuple[int, str], Cell]:
     trials += group_trials(list(read_records(records / folder).values())).get(group, [])
     by_cell: dict[tuple[int, str], list[dict[str, Any]]] = {}
     for trial in trials:
-        by_cell.setdefault((trial["env"]["num_uavs"], _layout_of(trial["env"])), []).append(trial)
+        by_cell.setdefault((trial["env"]["num_uavs"], trial["env"]["device_layout"]), []).append(trial)
     return {key: Cell(f"N = {key[0]}, {key[1]}", members[0]["env"], tuple(members), members[0]["episodes"])
             for key, members in sorted(by_cell.items())}
 
@@ -372,7 +368,7 @@ def compute_section(records: Path, played: dict[str, dict]) -> list[str]:
     lines.append(f"| heuristics (speed sweeps, the best line, the assignment) | {len(played)} envs | "
                  f"{sum(p['minutes'] for p in played.values()):.0f} |")
     return lines + ["", "Two trials run at once on the machine's two cores, so the wall-clock is about half the "
-                        "training minutes; the evaluation of each trial (30 episodes, a few minutes) comes on top."]
+                        "training minutes; the evaluation of each trial (30 episodes) is not counted."]
 
 
 def main() -> int:
@@ -484,8 +480,8 @@ def own_section(cells: dict[tuple[int, str], Cell], slices: dict[str, Cell]) -> 
         "python -m marl_uav.sweep report ~/sweeps/my_study        # report.md: IQM and intervals beside the lines",
         "python -m marl_uav.sweep configs/sweeps/my_study.yaml --out ~/sweeps/my_study --engine ray --workers 16",
         "```", "",
-        f"A trial's training took, median over the trials here (two at once on this 2-core machine): {took}; its "
-        "evaluation adds a few minutes. With two workers a sweep takes about half the sum of its trials' minutes; "
+        f"A trial's training took, median over the trials here (two at once on this 2-core machine): {took}, its "
+        "evaluation aside. With two workers a sweep takes about half the sum of its trials' minutes; "
         "with `--engine ray` on K cores about 2/K of that (each trial is one single-threaded process, so the "
         "speed-up is the number of trials at once, up to the number of trials).",
     ]

@@ -4,7 +4,7 @@
 # metrics on the 30 evaluation episodes; benchmarks/multi_uav.py plays the heuristics of every cell. The seed is
 # the outer axis, so that a sweep cut short has every cell at its first seeds. Estimated from the N = 3 runs
 # (0.028 s a learning step, 43k steps) and 600 learning steps timed at N = 8 (0.15 s a step beside two other runs;
-# about 0.1 s with one): a trial takes about 15 min at N = 2, 30 at N = 4 and 65 at N = 8 with two on the
+# an estimated 0.1 s beside one): a trial takes about 15 min at N = 2, 30 at N = 4 and 65 at N = 8 with two on the
 # machine's two cores, the 30 trials about 9 h with 2 workers.
 # benchmarks/multi_uav.py runs it; to run it alone, or to resume it:
 #   python -m marl_uav.sweep configs/sweeps/multi_uav_main.yaml --out ~/sweeps/multi_uav_main --workers 2
@@ -16,4 +16,4 @@ grid:
 evaluate:
   episodes: 30
   checkpoints: [latest]
-  keep_checkpoints: [latest]   # best.pt (hundreds of MB: the replay) is not evaluated, so not kept
+  keep_checkpoints: [latest]   # best.pt is not evaluated: not kept (a full replay is 541 MB at N = 4, 1.7 GB at N = 8)

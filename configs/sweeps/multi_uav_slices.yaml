@@ -63,4 +63,4 @@ trials:
 evaluate:
   episodes: 30
   checkpoints: [latest]
-  keep_checkpoints: [latest]   # best.pt (hundreds of MB: the replay) is not evaluated, so not kept
+  keep_checkpoints: [latest]   # best.pt is not evaluated: not kept (a full replay is 541 MB at N = 4, 1.7 GB at N = 8)

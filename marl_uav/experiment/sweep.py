@@ -16,7 +16,7 @@ A sweep file (YAML)::
     evaluate:
       episodes: 30                    # evaluation episodes (seeds 10000+) of each trial at its end
       checkpoints: [latest, best]     # the final policy, and the best validated one
-      keep_checkpoints: [latest]      # once evaluated, delete best.pt (hundreds of MB with a large replay); default both
+      keep_checkpoints: [latest]      # delete best.pt once evaluated (541 MB of replay at N = 4); default both
 
 Each trial trains in ``DIR/trials/<axis=value,...>`` with ``python -m marl_uav.train`` (so
 ``evaluate``, ``plot`` and ``--resume`` work on it as on any run) and then writes
