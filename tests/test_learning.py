@@ -31,38 +31,6 @@ from marl_uav.experiment.train import run_episode, train
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
-# A small map where the paper's learner learns in a few thousand steps: 10 static devices on
-# 100 m x 100 m, 100-s missions, small networks, and the paper's weights divided by 100 (the same
-# preference, rewards of order 1 instead of 100).
-SMALL = f"""
-extends: {CONFIGS / 'paper.yaml'}
-env:
-  area_width_m: 100.0
-  area_height_m: 100.0
-  start_box_m: [20.0, 80.0]
-  num_devices: 10
-  mobile_devices: 0
-  mission_s: 100.0
-  weights: [1.0, 1.0, 0.05, 0.01]
-algo:
-  buffer_size: 5000
-  learning_starts: 500
-  actor_hidden: [64, 64]
-  actor_head: 64
-  critic_hidden: [64, 64]
-  tau: 0.01
-  noise_sigma: 0.3
-  noise_decay: 0.999
-  noise_floor: 0.05
-"""
-
-
-@pytest.fixture
-def small(tmp_path) -> Path:
-    path = tmp_path / "small.yaml"
-    path.write_text(SMALL)
-    return path
-
 
 def rows(run_dir: Path, name: str = "metrics.csv") -> list[dict]:
     with (run_dir / name).open() as fh:
@@ -150,6 +118,8 @@ def assert_same_weights(a: Path, b: Path) -> None:
     pytest.param(["num_uavs=1", "yaw_encoding=target", "lr_decay_steps=150", "weight_factors=[1.0,1.0,0.6,1.0]",
                   "stop_at_target=true", "stay_in_area=true"],
                  id="moddpg-lr-decay-weight-factors-stop"),
+    pytest.param(["num_uavs=2", "preference=sampled", "share_parameters=true", "n_step=2"],
+                 id="maddpg-shared-preference-nstep"),
 ])
 def test_resume_equals_an_uninterrupted_run(small, tmp_path, sets):
     sets = [*sets, "algo.learning_starts=100", "algo.batch_size=32", "train.eval_every=1", "train.eval_episodes=1"]
@@ -411,6 +381,7 @@ def test_the_learner_defaults_are_the_papers_algorithm_1():
     td3_off = (config.twin_critics, config.target_noise, config.policy_delay, config.grad_clip_norm,
                config.updates_per_step, config.share_parameters)
     assert td3_off == (False, 0.0, 1, 0.0, 1, False)
+    assert config.preference == "fixed"  # the env's own weights, no preference input
 
 
 @pytest.mark.parametrize(
@@ -663,7 +634,7 @@ def test_reward_scale_multiplies_what_the_critic_learns():
     reward = torch.tensor([[1.0, 2.0, 3.0, 4.0]])
     for scale, expected in ((1.0, 319.0), (0.001, 0.319)):
         learner = make_learner("moddpg", env, DDPGConfig(reward_scale=scale, **small_nets), seed=0)
-        assert learner.scalarise(reward).item() == pytest.approx(expected, rel=1e-6)
+        assert learner.scalarise(reward, torch.zeros(1, learner.obs_dim)).item() == pytest.approx(expected, rel=1e-6)
     with pytest.raises(ConfigError, match="reward_scale"):
         DDPGConfig(reward_scale=0.0)
 
@@ -839,7 +810,7 @@ def test_weight_factors_multiply_the_envs_weights_in_what_the_critic_learns():
     small_nets = dict(actor_hidden=(16,), actor_head=8, critic_hidden=(16,))
     learner = make_learner("moddpg", env, DDPGConfig(weight_factors=(1.0, 1.0, 0.6, 1.0), reward_scale=0.001,
                                                      **small_nets), seed=0)
-    assert learner.scalarise(torch.tensor([[1.0, 2.0, 3.0, 4.0]])).item() == pytest.approx(0.313, rel=1e-6)
+    assert learner.scalarise(torch.tensor([[1.0, 2.0, 3.0, 4.0]]), torch.zeros(1, learner.obs_dim)).item() == pytest.approx(0.313, rel=1e-6)
     assert env.config.weights == (100.0, 100.0, 5.0, 1.0)  # the objective the env returns is untouched
     with pytest.raises(ConfigError, match=r"weight_factors = \(1.0, 2.0\): must be \(\) or 4 finite factors"):
         DDPGConfig(weight_factors=(1.0, 2.0))

@@ -12,6 +12,13 @@ reads from the observation's first two entries (the target's offset dx / X, dy /
 turns it into the env's world-frame yaw and :meth:`store` turns the env's actions back; that and the
 other shaping of moves (the speed caps, the slot fit, the area projection) are the pure functions of
 ``moves.py``.
+
+With ``preference: sampled`` the learner is preference-conditioned: :meth:`begin_episode` draws a
+preference lambda on the simplex of the three objectives from a Dirichlet, and every observation an
+actor or critic sees, and the replay stores, has lambda appended (3 floats after the env's own). A
+replayed transition is scalarised with the weights of the lambda it carries
+(:func:`marl_uav.multi_objective.weights_of` around the env's w), so one replay teaches every
+preference; :meth:`set_preference` fixes lambda for evaluation at any weights.
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ from marl_uav.algos.moves import (
 )
 from marl_uav.algos.networks import ACTION_DIM
 from marl_uav.algos.replay import ReplayBuffer
+from marl_uav.multi_objective import NUM_OBJECTIVES, preference_of, sample_preferences
 
 
 @dataclass(frozen=True)
@@ -99,6 +107,13 @@ class Learner:
         # What the critics learn the return of: reward_scale * (w * weight_factors) . r (exactly w . r by default).
         weights = np.multiply(spec.weights, config.weight_factors) if config.weight_factors else spec.weights
         self._reward_weights = torch.tensor(weights, dtype=torch.float32) * config.reward_scale
+        #: Whether lambda is an input (preference 'sampled'); the current one is in ``self.preference``.
+        self.conditioned = config.preference == "sampled"
+        self.preference = preference_of(spec.weights, spec.weights) if self.conditioned else None
+        # Of the conditioned weights_of(lambda, w) * factors * scale: the objective part is lambda * this.
+        self._objective_weights = NUM_OBJECTIVES * self._reward_weights[:NUM_OBJECTIVES]
+        #: Width of a UAV's observation as actors and critics see it and the replay stores it (lambda appended).
+        self.obs_dim = spec.obs_dim + (NUM_OBJECTIVES if self.conditioned else 0)
         noise_seed, torch_seed = np.random.SeedSequence(seed).spawn(2)
         self.rng = np.random.default_rng(noise_seed)  # exploration noise and replay sampling
         self.generator = torch.Generator().manual_seed(int(torch_seed.generate_state(1)[0]))
@@ -133,7 +148,27 @@ class Learner:
 
     # --- shared machinery -------------------------------------------------------------------
     def _policy_dim(self) -> int:
-        return self.spec.obs_dim + (self.num_agents if self.shared else 0)
+        return self.obs_dim + (self.num_agents if self.shared else 0)
+
+    def begin_episode(self) -> None:
+        """A training episode starts: a preference-conditioned learner draws its lambda (nothing else does)."""
+        if self.conditioned:
+            self.preference = sample_preferences(self.rng, self.config.preference_concentration)
+
+    def set_preference(self, weights: tuple[float, ...] | np.ndarray) -> None:
+        """Act for the preference of ``weights`` (4 reward weights; :func:`~marl_uav.multi_objective.preference_of`
+        around the env's w) until the next :meth:`begin_episode`. Only a preference-conditioned learner has one."""
+        if not self.conditioned:
+            raise ValueError(f"{self.name} was trained for the env's weights {list(self.spec.weights)} (preference "
+                             "'fixed'); only a learner with preference 'sampled' acts for other weights")
+        self.preference = preference_of(weights, self.spec.weights)
+
+    def condition(self, obs: np.ndarray) -> np.ndarray:
+        """Observations (..., obs_dim) as actors and critics see them: with lambda appended when conditioned."""
+        if not self.conditioned:
+            return obs
+        lam = np.broadcast_to(self.preference, (*obs.shape[:-1], NUM_OBJECTIVES))
+        return np.concatenate([obs, lam.astype(obs.dtype)], axis=-1)
 
     def policy_input(self, obs: torch.Tensor, agent: torch.Tensor | int) -> torch.Tensor:
         """The actor's input: the observation, plus the agent's one-hot id when parameters are shared."""
@@ -152,7 +187,7 @@ class Learner:
     def command(self, obs: np.ndarray, explore: bool) -> np.ndarray:
         """The actors' actions (N, A) for the agents' observations (N, obs_dim), with exploration noise when
         ``explore``: speed fraction and yaw fraction, in the target's frame with ``yaw_encoding: target``."""
-        observations = torch.from_numpy(obs)
+        observations = torch.from_numpy(self.condition(obs))
         if self.shared:
             core = self.cores[0]
             actions = core.env_action(core.actor(self.policy_input(observations, torch.arange(self.num_agents))))
@@ -212,6 +247,10 @@ class Learner:
                                      "UAV's observation on the step it acted")
                 joint = turn_yaw(joint, -target_bearing(t.obs_all, scale))
             t = replace(t, action=turn_yaw(t.action, -target_bearing(t.obs, scale)), joint_action=joint)
+        if self.conditioned:  # the episode's lambda on every observation the transition holds
+            t = replace(t, obs=self.condition(t.obs), next_obs=self.condition(t.next_obs),
+                        obs_all=None if t.obs_all is None else self.condition(t.obs_all),
+                        next_obs_all=None if t.next_obs_all is None else self.condition(t.next_obs_all))
         self.buffers[0 if self.shared else agent].add(**self._row(agent, t))
 
     def _commanded(self, actions: np.ndarray, obs: np.ndarray | None) -> np.ndarray:
@@ -247,10 +286,15 @@ class Learner:
                 core.set_lr_fraction(fraction)
         return {"critic_loss": float(np.mean(critic)), "actor_loss": float(np.mean(actor)) if actor else float("nan")}
 
-    def scalarise(self, reward_vectors: torch.Tensor) -> torch.Tensor:
-        """reward_scale * w . r for a batch of reward vectors (the replay stores vectors; SPEC section 2): what the
-        critics learn the return of."""
-        return reward_vectors @ self._reward_weights
+    def scalarise(self, reward_vectors: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
+        """reward_scale * (w * weight_factors) . r for a batch of reward vectors (B, 4) (the replay stores vectors;
+        SPEC section 2): what the critics learn the return of. Conditioned, w is each row's own weights_of(lambda, w),
+        lambda being the last 3 entries of its observation ``obs`` (B, obs_dim)."""
+        if not self.conditioned:
+            return reward_vectors @ self._reward_weights
+        lam = obs[:, -NUM_OBJECTIVES:]
+        objectives = (reward_vectors[:, :NUM_OBJECTIVES] * lam * self._objective_weights).sum(-1)
+        return objectives + reward_vectors[:, NUM_OBJECTIVES] * self._reward_weights[NUM_OBJECTIVES]
 
     def state_dict(self) -> dict:
         return {

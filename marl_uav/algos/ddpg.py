@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import torch
@@ -19,6 +20,9 @@ from torch.nn import functional as F
 
 from marl_uav.algos.networks import Actor, Critic, YawEncoding, decode_action, encode_action
 from marl_uav.config import Validated, param
+
+
+Preference = Literal["fixed", "sampled"]
 
 
 @dataclass(frozen=True)
@@ -83,9 +87,17 @@ class DDPGConfig(Validated):
     updates_per_step: int = param(1, "", "gradient updates of each network per learning step, i.e. per env step "
                                   "(update-to-data ratio)")
     share_parameters: bool = param(False, "", "MADDPG: one actor and critic for all UAVs, fed a one-hot id")
+    preference: Preference = param("fixed", "", "'fixed': learn the env's weights w (paper); 'sampled': a "
+                                   "preference-conditioned learner: each episode draws a preference lambda on the "
+                                   "simplex of the three objectives (multi_objective.preference), actors and critics "
+                                   "take it as input, and each replayed transition is scalarised with its own "
+                                   "episode's weights; evaluation sets lambda from any weights")
+    preference_concentration: float = param(1.0, "", "with preference 'sampled': the symmetric Dirichlet's "
+                                            "concentration (1 = uniform on the simplex; larger = nearer the centre, "
+                                            "the env's w)")
 
     def _rules(self) -> list[tuple[str, bool, str]]:
-        positive = ["gamma", "reward_scale", "buffer_size", "batch_size", "actor_lr", "critic_lr", "tau", "actor_head",
+        positive = ["gamma", "reward_scale", "preference_concentration", "buffer_size", "batch_size", "actor_lr", "critic_lr", "tau", "actor_head",
                     "policy_delay", "updates_per_step", "n_step"]
         rules = [(n, getattr(self, n) > 0, "must be > 0") for n in positive]
         rules += [(n, getattr(self, n) >= 0, "must be >= 0") for n in

@@ -24,10 +24,10 @@ class MADDPG(Learner):
         return self.config.share_parameters
 
     def _critic_dim(self) -> int:
-        return self.spec.state_dim + self.spec.obs_dim + self.action_dim * self.num_agents + (self.num_agents if self.shared else 0)
+        return self.spec.state_dim + self.obs_dim + self.action_dim * self.num_agents + (self.num_agents if self.shared else 0)
 
     def _buffer_fields(self) -> dict[str, tuple[int, ...]]:
-        n, obs, state = self.num_agents, self.spec.obs_dim, self.spec.state_dim
+        n, obs, state = self.num_agents, self.obs_dim, self.spec.state_dim
         return {
             "obs": (obs,), "next_obs": (obs,), "reward": (4,), "discount": (), "state": (state,), "next_state": (state,),
             "joint_action": (n, self.spec.action_dim), "next_obs_all": (n, obs), "agent": (),
@@ -64,7 +64,7 @@ class MADDPG(Learner):
         critic_loss = core.update_critic(
             self._critic_input(batch["state"], batch["obs"], joint, agent),
             self._critic_input(batch["next_state"], batch["next_obs"], next_joint, agent),
-            self.scalarise(batch["reward"]),
+            self.scalarise(batch["reward"], batch["obs"]),
             batch["discount"],
         )
         if not core.actor_due():

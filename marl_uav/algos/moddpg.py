@@ -17,10 +17,10 @@ class MODDPG(Learner):
     centralised = False
 
     def _critic_dim(self) -> int:
-        return self.spec.obs_dim + self.action_dim
+        return self.obs_dim + self.action_dim
 
     def _buffer_fields(self) -> dict[str, tuple[int, ...]]:
-        obs = (self.spec.obs_dim,)
+        obs = (self.obs_dim,)
         return {"obs": obs, "action": (self.spec.action_dim,), "reward": (4,), "next_obs": obs, "discount": ()}
 
     def _row(self, agent: int, t: Transition) -> dict:
@@ -33,7 +33,7 @@ class MODDPG(Learner):
         critic_loss = core.update_critic(
             torch.cat([obs, core.critic_action(batch["action"])], dim=1),
             torch.cat([next_obs, next_action], dim=1),
-            self.scalarise(batch["reward"]),
+            self.scalarise(batch["reward"], batch["obs"]),
             batch["discount"],
         )
         if not core.actor_due():

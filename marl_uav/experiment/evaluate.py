@@ -3,12 +3,16 @@
     python -m marl_uav.evaluate runs/20261213-101500-moddpg-n1 --episodes 30
     python -m marl_uav.evaluate --baseline vmax --config configs/paper_static.yaml --json
     python -m marl_uav.evaluate --baseline vmr --config configs/multi_uav.yaml --rerun save vmr.rrd
+    python -m marl_uav.evaluate runs/conditioned --weights 300,0,0,1     # a preference-conditioned run, data only
 
 A run is evaluated from ``checkpoints/latest.pt`` (or, with ``--checkpoint best``, the one that did
 best in the trainer's validation episodes) with deterministic actions (no exploration).
 Episodes use seeds ``--seed``, ``--seed + 1``, ... (default 10000, away from the training seeds'
 streams). The table gives mean +- std over episodes, the reference figures of SPEC section 5 (Yu et al.'s
 trained logs, the thesis' Table 5.3) and the physical bounds: no hover beats the rate straight overhead, no flight beats P(V_ME).
+``--weights w_dc,w_eh,w_ec,w_aux`` scores the return with other weights; a run with ``algo.preference:
+sampled`` also acts for them (the preference of :func:`marl_uav.multi_objective.preference_of`), where a
+fixed-weight run or a baseline flies as it would for its own.
 """
 
 from __future__ import annotations
@@ -129,6 +133,22 @@ def format_report(result: dict, title: str, bounds: dict[str, float], num_uavs: 
     return "\n".join(lines)
 
 
+def parse_weights(text: str) -> tuple[float, float, float, float]:
+    """``--weights``' value: 4 comma-separated, finite, non-negative numbers, not all 0."""
+    usage = f"--weights {text!r}: need 4 comma-separated numbers w_dc,w_eh,w_ec,w_aux, e.g. 100,100,5,1"
+    try:
+        weights = tuple(float(part) for part in text.split(","))
+    except ValueError:
+        raise ConfigError(usage) from None
+    if len(weights) != 4:
+        raise ConfigError(f"{usage} (got {len(weights)})")
+    if not all(map(math.isfinite, weights)) or min(weights) < 0:
+        raise ConfigError(f"--weights {text!r}: every weight must be finite and >= 0")
+    if not any(weights):
+        raise ConfigError(f"--weights {text!r}: the weights are all 0, which scores nothing")
+    return weights  # type: ignore[return-value]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m marl_uav.evaluate", description=__doc__.split("\n")[0])
     parser.add_argument("run_dir", nargs="?", type=Path, help="a run directory of marl_uav.train")
@@ -140,6 +160,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=10, help="evaluation episodes (default 10)")
     parser.add_argument("--seed", type=int, default=EVALUATION_SEED,
                         help=f"seed of the first episode; the others follow it (default {EVALUATION_SEED})")
+    parser.add_argument("--weights", metavar="W_DC,W_EH,W_EC,W_AUX",
+                        help="score the return with these weights; a preference-conditioned run also acts for them")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     parser.add_argument("--flight", action="store_true",
                         help=f"also how the policy flies on steps begun more than {FlightRecorder.FAR_M:g} m from its "
@@ -156,8 +178,10 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError("give either RUN_DIR or --baseline NAME")
         if args.baseline and args.checkpoint != "latest":
             raise ConfigError("--checkpoint picks a run's checkpoint; a baseline has none")
+        weights = parse_weights(args.weights) if args.weights is not None else None
         if args.baseline:
-            config = resolve_env_config(args.config, **({"num_uavs": args.uavs} if args.uavs is not None else {}))
+            overrides = {"num_uavs": args.uavs} if args.uavs is not None else {}
+            config = resolve_env_config(args.config, **overrides, **({"weights": weights} if weights else {}))
             env = UAVNetworkEnv(config)
             policy = make_baseline(args.baseline, config, args.seed, env)  # 'assign' plans on the env's state
             title = f"baseline {args.baseline} on {args.config or 'paper defaults'}"
@@ -166,10 +190,21 @@ def main(argv: list[str] | None = None) -> int:
                 raise ConfigError("a run is evaluated on its own config.yaml; drop --config and --uavs")
             experiment, learner, checkpoint = load_trained(args.run_dir, args.checkpoint)
             config = experiment.env
+            if weights is not None:
+                config = config.replace(weights=weights)
+                if learner.conditioned:
+                    learner.set_preference(weights)
+                else:
+                    print(f"note: {args.run_dir} learned the weights {list(experiment.env.weights)} (algo.preference "
+                          "'fixed'); --weights scores its return, it does not change its policy", file=sys.stderr)
             policy = lambda obs: learner.act(obs, explore=False)  # noqa: E731
             title = (f"{experiment.algorithm} from {args.run_dir}, {args.checkpoint} checkpoint "
                      f"({checkpoint['episodes_done']} episodes trained)")
             env = UAVNetworkEnv(config)
+            if learner.conditioned:
+                title += f", acting for the preference {np.round(learner.preference, 4).tolist()}"
+        if weights is not None:
+            title += f", scored with w = {list(weights)}"
         if args.rerun:
             logger = make_logger(args.rerun, config, f"evaluate {args.run_dir or args.baseline}")
         recorder = FlightRecorder(policy, config) if args.flight else None

@@ -92,6 +92,7 @@ def run_episode(
     agents = env.possible_agents
     gamma = learner.config.gamma
     central = learner.centralised
+    learner.begin_episode()
     obs, infos = env.reset(seed=seed)
     if observer is not None:
         observer.reset(env, infos, episode)
@@ -178,7 +179,10 @@ class _CsvLog:
 
 
 def validate(env: UAVNetworkEnv, learner: Learner, episodes: int) -> dict[str, float]:
-    """Mean team metrics and return of the noiseless policy over the validation seeds."""
+    """Mean team metrics and return of the noiseless policy over the validation seeds; a preference-conditioned
+    learner acts for the env's own weights (its next training episode draws a preference again)."""
+    if learner.conditioned:
+        learner.set_preference(env.config.weights)
     result = evaluate(env, lambda obs: learner.act(obs, explore=False), episodes, seed=VALIDATION_SEED)
     return {k: mean for k, (mean, _) in result["team"].items()}
 
