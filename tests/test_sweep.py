@@ -336,8 +336,9 @@ def test_a_record_outlives_its_run_directory_and_a_changed_preset_drops_it(tmp_p
     sweep = load_sweep(path)
     assert update_records(sweep, out, folder) == {}  # no run directory yet: nothing to record
     run_sweep(sweep, out, workers=2, progress=False)
-    records = update_records(sweep, out, folder)
+    records = update_records(sweep, out, folder, {"measured": lambda run_dir, episodes: [run_dir.name, episodes]})
     assert sorted(records) == ["seed=0", "seed=1"]
+    assert records["seed=1"]["measured"] == ["seed=1", 2]  # what the caller measured of the run directory
     evaluation = json.loads((out / "trials" / "seed=0" / "evaluation.json").read_text())
     record = records["seed=0"]
     assert record["results"]["latest"]["return"] == evaluation["latest"]["team"]["return"][0]

@@ -9,7 +9,9 @@ A record holds the trial's name and axes, its env config, its evaluation episode
 checkpoint's mean team metrics (the fields of :func:`~marl_uav.experiment.sweep_report.read_trials`), its
 validation curve (training minutes and validation return at each validation), its minutes of wall-clock, and
 how its final policy flies on the evaluation episodes (:class:`~marl_uav.experiment.evaluate.FlightRecorder`'s
-summary, measured once, when the trial is recorded). A records folder holds ``trials.json`` and the
+summary, measured once, when the trial is recorded), and whatever else its caller measures of the run directory
+while it is still there (``measures``: e.g. a preference-conditioned policy's objectives at every weight of a
+grid, ``benchmarks/pareto.py``). A records folder holds ``trials.json`` and the
 straight-line baselines of its trials' envs (``baselines.json``, :func:`~marl_uav.experiment.sweep_report.
 baselines_for`'s cache), so the report's lines travel with it. A record also keeps the trial's algo and train
 configs: one whose configs the sweep would no longer make (a preset changed since) is dropped, and its trial
@@ -21,7 +23,7 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, Mapping
 
 import yaml
 
@@ -35,6 +37,8 @@ from marl_uav.experiment.sweep import Sweep, load_sweep, run_sweep
 from marl_uav.experiment.sweep_report import read_trials, write_report
 
 TRIALS_FILE = "trials.json"
+#: A measurement kept in a record: a finished trial's run directory and evaluation episodes -> a JSON value.
+Measure = Callable[[Path, int], Any]
 
 
 def validation_curve(run_dir: Path) -> dict[str, list[float]]:
@@ -88,10 +92,11 @@ def current(records: dict[str, dict[str, Any]], sweep: Sweep) -> dict[str, dict[
     return {name: r for name, r in records.items() if name in configs and _recorded_config(r) == configs[name]}
 
 
-def update_records(sweep: Sweep, sweep_dir: Path, folder: Path) -> dict[str, dict[str, Any]]:
+def update_records(sweep: Sweep, sweep_dir: Path, folder: Path,
+                   measures: Mapping[str, Measure] | None = None) -> dict[str, dict[str, Any]]:
     """Bring ``folder``'s records in line with ``sweep``: drop those :func:`current` leaves out, record every
-    finished trial in ``sweep_dir`` (a run directory of the sweep, possibly absent) that ``folder`` lacks, write
-    trials.json when anything changed, and return the records."""
+    finished trial in ``sweep_dir`` (a run directory of the sweep, possibly absent) that ``folder`` lacks, with
+    each of ``measures`` under its key, write trials.json when anything changed, and return the records."""
     held = read_records(folder)
     records = current(held, sweep)
     finished = read_trials(sweep_dir) if (sweep_dir / "trials").is_dir() else []
@@ -103,27 +108,29 @@ def update_records(sweep: Sweep, sweep_dir: Path, folder: Path) -> dict[str, dic
             continue  # trained with other values than the sweep makes now: not worth the replay below
         curve = validation_curve(run_dir) | {"episodes": int(config["train"]["eval_episodes"])}
         records[trial["name"]] = record | {"validation": curve, "minutes": run_minutes(run_dir),
-                                           "flight": flight(run_dir, trial["episodes"])}
+                                           "flight": flight(run_dir, trial["episodes"])} | {
+            key: measure(run_dir, trial["episodes"]) for key, measure in (measures or {}).items()}
     if records != held:
         folder.mkdir(parents=True, exist_ok=True)
         (folder / TRIALS_FILE).write_text(json.dumps(dict(sorted(records.items())), indent=1) + "\n")
     return records
 
 
-def run_and_record(sweep_file: Path, sweep_dir: Path, folder: Path, workers: int, run: bool = True) -> Sweep:
+def run_and_record(sweep_file: Path, sweep_dir: Path, folder: Path, workers: int, run: bool = True,
+                   measures: Mapping[str, Measure] | None = None) -> Sweep:
     """Run (``run``) the trials of ``sweep_file`` that ``folder`` holds no current record of, in ``sweep_dir``, then
-    record every finished one there; return the sweep. The trials run ``workers`` at a time, in the sweep's order,
+    record every finished one there (with ``measures``, as :func:`update_records`); return the sweep. The trials run ``workers`` at a time, in the sweep's order,
     and each batch is recorded as soon as it ends: a machine lost mid-sweep loses at most the batch it was running
     (a sweep file that puts trials of about the same length side by side loses little to the batches' ends). The
     sweep directory's own report (``python -m marl_uav.sweep report``) is rewritten only when an evaluation is newer
     than it: at N > 1 it takes minutes."""
     sweep = load_sweep(sweep_file)
-    todo = [t.name for t in sweep.trials if t.name not in update_records(sweep, sweep_dir, folder)]
+    todo = [t.name for t in sweep.trials if t.name not in update_records(sweep, sweep_dir, folder, measures)]
     if run and todo:
         print(f"sweep {sweep_file.name} -> {sweep_dir}: {len(todo)} trial(s) to run, {workers} at a time", flush=True)
         for start in range(0, len(todo), workers):
             run_sweep(sweep, sweep_dir, workers, only=todo[start:start + workers])  # Ctrl-C / SIGTERM: raises
-            update_records(sweep, sweep_dir, folder)
+            update_records(sweep, sweep_dir, folder, measures)
     evaluated = [p.stat().st_mtime for p in (sweep_dir / "trials").glob("*/evaluation.json")]
     report = sweep_dir / "report.md"
     if evaluated and (not report.is_file() or report.stat().st_mtime < max(evaluated)):

@@ -1,0 +1,11 @@
+# Issue 18, point 2: the preference-conditioned learner (configs/paper_static_conditioned.yaml), 3 seeds; the
+# sweep evaluates each final policy at the env's own w (the simplex's centre), benchmarks/pareto.py at every weight
+# of the grid. About 50 min a trial with two on the machine's two cores: the 3 trials take about 1.7 h.
+# benchmarks/pareto.py runs it; to run it alone, or to resume it:
+#   python -m marl_uav.sweep configs/sweeps/pareto_conditioned_n1.yaml --out ~/sweeps/pareto_conditioned_n1 --workers 2
+base: ../paper_static_conditioned.yaml
+grid:
+  seed: [1, 2, 3]
+evaluate:
+  episodes: 30
+  checkpoints: [latest]
