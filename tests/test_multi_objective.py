@@ -215,3 +215,35 @@ def test_one_conditioned_run_learns_the_centre_and_every_corner_of_the_simplex_o
         chance = evaluate(env, make_baseline("random", env.config), 5, seed=10_000)["team"]["return"][0]
         margin = 400 if lam[0] == 1 / 3 else 0  # random scores about -800 at the centre, -60 to -2300 at the corners
         assert learned > chance + margin, (lam, learned, chance)
+
+
+def test_the_mo_gymnasium_adapter_folds_the_shaping_into_each_objective_so_any_preference_scalarises_to_ours():
+    import warnings
+
+    from gymnasium.utils.env_checker import check_env
+
+    from marl_uav.envs.mo_gymnasium import MOUAVNetworkEnv
+
+    env = MOUAVNetworkEnv(scale=0.001)
+    assert env.reward_space.shape == (3,) and env.observation_space.shape == (6,)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # Gymnasium's checker warns of the vector reward, MO-Gymnasium's point
+        check_env(env, skip_render_check=True)
+    obs, _ = env.reset(seed=3)
+    lams = simplex_grid(3)
+    for _ in range(40):
+        obs, reward, terminated, truncated, info = env.step(np.array([0.6, 0.25]))
+        for lam in lams:
+            expected = 0.001 * weights_of(lam, PAPER_W) @ info["reward_vector"]
+            assert float(lam @ reward) == pytest.approx(expected, rel=1e-5, abs=1e-6)
+        assert not terminated
+        r_dc, r_eh, r_ec, r_aux = info["reward_vector"]
+        if r_dc == r_eh == 0:  # a slot of flight alone: r = [0, 0, -P, r_aux] -> 0.001 [r_aux, r_aux, -15 P + r_aux]
+            assert reward == pytest.approx(0.001 * np.array([r_aux, r_aux, 15 * r_ec + r_aux]), rel=1e-5)
+    a, b = MOUAVNetworkEnv(), MOUAVNetworkEnv()
+    first = a.reset(seed=5)[0], b.reset(seed=5)[0]
+    assert np.array_equal(*first)
+    again = a.reset()[0], b.reset()[0]  # unseeded resets continue the seeded stream: the same next episode
+    assert np.array_equal(*again) and not np.array_equal(first[0], again[0])
+    with pytest.raises(ValueError, match="single-agent"):
+        MOUAVNetworkEnv(num_uavs=2)

@@ -1,0 +1,133 @@
+"""Issue 18, point 3: morl-baselines' CAPQL, a preference-conditioned peer, on the N = 1 system.
+
+    python benchmarks/pareto_capql.py --seed 1 --out ~/sweeps/pareto_capql     # one seed, about an hour
+    python benchmarks/pareto_capql.py --seeds 1 2 3 --out ~/sweeps/pareto_capql
+
+CAPQL (Lu et al., ICLR 2023: SAC with actor and critics conditioned on the weight, a vector critic)
+learns ``configs/paper_static.yaml`` through :class:`~marl_uav.envs.mo_gymnasium.MOUAVNetworkEnv`,
+whose reward vector folds the shaping into each objective so that CAPQL's lambda . reward is our
+``weights_of(lambda, w) . r`` (the problem our conditioned learner learns at lambda) times ``--scale``
+(0.001, the tuned learner's reward_scale). It gets the conditioned learner's budget in env steps
+(``--steps``: its 900 episodes of about 575 steps) and the same evaluation: its noiseless policy at
+every preference of ``simplex_grid(6)`` on the 30 evaluation episodes (seeds 10000+), kept in
+``benchmarks/results/pareto/capql.json`` for ``benchmarks/pareto.py``. CAPQL's hyperparameters are its
+own defaults but for the discount, the tuned learner's 0.95 (a property of the problem more than of the
+learner). CAPQL draws its weights per step, near the simplex's centre (within 22.5 deg of (1, 1, 1)),
+from torch's and Python's global generators, which this script seeds from ``--seed``. CAPQL's trainer
+has no resume: the script trains in chunks of 5 % of the steps and saves the agent (with its replay)
+after each, and a run started again continues from the last save (the same budget, not the same
+episodes bit for bit). Needs the ``peers`` extra (morl-baselines).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import random
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from marl_uav.baselines import evaluate
+from marl_uav.config import load_env_config
+from marl_uav.envs import UAVNetworkEnv
+from marl_uav.envs.mo_gymnasium import MOUAVNetworkEnv
+from marl_uav.experiment.evaluate import EVALUATION_SEED
+from marl_uav.multi_objective import simplex_grid, weights_of
+
+ROOT = Path(__file__).resolve().parent.parent
+CONFIG = ROOT / "configs" / "paper_static.yaml"
+RESULTS = ROOT / "benchmarks" / "results" / "pareto" / "capql.json"
+STEPS = 900 * 575  # the conditioned learner's budget: 900 episodes of about 575 steps
+GAMMA = 0.95
+SCALE = 0.001
+CHUNKS = 20
+GRID_DIVISIONS = 6  # the evaluation's preferences, as the conditioned learner's (benchmarks/pareto.py)
+KEPT = ("return", "served", "sum_rate", "harvested_energy_uj", "flight_energy_j", "hover_energy_j",
+        "data_collected_mbit", "mean_flight_power_w")
+
+
+def train_seed(seed: int, out: Path, steps: int) -> tuple["object", float]:
+    """Train (or continue) CAPQL with ``seed`` in ``out``; the agent and the training minutes."""
+    from morl_baselines.multi_policy.capql.capql import CAPQL
+
+    torch.set_num_threads(1)
+    random.seed(seed)
+    torch.manual_seed(seed)
+    env = MOUAVNetworkEnv(CONFIG, scale=SCALE)
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    agent = CAPQL(env, gamma=GAMMA, log=False, seed=seed, device="cpu")
+    out.mkdir(parents=True, exist_ok=True)
+    progress_path, saved = out / "progress.json", out / "CAPQL.tar"
+    progress = json.loads(progress_path.read_text()) if progress_path.is_file() else {"steps": 0, "minutes": 0.0}
+    if progress["steps"]:
+        agent.load(str(saved))
+        agent.global_step = progress["steps"]
+        print(f"seed {seed}: continuing from step {progress['steps']} of {steps}", flush=True)
+    chunk = -(-steps // CHUNKS)
+    while progress["steps"] < steps:
+        began = time.perf_counter()
+        todo = min(chunk, steps - progress["steps"])
+        agent.train(total_timesteps=todo, eval_env=None, ref_point=np.zeros(3))
+        progress = {"steps": progress["steps"] + todo, "minutes": progress["minutes"] + (time.perf_counter() - began) / 60}
+        agent.save(str(out), filename="CAPQL")
+        progress_path.write_text(json.dumps(progress))
+        print(f"seed {seed}: {progress['steps']}/{steps} steps, {progress['minutes']:.1f} min", flush=True)
+    return agent, progress["minutes"]
+
+
+def front(agent, episodes: int) -> list[dict]:
+    """The agent's mean team metrics at each preference of the grid, on the evaluation episodes."""
+    config = load_env_config(CONFIG)
+    points = []
+    for lam in simplex_grid(GRID_DIVISIONS):
+        weights = tuple(float(w) for w in weights_of(lam, config.weights))
+        env = UAVNetworkEnv(config.replace(weights=weights))
+        w = lam.astype(np.float32)
+        result = evaluate(env, lambda obs: {a: agent.eval(o, w) for a, o in obs.items()}, episodes, seed=EVALUATION_SEED)
+        points.append({"preference": lam.tolist(), "team": {k: result["team"][k][0] for k in KEPT}})
+    return points
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3], help="training seeds (default 1 2 3)")
+    parser.add_argument("--out", type=Path, default=Path.home() / "sweeps" / "pareto_capql",
+                        help="folder of the runs (seed=S/ each)")
+    parser.add_argument("--steps", type=int, default=STEPS, help=f"env steps of training (default {STEPS})")
+    parser.add_argument("--episodes", type=int, default=30, help="evaluation episodes at each preference")
+    parser.add_argument("--results", type=Path, default=RESULTS)
+    args = parser.parse_args()
+    if args.steps < 1 or args.episodes < 1 or min(args.seeds) < 0:
+        print(f"error: --steps {args.steps}, --episodes {args.episodes}, --seeds {args.seeds}: need steps and "
+              "episodes >= 1 and seeds >= 0", file=sys.stderr)
+        return 2
+    try:
+        import morl_baselines  # noqa: F401
+    except ImportError as exc:
+        print(f"error: CAPQL needs morl-baselines (pip install -e '.[peers]'): {exc}", file=sys.stderr)
+        return 2
+    results = json.loads(args.results.read_text()) if args.results.is_file() else {}
+    for seed in args.seeds:
+        name = f"seed={seed}"
+        if name in results and results[name]["steps"] == args.steps and results[name]["episodes"] == args.episodes:
+            print(f"{name}: recorded in {args.results}")
+            continue
+        agent, minutes = train_seed(seed, args.out / name, args.steps)
+        began = time.perf_counter()
+        points = front(agent, args.episodes)
+        results[name] = {"steps": args.steps, "episodes": args.episodes, "minutes": minutes,
+                         "evaluation_minutes": (time.perf_counter() - began) / 60, "gamma": GAMMA, "scale": SCALE,
+                         "front": points}
+        args.results.parent.mkdir(parents=True, exist_ok=True)
+        args.results.write_text(json.dumps(dict(sorted(results.items())), indent=1) + "\n")
+        print(f"{name}: {minutes:.1f} min of training; front of {len(points)} preferences in {args.results}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
