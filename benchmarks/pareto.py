@@ -1,0 +1,391 @@
+"""Issue 18's fronts: runs their sweeps, scores each method's front and writes docs/pareto.md.
+
+    python benchmarks/pareto.py --out ~/sweeps           # run what is not recorded yet, then write the report
+    python benchmarks/pareto.py --report-only            # the report from the records alone
+
+What is compared, on ``configs/paper_static.yaml`` (N = 1) and ``configs/multi_uav.yaml`` (N = 3, team
+objectives), each a point of objectives per policy, the mean over the 30 evaluation episodes (seeds 10000+):
+
+- the straight line at every speed of a 0.5-m/s sweep (one family, deterministic);
+- ``pareto_n1.yaml``: issue 15's tuned learner trained at each weight of ``simplex_grid(3)`` (10 weights, 3 seeds;
+  the centre's seeds are ``learners_n1.yaml``'s paper_static_tuned trials), its final policy;
+- ``pareto_conditioned_n1.yaml`` / ``_n3.yaml``: the preference-conditioned learner (``algo.preference:
+  sampled``), 3 seeds, each final policy evaluated at every preference of ``simplex_grid(6)`` (28, which hold the
+  10 of ``simplex_grid(3)``) while its run directory is there (a record's ``front``);
+- ``benchmarks/pareto_capql.py``'s records: morl-baselines' CAPQL on the same budget and evaluation.
+
+The objectives are the sum rate (bit/s/Hz, what r_dc sums), the harvested energy (uJ) and minus the propulsion
+energy of flight and hover (kJ: the reward counts flight power only, but a hover's rotors spin too, so serving
+more costs energy), all maximised. A front is scored by its hypervolume
+(:func:`marl_uav.multi_objective.front.hypervolume`, pymoo's indicator) over objectives normalised by the bounds
+of :func:`bounds` with the lower bounds as reference point, and by its expected utility over the preferences of
+``simplex_grid(3)`` on the same normalised objectives. As in ``benchmarks/learners.py`` every finished trial is
+a record in ``benchmarks/results/<sweep>/`` (in git); the lines are cached in
+``benchmarks/results/pareto/lines.json``. Needs the ``sweep`` and ``mo`` extras (rliable, matplotlib, pymoo).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from marl_uav.baselines import evaluate, speed_sweep, sweep_speeds_mps
+from marl_uav.config import ConfigError, EnvConfig, load_env_config, to_plain
+from marl_uav.envs import UAVNetworkEnv
+from marl_uav.experiment.checkpoint import load_trained
+from marl_uav.experiment.evaluate import EVALUATION_SEED
+from marl_uav.experiment.records import read_records, run_and_record
+from marl_uav.experiment.sweep_report import format_number, group_trials, interval_estimates
+from marl_uav.multi_objective import preference_of, simplex_grid, weights_of
+from marl_uav.multi_objective.front import expected_utility, hypervolume, non_dominated, normalise
+from marl_uav.physics import propulsion_power_w
+
+ROOT = Path(__file__).resolve().parent.parent
+SWEEPS = ROOT / "configs" / "sweeps"
+RECORDS = ROOT / "benchmarks" / "results"
+FOLDER = "pareto"  # the records folder of the lines and of CAPQL
+FIXED, CONDITIONED, CONDITIONED_N3 = "pareto_n1", "pareto_conditioned_n1", "pareto_conditioned_n3"
+CENTRE = ("learners_n1", "config=paper_static_tuned")  # the fixed-weight sweep's centre: these records' seeds 1-3
+SEEDS = (1, 2, 3)
+GRID, FINE_GRID = 3, 6  # simplex_grid divisions: the fixed-weight runs' weights, the conditioned policies' evaluation
+OBJECTIVES = ("sum rate (bit/s/Hz)", "harvested energy (uJ)", "-propulsion energy (kJ)")
+KEPT = ("return", "served", "sum_rate", "harvested_energy_uj", "flight_energy_j", "hover_energy_j",
+        "data_collected_mbit", "mean_flight_power_w")
+#: Upper bounds of the sum rate and the harvested energy per UAV: round numbers above every point measured
+#: (the report checks it); the propulsion energy's bounds are physical (:func:`bounds`).
+SUM_RATE_PER_UAV, HARVEST_PER_UAV_UJ = 400.0, 400.0
+OVERRUN = 1.1  # the last hover may run past the mission time: the most energy is the most power over 1.1 missions
+
+
+def objectives(team: dict[str, float]) -> np.ndarray:
+    """A policy's objective vector of its mean team metrics: sum rate, harvested energy, -propulsion energy (kJ)."""
+    return np.array([team["sum_rate"], team["harvested_energy_uj"],
+                     -(team["flight_energy_j"] + team["hover_energy_j"]) / 1e3])
+
+
+def bounds(config: EnvConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The normalisation's bounds (low, high) for N UAVs: sum rate in [0, N 400], harvest in [0, N 400 uJ],
+    propulsion energy between N P_min T (every UAV at the max-endurance speed all mission) and N P_max 1.1 T."""
+    n, speeds = config.num_uavs, np.linspace(0.0, config.max_speed_mps, 2001)
+    power = propulsion_power_w(speeds, **config.rotor_kwargs())
+    least, most = n * power.min() * config.mission_s / 1e3, n * power.max() * OVERRUN * config.mission_s / 1e3
+    return np.array([0.0, 0.0, -most]), np.array([n * SUM_RATE_PER_UAV, n * HARVEST_PER_UAV_UJ, -least])
+
+
+def front_of_run(run_dir: Path, episodes: int) -> list[dict[str, Any]]:
+    """A preference-conditioned run's final policy at every preference of ``simplex_grid(FINE_GRID)``: its mean
+    team metrics over the evaluation episodes (a record's ``front``, measured while the run directory exists)."""
+    experiment, learner, _ = load_trained(run_dir)
+    points = []
+    for lam in simplex_grid(FINE_GRID):
+        weights = tuple(float(w) for w in weights_of(lam, experiment.env.weights))
+        learner.set_preference(weights)
+        env = UAVNetworkEnv(experiment.env.replace(weights=weights))
+        result = evaluate(env, lambda obs: learner.act(obs, explore=False), episodes, seed=EVALUATION_SEED)
+        points.append({"preference": lam.tolist(), "team": {k: result["team"][k][0] for k in KEPT}})
+    return points
+
+
+def lines(folder: Path, config: EnvConfig, episodes: int) -> list[dict[str, Any]]:
+    """The straight line at every speed of :func:`sweep_speeds_mps`: speed and mean team metrics, cached in
+    ``folder/lines.json`` by env and episodes."""
+    key = hashlib.sha256(json.dumps([to_plain(config), episodes], sort_keys=True).encode()).hexdigest()[:16]
+    path = folder / "lines.json"
+    cache = json.loads(path.read_text()) if path.is_file() else {}
+    if key not in cache:
+        print(f"straight lines at N = {config.num_uavs}: a speed sweep over {episodes} episodes", flush=True)
+        points = speed_sweep(UAVNetworkEnv(config), sweep_speeds_mps(config), episodes, seed=EVALUATION_SEED)
+        cache[key] = [{"speed_mps": p["speed_mps"], "team": {k: p["team"][k][0] for k in KEPT}} for p in points]
+        folder.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(cache, indent=1) + "\n")
+    return cache[key]
+
+
+class Method:
+    """A method's fronts: per seed (or one, for the lines) the objective points (M, 3) and the preference each
+    point was asked for ((M, 3), None for the lines), and the training minutes a front cost."""
+
+    def __init__(self, name: str, points: dict[str, np.ndarray], preferences: dict[str, np.ndarray] | None,
+                 minutes: dict[str, float]) -> None:
+        self.name, self.points, self.preferences, self.minutes = name, points, preferences, minutes
+
+    def coarse(self) -> Method:
+        """The same method at the preferences of ``simplex_grid(GRID)`` only (the fixed-weight runs' weights)."""
+        if self.preferences is None:
+            return self
+        grid = simplex_grid(GRID)
+        keep = {s: np.array([any(np.allclose(p, g) for g in grid) for p in prefs]) for s, prefs in self.preferences.items()}
+        return Method(f"{self.name}, at the {len(grid)} weights", {s: self.points[s][keep[s]] for s in self.points},
+                      {s: self.preferences[s][keep[s]] for s in self.preferences}, self.minutes)
+
+    def union(self) -> np.ndarray:
+        return np.concatenate(list(self.points.values()))
+
+
+def _conditioned(name: str, fronts: dict[str, tuple[list[dict], float]]) -> Method | None:
+    if not fronts:
+        return None
+    points = {s: np.array([objectives(p["team"]) for p in front]) for s, (front, _) in fronts.items()}
+    prefs = {s: np.array([p["preference"] for p in front]) for s, (front, _) in fronts.items()}
+    return Method(name, points, prefs, {s: minutes for s, (_, minutes) in fronts.items()})
+
+
+def methods_n1(records: Path, config: EnvConfig, episodes: int) -> list[Method]:
+    """The N = 1 methods that have records: lines, fixed-weight runs, the conditioned learner, CAPQL."""
+    line_points = lines(records / FOLDER, config, episodes)
+    found = [Method("straight lines (every speed)", {"all": np.array([objectives(p["team"]) for p in line_points])},
+                    None, {})]
+    centre_folder, centre_group = CENTRE
+    centre = group_trials(list(read_records(records / centre_folder).values())).get(centre_group, [])
+    fixed = [*read_records(records / FIXED).values(), *[t for t in centre if int(t["axes"]["seed"]) in SEEDS]]
+    by_seed: dict[str, list[dict]] = {}
+    for trial in fixed:
+        by_seed.setdefault(f"seed={trial['axes']['seed']}", []).append(trial)
+    if by_seed:
+        anchor = config.weights
+        found.append(Method(
+            "tuned learner, one run per weight",
+            {s: np.array([objectives(t["results"]["latest"]) for t in ts]) for s, ts in sorted(by_seed.items())},
+            {s: np.array([preference_of(t["env"]["weights"], anchor) for t in ts]) for s, ts in sorted(by_seed.items())},
+            {s: float(sum(t["minutes"] for t in ts)) for s, ts in sorted(by_seed.items())}))
+    conditioned = {f"seed={t['axes']['seed']}": (t["front"], t["minutes"])
+                   for t in read_records(records / CONDITIONED).values() if "front" in t}
+    capql_path = records / FOLDER / "capql.json"
+    capql = json.loads(capql_path.read_text()) if capql_path.is_file() else {}
+    for method in (_conditioned("conditioned tuned learner, one run", conditioned),
+                   _conditioned("CAPQL (morl-baselines), one run", {s: (r["front"], r["minutes"]) for s, r in capql.items()})):
+        if method is not None:
+            found.append(method)
+    return found
+
+
+def scores(method: Method, low: np.ndarray, high: np.ndarray) -> dict[str, Any]:
+    """Per seed hypervolume and expected utility (over simplex_grid(GRID)), their means with 95 % intervals over
+    seeds (one front: the value itself), and the hypervolume of every seed's points together."""
+    grid = simplex_grid(GRID)
+    hv = np.array([hypervolume(p, low, high) for p in method.points.values()])
+    eu = np.array([expected_utility(p, grid, low, high) for p in method.points.values()])
+
+    def estimate(values: np.ndarray) -> tuple[float, float, float]:
+        return interval_estimates(values)["mean"] if len(values) > 1 else (float(values[0]),) * 3
+
+    return {"hv": hv, "eu": eu, "hv_estimate": estimate(hv), "eu_estimate": estimate(eu),
+            "hv_union": hypervolume(method.union(), low, high), "points": int(np.mean([len(p) for p in method.points.values()]))}
+
+
+def _estimate_text(estimate: tuple[float, float, float], digits: int = 4) -> str:
+    point, lo, hi = estimate
+    return f"{point:.{digits}f}" if lo == hi == point else f"{point:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def score_table(methods: list[Method], low: np.ndarray, high: np.ndarray, reference: Method | None) -> list[str]:
+    """Hypervolume, expected utility and cost of each method (and of its coarse-grid points, where it has more)."""
+    reference_hv = hypervolume(reference.union(), low, high) if reference else None
+    rows = ["| method | seeds | points a front | hypervolume | all seeds' points together | expected utility | "
+            "share of the fixed-weight runs' union | minutes a front |", "|---|---|---|---|---|---|---|---|"]
+    for method in methods:
+        variants = [method]
+        if method.preferences is not None and method is not reference and len(method.coarse().union()) < len(method.union()):
+            variants.append(method.coarse())
+        for variant in variants:
+            s = scores(variant, low, high)
+            share = "-" if reference_hv is None or variant is reference else \
+                _estimate_text(interval_estimates(s["hv"] / reference_hv)["mean"] if len(s["hv"]) > 1
+                               else (float(s["hv"][0] / reference_hv),) * 3, 3)
+            minutes = list(variant.minutes.values())
+            cost = f"{np.mean(minutes):.1f}" if minutes else "-"
+            rows.append(f"| {variant.name} | {len(variant.points) if variant.preferences is not None else '-'} | "
+                        f"{s['points']} | {_estimate_text(s['hv_estimate'])} | {s['hv_union']:.4f} | "
+                        f"{_estimate_text(s['eu_estimate'])} | {share} | {cost} |")
+    return rows + [""]
+
+
+def outside_bounds(methods: list[Method], low: np.ndarray, high: np.ndarray) -> list[str]:
+    """A line for each method with points outside the normalisation's bounds (none is the expected case)."""
+    notes = []
+    for method in methods:
+        p = normalise(method.union(), low, high)
+        out = np.any((p < 0) | (p > 1), axis=1)
+        if out.any():
+            notes.append(f"- {method.name}: {int(out.sum())} of {len(p)} points lie outside the bounds "
+                         f"(normalised extremes {np.round(p.min(axis=0), 3).tolist()} to {np.round(p.max(axis=0), 3).tolist()})")
+    return notes
+
+
+def weight_table(methods: list[Method]) -> list[str]:
+    """The objectives at each weight of simplex_grid(GRID): the fixed-weight runs' and the one-run learners' mean
+    over seeds."""
+    grid = simplex_grid(GRID)
+    with_prefs = [m for m in methods if m.preferences is not None]
+    header = "| preference (dc, eh, ec) | " + " | ".join(f"{m.name}: {', '.join(o.split(' (')[0] for o in OBJECTIVES)}"
+                                                          for m in with_prefs) + " |"
+    rows = [header, "|---|" + "---|" * len(with_prefs)]
+    for lam in grid:
+        cells = []
+        for method in with_prefs:
+            at = [method.points[s][np.all(np.isclose(method.preferences[s], lam), axis=1)] for s in method.points]
+            at = [a for a in at if len(a)]
+            cells.append("-" if not at else ", ".join(format_number(v) for v in np.mean(np.concatenate(at), axis=0)))
+        rows.append(f"| ({', '.join(f'{x:.2f}' for x in lam)}) | " + " | ".join(cells) + " |")
+    return rows + [""]
+
+
+def plot_fronts(path: Path, methods: list[Method], title: str) -> None:
+    """The 2-D projections of every method's points (all seeds), those on the method's 3-D front filled."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pairs = [(0, 1), (0, 2), (1, 2)]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
+    markers = ["-", "o", "s", "^", "D"]
+    for k, method in enumerate(methods):
+        union = method.union()
+        front = non_dominated(union)
+        colour = f"C{k}"
+        for ax, (i, j) in zip(axes, pairs):
+            if method.preferences is None:  # the line family, in speed order
+                ax.plot(union[:, i], union[:, j], "-", color=colour, lw=1, alpha=0.7, label=method.name)
+                ax.scatter(union[front, i], union[front, j], s=14, color=colour)
+                continue
+            ax.scatter(union[~front, i], union[~front, j], s=22, marker=markers[k % 5], facecolors="none",
+                       edgecolors=colour, alpha=0.6)
+            ax.scatter(union[front, i], union[front, j], s=22, marker=markers[k % 5], color=colour, label=method.name)
+    for ax, (i, j) in zip(axes, pairs):
+        ax.set_xlabel(OBJECTIVES[i])
+        ax.set_ylabel(OBJECTIVES[j])
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, loc="best")
+    fig.suptitle(f"{title}: filled = on the method's own 3-D front (all seeds' points), hollow = dominated")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+N3_CENTRE = ("learners_n3", "train.algo=maddpg,config=multi_uav_tuned")  # the tuned MADDPG at the env's own w
+
+
+def methods_n3(records: Path, config: EnvConfig, episodes: int) -> list[Method]:
+    """The N = 3 methods that have records: lines, the tuned MADDPG at the env's w, the conditioned MADDPG."""
+    line_points = lines(records / FOLDER, config, episodes)
+    found = [Method("straight lines (every speed, every UAV)",
+                    {"all": np.array([objectives(p["team"]) for p in line_points])}, None, {})]
+    folder, group = N3_CENTRE
+    centre = [t for t in group_trials(list(read_records(records / folder).values())).get(group, [])
+              if int(t["axes"]["seed"]) in SEEDS]
+    if centre:
+        found.append(Method("tuned MADDPG at the env's w (learners_n3)",
+                            {f"seed={t['axes']['seed']}": objectives(t["results"]["latest"])[None] for t in centre},
+                            {f"seed={t['axes']['seed']}": np.full((1, 3), 1 / 3) for t in centre},
+                            {f"seed={t['axes']['seed']}": t["minutes"] for t in centre}))
+    conditioned = {f"seed={t['axes']['seed']}": (t["front"], t["minutes"])
+                   for t in read_records(records / CONDITIONED_N3).values() if "front" in t}
+    method = _conditioned("conditioned tuned MADDPG, one run", conditioned)
+    return found + ([method] if method else [])
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path.home() / "sweeps", help="folder of the sweep directories")
+    parser.add_argument("--records", type=Path, default=RECORDS, help="folder of the sweeps' records")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="trials at once")
+    parser.add_argument("--report-only", action="store_true", help="run no trial: record what OUT holds, then report")
+    parser.add_argument("--report", type=Path, default=ROOT / "docs" / "pareto.md")
+    parser.add_argument("--sweeps", type=Path, default=SWEEPS, help="folder of the sweep files")
+    args = parser.parse_args()
+    try:
+        for name in (FIXED, CONDITIONED, CONDITIONED_N3):
+            measures = {} if name == FIXED else {"front": front_of_run}
+            run_and_record(args.sweeps / f"{name}.yaml", args.out / name, args.records / name, args.workers,
+                           not args.report_only, measures)
+        n1 = load_env_config(ROOT / "configs" / "paper_static.yaml")
+        n3 = load_env_config(ROOT / "configs" / "multi_uav.yaml")
+        found = {1: methods_n1(args.records, n1, 30), 3: methods_n3(args.records, n3, 30)}
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    images = args.report.parent / "img"
+    for n, methods in found.items():
+        plot_fronts(images / f"pareto_n{n}.png", methods, f"N = {n}")
+    args.report.write_text("\n".join(report(args, found, {1: n1, 3: n3}, images)) + "\n")
+    print(f"wrote {args.report}")
+    return 0
+
+
+def report(args: Any, found: dict[int, list[Method]], configs: dict[int, EnvConfig], images: Path) -> list[str]:
+    out = str(args.out).replace(str(Path.home()), "~")
+    lines_ = ["# Pareto fronts (issue 18)", "",
+              f"Written by `python benchmarks/pareto.py --out {out}` (`--report-only` to rebuild it from the records in "
+              "`benchmarks/results/` alone); CAPQL's records by `python benchmarks/pareto_capql.py --seeds 1 2 3`. "
+              "Every point is a policy's mean over the 30 evaluation episodes (seeds 10000+); nothing here was "
+              "chosen on them.", "", *_method_notes(), ""]
+    for n, methods in found.items():
+        low, high = bounds(configs[n])
+        reference = next((m for m in methods if m.name.startswith("tuned learner, one run per weight")), None)
+        lines_ += [f"## N = {n}" + (", `configs/paper_static.yaml`" if n == 1 else ", `configs/multi_uav.yaml`, team objectives"),
+                   "", f"Bounds of the normalisation (low, high): {_bounds_text(low, high)}; the reference point is the "
+                   "low corner.", ""]
+        lines_ += score_table(methods, low, high, reference)
+        lines_ += outside_bounds(methods, low, high) or ["Every point lies within the bounds."]
+        lines_ += ["", *_goal(methods, low, high, reference), "", "Objectives at each weight of the grid "
+                   "(mean over seeds; sum rate, harvested energy, -propulsion energy in kJ):", "", *weight_table(methods),
+                   f"![fronts at N = {n}]({os.path.relpath(images / f'pareto_n{n}.png', args.report.parent)})", ""]
+    return lines_
+
+
+def _bounds_text(low: np.ndarray, high: np.ndarray) -> str:
+    return "; ".join(f"{name} [{format_number(lo)}, {format_number(hi)}]" for name, lo, hi in zip(OBJECTIVES, low, high))
+
+
+def _method_notes() -> list[str]:
+    return [
+        "- **Objectives** (all maximised): the sum rate (bit/s/Hz, what r_dc sums), the harvested energy (uJ) and "
+        "minus the propulsion energy of flight and hover (kJ). The reward's r_ec counts flight power only, but a "
+        "hover's rotors spin too, so serving more devices costs energy: the propulsion energy is the objective, as "
+        "the issue names it. The shaping term r_aux is not an objective.",
+        "- **Preferences** lambda lie on the simplex of the three objective weights; a preference stands for the "
+        "reward weights `[3 l_dc 100, 3 l_eh 100, 3 l_ec 5, 1]` (marl_uav/multi_objective/preference.py): the centre "
+        "is the paper's w = [100, 100, 5, 1]. The fixed-weight runs are trained at the 10 preferences of "
+        "`simplex_grid(3)` (corners, edge thirds, centre); the one-run learners are evaluated at the 28 of "
+        "`simplex_grid(6)`, which hold those 10 (their rows 'at the 10 weights' use those alone).",
+        "- **Hypervolume**: pymoo's indicator over the objectives normalised by the bounds stated in each section "
+        "(the propulsion energy's are physical: every UAV at the max-endurance power for the whole mission, and at "
+        "the largest power for 1.1 missions, as the last hover may run past the mission's end; the sum rate's and "
+        "the harvest's are round numbers above every point measured), the low corner as reference point. "
+        "**Expected utility**: the mean, over the 10 preferences of `simplex_grid(3)`, of the best lambda . v among "
+        "a front's normalised points. Both per seed, as the mean over seeds with rliable's 95 % bootstrap interval; "
+        "'all seeds' points together' scores the union of the seeds' fronts.",
+        "- **Cost**: training minutes of one front: for the fixed-weight runs, the sum over its 10 runs (one seed); "
+        "for a one-run learner, its run (evaluation at the 28 preferences not counted).",
+    ]
+
+
+def _goal(methods: list[Method], low: np.ndarray, high: np.ndarray, reference: Method | None) -> list[str]:
+    """Point 2's goal: the conditioned run's hypervolume against the union of the fixed-weight runs' fronts, at
+    most 3 times a fixed-weight run's cost."""
+    conditioned = next((m for m in methods if m.name.startswith("conditioned")), None)
+    if conditioned is None or reference is None:
+        return ["The goal of point 2 (one conditioned run, at most 3x a fixed-weight run's cost, with at least 95 % "
+                "of the hypervolume of the union of the fixed-weight runs' fronts) waits for the records of both."]
+    union = hypervolume(reference.union(), low, high)
+    ratios = np.array([hypervolume(p, low, high) / union for p in conditioned.points.values()])
+    runs = len(reference.union())
+    cost = np.mean(list(conditioned.minutes.values())) / (sum(reference.minutes.values()) / runs)
+    mean = interval_estimates(ratios)["mean"] if len(ratios) > 1 else (float(ratios[0]),) * 3
+    held = "holds" if mean[1] >= 0.95 else "does not hold" if mean[2] < 0.95 else "is not settled (the interval spans 95 %)"
+    return [f"Point 2's goal {held}: the conditioned run's hypervolume is {_estimate_text(mean, 3)} of the "
+            f"union of the {runs} fixed-weight runs' fronts (seeds {', '.join(f'{r:.3f}' for r in ratios)}), at "
+            f"{cost:.2f} times the minutes of one fixed-weight run (the goal: at least 0.95, at most 3)."]
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
