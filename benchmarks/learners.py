@@ -31,9 +31,7 @@ flown and heading error). Needs the ``sweep`` extra (rliable, matplotlib).
 
 from __future__ import annotations
 
-import argparse
 import json
-import os
 import sys
 from dataclasses import asdict
 from pathlib import Path
@@ -44,7 +42,7 @@ from marl_uav.baselines import speed_sweep, sweep_speeds_mps
 from marl_uav.config import ConfigError, env_config_from_dict
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.evaluate import FlightRecorder
-from marl_uav.experiment.records import read_records, run_and_record
+from marl_uav.experiment.records import benchmark_parser, clock_time, read_records, run_and_record
 from marl_uav.experiment.sweep_report import (
     baselines_for, best_line, format_estimate, format_number, group_trials, interval_estimates, iqm_difference,
 )
@@ -285,17 +283,13 @@ def ablation_section(records: Path) -> list[str]:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path.home() / "sweeps", help="folder of the sweep directories")
-    parser.add_argument("--records", type=Path, default=RECORDS, help="folder of the sweeps' records")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="trials at once")
-    parser.add_argument("--report-only", action="store_true", help="run nothing: record what OUT holds, then report")
-    parser.add_argument("--report", type=Path, default=ROOT / "docs" / "results-learners.md")
-    parser.add_argument("--sweeps", type=Path, default=SWEEPS, help="folder of the sweep files")
+    parser = benchmark_parser(__doc__.splitlines()[0], ROOT / "docs" / "results-learners.md", RECORDS, SWEEPS)
     args = parser.parse_args()
     try:
+        deadline = clock_time(args.start_before) if args.start_before else None
         expected = {name: len(run_and_record(args.sweeps / name, args.out / Path(name).stem,
-                                             args.records / Path(name).stem, args.workers, not args.report_only).trials)
+                                             args.records / Path(name).stem, args.workers, not args.report_only,
+                                             start_before=deadline).trials)
                     for name in (*MAIN, *PAPERS, ABLATION)}
         images = args.report.parent / "img"
         images.mkdir(parents=True, exist_ok=True)

@@ -47,7 +47,7 @@ from marl_uav.config import ConfigError, EnvConfig, env_config_from_dict
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED
-from marl_uav.experiment.records import read_records, run_and_record
+from marl_uav.experiment.records import benchmark_parser, clock_time, read_records, run_and_record
 from marl_uav.experiment.sweep_report import (
     baselines_for, best_line, format_estimate, format_number, group_trials, interval_estimates,
 )
@@ -372,19 +372,14 @@ def compute_section(records: Path, played: dict[str, dict]) -> list[str]:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path.home() / "sweeps", help="folder of the sweep directories")
-    parser.add_argument("--records", type=Path, default=RECORDS, help="folder of the sweeps' records")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="trials at once")
-    parser.add_argument("--report-only", action="store_true", help="run no trial: record what OUT holds, then report")
+    parser = benchmark_parser(__doc__.splitlines()[0], ROOT / "docs" / "results-multi-uav.md", RECORDS, SWEEPS)
     parser.add_argument("--recordings", type=Path, help="also write the Rerun recordings (and the PNGs) here")
-    parser.add_argument("--report", type=Path, default=ROOT / "docs" / "results-multi-uav.md")
-    parser.add_argument("--sweeps", type=Path, default=SWEEPS, help="folder of the sweep files")
     args = parser.parse_args()
     try:
+        deadline = clock_time(args.start_before) if args.start_before else None
         for name in SWEEP_FILES:
             run_and_record(args.sweeps / name, args.out / Path(name).stem, args.records / Path(name).stem,
-                           args.workers, not args.report_only)
+                           args.workers, not args.report_only, start_before=deadline)
         cells, slices = main_cells(args.records), slice_cells(args.records)
         folder = args.records / HEURISTICS
         played = {cell.label: heuristics(folder, cell) for cell in [*cells.values(), *slices.values()]}

@@ -26,7 +26,6 @@ a record in ``benchmarks/results/<sweep>/`` (in git); the lines are cached in
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import os
@@ -41,7 +40,7 @@ from marl_uav.config import ConfigError, EnvConfig, load_env_config, to_plain
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED
-from marl_uav.experiment.records import read_records, run_and_record
+from marl_uav.experiment.records import benchmark_parser, clock_time, read_records, run_and_record
 from marl_uav.experiment.sweep_report import format_number, group_trials, interval_estimates
 from marl_uav.multi_objective import preference_of, simplex_grid, weights_of
 from marl_uav.multi_objective.front import expected_utility, hypervolume, non_dominated, normalise
@@ -294,19 +293,14 @@ def methods_n3(records: Path, config: EnvConfig, episodes: int) -> list[Method]:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path.home() / "sweeps", help="folder of the sweep directories")
-    parser.add_argument("--records", type=Path, default=RECORDS, help="folder of the sweeps' records")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="trials at once")
-    parser.add_argument("--report-only", action="store_true", help="run no trial: record what OUT holds, then report")
-    parser.add_argument("--report", type=Path, default=ROOT / "docs" / "pareto.md")
-    parser.add_argument("--sweeps", type=Path, default=SWEEPS, help="folder of the sweep files")
+    parser = benchmark_parser(__doc__.splitlines()[0], ROOT / "docs" / "pareto.md", RECORDS, SWEEPS)
     args = parser.parse_args()
     try:
+        deadline = clock_time(args.start_before) if args.start_before else None
         for name in (FIXED, CONDITIONED, CONDITIONED_N3):
             measures = {} if name == FIXED else {"front": front_of_run}
             run_and_record(args.sweeps / f"{name}.yaml", args.out / name, args.records / name, args.workers,
-                           not args.report_only, measures)
+                           not args.report_only, measures, deadline)
         n1 = load_env_config(ROOT / "configs" / "paper_static.yaml")
         n3 = load_env_config(ROOT / "configs" / "multi_uav.yaml")
         found = {1: methods_n1(args.records, n1, 30), 3: methods_n3(args.records, n3, 30)}

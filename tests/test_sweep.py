@@ -376,3 +376,20 @@ def test_run_and_record_records_each_batch_of_trials_before_the_next_starts(tmp_
     assert sorted(records_module.read_records(folder)) == ["seed=0", "seed=1"]
     records_module.run_and_record(path, out, folder, workers=1)
     assert len(batches) == 2  # every trial recorded: nothing runs again
+
+
+def test_no_batch_starts_after_start_before_and_its_clock_time_is_the_next_occurrence(tmp_path, monkeypatch, capsys):
+    import datetime
+
+    from marl_uav.experiment import records as records_module
+
+    five = datetime.datetime(2026, 12, 21, 5, 0)
+    assert records_module.clock_time("07:20", now=five) == datetime.datetime(2026, 12, 21, 7, 20).timestamp()
+    assert records_module.clock_time("04:59", now=five) == datetime.datetime(2026, 12, 22, 4, 59).timestamp()
+    with pytest.raises(ConfigError, match="--start-before '7h20': need a clock time HH:MM"):
+        records_module.clock_time("7h20")
+    path = write_sweep(tmp_path, GRID)
+    batches = []
+    monkeypatch.setattr(records_module, "run_sweep", lambda sweep, sweep_dir, workers, only: batches.append(only))
+    records_module.run_and_record(path, tmp_path / "out", tmp_path / "records", workers=1, start_before=time.time() - 1)
+    assert batches == [] and "2 trial(s) not started: --start-before has passed" in capsys.readouterr().out

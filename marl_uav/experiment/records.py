@@ -20,8 +20,12 @@ runs again.
 
 from __future__ import annotations
 
+import argparse
 import csv
+import datetime
 import json
+import os
+import time
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -117,9 +121,11 @@ def update_records(sweep: Sweep, sweep_dir: Path, folder: Path,
 
 
 def run_and_record(sweep_file: Path, sweep_dir: Path, folder: Path, workers: int, run: bool = True,
-                   measures: Mapping[str, Measure] | None = None) -> Sweep:
+                   measures: Mapping[str, Measure] | None = None, start_before: float | None = None) -> Sweep:
     """Run (``run``) the trials of ``sweep_file`` that ``folder`` holds no current record of, in ``sweep_dir``, then
-    record every finished one there (with ``measures``, as :func:`update_records`); return the sweep. The trials run ``workers`` at a time, in the sweep's order,
+    record every finished one there (with ``measures``, as :func:`update_records`); return the sweep. No batch
+    starts at or after ``start_before`` (a ``time.time()``): on a machine held until a known hour, a batch that could
+    not end in time is not begun, and the cores are free for the report. The trials run ``workers`` at a time, in the sweep's order,
     and each batch is recorded as soon as it ends: a machine lost mid-sweep loses at most the batch it was running
     (a sweep file that puts trials of about the same length side by side loses little to the batches' ends). The
     sweep directory's own report (``python -m marl_uav.sweep report``) is rewritten only when an evaluation is newer
@@ -129,6 +135,10 @@ def run_and_record(sweep_file: Path, sweep_dir: Path, folder: Path, workers: int
     if run and todo:
         print(f"sweep {sweep_file.name} -> {sweep_dir}: {len(todo)} trial(s) to run, {workers} at a time", flush=True)
         for start in range(0, len(todo), workers):
+            if start_before is not None and time.time() >= start_before:
+                print(f"sweep {sweep_file.name}: {len(todo) - start} trial(s) not started: --start-before has passed",
+                      flush=True)
+                break
             run_sweep(sweep, sweep_dir, workers, only=todo[start:start + workers])  # Ctrl-C / SIGTERM: raises
             update_records(sweep, sweep_dir, folder, measures)
     evaluated = [p.stat().st_mtime for p in (sweep_dir / "trials").glob("*/evaluation.json")]
@@ -136,3 +146,32 @@ def run_and_record(sweep_file: Path, sweep_dir: Path, folder: Path, workers: int
     if evaluated and (not report.is_file() or report.stat().st_mtime < max(evaluated)):
         write_report(sweep_dir)
     return sweep
+
+
+def clock_time(text: str, now: datetime.datetime | None = None) -> float:
+    """``--start-before``'s value, ``HH:MM`` on this machine's clock, as a ``time.time()``: its next occurrence
+    (today's, or tomorrow's if today's has passed)."""
+    try:
+        hour, minute = (int(part) for part in text.split(":"))
+        now = now or datetime.datetime.now()
+        at = now.replace(hour=hour, minute=minute, second=0, microsecond=0)
+    except ValueError:
+        raise ConfigError(f"--start-before {text!r}: need a clock time HH:MM, e.g. 07:20") from None
+    if at <= now:
+        at += datetime.timedelta(days=1)
+    return at.timestamp()
+
+
+def benchmark_parser(description: str, report: Path, records: Path, sweeps: Path) -> argparse.ArgumentParser:
+    """The arguments the benchmarks that run sweeps and write a report from their records share
+    (``benchmarks/learners.py``, ``multi_uav.py``, ``pareto.py``)."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--out", type=Path, default=Path.home() / "sweeps", help="folder of the sweep directories")
+    parser.add_argument("--records", type=Path, default=records, help="folder of the sweeps' records")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="trials at once")
+    parser.add_argument("--report-only", action="store_true", help="run no trial: record what OUT holds, then report")
+    parser.add_argument("--start-before", metavar="HH:MM", help="start no batch of trials at or after this clock time "
+                        "(the machine is held until then); the report is written from what is recorded")
+    parser.add_argument("--report", type=Path, default=report)
+    parser.add_argument("--sweeps", type=Path, default=sweeps, help="folder of the sweep files")
+    return parser
