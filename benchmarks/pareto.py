@@ -156,8 +156,7 @@ def methods_n1(records: Path, config: EnvConfig, episodes: int) -> list[Method]:
             {s: float(sum(t["minutes"] for t in ts)) for s, ts in sorted(by_seed.items())}))
     conditioned = {f"seed={t['axes']['seed']}": (t["front"], t["minutes"])
                    for t in read_records(records / CONDITIONED).values() if "front" in t}
-    capql_path = records / FOLDER / "capql.json"
-    capql = json.loads(capql_path.read_text()) if capql_path.is_file() else {}
+    capql = {path.stem: json.loads(path.read_text()) for path in sorted((records / FOLDER / "capql").glob("seed=*.json"))}
     for method in (_conditioned("conditioned tuned learner, one run", conditioned),
                    _conditioned("CAPQL (morl-baselines), one run", {s: (r["front"], r["minutes"]) for s, r in capql.items()})):
         if method is not None:

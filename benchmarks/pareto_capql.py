@@ -10,7 +10,8 @@ whose reward vector folds the shaping into each objective so that CAPQL's lambda
 (0.001, the tuned learner's reward_scale). It gets the conditioned learner's budget in env steps
 (``--steps``: its 900 episodes of about 575 steps) and the same evaluation: its noiseless policy at
 every preference of ``simplex_grid(6)`` on the 30 evaluation episodes (seeds 10000+), kept in
-``benchmarks/results/pareto/capql.json`` for ``benchmarks/pareto.py``. CAPQL's hyperparameters are its
+``benchmarks/results/pareto/capql/seed=S.json`` for ``benchmarks/pareto.py`` (one file a seed, so that seeds may
+run side by side, one process each). CAPQL's hyperparameters are its
 own defaults but for the discount, the tuned learner's 0.95 (a property of the problem more than of the
 learner). CAPQL draws its weights per step, near the simplex's centre (within 22.5 deg of (1, 1, 1)),
 from torch's and Python's global generators, which this script seeds from ``--seed``. CAPQL's trainer
@@ -40,7 +41,7 @@ from marl_uav.multi_objective import simplex_grid, weights_of
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "configs" / "paper_static.yaml"
-RESULTS = ROOT / "benchmarks" / "results" / "pareto" / "capql.json"
+RESULTS = ROOT / "benchmarks" / "results" / "pareto" / "capql"
 STEPS = 900 * 575  # the conditioned learner's budget: 900 episodes of about 575 steps
 GAMMA = 0.95
 SCALE = 0.001
@@ -100,7 +101,7 @@ def main() -> int:
                         help="folder of the runs (seed=S/ each)")
     parser.add_argument("--steps", type=int, default=STEPS, help=f"env steps of training (default {STEPS})")
     parser.add_argument("--episodes", type=int, default=30, help="evaluation episodes at each preference")
-    parser.add_argument("--results", type=Path, default=RESULTS)
+    parser.add_argument("--results", type=Path, default=RESULTS, help="folder of the records, seed=S.json each")
     args = parser.parse_args()
     if args.steps < 1 or args.episodes < 1 or min(args.seeds) < 0:
         print(f"error: --steps {args.steps}, --episodes {args.episodes}, --seeds {args.seeds}: need steps and "
@@ -111,21 +112,21 @@ def main() -> int:
     except ImportError as exc:
         print(f"error: CAPQL needs morl-baselines (pip install -e '.[peers]'): {exc}", file=sys.stderr)
         return 2
-    results = json.loads(args.results.read_text()) if args.results.is_file() else {}
     for seed in args.seeds:
         name = f"seed={seed}"
-        if name in results and results[name]["steps"] == args.steps and results[name]["episodes"] == args.episodes:
-            print(f"{name}: recorded in {args.results}")
+        path = args.results / f"{name}.json"
+        held = json.loads(path.read_text()) if path.is_file() else {}
+        if held.get("steps") == args.steps and held.get("episodes") == args.episodes:
+            print(f"{name}: recorded in {path}")
             continue
         agent, minutes = train_seed(seed, args.out / name, args.steps)
         began = time.perf_counter()
         points = front(agent, args.episodes)
-        results[name] = {"steps": args.steps, "episodes": args.episodes, "minutes": minutes,
-                         "evaluation_minutes": (time.perf_counter() - began) / 60, "gamma": GAMMA, "scale": SCALE,
-                         "front": points}
-        args.results.parent.mkdir(parents=True, exist_ok=True)
-        args.results.write_text(json.dumps(dict(sorted(results.items())), indent=1) + "\n")
-        print(f"{name}: {minutes:.1f} min of training; front of {len(points)} preferences in {args.results}")
+        record = {"steps": args.steps, "episodes": args.episodes, "minutes": minutes,
+                  "evaluation_minutes": (time.perf_counter() - began) / 60, "gamma": GAMMA, "scale": SCALE, "front": points}
+        args.results.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(record, indent=1) + "\n")
+        print(f"{name}: {minutes:.1f} min of training; front of {len(points)} preferences in {path}")
     return 0
 
 
