@@ -263,23 +263,44 @@ def flight_section(sweeps: list[dict]) -> list[str]:
     return lines + [""]
 
 
+ABLATION_BASE = ("learners_n1", "config=paper_static_tuned")  # the preset the ablation undoes: its seeds 1-3
+
+
 def ablation_section(records: Path) -> list[str]:
+    """The preset, then each of its changes undone: final return beside the best line and what the change buys
+    (the preset's IQM less the undone one's, with its 95 % interval), from the same seeds 1-3."""
     folder = records / Path(ABLATION).stem
     trials = list(read_records(folder).values())
     if not trials:
         return [f"The ablation has no recorded trial yet: {_rerun(ABLATION)}.", ""]
-    lines = ["| trial (the preset with this undone) | seeds | final return, IQM [95 % CI] | against the best line | "
-             "best validated, IQM [95 % CI] |", "|---|---|---|---|---|"]
-    for name, members in named_groups(trials).items():
-        line = best_line(baselines_for(folder, members[0]["env"], members[0]["episodes"]))[1]["return"]
+    base_folder, base_group = ABLATION_BASE
+    seeds = {t["axes"]["seed"] for t in trials}
+    preset = [t for t in group_trials(list(read_records(records / base_folder).values())).get(base_group, [])
+              if t["axes"]["seed"] in seeds]
+    preset_scores = np.array([t["results"]["latest"]["return"] for t in preset])
+    line = best_line(baselines_for(folder, trials[0]["env"], trials[0]["episodes"]))[1]["return"]
+    lines = ["| trial | seeds | final return, IQM [95 % CI] | against the best line | what the change buys: the "
+             "preset's IQM less this one's [95 % CI] | best validated, IQM [95 % CI] | minutes a run |",
+             "|---|---|---|---|---|---|---|"]
+    groups = {"the preset (nothing undone; learners_n1.yaml's paper_static_tuned trials)": preset,
+              **{f"undone: {name}": members for name, members in named_groups(trials).items()}}
+    for name, members in groups.items():
+        if not members:
+            continue
         cells = {}
         for which in ("latest", "best"):
             scores = np.array([t["results"][which]["return"] for t in members if which in t["results"]])
             cells[which] = interval_estimates(scores)["iqm"] if len(scores) else None
+        scores = np.array([t["results"]["latest"]["return"] for t in members])
+        buys = "-" if members is preset or not len(preset_scores) else format_estimate(
+            iqm_difference(preset_scores, scores))
         best = format_estimate(cells["best"]) if cells["best"] else "-"
+        minutes = np.mean([t["minutes"] for t in members])
         lines.append(f"| {name} | {len(members)} | {format_estimate(cells['latest'])} | "
-                     f"{_pct(cells['latest'][0], line):+.1f} % | {best} |")
-    return lines + [""]
+                     f"{_pct(cells['latest'][0], line):+.1f} % | {buys} | {best} | {minutes:.1f} |")
+    return lines + ["", f"The best straight line on these episodes returns {format_number(line)}. A positive "
+                    "difference is what the change adds to the preset's return; an interval that spans 0 says the "
+                    "ablation's 3 seeds cannot tell the two apart.", ""]
 
 
 def main() -> int:
