@@ -54,6 +54,7 @@ FIXED, CONDITIONED, CONDITIONED_N3 = "pareto_n1", "pareto_conditioned_n1", "pare
 CENTRE = ("learners_n1", "config=paper_static_tuned")  # the fixed-weight sweep's centre: these records' seeds 1-3
 SEEDS = (1, 2, 3)
 GRID, FINE_GRID = 3, 6  # simplex_grid divisions: the fixed-weight runs' weights, the conditioned policies' evaluation
+FINE_POINTS = (FINE_GRID + 1) * (FINE_GRID + 2) // 2
 OBJECTIVES = ("sum rate (bit/s/Hz)", "harvested energy (uJ)", "-propulsion energy (kJ)")
 KEPT = ("return", "served", "sum_rate", "harvested_energy_uj", "flight_energy_j", "hover_energy_j",
         "data_collected_mbit", "mean_flight_power_w")
@@ -183,9 +184,16 @@ def _estimate_text(estimate: tuple[float, float, float], digits: int = 4) -> str
     return f"{point:.{digits}f}" if lo == hi == point else f"{point:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
 
 
+def complete(method: Method | None) -> bool:
+    """Whether a fixed-weight method has every seed at every weight of simplex_grid(GRID)."""
+    return method is not None and len(method.points) == len(SEEDS) and all(
+        len(p) == len(simplex_grid(GRID)) for p in method.points.values())
+
+
 def score_table(methods: list[Method], low: np.ndarray, high: np.ndarray, reference: Method | None) -> list[str]:
-    """Hypervolume, expected utility and cost of each method (and of its coarse-grid points, where it has more)."""
-    reference_hv = hypervolume(reference.union(), low, high) if reference else None
+    """Hypervolume, expected utility and cost of each method (and of its coarse-grid points, where it has more);
+    the share of the reference's union once the reference is complete."""
+    reference_hv = hypervolume(reference.union(), low, high) if complete(reference) else None
     rows = ["| method | seeds | points a front | hypervolume | all seeds' points together | expected utility | "
             "share of the fixed-weight runs' union | minutes a front |", "|---|---|---|---|---|---|---|---|"]
     for method in methods:
@@ -329,7 +337,7 @@ def report(args: Any, found: dict[int, list[Method]], configs: dict[int, EnvConf
                    "low corner.", ""]
         lines_ += score_table(methods, low, high, reference)
         lines_ += outside_bounds(methods, low, high) or ["Every point lies within the bounds."]
-        lines_ += ["", *_goal(methods, low, high, reference), "", "Objectives at each weight of the grid "
+        lines_ += ["", *(_goal(methods, low, high, reference) if n == 1 else []), "", "Objectives at each weight of the grid "
                    "(mean over seeds; sum rate, harvested energy, -propulsion energy in kJ):", "", *weight_table(methods),
                    f"![fronts at N = {n}]({os.path.relpath(images / f'pareto_n{n}.png', args.report.parent)})", ""]
     return lines_
@@ -357,6 +365,15 @@ def _method_notes() -> list[str]:
         "**Expected utility**: the mean, over the 10 preferences of `simplex_grid(3)`, of the best lambda . v among "
         "a front's normalised points. Both per seed, as the mean over seeds with rliable's 95 % bootstrap interval; "
         "'all seeds' points together' scores the union of the seeds' fronts.",
+        "- **Two meanings of a preference.** A learner's lambda stands for reward weights in the paper's units "
+        "(`weights_of`); the expected utility's lambda weighs the *normalised* objectives. Both are points of the "
+        "same simplex, and a table row labelled by a preference is the learner's lambda.",
+        "- **CAPQL** runs as morl-baselines publishes it: SAC with a vector critic, its own hyperparameters but for the "
+        "discount (0.95, the tuned learner's), the raw yaw of the env's action (our learner flies in its target's "
+        "frame, which the ablation of issue 15 says is worth 11-33 % of the return at one weight), and a new weight "
+        "every step drawn within 22.5 deg of (1, 1, 1): of the 28 evaluation preferences only 7 (the centre and the "
+        "permutations of (3, 2, 1) / 6) lie within that cone, so the corners and edges are preferences it never "
+        "trained at.",
         "- **Cost**: training minutes of one front: for the fixed-weight runs, the sum over its 10 runs (one seed); "
         "for a one-run learner, its run (evaluation at the 28 preferences not counted).",
     ]
@@ -366,18 +383,28 @@ def _goal(methods: list[Method], low: np.ndarray, high: np.ndarray, reference: M
     """Point 2's goal: the conditioned run's hypervolume against the union of the fixed-weight runs' fronts, at
     most 3 times a fixed-weight run's cost."""
     conditioned = next((m for m in methods if m.name.startswith("conditioned")), None)
-    if conditioned is None or reference is None:
+    if conditioned is None or not complete(reference):
         return ["The goal of point 2 (one conditioned run, at most 3x a fixed-weight run's cost, with at least 95 % "
-                "of the hypervolume of the union of the fixed-weight runs' fronts) waits for the records of both."]
+                f"of the hypervolume of the union of the fixed-weight runs' fronts) waits for the records of both: "
+                f"{len(reference.union()) if reference else 0} of the {len(SEEDS) * len(simplex_grid(GRID))} "
+                f"fixed-weight runs and {len(conditioned.points) if conditioned else 0} of the {len(SEEDS)} "
+                "conditioned runs are recorded."]
     union = hypervolume(reference.union(), low, high)
-    ratios = np.array([hypervolume(p, low, high) / union for p in conditioned.points.values()])
     runs = len(reference.union())
     cost = np.mean(list(conditioned.minutes.values())) / (sum(reference.minutes.values()) / runs)
-    mean = interval_estimates(ratios)["mean"] if len(ratios) > 1 else (float(ratios[0]),) * 3
+    texts = []
+    for variant, where in ((conditioned, f"at the {FINE_POINTS} preferences of simplex_grid({FINE_GRID})"),
+                           (conditioned.coarse(), f"at the {len(simplex_grid(GRID))} weights alone")):
+        ratios = np.array([hypervolume(p, low, high) / union for p in variant.points.values()])
+        mean = interval_estimates(ratios)["mean"] if len(ratios) > 1 else (float(ratios[0]),) * 3
+        texts.append((mean, ratios, where))
+    mean = texts[0][0]
     held = "holds" if mean[1] >= 0.95 else "does not hold" if mean[2] < 0.95 else "is not settled (the interval spans 95 %)"
-    return [f"Point 2's goal {held}: the conditioned run's hypervolume is {_estimate_text(mean, 3)} of the "
-            f"union of the {runs} fixed-weight runs' fronts (seeds {', '.join(f'{r:.3f}' for r in ratios)}), at "
-            f"{cost:.2f} times the minutes of one fixed-weight run (the goal: at least 0.95, at most 3)."]
+    parts = [f"{_estimate_text(m, 3)} {where} (seeds {', '.join(f'{r:.3f}' for r in ratios)})"
+             for m, ratios, where in texts]
+    return [f"Point 2's goal {held}: the conditioned run's hypervolume is {parts[0]} of the hypervolume of the union "
+            f"of the {runs} fixed-weight runs' fronts; {parts[1]}; at {cost:.2f} times the minutes of one fixed-weight "
+            "run (the goal: at least 0.95, at most 3)."]
 
 
 if __name__ == "__main__":

@@ -6,9 +6,9 @@
 CAPQL (Lu et al., ICLR 2023: SAC with actor and critics conditioned on the weight, a vector critic)
 learns ``configs/paper_static.yaml`` through :class:`~marl_uav.envs.mo_gymnasium.MOUAVNetworkEnv`,
 whose reward vector folds the shaping into each objective so that CAPQL's lambda . reward is our
-``weights_of(lambda, w) . r`` (the problem our conditioned learner learns at lambda) times ``--scale``
-(0.001, the tuned learner's reward_scale). It gets the conditioned learner's budget in env steps
-(``--steps``: its 900 episodes of about 575 steps) and the same evaluation: its noiseless policy at
+``weights_of(lambda, w) . r`` (the objective our conditioned learner is scored on at lambda) times
+0.001 (the tuned learner's reward_scale). It gets the conditioned learner's budget in env steps
+(``--steps``: its 900 episodes of about 575 steps) and the same evaluation: its deterministic policy at
 every preference of ``simplex_grid(6)`` on the 30 evaluation episodes (seeds 10000+), kept in
 ``benchmarks/results/pareto/capql/seed=S.json`` for ``benchmarks/pareto.py`` (one file a seed, so that seeds may
 run side by side, one process each). CAPQL's hyperparameters are its
@@ -16,8 +16,9 @@ own defaults but for the discount, the tuned learner's 0.95 (a property of the p
 learner). CAPQL draws its weights per step, near the simplex's centre (within 22.5 deg of (1, 1, 1)),
 from torch's and Python's global generators, which this script seeds from ``--seed``. CAPQL's trainer
 has no resume: the script trains in chunks of 5 % of the steps and saves the agent (with its replay)
-after each, and a run started again continues from the last save (the same budget, not the same
-episodes bit for bit). Needs the ``peers`` extra (morl-baselines).
+and every generator's state after each, and a run started again continues from the last save. Each
+call of CAPQL's trainer starts a new episode, so 19 of its ~900 episodes end early. Needs the ``peers``
+extra (morl-baselines).
 """
 
 from __future__ import annotations
@@ -63,11 +64,16 @@ def train_seed(seed: int, out: Path, steps: int) -> tuple["object", float]:
     env.action_space.seed(seed)
     agent = CAPQL(env, gamma=GAMMA, log=False, seed=seed, device="cpu")
     out.mkdir(parents=True, exist_ok=True)
-    progress_path, saved = out / "progress.json", out / "CAPQL.tar"
+    progress_path, saved, generators = out / "progress.json", out / "CAPQL.tar", out / "generators.pt"
     progress = json.loads(progress_path.read_text()) if progress_path.is_file() else {"steps": 0, "minutes": 0.0}
     if progress["steps"]:
         agent.load(str(saved))
         agent.global_step = progress["steps"]
+        state = torch.load(generators, weights_only=False)
+        torch.set_rng_state(state["torch"])
+        random.setstate(state["random"])
+        env.np_random.bit_generator.state = state["env"]
+        env.action_space.np_random.bit_generator.state = state["action_space"]
         print(f"seed {seed}: continuing from step {progress['steps']} of {steps}", flush=True)
     chunk = -(-steps // CHUNKS)
     while progress["steps"] < steps:
@@ -76,6 +82,8 @@ def train_seed(seed: int, out: Path, steps: int) -> tuple["object", float]:
         agent.train(total_timesteps=todo, eval_env=None, ref_point=np.zeros(3))
         progress = {"steps": progress["steps"] + todo, "minutes": progress["minutes"] + (time.perf_counter() - began) / 60}
         agent.save(str(out), filename="CAPQL")
+        torch.save({"torch": torch.get_rng_state(), "random": random.getstate(), "env": env.np_random.bit_generator.state,
+                    "action_space": env.action_space.np_random.bit_generator.state}, generators)
         progress_path.write_text(json.dumps(progress))
         print(f"seed {seed}: {progress['steps']}/{steps} steps, {progress['minutes']:.1f} min", flush=True)
     return agent, progress["minutes"]

@@ -339,6 +339,9 @@ def test_a_record_outlives_its_run_directory_and_a_changed_preset_drops_it(tmp_p
     records = update_records(sweep, out, folder, {"measured": lambda run_dir, episodes: [run_dir.name, episodes]})
     assert sorted(records) == ["seed=0", "seed=1"]
     assert records["seed=1"]["measured"] == ["seed=1", 2]  # what the caller measured of the run directory
+    later = update_records(sweep, out, folder, {"later": lambda run_dir, episodes: run_dir.name})
+    assert later["seed=0"]["later"] == "seed=0" and later["seed=0"]["measured"] == ["seed=0", 2]  # added, kept
+    records = later
     evaluation = json.loads((out / "trials" / "seed=0" / "evaluation.json").read_text())
     record = records["seed=0"]
     assert record["results"]["latest"]["return"] == evaluation["latest"]["team"]["return"][0]

@@ -17,8 +17,9 @@ With ``preference: sampled`` the learner is preference-conditioned: :meth:`begin
 preference lambda on the simplex of the three objectives from a Dirichlet, and every observation an
 actor or critic sees, and the replay stores, has lambda appended (3 floats after the env's own). A
 replayed transition is scalarised with the weights of the lambda it carries
-(:func:`marl_uav.multi_objective.weights_of` around the env's w), so one replay teaches every
-preference; :meth:`set_preference` fixes lambda for evaluation at any weights.
+(:func:`marl_uav.multi_objective.weights_of` around the env's w), so one replay holds the experience of
+many preferences, each transition teaching its own (nothing relabels it with another lambda);
+:meth:`set_preference` fixes lambda for evaluation at any weights.
 """
 
 from __future__ import annotations

@@ -9,8 +9,9 @@ and a reward vector of the three objectives in which the shaping term is folded 
 
 with w the env's weights (the anchor of :mod:`marl_uav.multi_objective.preference`). For any lambda on
 the simplex, lambda . reward = scale * weights_of(lambda, w) . r: a learner that scalarises with lambda
-learns exactly the problem our preference-conditioned learner learns at lambda, shaping included, and
-``scale`` puts the values where the tuned learner's reward_scale does. ``info["reward_vector"]`` keeps the
+faces the objective our preference-conditioned learner is scored on at lambda, shaping included (our
+tuned learner's critic also applies its ``weight_factors``, a learner-side choice the adapter does not
+make), and ``scale`` puts the values where the tuned learner's reward_scale does. ``info["reward_vector"]`` keeps the
 env's own 4 components.
 
 Observation: the env's 6 floats. Action: Box([0, -1], [1, 1]), speed and yaw fractions (SPEC section 2).

@@ -100,10 +100,15 @@ def update_records(sweep: Sweep, sweep_dir: Path, folder: Path,
                    measures: Mapping[str, Measure] | None = None) -> dict[str, dict[str, Any]]:
     """Bring ``folder``'s records in line with ``sweep``: drop those :func:`current` leaves out, record every
     finished trial in ``sweep_dir`` (a run directory of the sweep, possibly absent) that ``folder`` lacks, with
-    each of ``measures`` under its key, write trials.json when anything changed, and return the records."""
+    each of ``measures`` under its key (also added to a record that lacks one while its run directory is there),
+    write trials.json when anything changed, and return the records."""
     held = read_records(folder)
     records = current(held, sweep)
     finished = read_trials(sweep_dir) if (sweep_dir / "trials").is_dir() else []
+    for trial in (t for t in finished if t["name"] in records):
+        missing = {key: m for key, m in (measures or {}).items() if key not in records[trial["name"]]}
+        run_dir = sweep_dir / "trials" / trial["name"]
+        records[trial["name"]] = records[trial["name"]] | {key: m(run_dir, trial["episodes"]) for key, m in missing.items()}
     for trial in (t for t in finished if t["name"] not in records):
         run_dir = sweep_dir / "trials" / trial["name"]
         config = yaml.safe_load((run_dir / "config.yaml").read_text())
