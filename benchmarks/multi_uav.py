@@ -31,7 +31,6 @@ extra (rliable, matplotlib).
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import sys
@@ -49,7 +48,7 @@ from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED
 from marl_uav.experiment.records import benchmark_parser, clock_time, read_records, run_and_record
 from marl_uav.experiment.sweep_report import (
-    baselines_for, best_line, format_estimate, format_number, group_trials, interval_estimates,
+    baselines_for, best_line, cache_key, format_estimate, format_number, group_trials, interval_estimates,
 )
 from marl_uav.physics import offered_bits
 from marl_uav.viz.raster import draw_frame
@@ -83,10 +82,6 @@ class Cell:
     episodes: int
 
 
-def _key(env_dict: dict[str, Any], episodes: int) -> str:
-    return hashlib.sha256(json.dumps([env_dict, episodes], sort_keys=True).encode()).hexdigest()[:16]
-
-
 def offered_mbit(config: EnvConfig, episodes: int) -> float:
     """The data the devices offer over a mission (:func:`~marl_uav.physics.offered_bits`), mean over the evaluation
     episodes: the ceiling of what any number of UAVs can collect."""
@@ -105,7 +100,7 @@ def heuristics(folder: Path, cell: Cell) -> dict[str, Any]:
     minutes it took; cached in ``folder/heuristics.json`` by env and episodes."""
     path = folder / "heuristics.json"
     cache = json.loads(path.read_text()) if path.is_file() else {}
-    key = _key(cell.env, cell.episodes)
+    key = cache_key(cell.env, cell.episodes)
     if key not in cache:
         start = time.perf_counter()
         print(f"heuristics of {cell.label}: a speed sweep, then the best line and the assignment", flush=True)

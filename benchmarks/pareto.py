@@ -26,7 +26,6 @@ a record in ``benchmarks/results/<sweep>/`` (in git); the lines are cached in
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import sys
@@ -41,7 +40,7 @@ from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED
 from marl_uav.experiment.records import benchmark_parser, clock_time, read_records, run_and_record
-from marl_uav.experiment.sweep_report import format_number, group_trials, interval_estimates
+from marl_uav.experiment.sweep_report import cache_key, format_number, group_trials, interval_estimates
 from marl_uav.multi_objective import preference_of, simplex_grid, weights_of
 from marl_uav.multi_objective.front import expected_utility, hypervolume, non_dominated, normalise
 from marl_uav.physics import propulsion_power_w
@@ -79,24 +78,34 @@ def bounds(config: EnvConfig) -> tuple[np.ndarray, np.ndarray]:
     return np.array([0.0, 0.0, -most]), np.array([n * SUM_RATE_PER_UAV, n * HARVEST_PER_UAV_UJ, -least])
 
 
-def front_of_run(run_dir: Path, episodes: int) -> list[dict[str, Any]]:
-    """A preference-conditioned run's final policy at every preference of ``simplex_grid(FINE_GRID)``: its mean
-    team metrics over the evaluation episodes (a record's ``front``, measured while the run directory exists)."""
-    experiment, learner, _ = load_trained(run_dir)
+def front(config: EnvConfig, act_for: Any, episodes: int) -> list[dict[str, Any]]:
+    """Mean team metrics over the evaluation episodes at every preference of ``simplex_grid(FINE_GRID)``, of the
+    policy ``act_for(weights, lam)`` returns for it (scored with those weights)."""
     points = []
     for lam in simplex_grid(FINE_GRID):
-        weights = tuple(float(w) for w in weights_of(lam, experiment.env.weights))
-        learner.set_preference(weights)
-        env = UAVNetworkEnv(experiment.env.replace(weights=weights))
-        result = evaluate(env, lambda obs: learner.act(obs, explore=False), episodes, seed=EVALUATION_SEED)
+        weights = tuple(float(w) for w in weights_of(lam, config.weights))
+        env = UAVNetworkEnv(config.replace(weights=weights))
+        result = evaluate(env, act_for(weights, lam), episodes, seed=EVALUATION_SEED)
         points.append({"preference": lam.tolist(), "team": {k: result["team"][k][0] for k in KEPT}})
     return points
+
+
+def front_of_run(run_dir: Path, episodes: int) -> list[dict[str, Any]]:
+    """A preference-conditioned run's final policy at every preference (:func:`front`; a record's ``front``,
+    measured while the run directory exists)."""
+    experiment, learner, _ = load_trained(run_dir)
+
+    def act_for(weights: tuple[float, ...], lam: np.ndarray):
+        learner.set_preference(weights)
+        return lambda obs: learner.act(obs, explore=False)
+
+    return front(experiment.env, act_for, episodes)
 
 
 def lines(folder: Path, config: EnvConfig, episodes: int) -> list[dict[str, Any]]:
     """The straight line at every speed of :func:`sweep_speeds_mps`: speed and mean team metrics, cached in
     ``folder/lines.json`` by env and episodes."""
-    key = hashlib.sha256(json.dumps([to_plain(config), episodes], sort_keys=True).encode()).hexdigest()[:16]
+    key = cache_key(to_plain(config), episodes)
     path = folder / "lines.json"
     cache = json.loads(path.read_text()) if path.is_file() else {}
     if key not in cache:

@@ -33,12 +33,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from marl_uav.baselines import evaluate
 from marl_uav.config import load_env_config
-from marl_uav.envs import UAVNetworkEnv
 from marl_uav.envs.mo_gymnasium import MOUAVNetworkEnv
-from marl_uav.experiment.evaluate import EVALUATION_SEED
-from marl_uav.multi_objective import simplex_grid, weights_of
+from pareto import front  # benchmarks/pareto.py, beside this script: the same evaluation at every preference
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "configs" / "paper_static.yaml"
@@ -47,9 +44,6 @@ STEPS = 900 * 575  # the conditioned learner's budget: 900 episodes of about 575
 GAMMA = 0.95
 SCALE = 0.001
 CHUNKS = 20
-GRID_DIVISIONS = 6  # the evaluation's preferences, as the conditioned learner's (benchmarks/pareto.py)
-KEPT = ("return", "served", "sum_rate", "harvested_energy_uj", "flight_energy_j", "hover_energy_j",
-        "data_collected_mbit", "mean_flight_power_w")
 
 
 def train_seed(seed: int, out: Path, steps: int) -> tuple["object", float]:
@@ -89,17 +83,13 @@ def train_seed(seed: int, out: Path, steps: int) -> tuple["object", float]:
     return agent, progress["minutes"]
 
 
-def front(agent, episodes: int) -> list[dict]:
-    """The agent's mean team metrics at each preference of the grid, on the evaluation episodes."""
-    config = load_env_config(CONFIG)
-    points = []
-    for lam in simplex_grid(GRID_DIVISIONS):
-        weights = tuple(float(w) for w in weights_of(lam, config.weights))
-        env = UAVNetworkEnv(config.replace(weights=weights))
+def capql_front(agent, episodes: int) -> list[dict]:
+    """The agent's mean team metrics at each preference of the grid, on the evaluation episodes (pareto.front)."""
+    def act_for(weights: tuple[float, ...], lam: np.ndarray):
         w = lam.astype(np.float32)
-        result = evaluate(env, lambda obs: {a: agent.eval(o, w) for a, o in obs.items()}, episodes, seed=EVALUATION_SEED)
-        points.append({"preference": lam.tolist(), "team": {k: result["team"][k][0] for k in KEPT}})
-    return points
+        return lambda obs: {a: agent.eval(o, w) for a, o in obs.items()}
+
+    return front(load_env_config(CONFIG), act_for, episodes)
 
 
 def main() -> int:
@@ -129,7 +119,7 @@ def main() -> int:
             continue
         agent, minutes = train_seed(seed, args.out / name, args.steps)
         began = time.perf_counter()
-        points = front(agent, args.episodes)
+        points = capql_front(agent, args.episodes)
         record = {"steps": args.steps, "episodes": args.episodes, "minutes": minutes,
                   "evaluation_minutes": (time.perf_counter() - began) / 60, "gamma": GAMMA, "scale": SCALE, "front": points}
         args.results.mkdir(parents=True, exist_ok=True)

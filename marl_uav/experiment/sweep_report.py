@@ -126,9 +126,14 @@ def iqm_difference(first: np.ndarray, second: np.ndarray, seed: int = 0) -> tupl
     return float(points[0]), float(intervals[0, 0]), float(intervals[1, 0])
 
 
+def cache_key(env_dict: dict[str, Any], episodes: int) -> str:
+    """The key of what an env config played over ``episodes`` evaluation episodes, in a JSON cache."""
+    return hashlib.sha256(json.dumps([env_dict, episodes], sort_keys=True).encode()).hexdigest()[:16]
+
+
 def baselines_for(out: Path, env_dict: dict[str, Any], episodes: int) -> dict[str, dict[str, float]]:
     """The straight-line baselines' mean team metrics on the evaluation episodes, cached in baselines.json."""
-    key = hashlib.sha256(json.dumps([env_dict, episodes], sort_keys=True).encode()).hexdigest()[:16]
+    key = cache_key(env_dict, episodes)
     path = out / BASELINES_FILE
     cache = json.loads(path.read_text()) if path.is_file() else {}
     if key not in cache:
