@@ -381,7 +381,7 @@ def test_run_and_record_records_each_batch_of_trials_before_the_next_starts(tmp_
     assert len(batches) == 2  # every trial recorded: nothing runs again
 
 
-def test_no_batch_starts_after_start_before_and_its_clock_time_is_the_next_occurrence(tmp_path, monkeypatch, capsys):
+def test_no_batch_starts_after_start_before_whose_clock_time_is_the_next_occurrence_and_a_date_the_moment(tmp_path, monkeypatch, capsys):
     import datetime
 
     from marl_uav.experiment import records as records_module
@@ -389,8 +389,12 @@ def test_no_batch_starts_after_start_before_and_its_clock_time_is_the_next_occur
     five = datetime.datetime(2026, 12, 21, 5, 0)
     assert records_module.clock_time("07:20", now=five) == datetime.datetime(2026, 12, 21, 7, 20).timestamp()
     assert records_module.clock_time("04:59", now=five) == datetime.datetime(2026, 12, 22, 4, 59).timestamp()
+    # A date and time is that moment even once passed: scripts started one after another keep one deadline.
+    assert records_module.clock_time("2026-12-21T04:30", now=five) == datetime.datetime(2026, 12, 21, 4, 30).timestamp()
     with pytest.raises(ConfigError, match="--start-before '7h20': need a clock time HH:MM"):
         records_module.clock_time("7h20")
+    with pytest.raises(ConfigError, match="--start-before '2026-13-01T07:20'"):
+        records_module.clock_time("2026-13-01T07:20")
     path = write_sweep(tmp_path, GRID)
     batches = []
     monkeypatch.setattr(records_module, "run_sweep", lambda sweep, sweep_dir, workers, only: batches.append(only))

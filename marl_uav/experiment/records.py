@@ -154,14 +154,18 @@ def run_and_record(sweep_file: Path, sweep_dir: Path, folder: Path, workers: int
 
 
 def clock_time(text: str, now: datetime.datetime | None = None) -> float:
-    """``--start-before``'s value, ``HH:MM`` on this machine's clock, as a ``time.time()``: its next occurrence
-    (today's, or tomorrow's if today's has passed)."""
+    """``--start-before``'s value on this machine's clock, as a ``time.time()``: ``HH:MM`` is its next occurrence
+    (today's, or tomorrow's if today's has passed); ``YYYY-MM-DDTHH:MM`` is that moment, passed or not, for
+    scripts chained after one another that must share one deadline."""
+    now = now or datetime.datetime.now()
     try:
+        if "T" in text:
+            return datetime.datetime.fromisoformat(text).timestamp()
         hour, minute = (int(part) for part in text.split(":"))
-        now = now or datetime.datetime.now()
         at = now.replace(hour=hour, minute=minute, second=0, microsecond=0)
     except ValueError:
-        raise ConfigError(f"--start-before {text!r}: need a clock time HH:MM, e.g. 07:20") from None
+        raise ConfigError(f"--start-before {text!r}: need a clock time HH:MM (e.g. 07:20) or a date and time "
+                          "YYYY-MM-DDTHH:MM (e.g. 2026-12-21T07:20)") from None
     if at <= now:
         at += datetime.timedelta(days=1)
     return at.timestamp()
@@ -175,8 +179,9 @@ def benchmark_parser(description: str, report: Path, records: Path, sweeps: Path
     parser.add_argument("--records", type=Path, default=records, help="folder of the sweeps' records")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="trials at once")
     parser.add_argument("--report-only", action="store_true", help="run no trial: record what OUT holds, then report")
-    parser.add_argument("--start-before", metavar="HH:MM", help="start no batch of trials at or after this clock time "
-                        "(the machine is held until then); the report is written from what is recorded")
+    parser.add_argument("--start-before", metavar="HH:MM", help="start no batch of trials at or after this clock time, HH:MM "
+                        "(its next occurrence) or YYYY-MM-DDTHH:MM (the machine is held until then); the report is "
+                        "written from what is recorded")
     parser.add_argument("--report", type=Path, default=report)
     parser.add_argument("--sweeps", type=Path, default=sweeps, help="folder of the sweep files")
     return parser
