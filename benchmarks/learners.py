@@ -230,7 +230,9 @@ def curves_section(records: Path, images: Path, sweeps: list[dict], papers: list
         ax.axhline(line, color="black", linestyle="--", label=f"best straight line ({speed:g} m/s)")
         ax.axvline(BUDGET_MIN, color="grey", linestyle=":", label=f"{BUDGET_MIN:.0f} min")
         values = np.concatenate([returns for _, curves in entries for _, returns in curves] + [[line]])
-        low, high = max(values.min(), line - 0.5 * abs(line)), values.max()  # early, far-off validations cut off
+        # Early, far-off validations are cut off, but never a group's best validation: each curve shows its peak.
+        peaks = min(returns.max() for _, curves in entries for _, returns in curves)
+        low, high = max(values.min(), min(line - 0.5 * abs(line), peaks)), values.max()
         ax.set_ylim(low - 0.05 * (high - low), high + 0.05 * (high - low))
         ax.set_xlabel("training wall-clock (min)")
         ax.set_ylabel("validation return (w . r)")
