@@ -157,6 +157,26 @@ def test_a_trial_keeps_only_the_checkpoints_its_sweep_keeps_once_it_is_evaluated
     assert (run_dir / "checkpoints" / "latest.pt").is_file() and not (run_dir / "checkpoints" / "best.pt").exists()
 
 
+def test_a_resumed_sweeps_progress_bar_starts_at_the_episodes_earlier_runs_finished(tmp_path):
+    # Its rate and time left then count this run's episodes only: 3 of 4 done before, none since.
+    from marl_uav.experiment.sweep import _SweepProgress
+
+    sweep = load_sweep(write_sweep(tmp_path, GRID))
+    out = tmp_path / "out"
+    first = out / "trials" / sweep.trials[0].name
+    first.mkdir(parents=True)
+    (first / "metrics.csv").write_text("episode\n0\n1\n")
+    second = out / "trials" / sweep.trials[1].name
+    second.mkdir(parents=True)
+    (second / "metrics.csv").write_text("episode\n0\n")
+    bar = _SweepProgress(sweep.trials, enabled=True, out=out)
+    try:
+        info = bar._bar.format_dict
+        assert (info["n"], info["initial"], info["total"]) == (3, 3, 4)
+    finally:
+        bar.close()
+
+
 def test_a_second_sweep_on_a_sweep_directory_in_use_stops_naming_the_holder(tmp_path, capsys):
     path = write_sweep(tmp_path, GRID)
     out = tmp_path / "out"

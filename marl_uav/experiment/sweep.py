@@ -397,7 +397,7 @@ def _run_sweep(sweep: Sweep, out: Path, workers: int, retry_failed: bool, progre
                 states[trial.name] = status(out / "trials" / trial.name)
     chosen = [t for t in sweep.trials if only is None or t.name in only]
     todo = [t for t in chosen if states[t.name] in ("new", "interrupted")]
-    bar = _SweepProgress(chosen, progress)
+    bar = _SweepProgress(chosen, progress, out)
     try:
         if todo and engine == "ray":
             states |= _run_on_ray(sweep, out, todo, workers, address, bar)
@@ -442,24 +442,27 @@ def prepare(sweep: Sweep, out: Path) -> None:
 
 class _SweepProgress:
     """A tqdm bar of the episodes of the trials this run of the sweep covers (all, or those ``only`` names), with
-    trials done / running / failed (nothing when off)."""
+    trials done / running / failed (nothing when off). It starts at the episodes earlier runs left in ``out``, so
+    that the rate and the time left of a resumed sweep count only this run's episodes."""
 
-    def __init__(self, trials: list[Trial], enabled: bool) -> None:
+    def __init__(self, trials: list[Trial], enabled: bool, out: Path) -> None:
         self._bar = None
         self._trials = trials
         if enabled:
             from tqdm import tqdm
 
             total = sum(t.experiment.train.episodes for t in trials)
-            self._bar = tqdm(total=total, unit="ep", dynamic_ncols=True, file=sys.stderr)
+            self._bar = tqdm(total=total, initial=self._episodes(out), unit="ep", dynamic_ncols=True, file=sys.stderr)
+
+    def _episodes(self, out: Path) -> int:
+        return sum(min(episodes_done(out / "trials" / t.name), t.experiment.train.episodes) for t in self._trials)
 
     def show(self, out: Path, running: int) -> None:
         if self._bar is None:
             return
         done = sum(1 for t in self._trials if status(out / "trials" / t.name) == "done")
         failed = sum(1 for t in self._trials if status(out / "trials" / t.name) == "failed")
-        self._bar.n = sum(min(episodes_done(out / "trials" / t.name), t.experiment.train.episodes)
-                          for t in self._trials)
+        self._bar.n = self._episodes(out)
         self._bar.set_postfix(done=done, running=running, failed=failed, trials=len(self._trials), refresh=False)
         self._bar.refresh()
 
