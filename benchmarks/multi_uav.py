@@ -67,7 +67,9 @@ METRICS = {"return": "team return", "data_collected_mbit": "data collected (Mbit
            "energy_per_mbit_j": "energy per Mbit (J)", "fairness": "fairness (Jain)",
            "near_collisions": "near-collision pairs"}
 SCALING_GOAL = 0.85  # point 3: team data at N >= this times N times the N = 1 figure, until the network saturates
-SATURATED = 0.85  # the network is saturated where the team collects this share of the data the devices offer
+#: The network is saturated where the team loses less than this share of the data the devices offer to full
+#: buffers: every buffer is emptied before it fills, so another UAV finds emptier buffers, not more data.
+SATURATED_LOSS = 0.05
 SEEDS = 5
 FRAME_AT_S = 300.0  # the map of the PNGs: half-way through the 600-s mission
 
@@ -225,32 +227,40 @@ def plot_against_n(path: Path, cells: dict[tuple[int, str], Cell], played: dict[
 
 
 def scaling_section(cells: dict[tuple[int, str], Cell], played: dict[str, dict]) -> list[str]:
-    """Point 3: team data collected as N grows, against N times the N = 1 figure and the data the devices offer."""
+    """Point 3: team data collected as N grows, against N times the N = 1 figure, the data the devices offer and
+    the data lost to full buffers (the saturation criterion)."""
     lines = [f"Team data collected (Mbit; the learner's IQM over seeds, a heuristic's mean over episodes) at each N, "
              f"per UAV, as a share of N times the same method's N = 1 figure (the goal: at least {SCALING_GOAL:g} "
-             "until the network saturates) and as a share of the data the devices offer over the mission (initial "
-             f"buffers and expected arrivals; the network is *saturated* once a method collects {SATURATED:.0%} of "
-             "it: more UAVs cannot add much).", "",
-             "| layout | method | N | data (Mbit) | per UAV | / (N x N = 1) | / offered |",
-             "|---|---|---|---|---|---|---|"]
+             "until the network saturates), and the data collected and the data lost to full buffers, each as a share "
+             "of the data the devices offer over the mission (initial buffers and expected arrivals). The network is "
+             f"*saturated* once a method loses less than {SATURATED_LOSS:.0%} of the offered data: every buffer is "
+             "emptied before it fills, so another UAV finds emptier buffers rather than more data. A share of the "
+             "offered data collected would be no criterion: what arrives after a device's last visit is still in its "
+             "buffer when the mission ends (*left*: offered less collected and lost).", "",
+             "| layout | method | N | data (Mbit) | per UAV | / (N x N = 1) | / offered | lost / offered | "
+             "left / offered |",
+             "|---|---|---|---|---|---|---|---|---|"]
     summary = []
     for layout in LAYOUTS:
         for method in METHODS:
             rows = []
             for n in UAV_COUNTS:
                 cell = cells.get((n, layout))
-                figure = estimates(cell, played[cell.label], "data_collected_mbit")[method] if cell else None
-                if figure is not None:
-                    rows.append((n, figure[0], played[cell.label]["offered_mbit"]))
+                if cell is None:
+                    continue
+                data = estimates(cell, played[cell.label], "data_collected_mbit")[method]
+                lost = estimates(cell, played[cell.label], "packets_lost")[method]
+                if data is not None:
+                    lost_mbit = lost[0] * cell.env["full_buffer_bits"] / cell.env["buffer_capacity_packets"] / 1e6
+                    rows.append((n, data[0], lost_mbit, played[cell.label]["offered_mbit"]))
             if not rows or rows[0][0] != 1:
                 continue
             base = rows[0][1]
-            saturated = next((n for n, data, offered in rows if data >= SATURATED * offered), None)
-            below = [(n, data) for n, data, _ in rows if saturated is None or n < saturated]
-            short = [n for n, data in below if data < SCALING_GOAL * n * base]
-            for n, data, offered in rows:
+            saturated = next((n for n, _, lost, offered in rows if lost < SATURATED_LOSS * offered), None)
+            short = [n for n, data, _, _ in rows if (saturated is None or n < saturated) and data < SCALING_GOAL * n * base]
+            for n, data, lost, offered in rows:
                 lines.append(f"| {layout} | {method} | {n} | {data:.1f} | {data / n:.1f} | {data / (n * base):.2f} | "
-                             f"{data / offered:.2f} |")
+                             f"{data / offered:.2f} | {lost / offered:.3f} | {1 - (data + lost) / offered:.2f} |")
             summary.append(f"- {layout}, {method}: " + (f"saturated at N = {saturated}" if saturated else
                                                          f"not saturated at N <= {rows[-1][0]}")
                            + ("; the goal holds below it" if not short else
