@@ -50,7 +50,7 @@ from marl_uav.experiment.records import benchmark_parser, clock_time, read_recor
 from marl_uav.experiment.sweep_report import (
     baselines_for, best_line, cache_key, format_estimate, format_number, group_trials, interval_estimates,
 )
-from marl_uav.physics import offered_bits
+from marl_uav.physics import data_bits, offered_bits
 from marl_uav.viz.raster import draw_frame
 from marl_uav.viz.scene import scene_of
 
@@ -251,13 +251,15 @@ def scaling_section(cells: dict[tuple[int, str], Cell], played: dict[str, dict])
                 data = estimates(cell, played[cell.label], "data_collected_mbit")[method]
                 lost = estimates(cell, played[cell.label], "packets_lost")[method]
                 if data is not None:
-                    lost_mbit = lost[0] * cell.env["full_buffer_bits"] / cell.env["buffer_capacity_packets"] / 1e6
+                    lost_mbit = float(data_bits(lost[0], cell.env["buffer_capacity_packets"],
+                                                cell.env["full_buffer_bits"])) / 1e6
                     rows.append((n, data[0], lost_mbit, played[cell.label]["offered_mbit"]))
             if not rows or rows[0][0] != 1:
                 continue
             base = rows[0][1]
             saturated = next((n for n, _, lost, offered in rows if lost < SATURATED_LOSS * offered), None)
-            short = [n for n, data, _, _ in rows if (saturated is None or n < saturated) and data < SCALING_GOAL * n * base]
+            below = [(n, data) for n, data, _, _ in rows if saturated is None or n < saturated]
+            short = [n for n, data in below if data < SCALING_GOAL * n * base]
             for n, data, lost, offered in rows:
                 lines.append(f"| {layout} | {method} | {n} | {data:.1f} | {data / n:.1f} | {data / (n * base):.2f} | "
                              f"{data / offered:.2f} | {lost / offered:.3f} | {1 - (data + lost) / offered:.2f} |")
