@@ -3,6 +3,7 @@
     python benchmarks/multi_uav.py --out ~/sweeps                # run what is not recorded yet, then write the report
     python benchmarks/multi_uav.py --report-only                 # the report from the records alone
     python benchmarks/multi_uav.py --report-only --recordings ~/recordings/multi_uav   # and the Rerun recordings
+    python benchmarks/multi_uav.py --heuristics-only             # play every cell's heuristics, trained or not
 
 The sweeps (configs/sweeps/, each resumable with the same command) are
 
@@ -18,7 +19,8 @@ every cell, played on the same 30 evaluation episodes (seeds 10000+), are kept b
 ``benchmarks/results/multi_uav/heuristics.json``: the straight line at the best constant speed of a 0.5-m/s sweep
 (picked on those episodes, which favours it) and the centralised assignment baseline
 (:class:`~marl_uav.baselines.AssignmentPolicy`) at that speed, on the cell's env with association 'learned' (the
-planner sets the targets through the candidates' scores).
+planner sets the targets through the candidates' scores). They need no learner: ``--heuristics-only`` plays them
+for every env the sweep files train on, so that they may run beside the trials rather than after the last one.
 
 Learners are given as the IQM over seeds of each seed's mean over the evaluation episodes, with rliable's 95 %
 stratified-bootstrap interval over seeds; heuristics, deterministic policies, as the mean over the episodes with
@@ -47,6 +49,7 @@ from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED
 from marl_uav.experiment.records import benchmark_parser, clock_time, read_records, run_and_record
+from marl_uav.experiment.sweep import load_sweep
 from marl_uav.experiment.sweep_report import (
     baselines_for, best_line, cache_key, format_estimate, format_number, group_trials, interval_estimates,
 )
@@ -193,6 +196,19 @@ def slice_cells(records: Path) -> dict[str, Cell]:
                           if k not in ("seed", "num_uavs", "device_layout"))
         cells[label] = Cell(label, members[0]["env"], tuple(members), members[0]["episodes"])
     return cells
+
+
+def sweep_cells(sweeps: Path) -> list[Cell]:
+    """Every env the sweep files train on, once, as a cell without records: what the heuristics are played on
+    (the records' env sections are these trials' env configs)."""
+    cells: dict[str, Cell] = {}
+    for name in SWEEP_FILES:
+        sweep = load_sweep(sweeps / name)
+        for trial in sweep.trials:
+            env = json.loads(json.dumps(trial.experiment.to_dict()["env"]))
+            label = ", ".join(f"{k}={v}" for k, v in trial.values if k != "seed")
+            cells.setdefault(cache_key(env, sweep.eval_episodes), Cell(label, env, (), sweep.eval_episodes))
+    return list(cells.values())
 
 
 def plot_against_n(path: Path, cells: dict[tuple[int, str], Cell], played: dict[str, dict], layout: str) -> None:
@@ -381,8 +397,14 @@ def compute_section(records: Path, played: dict[str, dict]) -> list[str]:
 def main() -> int:
     parser = benchmark_parser(__doc__.splitlines()[0], ROOT / "docs" / "results-multi-uav.md", RECORDS, SWEEPS)
     parser.add_argument("--recordings", type=Path, help="also write the Rerun recordings (and the PNGs) here")
+    parser.add_argument("--heuristics-only", action="store_true",
+                        help="only play the heuristics of every env the sweep files train on (cached), no report")
     args = parser.parse_args()
     try:
+        if args.heuristics_only:
+            for cell in sweep_cells(args.sweeps):
+                heuristics(args.records / HEURISTICS, cell)
+            return 0
         deadline = clock_time(args.start_before) if args.start_before else None
         for name in SWEEP_FILES:
             run_and_record(args.sweeps / name, args.out / Path(name).stem, args.records / Path(name).stem,
