@@ -16,18 +16,18 @@ The sweeps (configs/sweeps/, each resumable with the same command) are
 As in ``benchmarks/learners.py``, each finished trial is kept as a record in ``benchmarks/results/<sweep>/`` (in
 git), so that the sweeps may span machines; the report is written from the records alone. The heuristics of
 every cell, played on the same 30 evaluation episodes (seeds 10000+), are kept beside them in
-``benchmarks/results/multi_uav/heuristics.json``: the straight line at the best constant speed of a 0.5-m/s sweep
-(picked on those episodes, which favours it) and the centralised assignment baseline
+``benchmarks/results/multi_uav/heuristics.json``: the straight line at the best constant speed of a sweep (0.5-m/s
+steps, V_ME, V_MR and V_max; picked on those episodes, which favours it) and the centralised assignment baseline
 (:class:`~marl_uav.baselines.AssignmentPolicy`) at that speed, on the cell's env with association 'learned' (the
 planner sets the targets through the candidates' scores). They need no learner: ``--heuristics-only`` plays them
 for every env the sweep files train on, so that they may run beside the trials rather than after the last one.
 
 Learners are given as the IQM over seeds of each seed's mean over the evaluation episodes, with rliable's 95 %
 stratified-bootstrap interval over seeds; heuristics, deterministic policies, as the mean over the episodes with
-the bootstrap interval over episodes. ``--recordings DIR`` writes, for each N, a Rerun recording of one evaluation
-episode of the learner (seed 1, from its run directory when the machine still holds it) and of the heuristic with
-the higher return, and a PNG of the learner's map half-way through the mission into docs/img. Needs the ``sweep``
-extra (rliable, matplotlib).
+the bootstrap interval over episodes. ``--recordings DIR`` writes, for each N over clustered devices (the slices'
+layout), a Rerun recording of one evaluation episode of the learner (seed 1, from its run directory when the machine
+still holds it) and of the heuristic with the higher return, and a PNG of the learner's map half-way through the
+mission into docs/img. Needs the ``sweep`` extra (rliable, matplotlib).
 """
 
 from __future__ import annotations
@@ -75,6 +75,7 @@ SCALING_GOAL = 0.85  # point 3: team data at N >= this times N times the N = 1 f
 SATURATED_LOSS = 0.05
 SEEDS = 5
 FRAME_AT_S = 300.0  # the map of the PNGs: half-way through the 600-s mission
+RECORDED_LAYOUT = "clustered"  # the layout of the recordings and PNGs: the slices' layout
 
 
 @dataclass(frozen=True)
@@ -250,7 +251,9 @@ def scaling_section(cells: dict[tuple[int, str], Cell], played: dict[str, dict])
              "until the network saturates), and the data collected and the data lost to full buffers, each as a share "
              "of the data the devices offer over the mission (initial buffers and expected arrivals). The network is "
              f"*saturated* once a method loses less than {SATURATED_LOSS:.0%} of the offered data: every buffer is "
-             "emptied before it fills, so another UAV finds emptier buffers rather than more data. A share of the "
+             "emptied before it fills, so another UAV finds emptier buffers rather than more data. The shares are "
+             "ratios of point estimates (for the learner, of IQMs over seeds), without intervals; the data's own "
+             "intervals are in the main tables. A share of the "
              "offered data collected would be no criterion: what arrives after a device's last visit is still in its "
              "buffer when the mission ends (*left*: offered less collected and lost).", "",
              "| layout | method | N | data (Mbit) | per UAV | / (N x N = 1) | / offered | lost / offered | "
@@ -279,10 +282,14 @@ def scaling_section(cells: dict[tuple[int, str], Cell], played: dict[str, dict])
             for n, data, lost, offered in rows:
                 lines.append(f"| {layout} | {method} | {n} | {data:.1f} | {data / n:.1f} | {data / (n * base):.2f} | "
                              f"{data / offered:.2f} | {lost / offered:.3f} | {1 - (data + lost) / offered:.2f} |")
+            if not any(n > 1 for n, _ in below):
+                goal = "; no N > 1 lies below it, so the goal has nothing to hold for"
+            elif not short:
+                goal = "; the goal holds below it"
+            else:
+                goal = f"; below it the goal fails at N = {', '.join(map(str, short))}"
             summary.append(f"- {layout}, {method}: " + (f"saturated at N = {saturated}" if saturated else
-                                                         f"not saturated at N <= {rows[-1][0]}")
-                           + ("; the goal holds below it" if not short else
-                              f"; below it the goal fails at N = {', '.join(map(str, short))}"))
+                                                         f"not saturated at N <= {rows[-1][0]}") + goal)
     return lines + [""] + summary + [""]
 
 
@@ -317,17 +324,18 @@ class Both:
 
 
 def learner_run(out: Path, n: int) -> Path:
-    """The run directory of the learner's seed 1 at N over uniform devices (it may be gone)."""
+    """The run directory of the learner's seed 1 at N over RECORDED_LAYOUT devices (it may be gone)."""
     if n == 1:
-        return out / N1_UNIFORM[0] / "trials" / f"{N1_UNIFORM[1]},seed=1"
-    return out / "multi_uav_main" / "trials" / f"seed=1,num_uavs={n},device_layout=uniform"
+        return out / "multi_uav_n1" / "trials" / f"device_layout={RECORDED_LAYOUT},seed=1"
+    return out / "multi_uav_main" / "trials" / f"seed=1,num_uavs={n},device_layout={RECORDED_LAYOUT}"
 
 
 def write_recordings(directory: Path, images: Path, out: Path, cells: dict[tuple[int, str], Cell],
                      played: dict[str, dict]) -> list[str]:
-    """For each N: one evaluation episode of the learner (seed 1, when its run directory is here) and of the
-    heuristic with the higher return, as Rerun recordings in ``directory``; the learner's map at FRAME_AT_S as a
-    PNG in ``images``. Returns what was written and what was not."""
+    """For each N over RECORDED_LAYOUT devices: one evaluation episode of the learner (seed 1, when its run
+    directory is here) and of the heuristic with the higher return, as Rerun recordings in ``directory``; the
+    learner's map at FRAME_AT_S as a PNG in ``images``. Returns what was written and what was not (a recording that
+    fails is reported, not raised: the report is written all the same)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -337,7 +345,7 @@ def write_recordings(directory: Path, images: Path, out: Path, cells: dict[tuple
 
     done = []
     for n in UAV_COUNTS:
-        cell = cells.get((n, "uniform"))
+        cell = cells.get((n, RECORDED_LAYOUT))
         if cell is None:
             continue
         config = env_config_from_dict(cell.env, cell.label)
@@ -350,11 +358,16 @@ def write_recordings(directory: Path, images: Path, out: Path, cells: dict[tuple
         else:
             policies[name] = (config, lambda env: StraightLinePolicy(speed, env.config))
         run = learner_run(out, n)
+        learner, missing = None, f"{run} is not here"
         if (run / "evaluation.json").is_file():
-            _, learner, _ = load_trained(run)
-            policies["learner"] = (config, lambda env: (lambda obs: learner.act(obs, explore=False)))
+            try:
+                _, learner, _ = load_trained(run)
+            except ConfigError as exc:
+                missing = str(exc)
+        if learner is None:
+            done.append(f"N = {n}: no learner recording: {missing}")
         else:
-            done.append(f"N = {n}: no learner recording: {run} is not here")
+            policies["learner"] = (config, lambda env: (lambda obs: learner.act(obs, explore=False)))
         for method, (env_config, make) in policies.items():
             env = UAVNetworkEnv(env_config)
             policy: Policy = make(env)
@@ -363,6 +376,9 @@ def write_recordings(directory: Path, images: Path, out: Path, cells: dict[tuple
             frame = MapAt(FRAME_AT_S)
             try:
                 play(env, policy, 1, EVALUATION_SEED, Both(logger, frame))
+            except Exception as exc:  # a recording is not worth the report it would stop
+                done.append(f"N = {n}: no {method} recording: {type(exc).__name__}: {exc}")
+                continue
             finally:
                 logger.close()
             done.append(f"N = {n}: {path}")
@@ -383,13 +399,20 @@ def frames_section(images: Path, doc: Path) -> list[str]:
     return lines or ["No frame yet: `--recordings DIR` writes them from the learners' run directories."]
 
 
-def compute_section(records: Path, played: dict[str, dict]) -> list[str]:
+def compute_section(records: Path, cells: list[Cell], played: dict[str, dict]) -> list[str]:
+    """The training minutes of each sweep's recorded trials and the heuristics' minutes, each env counted once
+    (the slices that change only the learner play the main cell's env)."""
     lines = ["| part | trials recorded | training minutes (one worker) |", "|---|---|---|"]
     for name in SWEEP_FILES:
         trials = list(read_records(records / Path(name).stem).values())
         lines.append(f"| `{name}` | {len(trials)} | {sum(t['minutes'] for t in trials):.0f} |")
-    lines.append(f"| heuristics (speed sweeps, the best line, the assignment) | {len(played)} envs | "
-                 f"{sum(p['minutes'] for p in played.values()):.0f} |")
+    folder, group = N1_UNIFORM
+    reused = group_trials(list(read_records(records / folder).values())).get(group, [])
+    lines.append(f"| `{folder}.yaml`'s {group} (issue 15's, the N = 1 uniform cell) | {len(reused)} | "
+                 f"{sum(t['minutes'] for t in reused):.0f} |")
+    envs = {cache_key(cell.env, cell.episodes): played[cell.label] for cell in cells}
+    lines.append(f"| heuristics (speed sweeps, the best line, the assignment) | {len(envs)} envs | "
+                 f"{sum(p['minutes'] for p in envs.values()):.0f} |")
     return lines + ["", "Two trials run at once on the machine's two cores, so the wall-clock is about half the "
                         "training minutes; the evaluation of each trial (30 episodes) is not counted."]
 
@@ -440,7 +463,10 @@ def report(args: argparse.Namespace, cells: dict[tuple[int, str], Cell], slices:
                 for n in UAV_COUNTS if (n, layout) in cells]
         lines += [f"## Main table, {layout} devices", "", *metrics_table(rows),
                   f"![{layout}]({os.path.relpath(images / f'multi_uav_{layout}.png', args.report.parent)})", ""]
-    lines += ["## Where the learner beats the heuristics", ""]
+    lines += ["## Where the learner beats the heuristics", "",
+              "In each cell, the learner's IQM against the mean of the heuristic with the higher figure, and where "
+              "the learner's 95 % interval over seeds lies against that mean (the heuristic's own interval over "
+              "episodes is in the tables above).", ""]
     for cell in [*cells.values(), *slices.values()]:
         lines.append(f"- {cell.label}: return {verdict(cell, played[cell.label], 'return')}; data collected "
                      f"{verdict(cell, played[cell.label], 'data_collected_mbit')}")
@@ -457,10 +483,14 @@ def report(args: argparse.Namespace, cells: dict[tuple[int, str], Cell], slices:
               "those of orthogonal uplinks, metric for metric (tests/test_env_options.py checks it).", "",
               *metrics_table(rows)]
     lines += ["## Recordings", "", "`python benchmarks/multi_uav.py --report-only --recordings ~/recordings/multi_uav` "
-              "writes, for each N over uniform devices, `nN_learner.rrd` (seed 1) and the recording of the heuristic "
-              "with the higher return; `rerun ~/recordings/multi_uav/n4_learner.rrd` opens one.", "",
+              f"writes, for each N over {RECORDED_LAYOUT} devices, `nN_learner.rrd` (seed 1's final policy, from its "
+              "run directory under `--out` while the machine holds it) and the recording of the heuristic with the "
+              "higher team return (`nN_assignment.rrd` or `nN_straight_line.rrd`), each one evaluation episode "
+              "(seed 10000); `rerun ~/recordings/multi_uav/n4_learner.rrd` opens one. Without its run directory a "
+              "learner has no recording (the command says so) and its map below stays as committed. The maps below "
+              f"are the learner's at {FRAME_AT_S:.0f} s of those episodes.", "",
               *frames_section(images, args.report), ""]
-    lines += ["## Compute", "", *compute_section(args.records, played), ""]
+    lines += ["## Compute", "", *compute_section(args.records, [*cells.values(), *slices.values()], played), ""]
     lines += ["## How to run your own", "", *own_section(cells, slices), ""]
     return lines
 
@@ -472,8 +502,9 @@ def methods_section() -> list[str]:
         "(`configs/paper_tuned.yaml`, MODDPG, 300 episodes), for N > 1 its N > 1 preset "
         "(`configs/multi_uav_tuned.yaml`: MADDPG with separate parameters, 80 episodes), which beat independent "
         "MODDPG learners at N = 3. The final policy, played without noise; nothing chosen on evaluation episodes.",
-        "- **straight line**: every UAV flies straight at its target at one constant speed, the best of a 0.5-m/s "
-        "sweep on the cell's evaluation episodes (which favours it), with the cell's own association rule.",
+        "- **straight line**: every UAV flies straight at its target at one constant speed, the best of a sweep "
+        "(0.5-m/s steps, V_ME, V_MR and V_max) on the cell's evaluation episodes (which favours it), with the "
+        "cell's own association rule.",
         "- **assignment**: a centralised planner on the env's state (`marl_uav.baselines.AssignmentPolicy`): on "
         "every step the free UAVs are matched to devices among their 8 nearest by a minimum-cost assignment of "
         "upload priority per second of UAV time (flight, upload, the slot of the hover start), flown straight at "

@@ -373,7 +373,9 @@ def _method_notes() -> list[str]:
         "the harvest's are round numbers above every point measured), the low corner as reference point. "
         "**Expected utility**: the mean, over the 10 preferences of `simplex_grid(3)`, of the best lambda . v among "
         "a front's normalised points. Both per seed, as the mean over seeds with rliable's 95 % bootstrap interval; "
-        "'all seeds' points together' scores the union of the seeds' fronts.",
+        "over 3 seeds that interval is the range of the seeds (a resample of one seed three times has chance "
+        "1/27 > 2.5 %), so an interval above 0.95 means every seed is. 'All seeds' points together' scores the "
+        "union of the seeds' fronts.",
         "- **Two meanings of a preference.** A learner's lambda stands for reward weights in the paper's units "
         "(`weights_of`); the expected utility's lambda weighs the *normalised* objectives. Both are points of the "
         "same simplex, and a table row labelled by a preference is the learner's lambda.",
@@ -392,7 +394,7 @@ def _goal(methods: list[Method], low: np.ndarray, high: np.ndarray, reference: M
     """Point 2's goal: the conditioned run's hypervolume against the union of the fixed-weight runs' fronts, at
     most 3 times a fixed-weight run's cost."""
     conditioned = next((m for m in methods if m.name.startswith("conditioned")), None)
-    if conditioned is None or not complete(reference):
+    if conditioned is None or len(conditioned.points) < len(SEEDS) or not complete(reference):
         return ["The goal of point 2 (one conditioned run, at most 3x a fixed-weight run's cost, with at least 95 % "
                 f"of the hypervolume of the union of the fixed-weight runs' fronts) waits for the records of both: "
                 f"{len(reference.union()) if reference else 0} of the {len(SEEDS) * len(simplex_grid(GRID))} "
@@ -408,7 +410,11 @@ def _goal(methods: list[Method], low: np.ndarray, high: np.ndarray, reference: M
         mean = interval_estimates(ratios)["mean"] if len(ratios) > 1 else (float(ratios[0]),) * 3
         texts.append((mean, ratios, where))
     mean = texts[0][0]
-    held = "holds" if mean[1] >= 0.95 else "does not hold" if mean[2] < 0.95 else "is not settled (the interval spans 95 %)"
+    if cost > 3:
+        held = "does not hold (the run costs more than 3 fixed-weight runs)"
+    else:
+        held = ("holds" if mean[1] >= 0.95 else "does not hold" if mean[2] < 0.95 else
+                "is not settled (the interval spans 95 %)")
     parts = [f"{_estimate_text(m, 3)} {where} (seeds {', '.join(f'{r:.3f}' for r in ratios)})"
              for m, ratios, where in texts]
     return [f"Point 2's goal {held}: the conditioned run's hypervolume is {parts[0]} of the hypervolume of the union "
