@@ -395,7 +395,8 @@ def frames_section(images: Path, doc: Path) -> list[str]:
     for n in UAV_COUNTS:
         png = images / f"multi_uav_n{n}.png"
         if png.is_file():
-            lines.append(f"![N = {n}, the learner at {FRAME_AT_S:.0f} s]({os.path.relpath(png, doc.parent)})")
+            caption = f"N = {n}, {RECORDED_LAYOUT} devices, the learner at {FRAME_AT_S:.0f} s"
+            lines.append(f"![{caption}]({os.path.relpath(png, doc.parent)})")
     return lines or ["No frame yet: `--recordings DIR` writes them from the learners' run directories."]
 
 
