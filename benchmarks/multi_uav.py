@@ -146,7 +146,9 @@ def estimates(cell: Cell, played: dict[str, Any], metric: str) -> dict[str, tupl
 def _cell_text(estimate: tuple[float, float, float] | None, seeds: int | None = None) -> str:
     if estimate is None:
         return "-"
-    return format_estimate(estimate) + (f" ({seeds} seeds)" if seeds is not None and seeds < SEEDS else "")
+    if seeds is None or seeds >= SEEDS:
+        return format_estimate(estimate)
+    return format_estimate(estimate) + (" (1 seed)" if seeds == 1 else f" ({seeds} seeds)")
 
 
 def metrics_table(rows: list[tuple[str, Cell, dict[str, Any], tuple[str, ...]]]) -> list[str]:
