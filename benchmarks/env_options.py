@@ -10,7 +10,7 @@ the same evaluation episodes (seeds 10000, 10001, ...) with a 95 % t-interval:
    with ``slot`` at smaller slots; the table gives the hover time booked over the upload time.
 2. **Association and interference.** For N in {1, 2, 4, 8}, uniform and clustered layouts and
    C in {1, N} channels with ``interference: co_channel``: the V_MR straight line under the paper's
-   priority rule, the nearest-device rule and 'learned' association (it scores the candidate of highest
+   priority rule, the nearest-device tour and 'learned' association (it scores the candidate of highest
    priority among its K = 8 nearest), and the centralised assignment (``linear_sum_assignment``) over
    the same candidates. Team metrics of SPEC section 4 and their N > 1 additions.
 3. **Where interference bites.** Eight UAVs over a single hotspot (``clusters: 1``, 25 m spread), the
@@ -149,7 +149,8 @@ not what a learner makes of them. docs/model.md describes each option.
 ## 2. Association and interference (team metrics)
 
 With N > 1 every row uses `interference: co_channel` over C channels (C = 1: all uplinks share one; C = N:
-each UAV has its own with `channel_choice: fixed`). "learned: best of K" is the straight line that scores
+each UAV has its own with `channel_choice: fixed`). "nearest" flies the team's nearest-neighbour tour (the
+nearest device not yet served in the round); "learned: best of K" is the straight line that scores
 the candidate of highest priority among its K = 8 nearest devices; "assignment" matches all free UAVs to
 candidates at once with `scipy.optimize.linear_sum_assignment` (docs/model.md gives its cost).
 Return: the team's w . r with w = [100, 100, 5, 1]; J/Mbit: flight and hover energy per Mbit collected;

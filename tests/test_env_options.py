@@ -105,6 +105,19 @@ def test_nearest_association_targets_the_closest_untargeted_device():
     assert (infos["uav_0"]["target"], infos["uav_1"]["target"]) == (0, 1)
 
 
+def test_nearest_association_tours_every_device_before_it_serves_one_again():
+    env = quiet_env(association="nearest")
+    obs, _ = pin(env, [[200.0, 200.0]], [[200.0, 200.0], [230.0, 200.0], [260.0, 200.0]], [10.0, 10.0, 10.0])
+    policy, served = StraightLinePolicy(10.0, env.config), []
+    while len(served) < 5:
+        obs, _, _, _, infos = env.step(policy(obs))
+        if infos["uav_0"]["hover_device"] >= 0:
+            served.append(infos["uav_0"]["hover_device"])
+    # Device 0 lies below the UAV: served first, it is not the nearest target again (it would be, at 0 m) until
+    # the round has served 1 and 2; the next round starts at 2, where the UAV is, and sweeps back.
+    assert served == [0, 1, 2, 1, 0]
+
+
 def test_candidates_are_the_k_nearest_devices_with_their_features():
     env = quiet_env(num_uavs=2, association="learned", candidates_k=2, num_devices=4)
     devices = [[210.0, 200.0], [200.0, 240.0], [100.0, 100.0], [195.0, 200.0]]

@@ -17,7 +17,8 @@
 #   flight: 3d
 base: ../multi_uav_tuned.yaml
 trials:
-  # association: the nearest untargeted device instead of the highest upload priority
+  # association: the team's nearest-neighbour tour (the nearest device not served this round) instead of the
+  # highest upload priority
   - {num_uavs: 4, device_layout: clustered, association: nearest, seed: 1}
   # association: learned from the action's scores over the K = 8 nearest devices
   - {num_uavs: 4, device_layout: clustered, association: learned, seed: 1}

@@ -38,8 +38,9 @@ Global state (``state()``, ``state_space``), ``float32``
 
 Options (docs/model.md gives each with its source; defaults keep N = 1 the paper's MDP)
     ``flight: 3d`` (climb within altitude bounds; 3-D channel distance and elevation; climbing costs
-    ``weight_n * V_z``), ``association: nearest | learned`` (targets by distance, or by the action's
-    scores over the K nearest devices, chosen anew on every step until the UAV hovers),
+    ``weight_n * V_z``), ``association: nearest | learned`` (targets by distance, a nearest-neighbour tour that
+    serves every device once a round, or by the action's scores over the K nearest devices, chosen anew
+    on every step until the UAV hovers),
     ``num_channels`` / ``channel_choice`` with ``interference: co_channel`` (a hover's rate follows
     the other uplinks on its channel over its whole duration), ``device_layout: clustered``, and
     ``hover_release: exact`` (a UAV freed mid-slot flies its next action from that moment).
@@ -246,6 +247,7 @@ class UAVNetworkEnv(ParallelEnv):
 
         self._3d = cfg.flight == "3d"
         self._learned_targets = cfg.association == "learned"
+        self._tour = cfg.association == "nearest"
         self._learned_channels = cfg.channel_choice == "learned"
         self._k = cfg.candidates_k
         self._max_rate_pps = max(max(cfg.arrival_rates_pps), 1e-12)
@@ -345,6 +347,7 @@ class UAVNetworkEnv(ParallelEnv):
         self._uplinks = Uplinks(self._gain_matrix, self._rate_bps, cfg.uplink_power_w) if self._co_channel else None
         self._n_rejected = [0] * n
         self._target = [-1] * n
+        self._served = np.zeros(cfg.num_devices, dtype=bool)  # 'nearest': devices served in the tour's round
         self._scores = [[0.0] * self._k for _ in range(n)]  # 'learned' association: each UAV's last candidate scores
         self._assign_targets(list(range(n)))
         self._n_full = self._count_full()
@@ -821,6 +824,8 @@ class UAVNetworkEnv(ParallelEnv):
         k = len(uavs)
         targets_list = [self._target[i] for i in uavs]
         targets = np.array(targets_list)
+        if self._tour:
+            self._mark_served(targets_list)
         uav_xy = np.array([self._pos[i] for i in uavs])
         h2, h = self._heights(uavs)
         if self._learned_channels:
@@ -902,9 +907,9 @@ class UAVNetworkEnv(ParallelEnv):
 
     def _assign_targets(self, uavs: list[int]) -> None:
         """Give each UAV in ``uavs`` (in agent order) an untargeted device: the one of highest priority
-        ('priority', the paper's rule) or the nearest one ('nearest', and 'learned' at reset, before any
-        action has scored candidates; a 'learned' UAV released from a hover keeps its served device until
-        its next action chooses)."""
+        ('priority', the paper's rule), the nearest one not yet served in the round ('nearest'), or the
+        nearest one ('learned' at reset, before any action has scored candidates; a 'learned' UAV released
+        from a hover keeps its served device until its next action chooses)."""
         if self._learned_targets:  # a released UAV keeps the device it served until its next action chooses
             uavs = [i for i in uavs if self._target[i] < 0]
         if uavs:
@@ -919,17 +924,29 @@ class UAVNetworkEnv(ParallelEnv):
                     self._target[i] = choice = int(np.argmax(priority))
                     priority[choice] = -np.inf
             else:
+                served = self._served if self._tour else None
                 for i in sorted(uavs):
-                    self._target[i] = choice = self._nearest_free(i, taken)
+                    self._target[i] = choice = self._nearest_free(i, taken, served)
                     taken.append(choice)
         self._target_pos = self._dev_xy[self._target].tolist()
 
-    def _nearest_free(self, uav: int, taken: list[int]) -> int:
-        """The device nearest to ``uav`` (horizontally) that is not in ``taken``."""
+    def _nearest_free(self, uav: int, taken: list[int], served: NDArray[np.bool_] | None = None) -> int:
+        """The device nearest to ``uav`` (horizontally) that is not in ``taken`` and, given ``served``, not
+        served in the round; the nearest untargeted one when every untargeted device is served."""
         gap = self._dev_xy - np.array(self._pos[uav])
         d2 = (gap * gap).sum(axis=1)
         d2[taken] = np.inf
+        if served is not None and not np.all(served | np.isinf(d2)):
+            d2[served] = np.inf
         return int(np.argmin(d2))
+
+    def _mark_served(self, devices: list[int]) -> None:
+        """'nearest': the devices whose hovers start now are served in the round. A round ends once every
+        device is served; the next one starts with the devices a UAV targets (being, or about to be, served)."""
+        self._served[devices] = True
+        if self._served.all():
+            self._served[:] = False
+            self._served[[t for t in self._target if t >= 0]] = True
 
     def _candidate_features(self) -> NDArray[np.float64]:
         """'learned' association: each UAV's K nearest devices (horizontally, nearest first), kept for the next
