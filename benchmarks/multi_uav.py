@@ -516,9 +516,9 @@ def methods_section() -> list[str]:
         "",
         "The team return is the paper's reward summed over the UAVs, and it counts hovers: each hover start earns "
         "w_dc R/W (about 460, whatever the buffer holds), 500 of r_aux and w_eh for each device it charges, against "
-        "w_ec times the propulsion power of every slot. A target rule that hovers more often over emptier buffers "
-        "(the nearest device, or the assignment's nearby ones) earns more return while it may collect less data; "
-        "read the return beside data collected and packets lost, not alone.",
+        "w_ec times the propulsion power of every slot. A target rule that hovers more often (the tour of "
+        "association 'nearest', the assignment's nearby devices) earns more return, over emptier buffers too, "
+        "and may collect less data for it; read the return beside data collected and packets lost, not alone.",
     ]
 
 
