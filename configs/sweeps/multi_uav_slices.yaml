@@ -2,8 +2,8 @@
 # device_layout=clustered: priority association, orthogonal uplinks, MADDPG with separate parameters, 2-D) with one
 # thing changed at a time, 5 seeds each, the final policies' team metrics on the 30 evaluation episodes;
 # benchmarks/multi_uav.py plays the heuristics of every cell. The seed is the outer axis, so that a sweep cut
-# short has every slice at its first seeds. About 30 min a trial (multi_uav_main.yaml's estimate at N = 4), the 35
-# trials about 9 h with 2 workers.
+# short has every slice at its first seeds. About 36 min a trial, two at once (multi_uav_main.yaml's N = 4 trials
+# took 35-36), the 35 trials about 10.5 h with 2 workers.
 # benchmarks/multi_uav.py runs it; to run it alone, or to resume it:
 #   python -m marl_uav.sweep configs/sweeps/multi_uav_slices.yaml --out ~/sweeps/multi_uav_slices --workers 2
 #
