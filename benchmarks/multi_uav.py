@@ -245,6 +245,23 @@ def plot_against_n(path: Path, cells: dict[tuple[int, str], Cell], played: dict[
     plt.close(fig)
 
 
+def flight_section(cells: list[Cell], played: dict[str, dict]) -> list[str]:
+    """What the learner flies: issue 15's presets fly straight at the target, so its speed is all it chooses; its
+    mean speed on the evaluation episodes (each seed's FlightRecorder summary) beside the best line's speed."""
+    lines = ["Issue 15's presets fly straight at the target (`heading_limit_deg: 0`): the actor chooses the speed "
+             "alone (a slice adds what it names: candidate scores, channel scores, a climb rate), so in the main cells "
+             "the learner is a straight line whose speed may follow the state. Its mean flight speed on "
+             "the evaluation episodes (the mean over seeds of each seed's mean, and the seeds' range) beside the "
+             "straight line's best constant speed; V_max is 20 m/s.", "",
+             "| cell | learner's speed (m/s) | seeds' range | best line's speed (m/s) |", "|---|---|---|---|"]
+    for cell in cells:
+        speeds = [r["flight"]["speed_mps"] for r in cell.records]
+        if speeds:
+            lines.append(f"| {cell.label} | {np.mean(speeds):.1f} | {min(speeds):.1f}-{max(speeds):.1f} | "
+                         f"{played[cell.label]['speed_mps']:g} |")
+    return lines + [""]
+
+
 def scaling_section(cells: dict[tuple[int, str], Cell], played: dict[str, dict]) -> list[str]:
     """Point 3: team data collected as N grows, against N times the N = 1 figure, the data the devices offer and
     the data lost to full buffers (the saturation criterion)."""
@@ -466,6 +483,7 @@ def report(args: argparse.Namespace, cells: dict[tuple[int, str], Cell], slices:
                 for n in UAV_COUNTS if (n, layout) in cells]
         lines += [f"## Main table, {layout} devices", "", *metrics_table(rows),
                   f"![{layout}]({os.path.relpath(images / f'multi_uav_{layout}.png', args.report.parent)})", ""]
+    lines += ["## How the learner flies", "", *flight_section([*cells.values(), *slices.values()], played)]
     lines += ["## Where the learner beats the heuristics", "",
               "In each cell, the learner's IQM against the mean of the heuristic with the higher figure, and where "
               "the learner's 95 % interval over seeds lies against that mean (the heuristic's own interval over "
