@@ -201,7 +201,8 @@ def complete(method: Method | None) -> bool:
 
 def score_table(methods: list[Method], low: np.ndarray, high: np.ndarray, reference: Method | None) -> list[str]:
     """Hypervolume, expected utility and cost of each method (and of its coarse-grid points, where it has more);
-    the share of the reference's union once the reference is complete."""
+    the share of the reference's union once the reference is complete (for the reference itself, what one
+    seed's front covers of the union of all three: the scale the one-run learners' shares are read on)."""
     reference_hv = hypervolume(reference.union(), low, high) if complete(reference) else None
     rows = ["| method | seeds | points a front | hypervolume | all seeds' points together | expected utility | "
             "share of the fixed-weight runs' union | minutes a front |", "|---|---|---|---|---|---|---|---|"]
@@ -211,7 +212,7 @@ def score_table(methods: list[Method], low: np.ndarray, high: np.ndarray, refere
             variants.append(method.coarse())
         for variant in variants:
             s = scores(variant, low, high)
-            share = "-" if reference_hv is None or variant is reference else \
+            share = "-" if reference_hv is None else \
                 _estimate_text(interval_estimates(s["hv"] / reference_hv)["mean"] if len(s["hv"]) > 1
                                else (float(s["hv"][0] / reference_hv),) * 3, 3)
             minutes = list(variant.minutes.values())
@@ -387,6 +388,9 @@ def _method_notes() -> list[str]:
         "trained at.",
         "- **Cost**: training minutes of one front: for the fixed-weight runs, the sum over its 10 runs (one seed); "
         "for a one-run learner, its run (evaluation at the 28 preferences not counted).",
+        "- **Share of the union**: each seed's hypervolume over that of the union of the fixed-weight runs' fronts "
+        "(all 3 seeds, 30 runs), the mean over seeds. The fixed-weight row itself says what one seed's 10 runs "
+        "cover of that union: point 2's 95 % asks a single run to cover more than one seed of the sweep may.",
     ]
 
 
