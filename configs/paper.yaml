@@ -73,7 +73,7 @@ env:
   altitude_min_m: 10.0                  # [m] 3-D: lowest altitude; a climb past it is clipped
   altitude_max_m: 100.0                 # [m] 3-D: highest altitude; a climb past it is clipped
   weight_n: 20.0                        # [N] 3-D: UAV weight W (Zeng et al. 2019); climbing costs W * climb rate
-  association: priority                 # target rule: 'priority' (paper), 'nearest' unserved (a tour), 'learned' by scores
+  association: priority                 # target rule: 'priority' (paper), 'nearest' unserved (tour), 'learned' scores
   candidates_k: 8                       # 'learned' association: each UAV observes and scores its K nearest devices
   num_channels: 1                       # orthogonal uplink channels C, each of bandwidth W
   channel_choice: fixed                 # 'fixed': UAV i uses channel i mod C; 'learned': the action scores channels

@@ -207,7 +207,7 @@ class EnvConfig(Validated):
     altitude_max_m: float = param(100.0, "m", "3-D: highest altitude; a climb past it is clipped")
     weight_n: float = param(20.0, "N", "3-D: UAV weight W (Zeng et al. 2019); climbing costs W times the climb rate")
     association: Association = param(
-        "priority", "", "target rule: 'priority' (paper), 'nearest' device not served this round (a tour), or 'learned' from scores"
+        "priority", "", "target rule: 'priority' (paper), 'nearest' unserved device (a tour), or 'learned' from scores"
     )
     candidates_k: int = param(8, "", "'learned' association: each UAV observes and scores its K nearest devices")
     num_channels: int = param(1, "", "orthogonal uplink channels C, each of bandwidth W")

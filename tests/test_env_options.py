@@ -109,10 +109,12 @@ def test_nearest_association_tours_every_device_before_it_serves_one_again():
     env = quiet_env(association="nearest")
     obs, _ = pin(env, [[200.0, 200.0]], [[200.0, 200.0], [230.0, 200.0], [260.0, 200.0]], [10.0, 10.0, 10.0])
     policy, served = StraightLinePolicy(10.0, env.config), []
-    while len(served) < 5:
+    for _ in range(60):  # 30 m legs at 10 m/s: five hovers take about 15 steps
         obs, _, _, _, infos = env.step(policy(obs))
         if infos["uav_0"]["hover_device"] >= 0:
             served.append(infos["uav_0"]["hover_device"])
+        if len(served) == 5:
+            break
     # Device 0 lies below the UAV: served first, it is not the nearest target again (it would be, at 0 m) until
     # the round has served 1 and 2; the next round starts at 2, where the UAV is, and sweeps back.
     assert served == [0, 1, 2, 1, 0]
