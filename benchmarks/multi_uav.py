@@ -178,11 +178,16 @@ def verdict(cell: Cell, played: dict[str, Any], metric: str) -> str:
     return f"{word} the {name}, by {format_number(point - other)}{share}, against {format_number(other)}"
 
 
+def n1_uniform_trials(records: Path) -> list[dict[str, Any]]:
+    """The records of the N = 1 uniform cell: issue 15's runs of the N = 1 preset (N1_UNIFORM)."""
+    folder, group = N1_UNIFORM
+    return group_trials(list(read_records(records / folder).values())).get(group, [])
+
+
 def main_cells(records: Path) -> dict[tuple[int, str], Cell]:
     """The main table's cells by (N, layout), from the records of the three sweeps that make it."""
-    trials = [*read_records(records / "multi_uav_n1").values(), *read_records(records / "multi_uav_main").values()]
-    folder, group = N1_UNIFORM
-    trials += group_trials(list(read_records(records / folder).values())).get(group, [])
+    trials = [*read_records(records / "multi_uav_n1").values(), *read_records(records / "multi_uav_main").values(),
+              *n1_uniform_trials(records)]
     by_cell: dict[tuple[int, str], list[dict[str, Any]]] = {}
     for trial in trials:
         by_cell.setdefault((trial["env"]["num_uavs"], trial["env"]["device_layout"]), []).append(trial)
@@ -427,7 +432,7 @@ def compute_section(records: Path, cells: list[Cell], played: dict[str, dict]) -
         trials = list(read_records(records / Path(name).stem).values())
         lines.append(f"| `{name}` | {len(trials)} | {sum(t['minutes'] for t in trials):.0f} |")
     folder, group = N1_UNIFORM
-    reused = group_trials(list(read_records(records / folder).values())).get(group, [])
+    reused = n1_uniform_trials(records)
     lines.append(f"| `{folder}.yaml`'s {group} (issue 15's, the N = 1 uniform cell) | {len(reused)} | "
                  f"{sum(t['minutes'] for t in reused):.0f} |")
     envs = {cache_key(cell.env, cell.episodes): played[cell.label] for cell in cells}

@@ -174,17 +174,18 @@ def methods_n1(records: Path, config: EnvConfig, episodes: int) -> list[Method]:
     return found
 
 
+def mean_estimate(values: np.ndarray) -> tuple[float, float, float]:
+    """The mean over seeds with its 95 % bootstrap interval; one seed: the value itself."""
+    return interval_estimates(values)["mean"] if len(values) > 1 else (float(values[0]),) * 3
+
+
 def scores(method: Method, low: np.ndarray, high: np.ndarray) -> dict[str, Any]:
     """Per seed hypervolume and expected utility (over simplex_grid(GRID)), their means with 95 % intervals over
     seeds (one front: the value itself), and the hypervolume of every seed's points together."""
     grid = simplex_grid(GRID)
     hv = np.array([hypervolume(p, low, high) for p in method.points.values()])
     eu = np.array([expected_utility(p, grid, low, high) for p in method.points.values()])
-
-    def estimate(values: np.ndarray) -> tuple[float, float, float]:
-        return interval_estimates(values)["mean"] if len(values) > 1 else (float(values[0]),) * 3
-
-    return {"hv": hv, "eu": eu, "hv_estimate": estimate(hv), "eu_estimate": estimate(eu),
+    return {"hv": hv, "eu": eu, "hv_estimate": mean_estimate(hv), "eu_estimate": mean_estimate(eu),
             "hv_union": hypervolume(method.union(), low, high), "points": int(np.mean([len(p) for p in method.points.values()]))}
 
 
@@ -212,9 +213,7 @@ def score_table(methods: list[Method], low: np.ndarray, high: np.ndarray, refere
             variants.append(method.coarse())
         for variant in variants:
             s = scores(variant, low, high)
-            share = "-" if reference_hv is None else \
-                _estimate_text(interval_estimates(s["hv"] / reference_hv)["mean"] if len(s["hv"]) > 1
-                               else (float(s["hv"][0] / reference_hv),) * 3, 3)
+            share = "-" if reference_hv is None else _estimate_text(mean_estimate(s["hv"] / reference_hv), 3)
             minutes = list(variant.minutes.values())
             cost = f"{np.mean(minutes):.1f}" if minutes else "-"
             rows.append(f"| {variant.name} | {len(variant.points) if variant.preferences is not None else '-'} | "
@@ -390,7 +389,7 @@ def _method_notes() -> list[str]:
         "for a one-run learner, its run (evaluation at the 28 preferences not counted).",
         "- **Share of the union**: each seed's hypervolume over that of the union of the fixed-weight runs' fronts "
         "(all 3 seeds, 30 runs), the mean over seeds. The fixed-weight row itself says what one seed's 10 runs "
-        "cover of that union: point 2's 95 % asks a single run to cover more than one seed of the sweep may.",
+        "cover of that union: the yardstick for point 2's 95 %, which a single run must reach.",
     ]
 
 
@@ -411,8 +410,7 @@ def _goal(methods: list[Method], low: np.ndarray, high: np.ndarray, reference: M
     for variant, where in ((conditioned, f"at the {FINE_POINTS} preferences of simplex_grid({FINE_GRID})"),
                            (conditioned.coarse(), f"at the {len(simplex_grid(GRID))} weights alone")):
         ratios = np.array([hypervolume(p, low, high) / union for p in variant.points.values()])
-        mean = interval_estimates(ratios)["mean"] if len(ratios) > 1 else (float(ratios[0]),) * 3
-        texts.append((mean, ratios, where))
+        texts.append((mean_estimate(ratios), ratios, where))
     mean = texts[0][0]
     if cost > 3:
         held = "does not hold (the run costs more than 3 fixed-weight runs)"
