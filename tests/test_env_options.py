@@ -109,7 +109,7 @@ def test_nearest_association_tours_every_device_before_it_serves_one_again():
     env = quiet_env(association="nearest")
     obs, _ = pin(env, [[200.0, 200.0]], [[200.0, 200.0], [230.0, 200.0], [260.0, 200.0]], [10.0, 10.0, 10.0])
     policy, served = StraightLinePolicy(10.0, env.config), []
-    for _ in range(60):  # 30 m legs at 10 m/s: five hovers take about 15 steps
+    for _ in range(60):  # five hovers take 10 steps here (30 m legs at 10 m/s); 60 bounds a broken tour
         obs, _, _, _, infos = env.step(policy(obs))
         if infos["uav_0"]["hover_device"] >= 0:
             served.append(infos["uav_0"]["hover_device"])
