@@ -42,7 +42,7 @@ from marl_uav.baselines import speed_sweep, sweep_speeds_mps
 from marl_uav.config import ConfigError, env_config_from_dict
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.evaluate import FlightRecorder
-from marl_uav.experiment.records import benchmark_parser, clock_time, read_records, run_and_record
+from marl_uav.experiment.records import benchmark_parser, deadlines, read_records, run_and_record
 from marl_uav.experiment.sweep_report import (
     baselines_for, best_line, format_estimate, format_number, group_trials, interval_estimates, iqm_difference,
 )
@@ -309,10 +309,10 @@ def main() -> int:
     parser = benchmark_parser(__doc__.splitlines()[0], ROOT / "docs" / "results-learners.md", RECORDS, SWEEPS)
     args = parser.parse_args()
     try:
-        deadline = clock_time(args.start_before) if args.start_before else None
+        limits = deadlines(args)
         expected = {name: len(run_and_record(args.sweeps / name, args.out / Path(name).stem,
                                              args.records / Path(name).stem, args.workers, not args.report_only,
-                                             start_before=deadline).trials)
+                                             **limits).trials)
                     for name in (*MAIN, *PAPERS, ABLATION)}
         images = args.report.parent / "img"
         images.mkdir(parents=True, exist_ok=True)

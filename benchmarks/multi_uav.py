@@ -48,7 +48,7 @@ from marl_uav.config import ConfigError, EnvConfig, env_config_from_dict
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED
-from marl_uav.experiment.records import benchmark_parser, clock_time, read_records, run_and_record
+from marl_uav.experiment.records import benchmark_parser, deadlines, read_records, run_and_record
 from marl_uav.experiment.sweep import load_sweep
 from marl_uav.experiment.sweep_report import (
     baselines_for, best_line, cache_key, format_estimate, format_number, group_trials, interval_estimates,
@@ -453,10 +453,10 @@ def main() -> int:
             for cell in sweep_cells(args.sweeps):
                 heuristics(args.records / HEURISTICS, cell)
             return 0
-        deadline = clock_time(args.start_before) if args.start_before else None
+        limits = deadlines(args)
         for name in SWEEP_FILES:
             run_and_record(args.sweeps / name, args.out / Path(name).stem, args.records / Path(name).stem,
-                           args.workers, not args.report_only, start_before=deadline)
+                           args.workers, not args.report_only, **limits)
         cells, slices = main_cells(args.records), slice_cells(args.records)
         folder = args.records / HEURISTICS
         played = {cell.label: heuristics(folder, cell) for cell in [*cells.values(), *slices.values()]}

@@ -39,7 +39,7 @@ from marl_uav.config import ConfigError, EnvConfig, load_env_config, to_plain
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED
-from marl_uav.experiment.records import benchmark_parser, clock_time, read_records, run_and_record
+from marl_uav.experiment.records import benchmark_parser, deadlines, read_records, run_and_record
 from marl_uav.experiment.sweep_report import cache_key, format_number, group_trials, interval_estimates
 from marl_uav.multi_objective import preference_of, simplex_grid, weights_of
 from marl_uav.multi_objective.front import expected_utility, hypervolume, non_dominated, normalise
@@ -312,11 +312,11 @@ def main() -> int:
     parser = benchmark_parser(__doc__.splitlines()[0], ROOT / "docs" / "pareto.md", RECORDS, SWEEPS)
     args = parser.parse_args()
     try:
-        deadline = clock_time(args.start_before) if args.start_before else None
+        limits = deadlines(args)
         for name in (FIXED, CONDITIONED, CONDITIONED_N3):
             measures = {} if name == FIXED else {"front": front_of_run}
             run_and_record(args.sweeps / f"{name}.yaml", args.out / name, args.records / name, args.workers,
-                           not args.report_only, measures, deadline)
+                           not args.report_only, measures, **limits)
         n1 = load_env_config(ROOT / "configs" / "paper_static.yaml")
         n3 = load_env_config(ROOT / "configs" / "multi_uav.yaml")
         found = {1: methods_n1(args.records, n1, 30), 3: methods_n3(args.records, n3, 30)}

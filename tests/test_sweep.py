@@ -420,3 +420,32 @@ def test_no_batch_starts_after_start_before_whose_clock_time_is_the_next_occurre
     monkeypatch.setattr(records_module, "run_sweep", lambda sweep, sweep_dir, workers, only: batches.append(only))
     records_module.run_and_record(path, tmp_path / "out", tmp_path / "records", workers=1, start_before=time.time() - 1)
     assert batches == [] and "2 trial(s) not started: --start-before has passed" in capsys.readouterr().out
+
+
+def test_expected_minutes_of_a_batch_is_the_margin_times_its_longest_trials_median_over_other_seeds():
+    from marl_uav.experiment.records import BATCH_MARGIN, expected_minutes
+
+    records = {name: {"name": name, "minutes": minutes} for name, minutes in [
+        ("seed=0,num_uavs=2", 10.0), ("seed=1,num_uavs=2", 30.0), ("seed=2,num_uavs=2", 11.0),  # median 11
+        ("seed=0,num_uavs=4", 40.0)]}
+    assert expected_minutes(["seed=3,num_uavs=2"], records) == pytest.approx(BATCH_MARGIN * 11.0)
+    assert expected_minutes(["seed=3,num_uavs=2", "seed=3,num_uavs=4"], records) == pytest.approx(BATCH_MARGIN * 40.0)
+    assert expected_minutes(["seed=3,num_uavs=2", "seed=3,num_uavs=8"], records) is None  # N = 8 never recorded
+
+
+def test_a_batch_expected_to_end_after_end_by_is_passed_over_for_a_later_shorter_one(tmp_path, monkeypatch, capsys):
+    from marl_uav.experiment import records as records_module
+
+    path = write_sweep(tmp_path, GRID.replace("seed: [0, 1]", "seed: [0, 1, 2]\n  env.mission_s: [20.0, 40.0]"))
+    # Seed 0 is recorded: its 40-s missions took 100 min, its 20-s ones 10; an hour is left.
+    held = {name: {"name": name, "minutes": minutes}
+            for name, minutes in [("seed=0,env.mission_s=20.0", 10.0), ("seed=0,env.mission_s=40.0", 100.0)]}
+    monkeypatch.setattr(records_module, "update_records", lambda sweep, sweep_dir, folder, measures: held)
+    batches = []
+    monkeypatch.setattr(records_module, "run_sweep", lambda sweep, sweep_dir, workers, only: batches.append(only))
+    records_module.run_and_record(path, tmp_path / "out", tmp_path / "records", workers=1, end_by=time.time() + 3600)
+    assert batches == [["seed=1,env.mission_s=20.0"], ["seed=2,env.mission_s=20.0"]]
+    out = capsys.readouterr().out
+    assert "seed=1,env.mission_s=40.0 not started: expected to take 125 min, it would end after --end-by" in out
+    with pytest.raises(ConfigError, match="--end-by '7h20': need a clock time HH:MM"):
+        records_module.clock_time("7h20", option="--end-by")

@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
+import numpy as np
 import yaml
 
 from marl_uav.baselines import evaluate
@@ -43,6 +44,9 @@ from marl_uav.experiment.sweep_report import read_trials, write_report
 TRIALS_FILE = "trials.json"
 #: A measurement kept in a record: a finished trial's run directory and evaluation episodes -> a JSON value.
 Measure = Callable[[Path, int], Any]
+#: A batch's expected wall-clock over its trials' recorded minutes: the evaluation and the record's replay of the
+#: final policy come after a trial's own minutes (at N = 4 about a quarter of them).
+BATCH_MARGIN = 1.25
 
 
 def validation_curve(run_dir: Path) -> dict[str, list[float]]:
@@ -125,27 +129,52 @@ def update_records(sweep: Sweep, sweep_dir: Path, folder: Path,
     return records
 
 
+def expected_minutes(names: list[str], records: Mapping[str, dict[str, Any]]) -> float | None:
+    """The wall-clock a batch of the trials ``names`` (run side by side) is expected to take: BATCH_MARGIN times
+    the longest of its trials' median minutes over the records of trials that differ from it only in their seed;
+    None where a trial has no such record."""
+    def others(name: str) -> str:
+        return ",".join(part for part in name.split(",") if not part.startswith("seed="))
+
+    medians = []
+    for name in names:
+        minutes = [r["minutes"] for r in records.values() if others(r["name"]) == others(name)]
+        if not minutes:
+            return None
+        medians.append(float(np.median(minutes)))
+    return BATCH_MARGIN * max(medians)
+
+
 def run_and_record(sweep_file: Path, sweep_dir: Path, folder: Path, workers: int, run: bool = True,
-                   measures: Mapping[str, Measure] | None = None, start_before: float | None = None) -> Sweep:
+                   measures: Mapping[str, Measure] | None = None, start_before: float | None = None,
+                   end_by: float | None = None) -> Sweep:
     """Run (``run``) the trials of ``sweep_file`` that ``folder`` holds no current record of, in ``sweep_dir``, then
-    record every finished one there (with ``measures``, as :func:`update_records`); return the sweep. No batch
-    starts at or after ``start_before`` (a ``time.time()``): on a machine held until a known hour, a batch that could
-    not end in time is not begun, and the cores are free for the report. The trials run ``workers`` at a time, in the sweep's order,
-    and each batch is recorded as soon as it ends: a machine lost mid-sweep loses at most the batch it was running
-    (a sweep file that puts trials of about the same length side by side loses little to the batches' ends). The
-    sweep directory's own report (``python -m marl_uav.sweep report``) is rewritten only when an evaluation is newer
-    than it: at N > 1 it takes minutes."""
+    record every finished one there (with ``measures``, as :func:`update_records`); return the sweep. The trials run
+    ``workers`` at a time, in the sweep's order, and each batch is recorded as soon as it ends: a machine lost
+    mid-sweep loses at most the batch it was running (a sweep file that puts trials of about the same length side by
+    side loses little to the batches' ends). On a machine held until a known hour, no batch starts at or after
+    ``start_before`` (a ``time.time()``), so that the cores are free for the report; nor does one that
+    :func:`expected_minutes` says would end after ``end_by``, while a later batch of shorter trials still may: the
+    last hours go to what they can finish. The sweep directory's own report (``python -m marl_uav.sweep report``) is
+    rewritten only when an evaluation is newer than it: at N > 1 it takes minutes."""
     sweep = load_sweep(sweep_file)
-    todo = [t.name for t in sweep.trials if t.name not in update_records(sweep, sweep_dir, folder, measures)]
+    records = update_records(sweep, sweep_dir, folder, measures)
+    todo = [t.name for t in sweep.trials if t.name not in records]
     if run and todo:
         print(f"sweep {sweep_file.name} -> {sweep_dir}: {len(todo)} trial(s) to run, {workers} at a time", flush=True)
         for start in range(0, len(todo), workers):
+            batch = todo[start:start + workers]
             if start_before is not None and time.time() >= start_before:
                 print(f"sweep {sweep_file.name}: {len(todo) - start} trial(s) not started: --start-before has passed",
                       flush=True)
                 break
-            run_sweep(sweep, sweep_dir, workers, only=todo[start:start + workers])  # Ctrl-C / SIGTERM: raises
-            update_records(sweep, sweep_dir, folder, measures)
+            minutes = expected_minutes(batch, records)
+            if end_by is not None and minutes is not None and time.time() + 60 * minutes > end_by:
+                print(f"sweep {sweep_file.name}: {', '.join(batch)} not started: expected to take {minutes:.0f} min, "
+                      "it would end after --end-by", flush=True)
+                continue
+            run_sweep(sweep, sweep_dir, workers, only=batch)  # Ctrl-C / SIGTERM: raises
+            records = update_records(sweep, sweep_dir, folder, measures)
     evaluated = [p.stat().st_mtime for p in (sweep_dir / "trials").glob("*/evaluation.json")]
     report = sweep_dir / "report.md"
     if evaluated and (not report.is_file() or report.stat().st_mtime < max(evaluated)):
@@ -153,8 +182,8 @@ def run_and_record(sweep_file: Path, sweep_dir: Path, folder: Path, workers: int
     return sweep
 
 
-def clock_time(text: str, now: datetime.datetime | None = None) -> float:
-    """``--start-before``'s value on this machine's clock, as a ``time.time()``: ``HH:MM`` is its next occurrence
+def clock_time(text: str, now: datetime.datetime | None = None, option: str = "--start-before") -> float:
+    """``option``'s value (``--start-before``, ``--end-by``) on this machine's clock, as a ``time.time()``: ``HH:MM`` is its next occurrence
     (today's, or tomorrow's if today's has passed); ``YYYY-MM-DDTHH:MM`` is that moment, passed or not, for
     scripts chained after one another that must share one deadline."""
     now = now or datetime.datetime.now()
@@ -164,11 +193,17 @@ def clock_time(text: str, now: datetime.datetime | None = None) -> float:
         hour, minute = (int(part) for part in text.split(":"))
         at = now.replace(hour=hour, minute=minute, second=0, microsecond=0)
     except ValueError:
-        raise ConfigError(f"--start-before {text!r}: need a clock time HH:MM (e.g. 07:20) or a date and time "
+        raise ConfigError(f"{option} {text!r}: need a clock time HH:MM (e.g. 07:20) or a date and time "
                           "YYYY-MM-DDTHH:MM (e.g. 2026-12-21T07:20)") from None
     if at <= now:
         at += datetime.timedelta(days=1)
     return at.timestamp()
+
+
+def deadlines(args: argparse.Namespace) -> dict[str, float | None]:
+    """A benchmark's ``--start-before`` and ``--end-by`` as :func:`run_and_record`'s keyword arguments."""
+    return {key: clock_time(text, option=f"--{key.replace('_', '-')}") if text else None
+            for key, text in (("start_before", args.start_before), ("end_by", args.end_by))}
 
 
 def benchmark_parser(description: str, report: Path, records: Path, sweeps: Path) -> argparse.ArgumentParser:
@@ -182,6 +217,8 @@ def benchmark_parser(description: str, report: Path, records: Path, sweeps: Path
     parser.add_argument("--start-before", metavar="HH:MM", help="start no batch of trials at or after this clock time, HH:MM "
                         "(its next occurrence) or YYYY-MM-DDTHH:MM (the machine is held until then); the report is "
                         "written from what is recorded")
+    parser.add_argument("--end-by", metavar="HH:MM", help="start no batch expected to end after this clock time (as "
+                        "--start-before), by its trials' recorded minutes at other seeds; a later, shorter one may")
     parser.add_argument("--report", type=Path, default=report)
     parser.add_argument("--sweeps", type=Path, default=sweeps, help="folder of the sweep files")
     return parser
