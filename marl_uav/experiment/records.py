@@ -183,9 +183,9 @@ def run_and_record(sweep_file: Path, sweep_dir: Path, folder: Path, workers: int
 
 
 def clock_time(text: str, now: datetime.datetime | None = None, option: str = "--start-before") -> float:
-    """``option``'s value (``--start-before``, ``--end-by``) on this machine's clock, as a ``time.time()``: ``HH:MM`` is its next occurrence
-    (today's, or tomorrow's if today's has passed); ``YYYY-MM-DDTHH:MM`` is that moment, passed or not, for
-    scripts chained after one another that must share one deadline."""
+    """``option``'s value (``--start-before``, ``--end-by``) on this machine's clock, as a ``time.time()``:
+    ``HH:MM`` is its next occurrence (today's, or tomorrow's if today's has passed); ``YYYY-MM-DDTHH:MM`` is that
+    moment, passed or not, for scripts chained after one another that must share one deadline."""
     now = now or datetime.datetime.now()
     try:
         if "T" in text:
