@@ -45,7 +45,8 @@ TRIALS_FILE = "trials.json"
 #: A measurement kept in a record: a finished trial's run directory and evaluation episodes -> a JSON value.
 Measure = Callable[[Path, int], Any]
 #: A batch's expected wall-clock over its trials' recorded minutes: the evaluation and the record's replay of the
-#: final policy come after a trial's own minutes (at N = 4 about a quarter of them).
+#: final policy come after a trial's own minutes. Measured 1.05-1.10 for multi_uav_main's N = 2, 4 and 8 pairs on
+#: an idle 2-core machine; the rest is room for a loaded one.
 BATCH_MARGIN = 1.25
 
 
