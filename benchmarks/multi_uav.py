@@ -163,19 +163,56 @@ def metrics_table(rows: list[tuple[str, Cell, dict[str, Any], tuple[str, ...]]])
     return lines + [""]
 
 
-def verdict(cell: Cell, played: dict[str, Any], metric: str) -> str:
-    """The learner against the better heuristic on ``metric`` (higher is better): the difference of the learner's
-    IQM and that heuristic's mean (in % of it for a positive metric), and whether the learner's interval lies above
-    it, below it or spans it."""
+#: The metrics the learner is weighed against each heuristic on, each with the sign of "better" and a short name: the
+#: return it is trained on, the data it is for, and the energy that data costs.
+VERDICT_METRICS = {"return": (1, "return"), "data_collected_mbit": (1, "data"), "energy_per_mbit_j": (-1, "J/Mbit")}
+
+
+def verdict(cell: Cell, played: dict[str, Any], metric: str, heuristic: str) -> tuple[str, str] | None:
+    """The learner against ``heuristic`` on ``metric``: "better", "worse" or "level" (the learner's 95 % interval
+    over seeds lies on the better side of the heuristic's mean, on the worse side, or spans it) and the difference
+    of the learner's IQM and that mean (and in % of it where the mean is positive). None: no record yet."""
     figures = estimates(cell, played, metric)
     if figures["learner"] is None:
-        return "no record yet"
-    name = max(METHODS[1:], key=lambda m: figures[m][0])
+        return None
     point, low, high = figures["learner"]
-    other = figures[name][0]
-    word = "above" if low > other else "below" if high < other else "level with (its interval spans it)"
+    other = figures[heuristic][0]
+    sign = VERDICT_METRICS[metric][0]
+    word = "better" if sign * low > sign * other and sign * high > sign * other else (
+        "worse" if sign * low < sign * other and sign * high < sign * other else "level")
     share = f" ({100 * (point - other) / other:+.1f} %)" if other > 0 else ""
-    return f"{word} the {name}, by {format_number(point - other)}{share}, against {format_number(other)}"
+    return word, f"{format_number(point - other)}{share}"
+
+
+def verdict_section(cells: list[Cell], played: dict[str, dict]) -> list[str]:
+    """A table of the learner against each heuristic in every cell on VERDICT_METRICS, and a count per metric."""
+    pairs = [(metric, heuristic) for metric in VERDICT_METRICS for heuristic in METHODS[1:]]
+    lines = ["In each cell, the learner's IQM over seeds less the heuristic's mean over the same episodes (in % of it "
+             "where that mean is positive), marked **better** or *worse* where the learner's 95 % interval over seeds "
+             "lies wholly on one side of that mean, and level where it spans it (the heuristic's own interval over "
+             "episodes is in the tables above). Higher is better for the return and the data, lower for the energy "
+             "per Mbit.", "",
+             "| cell | " + " | ".join(f"{VERDICT_METRICS[m][1]} vs {h}" for m, h in pairs) + " |",
+             "|---|" + "---|" * len(pairs)]
+    counts = {pair: {"better": 0, "worse": 0, "level": 0} for pair in pairs}
+    for cell in cells:
+        texts = []
+        for metric, heuristic in pairs:
+            found = verdict(cell, played[cell.label], metric, heuristic)
+            if found is None:
+                texts.append("no record yet")
+                continue
+            word, difference = found
+            counts[metric, heuristic][word] += 1
+            texts.append({"better": f"**better**, {difference}", "worse": f"*worse*, {difference}",
+                          "level": f"level, {difference}"}[word])
+        lines.append(f"| {cell.label} | " + " | ".join(texts) + " |")
+    lines.append("")
+    for metric, heuristic in pairs:
+        tally = counts[metric, heuristic]
+        lines.append(f"- {METRICS[metric]} against the {heuristic}: better in {tally['better']}, level in "
+                     f"{tally['level']}, worse in {tally['worse']} of {sum(tally.values())} cells")
+    return lines + [""]
 
 
 def n1_uniform_trials(records: Path) -> list[dict[str, Any]]:
@@ -490,13 +527,8 @@ def report(args: argparse.Namespace, cells: dict[tuple[int, str], Cell], slices:
                   f"![{layout}]({os.path.relpath(images / f'multi_uav_{layout}.png', args.report.parent)})", ""]
     lines += ["## How the learner flies", "", *flight_section([*cells.values(), *slices.values()], played)]
     lines += ["## Where the learner beats the heuristics", "",
-              "In each cell, the learner's IQM against the mean of the heuristic with the higher figure, and where "
-              "the learner's 95 % interval over seeds lies against that mean (the heuristic's own interval over "
-              "episodes is in the tables above).", ""]
-    for cell in [*cells.values(), *slices.values()]:
-        lines.append(f"- {cell.label}: return {verdict(cell, played[cell.label], 'return')}; data collected "
-                     f"{verdict(cell, played[cell.label], 'data_collected_mbit')}")
-    lines += ["", "## Scaling", "", *scaling_section(cells, played)]
+              *verdict_section([*cells.values(), *slices.values()], played)]
+    lines += ["## Scaling", "", *scaling_section(cells, played)]
     main = cells.get((4, "clustered"))
     rows = [("main cell", main, played[main.label], METHODS)] if main else []
     rows += [(label, cell, played[cell.label], ("learner",) if main and cell.env == main.env else METHODS)
