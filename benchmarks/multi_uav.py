@@ -168,13 +168,11 @@ def metrics_table(rows: list[tuple[str, Cell, dict[str, Any], tuple[str, ...]]])
 VERDICT_METRICS = {"return": (1, "return"), "data_collected_mbit": (1, "data"), "energy_per_mbit_j": (-1, "J/Mbit")}
 
 
-def verdict(cell: Cell, played: dict[str, Any], metric: str, heuristic: str) -> tuple[str, str] | None:
+def verdict(cell: Cell, played: dict[str, Any], metric: str, heuristic: str) -> tuple[str, str]:
     """The learner against ``heuristic`` on ``metric``: "better", "worse" or "level" (the learner's 95 % interval
     over seeds lies on the better side of the heuristic's mean, on the worse side, or spans it) and the difference
-    of the learner's IQM and that mean (and in % of it where the mean is positive). None: no record yet."""
+    of the learner's IQM and that mean (and in % of it where the mean is positive); the cell has learner records."""
     figures = estimates(cell, played, metric)
-    if figures["learner"] is None:
-        return None
     point, low, high = figures["learner"]
     other = figures[heuristic][0]
     sign = VERDICT_METRICS[metric][0]
@@ -185,7 +183,8 @@ def verdict(cell: Cell, played: dict[str, Any], metric: str, heuristic: str) -> 
 
 
 def verdict_section(cells: list[Cell], played: dict[str, dict]) -> list[str]:
-    """A table of the learner against each heuristic in every cell on VERDICT_METRICS, and a count per metric."""
+    """A table of the learner against each heuristic in every cell with learner records on VERDICT_METRICS, and a
+    count per metric."""
     pairs = [(metric, heuristic) for metric in VERDICT_METRICS for heuristic in METHODS[1:]]
     lines = ["In each cell, the learner's IQM over seeds less the heuristic's mean over the same episodes (in % of it "
              "where that mean is positive), marked **better** or *worse* where the learner's 95 % interval over seeds "
@@ -195,14 +194,10 @@ def verdict_section(cells: list[Cell], played: dict[str, dict]) -> list[str]:
              "| cell | " + " | ".join(f"{VERDICT_METRICS[m][1]} vs {h}" for m, h in pairs) + " |",
              "|---|" + "---|" * len(pairs)]
     counts = {pair: {"better": 0, "worse": 0, "level": 0} for pair in pairs}
-    for cell in cells:
+    for cell in (cell for cell in cells if cell.records):
         texts = []
         for metric, heuristic in pairs:
-            found = verdict(cell, played[cell.label], metric, heuristic)
-            if found is None:
-                texts.append("no record yet")
-                continue
-            word, difference = found
+            word, difference = verdict(cell, played[cell.label], metric, heuristic)
             counts[metric, heuristic][word] += 1
             texts.append({"better": f"**better**, {difference}", "worse": f"*worse*, {difference}",
                           "level": f"level, {difference}"}[word])
@@ -232,14 +227,19 @@ def main_cells(records: Path) -> dict[tuple[int, str], Cell]:
             for key, members in sorted(by_cell.items())}
 
 
-def slice_cells(records: Path) -> dict[str, Cell]:
-    """The slices by the axes that set them apart from the main cell at N = 4 over clustered devices."""
-    trials = list(read_records(records / "multi_uav_slices").values())
-    cells = {}
-    for name, members in group_trials(trials).items():
-        label = ", ".join(f"{k}={v}" for k, v in members[0]["axes"].items()
-                          if k not in ("seed", "num_uavs", "device_layout"))
-        cells[label] = Cell(label, members[0]["env"], tuple(members), members[0]["episodes"])
+def slice_cells(records: Path, sweeps: Path) -> dict[str, Cell]:
+    """The slices by the axes that set them apart from the main cell at N = 4 over clustered devices, in the sweep
+    file's order, each with the records it has so far (none yet: its heuristics alone)."""
+    name = SWEEP_FILES[-1]
+    sweep = load_sweep(sweeps / name)
+    recorded = group_trials(list(read_records(records / Path(name).stem).values()))
+    cells: dict[str, Cell] = {}
+    for trial in sweep.trials:
+        label = ", ".join(f"{k}={v}" for k, v in trial.values if k not in ("seed", "num_uavs", "device_layout"))
+        if label not in cells:
+            env = json.loads(json.dumps(trial.experiment.to_dict()["env"]))
+            members = recorded.get(",".join(f"{k}={v}" for k, v in trial.values if k != "seed"), [])
+            cells[label] = Cell(label, env, tuple(members), sweep.eval_episodes)
     return cells
 
 
@@ -461,13 +461,19 @@ def frames_section(images: Path, doc: Path) -> list[str]:
     return lines or ["No frame yet: `--recordings DIR` writes them from the learners' run directories."]
 
 
-def compute_section(records: Path, cells: list[Cell], played: dict[str, dict]) -> list[str]:
+def planned_trials(sweeps: Path, name: str) -> int:
+    """How many trials the sweep file ``name`` holds."""
+    return len(load_sweep(sweeps / name).trials)
+
+
+def compute_section(records: Path, sweeps: Path, cells: list[Cell], played: dict[str, dict]) -> list[str]:
     """The training minutes of each sweep's recorded trials and the heuristics' minutes, each env counted once
     (the slices that change only the learner play the main cell's env)."""
     lines = ["| part | trials recorded | training minutes (one worker) |", "|---|---|---|"]
     for name in SWEEP_FILES:
         trials = list(read_records(records / Path(name).stem).values())
-        lines.append(f"| `{name}` | {len(trials)} | {sum(t['minutes'] for t in trials):.0f} |")
+        lines.append(f"| `{name}` | {len(trials)} of {planned_trials(sweeps, name)} | "
+                     f"{sum(t['minutes'] for t in trials):.0f} |")
     folder, group = N1_UNIFORM
     reused = n1_uniform_trials(records)
     lines.append(f"| `{folder}.yaml`'s {group} (issue 15's, the N = 1 uniform cell) | {len(reused)} | "
@@ -494,7 +500,7 @@ def main() -> int:
         for name in SWEEP_FILES:
             run_and_record(args.sweeps / name, args.out / Path(name).stem, args.records / Path(name).stem,
                            args.workers, not args.report_only, **limits)
-        cells, slices = main_cells(args.records), slice_cells(args.records)
+        cells, slices = main_cells(args.records), slice_cells(args.records, args.sweeps)
         folder = args.records / HEURISTICS
         played = {cell.label: heuristics(folder, cell) for cell in [*cells.values(), *slices.values()]}
         images = args.report.parent / "img"
@@ -509,6 +515,16 @@ def main() -> int:
     args.report.write_text("\n".join(report(args, cells, slices, played, images)) + "\n")
     print(f"wrote {args.report}")
     return 0
+
+
+def slices_progress(records: Path, sweeps: Path) -> list[str]:
+    """A line saying how far the slices' sweep is, while it is not done (it resumes; its rows fill in as it runs)."""
+    name = SWEEP_FILES[-1]
+    done, planned = len(read_records(records / Path(name).stem)), planned_trials(sweeps, name)
+    if done >= planned:
+        return []
+    return [f"**In progress**: {done} of `{name}`'s {planned} trials are recorded; a slice without one has its "
+            "heuristics' rows and a learner row of dashes, and one with fewer than 5 seeds says how many it has.", ""]
 
 
 def report(args: argparse.Namespace, cells: dict[tuple[int, str], Cell], slices: dict[str, Cell],
@@ -539,7 +555,7 @@ def report(args: argparse.Namespace, cells: dict[tuple[int, str], Cell], slices:
               "heuristics are the main cell's. Co-channel interference with a fixed channel per UAV (C = N = 4, "
               "UAV i on channel i) is the main cell itself: no two uplinks share a channel, and its episodes are "
               "those of orthogonal uplinks, metric for metric (tests/test_env_options.py checks it).", "",
-              *metrics_table(rows)]
+              *slices_progress(args.records, args.sweeps), *metrics_table(rows)]
     lines += ["## Recordings", "", "`python benchmarks/multi_uav.py --report-only --recordings ~/recordings/multi_uav` "
               f"writes, for each N over {RECORDED_LAYOUT} devices, `nN_learner.rrd` (seed 1's final policy, from its "
               "run directory under `--out` while the machine holds it) and the recording of the heuristic with the "
@@ -548,7 +564,8 @@ def report(args: argparse.Namespace, cells: dict[tuple[int, str], Cell], slices:
               "learner has no recording (the command says so) and its map below stays as committed. The maps below "
               f"are the learner's at {FRAME_AT_S:.0f} s of those episodes.", "",
               *frames_section(images, args.report), ""]
-    lines += ["## Compute", "", *compute_section(args.records, [*cells.values(), *slices.values()], played), ""]
+    lines += ["## Compute", "",
+              *compute_section(args.records, args.sweeps, [*cells.values(), *slices.values()], played), ""]
     lines += ["## How to run your own", "", *own_section(cells, slices), ""]
     return lines
 
