@@ -166,6 +166,7 @@ def metrics_table(rows: list[tuple[str, Cell, dict[str, Any], tuple[str, ...]]])
 #: The metrics the learner is weighed against each heuristic on, each with the sign of "better" and a short name: the
 #: return it is trained on, the data it is for, and the energy that data costs.
 VERDICT_METRICS = {"return": (1, "return"), "data_collected_mbit": (1, "data"), "energy_per_mbit_j": (-1, "J/Mbit")}
+VERDICT_MARKS = {"better": "**better**", "worse": "*worse*", "level": "level"}
 
 
 def verdict(cell: Cell, played: dict[str, Any], metric: str, heuristic: str) -> tuple[str, str]:
@@ -176,8 +177,8 @@ def verdict(cell: Cell, played: dict[str, Any], metric: str, heuristic: str) -> 
     point, low, high = figures["learner"]
     other = figures[heuristic][0]
     sign = VERDICT_METRICS[metric][0]
-    word = "better" if sign * low > sign * other and sign * high > sign * other else (
-        "worse" if sign * low < sign * other and sign * high < sign * other else "level")
+    worst, best = sorted((sign * low, sign * high))
+    word = "better" if worst > sign * other else "worse" if best < sign * other else "level"
     share = f" ({100 * (point - other) / other:+.1f} %)" if other > 0 else ""
     return word, f"{format_number(point - other)}{share}"
 
@@ -199,8 +200,7 @@ def verdict_section(cells: list[Cell], played: dict[str, dict]) -> list[str]:
         for metric, heuristic in pairs:
             word, difference = verdict(cell, played[cell.label], metric, heuristic)
             counts[metric, heuristic][word] += 1
-            texts.append({"better": f"**better**, {difference}", "worse": f"*worse*, {difference}",
-                          "level": f"level, {difference}"}[word])
+            texts.append(f"{VERDICT_MARKS[word]}, {difference}")
         lines.append(f"| {cell.label} | " + " | ".join(texts) + " |")
     lines.append("")
     for metric, heuristic in pairs:
