@@ -24,10 +24,11 @@ for every env the sweep files train on, so that they may run beside the trials r
 
 Learners are given as the IQM over seeds of each seed's mean over the evaluation episodes, with rliable's 95 %
 stratified-bootstrap interval over seeds; heuristics, deterministic policies, as the mean over the episodes with
-the bootstrap interval over episodes. ``--recordings DIR`` writes, for each N over clustered devices (the slices'
-layout), a Rerun recording of one evaluation episode of the learner (seed 1, from its run directory when the machine
-still holds it) and of the heuristic with the higher return, and a PNG of the learner's map half-way through the
-mission into docs/img. Needs the ``sweep`` extra (rliable, matplotlib).
+the percentile-bootstrap interval over episodes (scipy's, vectorised: the report holds hundreds of them).
+``--recordings DIR`` writes, for each N over clustered devices (the slices' layout), a Rerun recording of one
+evaluation episode of the learner (seed 1, from its run directory when the machine still holds it) and of the
+heuristic with the higher return, and a PNG of the learner's map half-way through the mission into docs/img.
+Needs the ``sweep`` extra (rliable, matplotlib).
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ from marl_uav.experiment.records import benchmark_parser, deadlines, read_record
 from marl_uav.experiment.sweep import load_sweep
 from marl_uav.experiment.sweep_report import (
     baselines_for, best_line, cache_key, format_estimate, format_number, group_trials, interval_estimates,
+    mean_interval,
 )
 from marl_uav.physics import data_bits, offered_bits
 from marl_uav.viz.raster import draw_frame
@@ -138,7 +140,7 @@ def estimates(cell: Cell, played: dict[str, Any], metric: str) -> dict[str, tupl
         figures: dict[str, tuple[float, float, float] | None] = {
             "learner": interval_estimates(learner)["iqm"] if len(learner) else None}
         for name in METHODS[1:]:
-            figures[name] = interval_estimates(np.array([e[metric] for e in played[name]]))["mean"]
+            figures[name] = mean_interval(np.array([e[metric] for e in played[name]]))
         _FIGURES[key] = figures
     return _FIGURES[key]
 

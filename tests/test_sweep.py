@@ -274,6 +274,23 @@ def test_the_reports_iqm_and_interval_are_rlibles_on_the_same_numbers():
     assert estimates["iqm"][1] < 3.0 < estimates["iqm"][2]
 
 
+def test_a_heuristics_mean_interval_is_the_same_percentile_bootstrap_as_rliables():
+    import numpy as np
+
+    from marl_uav.experiment.sweep_report import interval_estimates, mean_interval
+
+    episodes = np.array([1.0, 2.0, 3.0, 4.0, 10.0])
+    point, low, high = mean_interval(episodes, seed=0)
+    assert point == pytest.approx(4.0)  # (1 + 2 + 3 + 4 + 10) / 5
+    assert mean_interval(episodes, seed=0) == (point, low, high)  # repeatable
+    _, rliable_low, rliable_high = interval_estimates(episodes, seed=0)["mean"]
+    # Two draws of 10,000 resamples each: their 2.5 % and 97.5 % quantiles agree within resampling noise (the means
+    # of five resampled values move in steps of 0.2).
+    assert low == pytest.approx(rliable_low, abs=0.21) and high == pytest.approx(rliable_high, abs=0.21)
+    assert 1.0 < low < point < high < 10.0
+    assert mean_interval(np.zeros(30)) == (0.0, 0.0, 0.0)  # no near-collision in any episode: no spread
+
+
 def test_iqm_difference_is_the_gap_of_the_two_iqms_with_an_interval_around_it():
     import numpy as np
 

@@ -114,6 +114,19 @@ def interval_estimates(per_seed: np.ndarray, seed: int = 0) -> dict[str, tuple[f
             for k, name in enumerate(("iqm", "mean"))}
 
 
+def mean_interval(values: np.ndarray, seed: int = 0) -> tuple[float, float, float]:
+    """The mean of ``values`` (a deterministic policy's figure per evaluation episode) and its 95 % percentile
+    bootstrap interval over them: ``(point, low, high)``, the statistic :func:`interval_estimates` gives as "mean",
+    from scipy's vectorised bootstrap. rliable draws its resamples in a Python loop (about 5 s an interval), and a
+    report of many cells needs hundreds of heuristic intervals; learners' few-seed figures stay rliable's."""
+    from scipy.stats import bootstrap
+
+    values = np.asarray(values, dtype=float)
+    result = bootstrap((values,), np.mean, n_resamples=BOOTSTRAP_REPS, confidence_level=CONFIDENCE,
+                       method="percentile", vectorized=True, rng=np.random.default_rng(seed))
+    return float(values.mean()), float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
 def iqm_difference(first: np.ndarray, second: np.ndarray, seed: int = 0) -> tuple[float, float, float]:
     """IQM of ``first``'s seeds less that of ``second``'s, with its 95 % interval: rliable's independent stratified
     bootstrap, each group's seeds resampled on their own (two learners' seeds share no randomness)."""
