@@ -50,10 +50,10 @@ from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED
 from marl_uav.experiment.records import benchmark_parser, deadlines, read_records, run_and_record
-from marl_uav.experiment.sweep import load_sweep
+from marl_uav.experiment.sweep import Sweep, load_sweep
 from marl_uav.experiment.sweep_report import (
-    baselines_for, best_line, cache_key, format_estimate, format_number, group_trials, interval_estimates,
-    mean_interval,
+    baselines_for, best_line, cache_key, format_estimate, format_number, group_key, group_trials,
+    interval_estimates, mean_interval,
 )
 from marl_uav.physics import data_bits, offered_bits
 from marl_uav.viz.raster import draw_frame
@@ -229,28 +229,27 @@ def main_cells(records: Path) -> dict[tuple[int, str], Cell]:
             for key, members in sorted(by_cell.items())}
 
 
-def slice_cells(records: Path, sweeps: Path) -> dict[str, Cell]:
+def slice_cells(records: Path, sweeps: dict[str, Sweep]) -> dict[str, Cell]:
     """The slices by the axes that set them apart from the main cell at N = 4 over clustered devices, in the sweep
     file's order, each with the records it has so far (none yet: its heuristics alone)."""
     name = SWEEP_FILES[-1]
-    sweep = load_sweep(sweeps / name)
+    sweep = sweeps[name]
     recorded = group_trials(list(read_records(records / Path(name).stem).values()))
     cells: dict[str, Cell] = {}
     for trial in sweep.trials:
         label = ", ".join(f"{k}={v}" for k, v in trial.values if k not in ("seed", "num_uavs", "device_layout"))
         if label not in cells:
             env = json.loads(json.dumps(trial.experiment.to_dict()["env"]))
-            members = recorded.get(",".join(f"{k}={v}" for k, v in trial.values if k != "seed"), [])
+            members = recorded.get(group_key(trial.values), [])
             cells[label] = Cell(label, env, tuple(members), sweep.eval_episodes)
     return cells
 
 
-def sweep_cells(sweeps: Path) -> list[Cell]:
+def sweep_cells(sweeps: dict[str, Sweep]) -> list[Cell]:
     """Every env the sweep files train on, once, as a cell without records: what the heuristics are played on
     (the records' env sections are these trials' env configs)."""
     cells: dict[str, Cell] = {}
-    for name in SWEEP_FILES:
-        sweep = load_sweep(sweeps / name)
+    for sweep in sweeps.values():
         for trial in sweep.trials:
             env = json.loads(json.dumps(trial.experiment.to_dict()["env"]))
             label = ", ".join(f"{k}={v}" for k, v in trial.values if k != "seed")
@@ -463,18 +462,13 @@ def frames_section(images: Path, doc: Path) -> list[str]:
     return lines or ["No frame yet: `--recordings DIR` writes them from the learners' run directories."]
 
 
-def planned_trials(sweeps: Path, name: str) -> int:
-    """How many trials the sweep file ``name`` holds."""
-    return len(load_sweep(sweeps / name).trials)
-
-
-def compute_section(records: Path, sweeps: Path, cells: list[Cell], played: dict[str, dict]) -> list[str]:
+def compute_section(records: Path, sweeps: dict[str, Sweep], cells: list[Cell], played: dict[str, dict]) -> list[str]:
     """The training minutes of each sweep's recorded trials and the heuristics' minutes, each env counted once
     (the slices that change only the learner play the main cell's env)."""
     lines = ["| part | trials recorded | training minutes (one worker) |", "|---|---|---|"]
-    for name in SWEEP_FILES:
+    for name, sweep in sweeps.items():
         trials = list(read_records(records / Path(name).stem).values())
-        lines.append(f"| `{name}` | {len(trials)} of {planned_trials(sweeps, name)} | "
+        lines.append(f"| `{name}` | {len(trials)} of {len(sweep.trials)} | "
                      f"{sum(t['minutes'] for t in trials):.0f} |")
     folder, group = N1_UNIFORM
     reused = n1_uniform_trials(records)
@@ -494,15 +488,16 @@ def main() -> int:
                         help="only play the heuristics of every env the sweep files train on (cached), no report")
     args = parser.parse_args()
     try:
+        sweeps = {name: load_sweep(args.sweeps / name) for name in SWEEP_FILES}
         if args.heuristics_only:
-            for cell in sweep_cells(args.sweeps):
+            for cell in sweep_cells(sweeps):
                 heuristics(args.records / HEURISTICS, cell)
             return 0
         limits = deadlines(args)
         for name in SWEEP_FILES:
             run_and_record(args.sweeps / name, args.out / Path(name).stem, args.records / Path(name).stem,
                            args.workers, not args.report_only, **limits)
-        cells, slices = main_cells(args.records), slice_cells(args.records, args.sweeps)
+        cells, slices = main_cells(args.records), slice_cells(args.records, sweeps)
         folder = args.records / HEURISTICS
         played = {cell.label: heuristics(folder, cell) for cell in [*cells.values(), *slices.values()]}
         images = args.report.parent / "img"
@@ -514,23 +509,23 @@ def main() -> int:
         return 2
     for line in done:
         print(line)
-    args.report.write_text("\n".join(report(args, cells, slices, played, images)) + "\n")
+    args.report.write_text("\n".join(report(args, sweeps, cells, slices, played, images)) + "\n")
     print(f"wrote {args.report}")
     return 0
 
 
-def slices_progress(records: Path, sweeps: Path) -> list[str]:
+def slices_progress(records: Path, sweeps: dict[str, Sweep]) -> list[str]:
     """A line saying how far the slices' sweep is, while it is not done (it resumes; its rows fill in as it runs)."""
     name = SWEEP_FILES[-1]
-    done, planned = len(read_records(records / Path(name).stem)), planned_trials(sweeps, name)
+    done, planned = len(read_records(records / Path(name).stem)), len(sweeps[name].trials)
     if done >= planned:
         return []
     return [f"**In progress**: {done} of `{name}`'s {planned} trials are recorded; a slice without one has its "
             "heuristics' rows and a learner row of dashes, and one with fewer than 5 seeds says how many it has.", ""]
 
 
-def report(args: argparse.Namespace, cells: dict[tuple[int, str], Cell], slices: dict[str, Cell],
-           played: dict[str, dict], images: Path) -> list[str]:
+def report(args: argparse.Namespace, sweeps: dict[str, Sweep], cells: dict[tuple[int, str], Cell],
+           slices: dict[str, Cell], played: dict[str, dict], images: Path) -> list[str]:
     out = str(args.out).replace(str(Path.home()), "~")
     lines = ["# Multi-UAV experiments (issue 17)", "",
              f"Written by `python benchmarks/multi_uav.py --out {out}` (`--report-only` to rebuild it from the records "
@@ -557,7 +552,7 @@ def report(args: argparse.Namespace, cells: dict[tuple[int, str], Cell], slices:
               "heuristics are the main cell's. Co-channel interference with a fixed channel per UAV (C = N = 4, "
               "UAV i on channel i) is the main cell itself: no two uplinks share a channel, and its episodes are "
               "those of orthogonal uplinks, metric for metric (tests/test_env_options.py checks it).", "",
-              *slices_progress(args.records, args.sweeps), *metrics_table(rows)]
+              *slices_progress(args.records, sweeps), *metrics_table(rows)]
     lines += ["## Recordings", "", "`python benchmarks/multi_uav.py --report-only --recordings ~/recordings/multi_uav` "
               f"writes, for each N over {RECORDED_LAYOUT} devices, `nN_learner.rrd` (seed 1's final policy, from its "
               "run directory under `--out` while the machine holds it) and the recording of the heuristic with the "
@@ -567,7 +562,7 @@ def report(args: argparse.Namespace, cells: dict[tuple[int, str], Cell], slices:
               f"are the learner's at {FRAME_AT_S:.0f} s of those episodes.", "",
               *frames_section(images, args.report), ""]
     lines += ["## Compute", "",
-              *compute_section(args.records, args.sweeps, [*cells.values(), *slices.values()], played), ""]
+              *compute_section(args.records, sweeps, [*cells.values(), *slices.values()], played), ""]
     lines += ["## How to run your own", "", *own_section(cells, slices), ""]
     return lines
 

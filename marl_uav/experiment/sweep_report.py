@@ -26,6 +26,7 @@ import json
 import re
 import warnings
 from pathlib import Path
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
@@ -71,12 +72,17 @@ def _episodes_of(title: str) -> int:
     return int(title.rsplit(" episode(s) from seed", 1)[0].rsplit(" ", 1)[-1])
 
 
+def group_key(axes: Iterable[tuple[str, Any]]) -> str:
+    """The name of a group of trials that differ only in seed: their other ``(axis, value)`` pairs, as in a trial's
+    folder name (``num_uavs=4,association=nearest``), or "all" where seed is the only axis."""
+    return ",".join(f"{k}={v}" for k, v in axes if k != "seed") or "all"
+
+
 def group_trials(trials: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
-    """Trials that differ only in seed, by the name of the rest of their axes."""
+    """Trials that differ only in seed, by :func:`group_key` of their axes."""
     groups: dict[str, list[dict[str, Any]]] = {}
     for trial in trials:
-        key = ",".join(f"{k}={v}" for k, v in trial["axes"].items() if k != "seed") or "all"
-        groups.setdefault(key, []).append(trial)
+        groups.setdefault(group_key(trial["axes"].items()), []).append(trial)
     return groups
 
 
