@@ -26,7 +26,7 @@ Learners are given as the IQM over seeds of each seed's mean over the evaluation
 stratified-bootstrap interval over seeds; heuristics, deterministic policies, as the mean over the episodes with
 the percentile-bootstrap interval over episodes (scipy's, vectorised: the report holds hundreds of them).
 ``--recordings DIR`` writes, for each N over clustered devices (the slices' layout), a Rerun recording of one
-evaluation episode of the learner (seed 1, from its run directory when the machine still holds it) and of the
+evaluation episode of the learner (its lowest seed whose run directory the machine still holds) and of the
 heuristic with the higher return, and a PNG of the learner's map half-way through the mission into docs/img.
 Needs the ``sweep`` extra (rliable, matplotlib).
 """
@@ -386,15 +386,20 @@ class Both:
 
 
 def learner_run(out: Path, n: int) -> Path:
-    """The run directory of the learner's seed 1 at N over RECORDED_LAYOUT devices (it may be gone)."""
-    if n == 1:
-        return out / "multi_uav_n1" / "trials" / f"device_layout={RECORDED_LAYOUT},seed=1"
-    return out / "multi_uav_main" / "trials" / f"seed=1,num_uavs={n},device_layout={RECORDED_LAYOUT}"
+    """The run directory of the learner at N over RECORDED_LAYOUT devices: that of the lowest seed the machine still
+    holds (seed 1's path where it holds none)."""
+    def run(seed: int) -> Path:
+        if n == 1:
+            return out / "multi_uav_n1" / "trials" / f"device_layout={RECORDED_LAYOUT},seed={seed}"
+        return out / "multi_uav_main" / "trials" / f"seed={seed},num_uavs={n},device_layout={RECORDED_LAYOUT}"
+
+    held = [run(seed) for seed in range(1, SEEDS + 1) if (run(seed) / "evaluation.json").is_file()]
+    return held[0] if held else run(1)
 
 
 def write_recordings(directory: Path, images: Path, out: Path, cells: dict[tuple[int, str], Cell],
                      played: dict[str, dict]) -> list[str]:
-    """For each N over RECORDED_LAYOUT devices: one evaluation episode of the learner (seed 1, when its run
+    """For each N over RECORDED_LAYOUT devices: one evaluation episode of the learner (its lowest seed whose run
     directory is here) and of the heuristic with the higher return, as Rerun recordings in ``directory``; the
     learner's map at FRAME_AT_S as a PNG in ``images``. Returns what was written and what was not (a recording that
     fails is reported, not raised: the report is written all the same)."""
@@ -443,21 +448,29 @@ def write_recordings(directory: Path, images: Path, out: Path, cells: dict[tuple
                 continue
             finally:
                 logger.close()
-            done.append(f"N = {n}: {path}")
+            done.append(f"N = {n}: {path}" + (f" ({run.name})" if method == "learner" else ""))
             if method == "learner":
                 images.mkdir(parents=True, exist_ok=True)
-                png = images / f"multi_uav_n{n}.png"
+                for stale in images.glob(f"multi_uav_n{n}_seed*.png"):
+                    stale.unlink()
+                png = images / f"multi_uav_n{n}_seed{_seed_of(run)}.png"
                 plt.imsave(png, frame.frame)
                 done.append(f"N = {n}: {png}")
     return done
 
 
+def _seed_of(run: Path) -> str:
+    """The seed of a trial's run directory, from its name (``seed=4,num_uavs=2,...``)."""
+    return dict(part.split("=", 1) for part in run.name.split(","))["seed"]
+
+
 def frames_section(images: Path, doc: Path) -> list[str]:
+    """The learner's map at FRAME_AT_S for each N, as the last ``--recordings`` wrote it (the PNG names its seed)."""
     lines = []
     for n in UAV_COUNTS:
-        png = images / f"multi_uav_n{n}.png"
-        if png.is_file():
-            caption = f"N = {n}, {RECORDED_LAYOUT} devices, the learner at {FRAME_AT_S:.0f} s"
+        for png in sorted(images.glob(f"multi_uav_n{n}_seed*.png")):
+            seed = png.stem.rsplit("_seed", 1)[1]
+            caption = f"N = {n}, {RECORDED_LAYOUT} devices, the learner (seed {seed}) at {FRAME_AT_S:.0f} s"
             lines.append(f"![{caption}]({os.path.relpath(png, doc.parent)})")
     return lines or ["No frame yet: `--recordings DIR` writes them from the learners' run directories."]
 
@@ -554,12 +567,12 @@ def report(args: argparse.Namespace, sweeps: dict[str, Sweep], cells: dict[tuple
               "those of orthogonal uplinks, metric for metric (tests/test_env_options.py checks it).", "",
               *slices_progress(args.records, sweeps), *metrics_table(rows)]
     lines += ["## Recordings", "", "`python benchmarks/multi_uav.py --report-only --recordings ~/recordings/multi_uav` "
-              f"writes, for each N over {RECORDED_LAYOUT} devices, `nN_learner.rrd` (seed 1's final policy, from its "
-              "run directory under `--out` while the machine holds it) and the recording of the heuristic with the "
+              f"writes, for each N over {RECORDED_LAYOUT} devices, `nN_learner.rrd` (the final policy of the lowest "
+              "seed whose run directory under `--out` the machine still holds; the command prints which) and the recording of the heuristic with the "
               "higher team return (`nN_assignment.rrd` or `nN_straight_line.rrd`), each one evaluation episode "
               "(seed 10000); `rerun ~/recordings/multi_uav/n4_learner.rrd` opens one. Without its run directory a "
               "learner has no recording (the command says so) and its map below stays as committed. The maps below "
-              f"are the learner's at {FRAME_AT_S:.0f} s of those episodes.", "",
+              f"are the learner's at {FRAME_AT_S:.0f} s of those episodes, each naming its seed.", "",
               *frames_section(images, args.report), ""]
     lines += ["## Compute", "",
               *compute_section(args.records, sweeps, [*cells.values(), *slices.values()], played), ""]
