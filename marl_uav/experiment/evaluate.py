@@ -74,7 +74,7 @@ class FlightRecorder:
         for agent, obs in observations.items():
             dx, dy = float(obs[0]) * cfg.area_width_m, float(obs[1]) * cfg.area_height_m
             if math.hypot(dx, dy) > self.FAR_M:
-                speed, yaw = actions[agent]
+                speed, yaw = actions[agent][:2]  # an option's parts (climb, scores) follow: env.action_layout
                 bearing = math.atan2(dy, dx)
                 error = (yaw * math.pi - bearing + math.pi) % (2 * math.pi) - math.pi
                 self.speeds_mps.append(float(speed) * cfg.max_speed_mps)
