@@ -103,6 +103,18 @@ def test_evaluate_shows_the_single_uav_references_for_one_uav_only(capsys):
     assert "Yu et al." not in table.splitlines()[1] and "165.70" not in table and "N = 1 only" in table
 
 
+def test_the_flight_recorder_reads_speed_and_yaw_before_an_options_action_parts():
+    from marl_uav.experiment.evaluate import FlightRecorder
+
+    # Target 100 m due east (dx / X = 100 / 400); the action is [speed, yaw / pi] then, with association 'learned',
+    # one score per candidate: half of V_max = 10 m/s, heading 0.2 pi = 36 deg off the target's bearing of 0.
+    observations = {"uav_0": np.array([0.25, 0.0, 0.5, 0.5, 0.0, 0.0], dtype=np.float32)}
+    action = np.array([0.5, 0.2, 0.9, -0.4, 0.1], dtype=np.float32)
+    recorder = FlightRecorder(lambda obs: {"uav_0": action}, EnvConfig())
+    assert recorder(observations)["uav_0"] is action
+    assert recorder.speeds_mps == [pytest.approx(10.0)] and recorder.heading_errors_deg == [pytest.approx(36.0)]
+
+
 def test_evaluate_flight_shows_the_straight_line_at_its_speed_with_no_heading_error(capsys):
     # More than 20 m from its target a line at V_mr never slows (a slot flies at most V_max x 1 s = 20 m) and
     # heads straight at it.
