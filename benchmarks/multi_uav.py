@@ -53,7 +53,7 @@ from marl_uav.experiment.records import benchmark_parser, deadlines, read_record
 from marl_uav.experiment.sweep import Sweep, load_sweep
 from marl_uav.experiment.sweep_report import (
     baselines_for, best_line, cache_key, format_estimate, format_number, group_key, group_trials,
-    interval_estimates, mean_interval,
+    interval_estimates, mean_interval, trial_axes,
 )
 from marl_uav.physics import data_bits, offered_bits
 from marl_uav.viz.raster import draw_frame
@@ -453,15 +453,10 @@ def write_recordings(directory: Path, images: Path, out: Path, cells: dict[tuple
                 images.mkdir(parents=True, exist_ok=True)
                 for stale in images.glob(f"multi_uav_n{n}_seed*.png"):
                     stale.unlink()
-                png = images / f"multi_uav_n{n}_seed{_seed_of(run)}.png"
+                png = images / f"multi_uav_n{n}_seed{trial_axes(run.name)['seed']}.png"
                 plt.imsave(png, frame.frame)
                 done.append(f"N = {n}: {png}")
     return done
-
-
-def _seed_of(run: Path) -> str:
-    """The seed of a trial's run directory, from its name (``seed=4,num_uavs=2,...``)."""
-    return dict(part.split("=", 1) for part in run.name.split(","))["seed"]
 
 
 def frames_section(images: Path, doc: Path) -> list[str]:

@@ -70,7 +70,7 @@ def test_a_list_valued_axis_is_one_axis_of_the_trials_name_in_the_report(tmp_pat
     path = write_sweep(tmp_path, "base: tiny.yaml\ntrials:\n  - {algo.weight_factors: [1.0, 1.0, 3.0, 1.0], seed: 1}\n")
     (trial,) = load_sweep(path).trials
     assert trial.name == "algo.weight_factors=[1.0,1.0,3.0,1.0],seed=1"
-    axes = sweep_report._axes(trial.name)
+    axes = sweep_report.trial_axes(trial.name)
     assert axes == {"algo.weight_factors": "[1.0,1.0,3.0,1.0]", "seed": "1"}
     assert list(group_trials([{"axes": axes}])) == ["algo.weight_factors=[1.0,1.0,3.0,1.0]"]
 

@@ -45,7 +45,7 @@ BASELINES_FILE = "baselines.json"
 BEST_LINE = "best straight line"  # the key of the best constant speed in baselines_for's result, "... (12.5 m/s)"
 
 
-def _axes(name: str) -> dict[str, str]:
+def trial_axes(name: str) -> dict[str, str]:
     """The axis values of a trial from its folder name ``axis=value,...``; a value may hold commas (a list,
     ``algo.weight_factors=[100.0,100.0,3.0,1.0]``): a part starts only where ``key=`` does."""
     return dict(part.split("=", 1) for part in re.split(r",(?=[\w.]+=)", name) if "=" in part)
@@ -60,7 +60,7 @@ def read_trials(out: Path) -> list[dict[str, Any]]:
             continue
         evaluation = json.loads(evaluation_path.read_text())
         config = yaml.safe_load((run_dir / "config.yaml").read_text())
-        trials.append({"name": run_dir.name, "axes": _axes(run_dir.name), "env": config["env"],
+        trials.append({"name": run_dir.name, "axes": trial_axes(run_dir.name), "env": config["env"],
                        "results": {which: {k: mean for k, (mean, _) in r["team"].items()}
                                    for which, r in evaluation.items()},
                        "episodes": _episodes_of(next(iter(evaluation.values()))["title"])})
