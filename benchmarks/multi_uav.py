@@ -237,10 +237,11 @@ def slice_cells(records: Path, sweeps: dict[str, Sweep]) -> dict[str, Cell]:
     recorded = group_trials(list(read_records(records / Path(name).stem).values()))
     cells: dict[str, Cell] = {}
     for trial in sweep.trials:
-        label = ", ".join(f"{k}={v}" for k, v in trial.values if k not in ("seed", "num_uavs", "device_layout"))
+        axes = trial_axes(trial.name)  # as the records spell them (a YAML true is "true" there, not "True")
+        label = ", ".join(f"{k}={v}" for k, v in axes.items() if k not in ("seed", "num_uavs", "device_layout"))
         if label not in cells:
             env = json.loads(json.dumps(trial.experiment.to_dict()["env"]))
-            members = recorded.get(group_key(trial.values), [])
+            members = recorded.get(group_key(axes.items()), [])
             cells[label] = Cell(label, env, tuple(members), sweep.eval_episodes)
     return cells
 
