@@ -253,7 +253,7 @@ def sweep_cells(sweeps: dict[str, Sweep]) -> list[Cell]:
     for sweep in sweeps.values():
         for trial in sweep.trials:
             env = json.loads(json.dumps(trial.experiment.to_dict()["env"]))
-            label = ", ".join(f"{k}={v}" for k, v in trial.values if k != "seed")
+            label = group_key(trial_axes(trial.name).items())
             cells.setdefault(cache_key(env, sweep.eval_episodes), Cell(label, env, (), sweep.eval_episodes))
     return list(cells.values())
 
@@ -548,8 +548,10 @@ def report(args: argparse.Namespace, sweeps: dict[str, Sweep], cells: dict[tuple
         lines += [f"## Main table, {layout} devices", "", *metrics_table(rows),
                   f"![{layout}]({os.path.relpath(images / f'multi_uav_{layout}.png', args.report.parent)})", ""]
     lines += ["## How the learner flies", "", *flight_section([*cells.values(), *slices.values()], played)]
-    lines += ["## Where the learner beats the heuristics", "",
-              *verdict_section([*cells.values(), *slices.values()], played)]
+    lines += ["## Where the learner beats the heuristics", "", "The main table's cells:", "",
+              *verdict_section(list(cells.values()), played),
+              "The slices' (each on its own seeds so far; one seed's interval is its point):", "",
+              *verdict_section(list(slices.values()), played)]
     lines += ["## Scaling", "", *scaling_section(cells, played)]
     main = cells.get((4, "clustered"))
     rows = [("main cell", main, played[main.label], METHODS)] if main else []
@@ -564,9 +566,10 @@ def report(args: argparse.Namespace, sweeps: dict[str, Sweep], cells: dict[tuple
               *slices_progress(args.records, sweeps), *metrics_table(rows)]
     lines += ["## Recordings", "", "`python benchmarks/multi_uav.py --report-only --recordings ~/recordings/multi_uav` "
               f"writes, for each N over {RECORDED_LAYOUT} devices, `nN_learner.rrd` (the final policy of the lowest "
-              "seed whose run directory under `--out` the machine still holds; the command prints which) and the recording of the heuristic with the "
-              "higher team return (`nN_assignment.rrd` or `nN_straight_line.rrd`), each one evaluation episode "
-              "(seed 10000); `rerun ~/recordings/multi_uav/n4_learner.rrd` opens one. Without its run directory a "
+              "seed whose run directory under `--out` the machine still holds; the command prints which) and the "
+              "recording of the heuristic with the higher team return (`nN_assignment.rrd` or `nN_straight_line.rrd`), "
+              "each one evaluation episode (seed 10000); `rerun ~/recordings/multi_uav/n4_learner.rrd` opens one. "
+              "Without its run directory a "
               "learner has no recording (the command says so) and its map below stays as committed. The maps below "
               f"are the learner's at {FRAME_AT_S:.0f} s of those episodes, each naming its seed.", "",
               *frames_section(images, args.report), ""]
