@@ -418,6 +418,24 @@ def test_run_and_record_records_each_batch_of_trials_before_the_next_starts(tmp_
     assert len(batches) == 2  # every trial recorded: nothing runs again
 
 
+def test_run_and_record_without_run_records_what_the_sweep_dir_holds_and_writes_nothing_there(tmp_path, monkeypatch):
+    from marl_uav.experiment import records as records_module
+
+    path = write_sweep(tmp_path, GRID)
+    out, folder = tmp_path / "out", tmp_path / "records"
+    monkeypatch.setattr(records_module, "write_report", lambda out: None)
+    records_module.run_and_record(path, out, folder, workers=1)  # both trials run, are evaluated and recorded
+    held = records_module.read_records(folder)
+    (folder / records_module.TRIALS_FILE).write_text(json.dumps({"seed=0": held["seed=0"]}))
+    reports, batches = [], []
+    monkeypatch.setattr(records_module, "write_report", reports.append)
+    monkeypatch.setattr(records_module, "run_sweep", lambda sweep, sweep_dir, workers, only: batches.append(only))
+    (out / "report.md").unlink(missing_ok=True)
+    records_module.run_and_record(path, out, folder, workers=1, run=False)
+    assert batches == [] and reports == []  # a report from the records alone: the sweep directory is only read
+    assert sorted(records_module.read_records(folder)) == ["seed=0", "seed=1"]  # seed 1's evaluation recorded again
+
+
 def test_no_batch_starts_after_start_before_whose_clock_time_is_the_next_occurrence_and_a_date_the_moment(tmp_path, monkeypatch, capsys):
     import datetime
 

@@ -156,8 +156,9 @@ def run_and_record(sweep_file: Path, sweep_dir: Path, folder: Path, workers: int
     side loses little to the batches' ends). On a machine held until a known hour, no batch starts at or after
     ``start_before`` (a ``time.time()``), so that the cores are free for the report; nor does one that
     :func:`expected_minutes` says would end after ``end_by``, while a later batch of shorter trials still may: the
-    last hours go to what they can finish. The sweep directory's own report (``python -m marl_uav.sweep report``) is
-    rewritten only when an evaluation is newer than it: at N > 1 it takes minutes."""
+    last hours go to what they can finish. With ``run``, the sweep directory's own report (``python -m marl_uav.sweep
+    report``) is rewritten when an evaluation is newer than it (at N > 1 it takes minutes); without, the sweep
+    directory is only read."""
     sweep = load_sweep(sweep_file)
     records = update_records(sweep, sweep_dir, folder, measures)
     todo = [t.name for t in sweep.trials if t.name not in records]
@@ -176,6 +177,8 @@ def run_and_record(sweep_file: Path, sweep_dir: Path, folder: Path, workers: int
                 continue
             run_sweep(sweep, sweep_dir, workers, only=batch)  # Ctrl-C / SIGTERM: raises
             records = update_records(sweep, sweep_dir, folder, measures)
+    if not run:
+        return sweep
     evaluated = [p.stat().st_mtime for p in (sweep_dir / "trials").glob("*/evaluation.json")]
     report = sweep_dir / "report.md"
     if evaluated and (not report.is_file() or report.stat().st_mtime < max(evaluated)):
