@@ -296,13 +296,19 @@ def flight_section(cells: list[Cell], played: dict[str, dict]) -> list[str]:
              "alone (a slice adds what it names: candidate scores, channel scores, a climb rate), so in the main cells "
              "the learner is a straight line whose speed may follow the state. Its mean flight speed on "
              "the evaluation episodes (the mean over seeds of each seed's mean, and the seeds' range) beside the "
-             "straight line's best constant speed; V_max is 20 m/s.", "",
-             "| cell | learner's speed (m/s) | seeds' range | best line's speed (m/s) |", "|---|---|---|---|"]
+             "straight line's best constant speed; V_max is 20 m/s. Its hovers a mission and the data a hover "
+             "brings (means over seeds) tell a tour from a policy that farms the paper's per-hover rewards (r_dc "
+             "pays the rate and r_aux +500 a hover, whatever the data; docs/model.md): a farm is many hovers of "
+             "little data.", "",
+             "| cell | learner's speed (m/s) | seeds' range | best line's speed (m/s) | hovers | Mbit a hover |",
+             "|---|---|---|---|---|---|"]
     for cell in cells:
         speeds = [r["flight"]["speed_mps"] for r in cell.records]
         if speeds:
+            hovers = np.mean([r["results"]["latest"]["served"] for r in cell.records])
+            mbit = np.mean([r["results"]["latest"]["data_collected_mbit"] for r in cell.records])
             lines.append(f"| {cell.label} | {np.mean(speeds):.1f} | {min(speeds):.1f}-{max(speeds):.1f} | "
-                         f"{played[cell.label]['speed_mps']:g} |")
+                         f"{played[cell.label]['speed_mps']:.1f} | {hovers:.1f} | {f'{mbit / hovers:.3g}' if hovers else '-'} |")
     return lines + [""]
 
 
