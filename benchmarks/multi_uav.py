@@ -49,7 +49,7 @@ from marl_uav.config import ConfigError, EnvConfig, env_config_from_dict
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED
-from marl_uav.experiment.records import benchmark_parser, deadlines, read_records, run_and_record
+from marl_uav.experiment.records import benchmark_parser, deadlines, read_records, run_and_record, validation_curve
 from marl_uav.experiment.sweep import Sweep, load_sweep
 from marl_uav.experiment.sweep_report import (
     baselines_for, best_line, cache_key, format_estimate, format_number, group_key, group_trials,
@@ -78,6 +78,7 @@ SATURATED_LOSS = 0.05
 SEEDS = 5
 FRAME_AT_S = 300.0  # the map of the PNGs: half-way through the 600-s mission
 RECORDED_LAYOUT = "clustered"  # the layout of the recordings and PNGs: the slices' layout
+RECORDED_RUNS = "recorded_runs.json"  # in the HEURISTICS folder: the run each N's learner recording and PNG are of
 
 
 @dataclass(frozen=True)
@@ -307,8 +308,9 @@ def flight_section(cells: list[Cell], played: dict[str, dict]) -> list[str]:
         if speeds:
             hovers = np.mean([r["results"]["latest"]["served"] for r in cell.records])
             mbit = np.mean([r["results"]["latest"]["data_collected_mbit"] for r in cell.records])
+            per_hover = f"{mbit / hovers:.3g}" if hovers else "-"
             lines.append(f"| {cell.label} | {np.mean(speeds):.1f} | {min(speeds):.1f}-{max(speeds):.1f} | "
-                         f"{played[cell.label]['speed_mps']:.1f} | {hovers:.1f} | {f'{mbit / hovers:.3g}' if hovers else '-'} |")
+                         f"{played[cell.label]['speed_mps']:.1f} | {hovers:.1f} | {per_hover} |")
     return lines + [""]
 
 
@@ -404,12 +406,21 @@ def learner_run(out: Path, n: int) -> Path:
     return held[0] if held else run(1)
 
 
-def write_recordings(directory: Path, images: Path, out: Path, cells: dict[tuple[int, str], Cell],
+def recorded_runs(records: Path) -> dict[str, dict[str, Any]]:
+    """What the last ``--recordings`` wrote of each N's learner (RECORDED_RUNS): its run, seed, and the data its run
+    directory's evaluation collected beside its record's (a rerun of a lost run directory need not learn the
+    recorded policy)."""
+    path = records / HEURISTICS / RECORDED_RUNS
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def write_recordings(directory: Path, images: Path, out: Path, records: Path, cells: dict[tuple[int, str], Cell],
                      played: dict[str, dict]) -> list[str]:
     """For each N over RECORDED_LAYOUT devices: one evaluation episode of the learner (its lowest seed whose run
     directory is here) and of the heuristic with the higher return, as Rerun recordings in ``directory``; the
-    learner's map at FRAME_AT_S as a PNG in ``images``. Returns what was written and what was not (a recording that
-    fails is reported, not raised: the report is written all the same)."""
+    learner's map at FRAME_AT_S as a PNG in ``images``, and which run it is in ``records``' RECORDED_RUNS. Returns
+    what was written and what was not (a recording that fails is reported, not raised: the report is written all
+    the same)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -417,7 +428,7 @@ def write_recordings(directory: Path, images: Path, out: Path, cells: dict[tuple
 
     from marl_uav.viz.cli import make_logger
 
-    done = []
+    done, runs = [], recorded_runs(records)
     for n in UAV_COUNTS:
         cell = cells.get((n, RECORDED_LAYOUT))
         if cell is None:
@@ -460,20 +471,46 @@ def write_recordings(directory: Path, images: Path, out: Path, cells: dict[tuple
                 images.mkdir(parents=True, exist_ok=True)
                 for stale in images.glob(f"multi_uav_n{n}_seed*.png"):
                     stale.unlink()
-                png = images / f"multi_uav_n{n}_seed{trial_axes(run.name)['seed']}.png"
+                seed = trial_axes(run.name)["seed"]
+                png = images / f"multi_uav_n{n}_seed{seed}.png"
                 plt.imsave(png, frame.frame)
                 done.append(f"N = {n}: {png}")
+                evaluated = json.loads((run / "evaluation.json").read_text())["latest"]["team"]
+                record = next(r for r in cell.records if trial_axes(r["name"])["seed"] == seed)
+                runs[str(n)] = {"run": run.name, "seed": int(seed),
+                                "data_collected_mbit": evaluated["data_collected_mbit"][0],
+                                "recorded_data_collected_mbit": record["results"]["latest"]["data_collected_mbit"],
+                                "validation_returns": validation_curve(run)["returns"],
+                                "recorded_validation_returns": record["validation"]["returns"]}
+    path = records / HEURISTICS / RECORDED_RUNS
+    path.write_text(json.dumps(dict(sorted(runs.items())), indent=1) + "\n")
     return done
 
 
-def frames_section(images: Path, doc: Path) -> list[str]:
-    """The learner's map at FRAME_AT_S for each N, as the last ``--recordings`` wrote it (the PNG names its seed)."""
-    lines = []
+def frames_section(images: Path, doc: Path, records: Path) -> list[str]:
+    """The learner's map at FRAME_AT_S for each N, as the last ``--recordings`` wrote it (the PNG names its seed),
+    and which recorded runs are reruns whose policy is not the recorded one (their data collected side by side)."""
+    lines, runs, reruns = [], recorded_runs(records), []
     for n in UAV_COUNTS:
         for png in sorted(images.glob(f"multi_uav_n{n}_seed*.png")):
             seed = png.stem.rsplit("_seed", 1)[1]
             caption = f"N = {n}, {RECORDED_LAYOUT} devices, the learner (seed {seed}) at {FRAME_AT_S:.0f} s"
             lines.append(f"![{caption}]({os.path.relpath(png, doc.parent)})")
+        run = runs.get(str(n))
+        if run and not np.isclose(run["data_collected_mbit"], run["recorded_data_collected_mbit"], rtol=1e-9):
+            ours, theirs = run["validation_returns"], run["recorded_validation_returns"]
+            reruns.append(f"N = {n}'s learner (seed {run['seed']}) is of a run trained again with the same config "
+                          "and seed, its own run directory being lost, on a machine whose venv was installed anew "
+                          f"since. It did not learn the recorded policy: {run['data_collected_mbit']:.1f} Mbit on the "
+                          f"30 episodes, where the record collects {run['recorded_data_collected_mbit']:.1f}. The two "
+                          f"runs' first validations agree to {abs(ours[0] / theirs[0] - 1):.0e} of the return "
+                          f"({ours[0]:.4f} and {theirs[0]:.4f}), "
+                          f"their second do not ({ours[1]:.0f} and {theirs[1]:.0f}): a seed repeats a run exactly "
+                          "on one machine (tests/test_learning.py checks it), and a difference in the last digits "
+                          "of the arithmetic grows, over the updates, into another policy. Its recording and map "
+                          "are of the policy it learned.")
+    if reruns:
+        lines = [*reruns, "", *lines]
     return lines or ["No frame yet: `--recordings DIR` writes them from the learners' run directories."]
 
 
@@ -518,7 +555,8 @@ def main() -> int:
         images = args.report.parent / "img"
         for layout in LAYOUTS:
             plot_against_n(images / f"multi_uav_{layout}.png", cells, played, layout)
-        done = (write_recordings(args.recordings, images, args.out, cells, played) if args.recordings else [])
+        done = (write_recordings(args.recordings, images, args.out, args.records, cells, played)
+                if args.recordings else [])
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -578,7 +616,7 @@ def report(args: argparse.Namespace, sweeps: dict[str, Sweep], cells: dict[tuple
               "Without its run directory a "
               "learner has no recording (the command says so) and its map below stays as committed. The maps below "
               f"are the learner's at {FRAME_AT_S:.0f} s of those episodes, each naming its seed.", "",
-              *frames_section(images, args.report), ""]
+              *frames_section(images, args.report, args.records), ""]
     lines += ["## Compute", "",
               *compute_section(args.records, sweeps, [*cells.values(), *slices.values()], played), ""]
     lines += ["## How to run your own", "", *own_section(cells, slices), ""]
