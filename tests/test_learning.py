@@ -586,6 +586,43 @@ def test_the_target_frame_learner_flies_at_its_target_when_its_actor_outputs_yaw
     assert learner.buffers[0].data["action"][0, 1] == pytest.approx(0.0, abs=1e-6)
 
 
+def test_aim_at_chosen_takes_the_offset_of_the_candidate_the_clipped_scores_choose():
+    from marl_uav.algos.moves import aim_at_chosen
+
+    # Own part [dx, dy, x, y] then 3 candidates of 5 features, dx / X and dy / Y first.
+    own = [0.9, 0.9, 0.5, 0.5]
+    candidates = [0.1, 0.0, 0.3, 0.2, 0.0, 0.0, -0.2, 0.5, 0.1, 0.0, 0.4, 0.4, 0.9, 1.0, 1.0]
+    obs = np.array([own + candidates] * 3)
+    scores = np.array([[-1.0, 0.5, 0.2],    # the second
+                       [0.3, 0.3, -0.5],    # a tie: the first, the nearer (the env's rule)
+                       [1.7, 2.5, 0.0]])    # both above 1 clip to 1 in the env: a tie again, the first
+    aimed = aim_at_chosen(obs, scores, candidates_at=4)
+    np.testing.assert_allclose(aimed[:, :2], [[0.0, -0.2], [0.1, 0.0], [0.1, 0.0]])
+    np.testing.assert_array_equal(aimed[:, 2:], obs[:, 2:])  # the rest as observed
+    assert obs[0, 0] == 0.9  # a copy: the observation itself is kept
+
+
+def test_with_learned_association_the_learner_flies_at_the_candidate_its_scores_choose():
+    env = UAVNetworkEnv(association="learned", candidates_k=4, start_box_m=(100.0, 300.0))
+    learner = make_learner("moddpg", env, DDPGConfig(yaw_encoding="target", heading_limit_deg=0.0,
+                                                     actor_hidden=(16,), actor_head=8, critic_hidden=(16,)), seed=0)
+    observations, _ = env.reset(seed=3)
+    obs = observations["uav_0"]
+    scores = env.action_layout["targets"]
+    commands = np.zeros((1, env.action_space("uav_0").shape[0]))
+    commands[0, 0] = 0.2  # 4 m in the slot; the third-nearest candidate scores highest
+    commands[0, scores] = [-1.0, -1.0, 1.0, -1.0]
+    chosen = int(env.candidates[0, 2])
+    assert chosen != env.targets[0]  # the observation's target is the nearest device (reset's), not the choice
+    action = learner.shape(commands, obs[None])[0]
+    (x, y), (cx, cy) = env.uav_positions_m[0], env.device_positions_m[chosen]
+    assert action[1] * np.pi == pytest.approx(np.arctan2(cy - y, cx - x), abs=1e-5)  # straight at the choice
+    env.step({"uav_0": action})
+    assert env.targets[0] == chosen
+    assert np.hypot(cx - x, cy - y) - np.hypot(*(env.device_positions_m[chosen] - env.uav_positions_m[0])) == (
+        pytest.approx(0.2 * env.config.max_speed_mps * env.config.slot_s, abs=1e-3))  # 4 m nearer to it
+
+
 def test_layer_norm_normalises_each_hidden_layer_and_is_off_in_the_paper_learner():
     small_nets = dict(actor_hidden=(16, 12), actor_head=8, critic_hidden=(16, 12))
     env = UAVNetworkEnv()

@@ -32,7 +32,7 @@ from pettingzoo import ParallelEnv
 
 from marl_uav.algos.ddpg import DDPGConfig, DDPGCore, ExplorationNoise
 from marl_uav.algos.moves import (
-    fit_to_slots, project_into_area, slot_range_middle, target_bearing, target_reach, turn_yaw,
+    aim_at_chosen, fit_to_slots, project_into_area, slot_range_middle, target_bearing, target_reach, turn_yaw,
 )
 from marl_uav.algos.networks import ACTION_DIM
 from marl_uav.algos.replay import ReplayBuffer
@@ -54,15 +54,21 @@ class EnvSpec:
     slot_reach_m: float
     #: Horizontal radius D_dc within which a free UAV at the end of a slot starts to hover over its target.
     dc_radius_m: float
+    #: Association 'learned': where the action's candidate scores sit, and where the observation's candidate
+    #: features start (the moves aim at the candidate the scores choose); None otherwise.
+    target_scores: slice | None = None
+    candidates_at: int | None = None
 
     @classmethod
     def of(cls, env: ParallelEnv) -> EnvSpec:
         """The spec of a PettingZoo env that also has ``state_space`` and ``config.weights`` (UAVNetworkEnv)."""
         agents = tuple(env.possible_agents)
         cfg = env.config
+        scores, candidates = env.action_layout.get("targets"), env.observation_layout.get("candidates")
         return cls(agents, env.observation_space(agents[0]).shape[0], env.state_space.shape[0], tuple(cfg.weights),
                    env.action_space(agents[0]).shape[0], (cfg.area_width_m, cfg.area_height_m),
-                   cfg.max_speed_mps * cfg.slot_s, cfg.dc_radius_m)
+                   cfg.max_speed_mps * cfg.slot_s, cfg.dc_radius_m, scores,
+                   None if candidates is None else candidates.start)
 
 
 @dataclass
@@ -199,12 +205,22 @@ class Learner:
         actions = actions.astype(np.float64)
         return self.noise.perturb(actions, self.rng) if explore else actions
 
+    def aimed(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """The observations as the move shaping reads their target: under association 'learned', the candidate
+        the actions' scores choose on this step (:func:`~marl_uav.algos.moves.aim_at_chosen`); else ``obs``."""
+        spec = self.spec
+        if spec.target_scores is None:
+            return obs
+        return aim_at_chosen(obs, actions[..., spec.target_scores], spec.candidates_at)
+
     def shape(self, commands: np.ndarray, obs: np.ndarray) -> np.ndarray:
         """The env actions (N, A) of the actors' ``commands`` (:meth:`command`) by the config's move shaping
         (moves.py), in this order: the speed cap (fit_slots or stop_at_target), the target frame turned into
-        the world's, the projection into the area (stay_in_area)."""
+        the world's, the projection into the area (stay_in_area). The target is the one the env flies the
+        move to (:meth:`aimed`)."""
         actions = np.array(commands, dtype=np.float64)
         spec = self.spec
+        obs = self.aimed(obs, actions)
         if self.config.fit_slots:  # each leg ends at a slot's end; the replay keeps its commands' middle (_add)
             actions[:, 0] = fit_to_slots(actions[:, 0], obs, spec.target_scale, spec.slot_reach_m, spec.dc_radius_m)
         elif self.config.stop_at_target:  # no slot flies past the target; the replay keeps the speed flown
@@ -236,18 +252,21 @@ class Learner:
 
     def _add(self, agent: int, transition: Transition) -> None:
         t = transition
+        # The targets the moves were shaped towards (:meth:`aimed`); the replay keeps the observations themselves.
+        aim = self.aimed(t.obs, t.action)
+        aim_all = None if t.obs_all is None or t.joint_action is None else self.aimed(t.obs_all, t.joint_action)
         if self.config.fit_slots:  # each flown speed as the middle of the commands that fly it
-            t = replace(t, action=self._commanded(t.action, t.obs),
-                        joint_action=None if t.joint_action is None else self._commanded(t.joint_action, t.obs_all))
+            t = replace(t, action=self._commanded(t.action, aim),
+                        joint_action=None if t.joint_action is None else self._commanded(t.joint_action, aim_all))
         if self.target_frame:  # the env's world-frame yaws, measured again from each UAV's target bearing
             scale = self.spec.target_scale
             joint = t.joint_action
             if joint is not None:
-                if t.obs_all is None:
+                if aim_all is None:
                     raise ValueError("yaw_encoding 'target' with a centralised critic needs Transition.obs_all, every "
                                      "UAV's observation on the step it acted")
-                joint = turn_yaw(joint, -target_bearing(t.obs_all, scale))
-            t = replace(t, action=turn_yaw(t.action, -target_bearing(t.obs, scale)), joint_action=joint)
+                joint = turn_yaw(joint, -target_bearing(aim_all, scale))
+            t = replace(t, action=turn_yaw(t.action, -target_bearing(aim, scale)), joint_action=joint)
         if self.conditioned:  # the episode's lambda on every observation the transition holds
             t = replace(t, obs=self.condition(t.obs), next_obs=self.condition(t.next_obs),
                         obs_all=None if t.obs_all is None else self.condition(t.obs_all),

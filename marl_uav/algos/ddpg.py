@@ -57,7 +57,8 @@ class DDPGConfig(Validated):
     actor_head: int = param(300, "units", "width of each of the actor's two heads")
     yaw_encoding: YawEncoding = param("angle", "", "actor's yaw: 'angle' (paper: tanh, a fraction of pi), "
                                       "'vector' (unit (cos, sin), no seam at +-180 deg) or 'target' (the vector encoding of "
-                                      "the yaw measured from the bearing of the UAV's target, for actor and critic)")
+                                      "the yaw measured from the bearing of the UAV's target, for actor and critic; with association "
+                                      "'learned', of the candidate the action's scores choose on that step)")
     stop_at_target: bool = param(False, "", "cap each commanded speed at the one that reaches the target in the slot "
                                  "(as the straight line does): no move flies past it, or out of the area beyond a "
                                  "target on its edge; actions beyond the cap fly as the cap, and the replay keeps "

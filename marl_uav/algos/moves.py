@@ -12,6 +12,28 @@ from __future__ import annotations
 import numpy as np
 
 
+#: Features of each candidate device in an observation under association 'learned' (dx / X, dy / Y first).
+CANDIDATE_FEATURES = 5
+
+
+def aim_at_chosen(obs: np.ndarray, scores: np.ndarray, candidates_at: int) -> np.ndarray:
+    """Observations whose target offset (entries 0 and 1) is that of the candidate each UAV's ``scores`` choose.
+
+    Under association 'learned' the env takes a free UAV's target from its action's scores on the step it acts,
+    before the move, while the observation's offset is to the target chosen on the step before; the moves are
+    shaped towards the new one. The choice is the env's: the highest of the scores clipped to [-1, 1], the first
+    (the nearer candidate) on a tie. The candidates' features start at ``candidates_at``, CANDIDATE_FEATURES
+    each, nearest first. (The env passes over a candidate another UAV has taken; this does not know of that.)"""
+    scores = np.clip(scores, -1.0, 1.0)
+    k = scores.shape[-1]
+    features = obs[..., candidates_at:candidates_at + CANDIDATE_FEATURES * k]
+    features = features.reshape(*obs.shape[:-1], k, CANDIDATE_FEATURES)
+    chosen = np.argmax(scores, axis=-1)[..., None, None]
+    aimed = np.array(obs, copy=True)
+    aimed[..., :2] = np.take_along_axis(features[..., :2], chosen, axis=-2)[..., 0, :]
+    return aimed
+
+
 def target_bearing(obs: np.ndarray, target_scale: tuple[float, float]) -> np.ndarray:
     """Bearing of each UAV's target as a fraction of pi, read from the observations' first two entries
     (dx / X, dy / Y, with ``target_scale`` = (X, Y) in metres); 0 at the target itself (atan2(0, 0))."""
