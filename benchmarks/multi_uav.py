@@ -62,7 +62,8 @@ from marl_uav.viz.scene import scene_of
 ROOT = Path(__file__).resolve().parent.parent
 SWEEPS = ROOT / "configs" / "sweeps"
 RECORDS = ROOT / "benchmarks" / "results"
-SWEEP_FILES = ("multi_uav_n1.yaml", "multi_uav_main.yaml", "multi_uav_slices.yaml")
+SLICES_FILE = "multi_uav_slices.yaml"
+SWEEP_FILES = ("multi_uav_n1.yaml", "multi_uav_main.yaml", SLICES_FILE)
 N1_UNIFORM = ("learners_n1", "config=paper_tuned")  # records folder and group of the N = 1 uniform cell
 HEURISTICS = "multi_uav"  # the records folder of the heuristics (and of their speed sweeps' baselines.json)
 UAV_COUNTS = (1, 2, 4, 8)
@@ -514,14 +515,21 @@ def frames_section(images: Path, doc: Path, records: Path) -> list[str]:
     return lines or ["No frame yet: `--recordings DIR` writes them from the learners' run directories."]
 
 
+def slice_seeds(sweep: Sweep) -> tuple[int, int]:
+    """How many slices a sweep holds (its trials' groups by everything but the seed), and seeds per slice."""
+    count = len({group_key(t.values) for t in sweep.trials})
+    return count, len(sweep.trials) // count
+
+
 def compute_section(records: Path, sweeps: dict[str, Sweep], cells: list[Cell], played: dict[str, dict]) -> list[str]:
     """The training minutes of each sweep's recorded trials and the heuristics' minutes, each env counted once
     (the slices that change only the learner play the main cell's env)."""
     lines = ["| part | trials recorded | training minutes (one worker) |", "|---|---|---|"]
+    minutes = {}
     for name, sweep in sweeps.items():
         trials = list(read_records(records / Path(name).stem).values())
-        lines.append(f"| `{name}` | {len(trials)} of {len(sweep.trials)} | "
-                     f"{sum(t['minutes'] for t in trials):.0f} |")
+        minutes[name] = [t["minutes"] for t in trials]
+        lines.append(f"| `{name}` | {len(trials)} of {len(sweep.trials)} | {sum(minutes[name]):.0f} |")
     folder, group = N1_UNIFORM
     reused = n1_uniform_trials(records)
     lines.append(f"| `{folder}.yaml`'s {group} (issue 15's, the N = 1 uniform cell) | {len(reused)} | "
@@ -529,8 +537,22 @@ def compute_section(records: Path, sweeps: dict[str, Sweep], cells: list[Cell], 
     envs = {cache_key(cell.env, cell.episodes): played[cell.label] for cell in cells}
     lines.append(f"| heuristics (speed sweeps, the best line, the assignment) | {len(envs)} envs | "
                  f"{sum(p['minutes'] for p in envs.values()):.0f} |")
-    return lines + ["", "Two trials run at once on the machine's two cores, so the wall-clock is about half the "
-                        "training minutes; the evaluation of each trial (30 episodes) is not counted."]
+    lines += ["", "Two trials run at once on the machine's two cores, so the wall-clock is about half the "
+                  "training minutes; the evaluation of each trial (30 episodes) is not counted."]
+    slices = sweeps[SLICES_FILE]
+    done = minutes[SLICES_FILE]
+    if done:  # why the slices have fewer seeds than the main table: the grid's wall-clock with SEEDS of them
+        slice_count, per_slice = slice_seeds(slices)
+        median = float(np.median(done))
+        recorded = sum(map(sum, minutes.values())) + sum(t["minutes"] for t in reused) + sum(
+            p["minutes"] for p in envs.values())
+        with_all, planned = ((recorded + (trials - len(done)) * median) / 120  # two workers: minutes / 2 / 60
+                             for trials in (slice_count * SEEDS, len(slices.trials)))
+        lines += ["", f"The slices have {per_slice} seeds each: with {SEEDS}, the grid would take about "
+                      f"{with_all:.0f} h of wall-clock with two workers (the minutes above and each missing slice "
+                      f"trial at the recorded ones' median, {median:.0f} min), over the issue's ~24 h; with "
+                      f"{per_slice}, about {planned:.0f} h."]
+    return lines
 
 
 def main() -> int:
@@ -606,7 +628,9 @@ def report(args: argparse.Namespace, sweeps: dict[str, Sweep], cells: dict[tuple
               "one thing changed at a time. A slice that changes only the learner plays the main cell's env, so its "
               "heuristics are the main cell's. Co-channel interference with a fixed channel per UAV (C = N = 4, "
               "UAV i on channel i) is the main cell itself: no two uplinks share a channel, and its episodes are "
-              "those of orthogonal uplinks, metric for metric (tests/test_env_options.py checks it).", "",
+              "those of orthogonal uplinks, metric for metric (tests/test_env_options.py checks it). The slices have "
+              f"{slice_seeds(sweeps[SLICES_FILE])[1]} seeds each where the main table has {SEEDS} (Compute says why).",
+              "",
               *slices_progress(args.records, sweeps), *metrics_table(rows)]
     lines += ["## Recordings", "", "`python benchmarks/multi_uav.py --report-only --recordings ~/recordings/multi_uav` "
               f"writes, for each N over {RECORDED_LAYOUT} devices, `nN_learner.rrd` (the final policy of the lowest "

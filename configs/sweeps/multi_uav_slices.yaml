@@ -1,9 +1,11 @@
 # Issue 17's slices at N = 4 over clustered devices: the main cell (multi_uav_main.yaml's num_uavs=4,
 # device_layout=clustered: priority association, orthogonal uplinks, MADDPG with separate parameters, 2-D) with one
-# thing changed at a time, 5 seeds each, the final policies' team metrics on the 30 evaluation episodes;
-# benchmarks/multi_uav.py plays the heuristics of every cell. The seed is the outer axis, so that a sweep cut
-# short has every slice at its first seeds. About 36 min a trial, two at once (multi_uav_main.yaml's N = 4 trials
-# took 35-36), the 35 trials about 10.5 h with 2 workers.
+# thing changed at a time, 3 seeds each (the issue's fewer seeds where a cell would not fit: with 5, issue 17's
+# grid would have taken about 25 h of wall-clock on this machine, over its ~24 h; docs/results-multi-uav.md,
+# Compute), the final policies' team metrics on the 30 evaluation episodes; benchmarks/multi_uav.py plays the
+# heuristics of every cell. The seed is the outer axis, so that a sweep cut short has every slice at its first
+# seeds; add seeds 4 and 5 as a block of seven more trials. About 36 min a trial, two at once
+# (multi_uav_main.yaml's N = 4 trials took 35-36), the 21 trials about 6.5 h with 2 workers.
 # benchmarks/multi_uav.py runs it; to run it alone, or to resume it:
 #   python -m marl_uav.sweep configs/sweeps/multi_uav_slices.yaml --out ~/sweeps/multi_uav_slices --workers 2
 #
@@ -47,20 +49,6 @@ trials:
   - {num_uavs: 4, device_layout: clustered, train.algo: moddpg, seed: 3}
   - {num_uavs: 4, device_layout: clustered, algo.share_parameters: true, seed: 3}
   - {num_uavs: 4, device_layout: clustered, flight: 3d, seed: 3}
-  - {num_uavs: 4, device_layout: clustered, association: nearest, seed: 4}
-  - {num_uavs: 4, device_layout: clustered, association: learned, seed: 4}
-  - {num_uavs: 4, device_layout: clustered, interference: co_channel, num_channels: 1, seed: 4}
-  - {num_uavs: 4, device_layout: clustered, interference: co_channel, num_channels: 4, channel_choice: learned, seed: 4}
-  - {num_uavs: 4, device_layout: clustered, train.algo: moddpg, seed: 4}
-  - {num_uavs: 4, device_layout: clustered, algo.share_parameters: true, seed: 4}
-  - {num_uavs: 4, device_layout: clustered, flight: 3d, seed: 4}
-  - {num_uavs: 4, device_layout: clustered, association: nearest, seed: 5}
-  - {num_uavs: 4, device_layout: clustered, association: learned, seed: 5}
-  - {num_uavs: 4, device_layout: clustered, interference: co_channel, num_channels: 1, seed: 5}
-  - {num_uavs: 4, device_layout: clustered, interference: co_channel, num_channels: 4, channel_choice: learned, seed: 5}
-  - {num_uavs: 4, device_layout: clustered, train.algo: moddpg, seed: 5}
-  - {num_uavs: 4, device_layout: clustered, algo.share_parameters: true, seed: 5}
-  - {num_uavs: 4, device_layout: clustered, flight: 3d, seed: 5}
 evaluate:
   episodes: 30
   checkpoints: [latest]
