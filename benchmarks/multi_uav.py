@@ -502,9 +502,10 @@ def frames_section(images: Path, doc: Path, records: Path) -> list[str]:
             ours, theirs = run["validation_returns"], run["recorded_validation_returns"]
             reruns.append(f"N = {n}'s learner (seed {run['seed']}) is of a run trained again with the same config "
                           "and seed, its own run directory being lost (here on a machine whose venv had been "
-                          f"installed anew since). It did not learn the recorded policy: {run['data_collected_mbit']:.1f} Mbit on the "
-                          f"30 episodes, where the record collects {run['recorded_data_collected_mbit']:.1f}. The two "
-                          f"runs' first validations agree to {abs(ours[0] / theirs[0] - 1):.0e} of the return "
+                          "installed anew since). It did not learn the recorded policy: "
+                          f"{run['data_collected_mbit']:.1f} Mbit on the 30 episodes, where the record collects "
+                          f"{run['recorded_data_collected_mbit']:.1f}. The two runs' first validations agree to "
+                          f"{abs(ours[0] / theirs[0] - 1):.0e} of the return "
                           f"({ours[0]:.4f} and {theirs[0]:.4f}), "
                           f"their second do not ({ours[1]:.0f} and {theirs[1]:.0f}): a seed repeats a run exactly "
                           "on one machine (tests/test_learning.py checks it), and a difference in the last digits "
