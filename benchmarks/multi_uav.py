@@ -507,10 +507,10 @@ def frames_section(images: Path, doc: Path, records: Path) -> list[str]:
                           f"{run['recorded_data_collected_mbit']:.1f}. The two runs' first validations agree to "
                           f"{abs(ours[0] / theirs[0] - 1):.0e} of the return "
                           f"({ours[0]:.4f} and {theirs[0]:.4f}), "
-                          f"their second do not ({ours[1]:.0f} and {theirs[1]:.0f}): a seed repeats a run exactly "
-                          "on one machine (tests/test_learning.py checks it), and a difference in the last digits "
-                          "of the arithmetic grows, over the updates, into another policy. Its recording and map "
-                          "are of the policy it learned.")
+                          f"their second do not ({ours[1]:.0f} and {theirs[1]:.0f}): on one machine a seed repeats "
+                          "a run's episodes exactly (tests/test_learning.py checks its first ones), and a "
+                          "difference in the last digits of the arithmetic grows, over the updates, into another "
+                          "policy. Its recording and map are of the policy it learned.")
     if reruns:
         lines = [*reruns, "", *lines]
     return lines or ["No frame yet: `--recordings DIR` writes them from the learners' run directories."]

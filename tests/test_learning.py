@@ -596,7 +596,7 @@ def test_aim_at_chosen_takes_the_offset_of_the_candidate_the_clipped_scores_choo
     scores = np.array([[-1.0, 0.5, 0.2],    # the second
                        [0.3, 0.3, -0.5],    # a tie: the first, the nearer (the env's rule)
                        [1.7, 2.5, 0.0]])    # both above 1 clip to 1 in the env: a tie again, the first
-    aimed = aim_at_chosen(obs, scores, candidates_at=4)
+    aimed = aim_at_chosen(obs, scores, candidates=slice(4, 19))
     np.testing.assert_allclose(aimed[:, :2], [[0.0, -0.2], [0.1, 0.0], [0.1, 0.0]])
     np.testing.assert_array_equal(aimed[:, 2:], obs[:, 2:])  # the rest as observed
     assert obs[0, 0] == 0.9  # a copy: the observation itself is kept

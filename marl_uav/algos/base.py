@@ -54,10 +54,10 @@ class EnvSpec:
     slot_reach_m: float
     #: Horizontal radius D_dc within which a free UAV at the end of a slot starts to hover over its target.
     dc_radius_m: float
-    #: Association 'learned': where the action's candidate scores sit, and where the observation's candidate
-    #: features start (the moves aim at the candidate the scores choose); None otherwise.
+    #: Association 'learned': where the action's candidate scores and the observation's candidate features sit
+    #: (the env's layouts; the moves aim at the candidate the scores choose); None otherwise.
     target_scores: slice | None = None
-    candidates_at: int | None = None
+    candidates: slice | None = None
 
     @classmethod
     def of(cls, env: ParallelEnv) -> EnvSpec:
@@ -67,8 +67,7 @@ class EnvSpec:
         scores, candidates = env.action_layout.get("targets"), env.observation_layout.get("candidates")
         return cls(agents, env.observation_space(agents[0]).shape[0], env.state_space.shape[0], tuple(cfg.weights),
                    env.action_space(agents[0]).shape[0], (cfg.area_width_m, cfg.area_height_m),
-                   cfg.max_speed_mps * cfg.slot_s, cfg.dc_radius_m, scores,
-                   None if candidates is None else candidates.start)
+                   cfg.max_speed_mps * cfg.slot_s, cfg.dc_radius_m, scores, candidates)
 
 
 @dataclass
@@ -211,7 +210,7 @@ class Learner:
         spec = self.spec
         if spec.target_scores is None:
             return obs
-        return aim_at_chosen(obs, actions[..., spec.target_scores], spec.candidates_at)
+        return aim_at_chosen(obs, actions[..., spec.target_scores], spec.candidates)
 
     def shape(self, commands: np.ndarray, obs: np.ndarray) -> np.ndarray:
         """The env actions (N, A) of the actors' ``commands`` (:meth:`command`) by the config's move shaping

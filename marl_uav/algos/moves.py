@@ -12,22 +12,19 @@ from __future__ import annotations
 import numpy as np
 
 
-#: Features of each candidate device in an observation under association 'learned' (dx / X, dy / Y first).
-CANDIDATE_FEATURES = 5
-
-
-def aim_at_chosen(obs: np.ndarray, scores: np.ndarray, candidates_at: int) -> np.ndarray:
+def aim_at_chosen(obs: np.ndarray, scores: np.ndarray, candidates: slice) -> np.ndarray:
     """Observations whose target offset (entries 0 and 1) is that of the candidate each UAV's ``scores`` choose.
 
     Under association 'learned' the env takes a free UAV's target from its action's scores on the step it acts,
     before the move, while the observation's offset is to the target chosen on the step before; the moves are
     shaped towards the new one. The choice is the env's: the highest of the scores clipped to [-1, 1], the first
-    (the nearer candidate) on a tie. The candidates' features start at ``candidates_at``, CANDIDATE_FEATURES
-    each, nearest first. (The env passes over a candidate another UAV has taken; this does not know of that.)"""
+    (the nearer candidate) on a tie. ``candidates`` is where the observation holds the candidates' features (the
+    env's ``observation_layout``), as many each, dx / X and dy / Y first, nearest first. (The env passes over a
+    candidate another UAV has taken; this does not know of that.)"""
     scores = np.clip(scores, -1.0, 1.0)
     k = scores.shape[-1]
-    features = obs[..., candidates_at:candidates_at + CANDIDATE_FEATURES * k]
-    features = features.reshape(*obs.shape[:-1], k, CANDIDATE_FEATURES)
+    features = obs[..., candidates]
+    features = features.reshape(*obs.shape[:-1], k, features.shape[-1] // k)
     chosen = np.argmax(scores, axis=-1)[..., None, None]
     aimed = np.array(obs, copy=True)
     aimed[..., :2] = np.take_along_axis(features[..., :2], chosen, axis=-2)[..., 0, :]
