@@ -386,7 +386,8 @@ def _method_notes() -> list[str]:
         "permutations of (3, 2, 1) / 6) lie within that cone, so the corners and edges are preferences it never "
         "trained at.",
         "- **Cost**: training minutes of one front: for the fixed-weight runs, the sum over its 10 runs (one seed); "
-        "for a one-run learner, its run (evaluation at the 28 preferences not counted).",
+        "for a one-run learner, its run (evaluation at the 28 preferences not counted); CAPQL's in CPU minutes of "
+        "its one-thread process (it ran niced in the other runs' gaps; its wall-clock minutes are in its record).",
         "- **Share of the union**: each seed's hypervolume over that of the union of the fixed-weight runs' fronts "
         "(all 3 seeds, 30 runs), the mean over seeds. The fixed-weight row itself says what one seed's 10 runs "
         "cover of that union: the yardstick for point 2's 95 %, which a single run must reach.",

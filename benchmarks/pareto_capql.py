@@ -17,8 +17,10 @@ learner). CAPQL draws its weights per step, near the simplex's centre (within 22
 from torch's and Python's global generators, which this script seeds from ``--seed``. CAPQL's trainer
 has no resume: the script trains in chunks of 5 % of the steps and saves the agent (with its replay)
 and every generator's state after each, and a run started again continues from the last save. Each
-call of CAPQL's trainer starts a new episode, so 19 of its ~900 episodes end early. Needs the ``peers``
-extra (morl-baselines).
+call of CAPQL's trainer starts a new episode, so 19 of its ~900 episodes end early. Its cost is counted in the
+training process's CPU minutes (one torch thread: one core), so that a run niced beside others, filling
+their gaps, is charged what it would take alone, as a sweep trial's wall-clock minutes on a core of its
+own; the wall-clock minutes are kept beside. Needs the ``peers`` extra (morl-baselines).
 """
 
 from __future__ import annotations
@@ -46,8 +48,8 @@ SCALE = 0.001
 CHUNKS = 20
 
 
-def train_seed(seed: int, out: Path, steps: int) -> tuple["object", float]:
-    """Train (or continue) CAPQL with ``seed`` in ``out``; the agent and the training minutes."""
+def train_seed(seed: int, out: Path, steps: int) -> tuple["object", dict]:
+    """Train (or continue) CAPQL with ``seed`` in ``out``; the agent and its progress (steps, CPU and wall minutes)."""
     from morl_baselines.multi_policy.capql.capql import CAPQL
 
     torch.set_num_threads(1)
@@ -59,7 +61,8 @@ def train_seed(seed: int, out: Path, steps: int) -> tuple["object", float]:
     agent = CAPQL(env, gamma=GAMMA, log=False, seed=seed, device="cpu")
     out.mkdir(parents=True, exist_ok=True)
     progress_path, saved, generators = out / "progress.json", out / "CAPQL.tar", out / "generators.pt"
-    progress = json.loads(progress_path.read_text()) if progress_path.is_file() else {"steps": 0, "minutes": 0.0}
+    progress = (json.loads(progress_path.read_text()) if progress_path.is_file()
+                else {"steps": 0, "minutes": 0.0, "wall_minutes": 0.0})
     if progress["steps"]:
         agent.load(str(saved))
         agent.global_step = progress["steps"]
@@ -71,16 +74,19 @@ def train_seed(seed: int, out: Path, steps: int) -> tuple["object", float]:
         print(f"seed {seed}: continuing from step {progress['steps']} of {steps}", flush=True)
     chunk = -(-steps // CHUNKS)
     while progress["steps"] < steps:
-        began = time.perf_counter()
+        began, began_cpu = time.perf_counter(), time.process_time()
         todo = min(chunk, steps - progress["steps"])
         agent.train(total_timesteps=todo, eval_env=None, ref_point=np.zeros(3))
-        progress = {"steps": progress["steps"] + todo, "minutes": progress["minutes"] + (time.perf_counter() - began) / 60}
+        progress = {"steps": progress["steps"] + todo,
+                    "minutes": progress["minutes"] + (time.process_time() - began_cpu) / 60,
+                    "wall_minutes": progress["wall_minutes"] + (time.perf_counter() - began) / 60}
         agent.save(str(out), filename="CAPQL")
         torch.save({"torch": torch.get_rng_state(), "random": random.getstate(), "env": env.np_random.bit_generator.state,
                     "action_space": env.action_space.np_random.bit_generator.state}, generators)
         progress_path.write_text(json.dumps(progress))
-        print(f"seed {seed}: {progress['steps']}/{steps} steps, {progress['minutes']:.1f} min", flush=True)
-    return agent, progress["minutes"]
+        print(f"seed {seed}: {progress['steps']}/{steps} steps, {progress['minutes']:.1f} CPU min "
+              f"({progress['wall_minutes']:.1f} wall)", flush=True)
+    return agent, progress
 
 
 def capql_front(agent, episodes: int) -> list[dict]:
@@ -117,14 +123,16 @@ def main() -> int:
         if held.get("steps") == args.steps and held.get("episodes") == args.episodes:
             print(f"{name}: recorded in {path}")
             continue
-        agent, minutes = train_seed(seed, args.out / name, args.steps)
+        agent, progress = train_seed(seed, args.out / name, args.steps)
+        minutes = progress["minutes"]
         began = time.perf_counter()
         points = capql_front(agent, args.episodes)
         record = {"steps": args.steps, "episodes": args.episodes, "minutes": minutes,
-                  "evaluation_minutes": (time.perf_counter() - began) / 60, "gamma": GAMMA, "scale": SCALE, "front": points}
+                  "wall_minutes": progress["wall_minutes"], "evaluation_minutes": (time.perf_counter() - began) / 60,
+                  "gamma": GAMMA, "scale": SCALE, "front": points}
         args.results.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(record, indent=1) + "\n")
-        print(f"{name}: {minutes:.1f} min of training; front of {len(points)} preferences in {path}")
+        print(f"{name}: {minutes:.1f} CPU min of training; front of {len(points)} preferences in {path}")
     return 0
 
 
