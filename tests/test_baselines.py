@@ -115,6 +115,25 @@ def test_the_flight_recorder_reads_speed_and_yaw_before_an_options_action_parts(
     assert recorder.speeds_mps == [pytest.approx(10.0)] and recorder.heading_errors_deg == [pytest.approx(36.0)]
 
 
+def test_under_learned_association_the_flight_recorder_measures_against_the_target_the_scores_choose():
+    from marl_uav.experiment.evaluate import FlightRecorder
+
+    # The observation's target (chosen a step earlier) lies 100 m east; its third candidate, which this step's
+    # scores choose and the env flies to, 100 m north. Heading due north (yaw 0.5 pi) is 0 deg off that one,
+    # where it would be 90 deg off the observation's.
+    config = EnvConfig(association="learned")
+    candidates = np.zeros((config.candidates_k, 5), dtype=np.float32)
+    candidates[0, :2], candidates[2, :2] = (0.25, 0.0), (0.0, 0.25)
+    obs = np.concatenate([[0.25, 0.0, 0.5, 0.5, 0.0, 0.0], candidates.ravel()]).astype(np.float32)
+    scores = np.zeros(config.candidates_k, dtype=np.float32)
+    scores[2] = 0.9
+    action = np.concatenate([[0.5, 0.5], scores]).astype(np.float32)
+    recorder = FlightRecorder(lambda observations: {"uav_0": action}, config)
+    recorder({"uav_0": obs})
+    assert recorder.speeds_mps == [pytest.approx(10.0)]
+    assert recorder.heading_errors_deg == [pytest.approx(0.0, abs=1e-5)]
+
+
 def test_evaluate_flight_shows_the_straight_line_at_its_speed_with_no_heading_error(capsys):
     # More than 20 m from its target a line at V_mr never slows (a slot flies at most V_max x 1 s = 20 m) and
     # heads straight at it.

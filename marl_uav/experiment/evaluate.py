@@ -29,7 +29,8 @@ from numpy.typing import ArrayLike
 
 from marl_uav.baselines import BASELINES, evaluate, make_baseline, overhead_rate_bps
 from marl_uav.config import ConfigError, EnvConfig, resolve_env_config
-from marl_uav.envs import UAVNetworkEnv
+from marl_uav.algos.moves import aim_at_chosen
+from marl_uav.envs import UAVNetworkEnv, action_layout, observation_layout
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.physics import max_endurance_speed_mps, propulsion_power_w
 from marl_uav.viz.cli import add_rerun_arguments, make_logger
@@ -57,13 +58,17 @@ class FlightRecorder:
     """A policy wrapper that keeps, for each UAV step begun more than ``FAR_M`` from the target, the commanded
     speed, how far the commanded heading is from the target's direction (the straight line's is 0) and
     whether that direction lies within ``SEAM_DEG`` of +-180 deg, where the paper's tanh yaw jumps from
-    +1 to -1."""
+    +1 to -1. The target is the one the env flies the step to: under association 'learned' the candidate the
+    action's scores choose on this step (:func:`~marl_uav.algos.moves.aim_at_chosen`), not the observation's,
+    which was chosen on the step before."""
 
     FAR_M = 20.0  # nearer than this a policy may rightly slow down or turn to land on the target
     SEAM_DEG = 45.0
 
     def __init__(self, policy: Callable, config: EnvConfig) -> None:
         self._policy, self._config = policy, config
+        self._scores = action_layout(config).get("targets")
+        self._candidates = observation_layout(config).get("candidates")
         self.speeds_mps: list[float] = []
         self.heading_errors_deg: list[float] = []
         self.near_seam: list[bool] = []
@@ -72,6 +77,8 @@ class FlightRecorder:
         actions = self._policy(observations)
         cfg = self._config
         for agent, obs in observations.items():
+            if self._scores is not None:
+                obs = aim_at_chosen(obs, np.asarray(actions[agent])[self._scores], self._candidates)
             dx, dy = float(obs[0]) * cfg.area_width_m, float(obs[1]) * cfg.area_height_m
             if math.hypot(dx, dy) > self.FAR_M:
                 speed, yaw = actions[agent][:2]  # an option's parts (climb, scores) follow: env.action_layout
