@@ -80,6 +80,9 @@ SEEDS = 5
 FRAME_AT_S = 300.0  # the map of the PNGs: half-way through the 600-s mission
 RECORDED_LAYOUT = "clustered"  # the layout of the recordings and PNGs: the slices' layout
 RECORDED_RUNS = "recorded_runs.json"  # in the HEURISTICS folder: the run each N's learner recording and PNG are of
+#: In the HEURISTICS folder, kept by hand: runs trained for this study that no record counts (dropped, or trained
+#: again), each with its run directory's minutes (records.run_minutes) and why.
+UNCOUNTED_RUNS = "uncounted_runs.json"
 
 
 @dataclass(frozen=True)
@@ -538,16 +541,21 @@ def compute_section(records: Path, sweeps: dict[str, Sweep], cells: list[Cell], 
     envs = {cache_key(cell.env, cell.episodes): played[cell.label] for cell in cells}
     lines.append(f"| heuristics (speed sweeps, the best line, the assignment) | {len(envs)} envs | "
                  f"{sum(p['minutes'] for p in envs.values()):.0f} |")
-    lines += ["", "Two trials run at once on the machine's two cores, so the wall-clock is about half the "
+    path = records / HEURISTICS / UNCOUNTED_RUNS
+    uncounted = json.loads(path.read_text()) if path.is_file() else []
+    for run in uncounted:
+        lines.append(f"| not in the records: `{run['run']}`, {run['why']} | 1 | {run['minutes']:.0f} |")
+    counted = sum(map(sum, minutes.values())) + sum(t["minutes"] for t in reused) + sum(
+        p["minutes"] for p in envs.values())
+    lines += ["", f"In all {(counted + sum(r['minutes'] for r in uncounted)) / 60:.1f} h on one worker. "
+                  "Two trials run at once on the machine's two cores, so the wall-clock is about half the "
                   "training minutes; the evaluation of each trial (30 episodes) is not counted."]
     slices = sweeps[SLICES_FILE]
     done = minutes[SLICES_FILE]
     if done:  # why the slices have fewer seeds than the main table: the grid's wall-clock with SEEDS of them
         slice_count, per_slice = slice_seeds(slices)
         median = float(np.median(done))
-        recorded = sum(map(sum, minutes.values())) + sum(t["minutes"] for t in reused) + sum(
-            p["minutes"] for p in envs.values())
-        with_all, planned = ((recorded + (trials - len(done)) * median) / 120  # two workers: minutes / 2 / 60
+        with_all, planned = ((counted + (trials - len(done)) * median) / 120  # two workers: minutes / 2 / 60
                              for trials in (slice_count * SEEDS, len(slices.trials)))
         lines += ["", f"The slices have {per_slice} seeds each: with {SEEDS}, the grid would take about "
                       f"{with_all:.0f} h of wall-clock with two workers (the minutes above and each missing slice "
