@@ -217,6 +217,51 @@ def verdict_section(cells: list[Cell], played: dict[str, dict]) -> list[str]:
     return lines + [""]
 
 
+def slice_effect_section(main: Cell, slices: list[Cell], played: dict[str, dict]) -> list[str]:
+    """What each slice's one change does: its learner against the main cell's learner (the IQMs' difference, marked
+    where the two 95 % intervals over seeds are disjoint), and the straight line's data against the main cell's line
+    (the change's effect on a policy that does not learn). A learner whose return rose while its data fell farms the
+    per-hover rewards where it also hovers more: flagged, with its hovers and the data a hover brings."""
+    def learner(cell: Cell, metric: str) -> tuple[float, float, float]:
+        return estimates(cell, played[cell.label], metric)["learner"]
+
+    def change(cell: Cell, metric: str) -> tuple[str, str]:
+        (point, low, high), (base, base_low, base_high) = learner(cell, metric), learner(main, metric)
+        sign = VERDICT_METRICS[metric][0]
+        ours, theirs = sorted((sign * low, sign * high)), sorted((sign * base_low, sign * base_high))
+        word = "better" if ours[0] > theirs[1] else "worse" if ours[1] < theirs[0] else "level"
+        share = f" ({100 * (point - base) / base:+.1f} %)" if base > 0 else ""
+        return word, f"{VERDICT_MARKS[word]}, {format_number(point - base)}{share}"
+
+    def per_hover(cell: Cell) -> tuple[float, float]:
+        hovers = float(np.mean([r["results"]["latest"]["served"] for r in cell.records]))
+        mbit = float(np.mean([r["results"]["latest"]["data_collected_mbit"] for r in cell.records]))
+        return hovers, mbit / hovers if hovers else float("nan")
+
+    line_base = estimates(main, played[main.label], "data_collected_mbit")["straight line"][0]
+    lines = ["Each slice against the main cell: its learner's IQM less the main cell learner's (in % of it where that "
+             "is positive), marked **better** or *worse* where their 95 % intervals over seeds are disjoint, level "
+             "where they overlap; and the straight line's data less the main cell line's, the change's effect on a "
+             "policy that does not learn (none where the slice changes only the learner).", "",
+             "| slice | seeds | return | data | J/Mbit | line's data | hovers (Mbit a hover) |",
+             "|---|---|---|---|---|---|---|"]
+    main_hovers, main_per_hover = per_hover(main)
+    farms = []
+    for cell in (cell for cell in slices if cell.records):
+        (ret_word, ret), (data_word, data), (_, energy) = (change(cell, m) for m in VERDICT_METRICS)
+        line = estimates(cell, played[cell.label], "data_collected_mbit")["straight line"][0] - line_base
+        line_text = "-" if cell.env == main.env else f"{line:+.1f} ({100 * line / line_base:+.1f} %)"
+        hovers, mbit = per_hover(cell)
+        lines.append(f"| {cell.label} | {len(cell.records)} | {ret} | {data} | {energy} | {line_text} | "
+                     f"{hovers:.0f} ({mbit:.3g}) |")
+        if ret_word == "better" and data_word == "worse" and hovers > main_hovers:
+            farms.append(f"- {cell.label}: the learner's return rose while its data fell, over more hovers: "
+                         f"{hovers:.0f} a mission of {mbit:.3g} Mbit each, where the main cell's learner makes "
+                         f"{main_hovers:.0f} of {main_per_hover:.3g}. It farms the per-hover rewards (r_aux pays +500 "
+                         "a hover whatever the data) rather than collect.")
+    return lines + [""] + (farms + [""] if farms else [])
+
+
 def n1_uniform_trials(records: Path) -> list[dict[str, Any]]:
     """The records of the N = 1 uniform cell: issue 15's runs of the N = 1 preset (N1_UNIFORM)."""
     folder, group = N1_UNIFORM
@@ -640,7 +685,8 @@ def report(args: argparse.Namespace, sweeps: dict[str, Sweep], cells: dict[tuple
               "those of orthogonal uplinks, metric for metric (tests/test_env_options.py checks it). The slices have "
               f"{slice_seeds(sweeps[SLICES_FILE])[1]} seeds each where the main table has {SEEDS} (Compute says why).",
               "",
-              *slices_progress(args.records, sweeps), *metrics_table(rows)]
+              *slices_progress(args.records, sweeps), *metrics_table(rows),
+              *(slice_effect_section(main, list(slices.values()), played) if main and main.records else [])]
     lines += ["## Recordings", "", "`python benchmarks/multi_uav.py --report-only --recordings ~/recordings/multi_uav` "
               f"writes, for each N over {RECORDED_LAYOUT} devices, `nN_learner.rrd` (the final policy of the lowest "
               "seed whose run directory under `--out` the machine still holds; the command prints which) and the "
