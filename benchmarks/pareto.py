@@ -39,7 +39,8 @@ from marl_uav.config import ConfigError, EnvConfig, load_env_config, to_plain
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED
-from marl_uav.experiment.records import benchmark_parser, deadlines, read_records, run_and_record
+from marl_uav.experiment.records import benchmark_parser, current, deadlines, read_records, run_and_record
+from marl_uav.experiment.sweep import load_sweep
 from marl_uav.experiment.sweep_report import cache_key, format_number, group_trials, interval_estimates
 from marl_uav.multi_objective import preference_of, simplex_grid, weights_of
 from marl_uav.multi_objective.front import expected_utility, hypervolume, non_dominated, normalise
@@ -61,6 +62,10 @@ KEPT = ("return", "served", "sum_rate", "harvested_energy_uj", "flight_energy_j"
 #: (the report checks it); the propulsion energy's bounds are physical (:func:`bounds`).
 SUM_RATE_PER_UAV, HARVEST_PER_UAV_UJ = 400.0, 400.0
 OVERRUN = 1.1  # the last hover may run past the mission time: the most energy is the most power over 1.1 missions
+#: CAPQL's budget in env steps, the conditioned learner's 900 episodes of about 575 steps (pareto_capql.py's default):
+#: a record trained on fewer (a smoke run) is not on the same budget and stays out of the table.
+CAPQL_STEPS = 900 * 575
+EPISODES = 30  # evaluation episodes of every point
 
 
 def objectives(team: dict[str, float]) -> np.ndarray:
@@ -119,11 +124,13 @@ def lines(folder: Path, config: EnvConfig, episodes: int) -> list[dict[str, Any]
 
 class Method:
     """A method's fronts: per seed (or one, for the lines) the objective points (M, 3) and the preference each
-    point was asked for ((M, 3), None for the lines), and the training minutes a front cost."""
+    point was asked for ((M, 3), None for the lines), and what a front cost: its training minutes and, for our
+    learners, its training episodes (the budget point 2 weighs)."""
 
     def __init__(self, name: str, points: dict[str, np.ndarray], preferences: dict[str, np.ndarray] | None,
-                 minutes: dict[str, float]) -> None:
+                 minutes: dict[str, float], episodes: dict[str, float] | None = None) -> None:
         self.name, self.points, self.preferences, self.minutes = name, points, preferences, minutes
+        self.episodes = episodes or {}
 
     def coarse(self) -> Method:
         """The same method at the preferences of ``simplex_grid(GRID)`` only (the fixed-weight runs' weights)."""
@@ -132,28 +139,42 @@ class Method:
         grid = simplex_grid(GRID)
         keep = {s: np.array([any(np.allclose(p, g) for g in grid) for p in prefs]) for s, prefs in self.preferences.items()}
         return Method(f"{self.name}, at the {len(grid)} weights", {s: self.points[s][keep[s]] for s in self.points},
-                      {s: self.preferences[s][keep[s]] for s in self.preferences}, self.minutes)
+                      {s: self.preferences[s][keep[s]] for s in self.preferences}, self.minutes, self.episodes)
 
     def union(self) -> np.ndarray:
         return np.concatenate(list(self.points.values()))
 
 
-def _conditioned(name: str, fronts: dict[str, tuple[list[dict], float]]) -> Method | None:
+def _conditioned(name: str, fronts: dict[str, tuple[list[dict], float]],
+                 episodes: dict[str, float] | None = None) -> Method | None:
     if not fronts:
         return None
     points = {s: np.array([objectives(p["team"]) for p in front]) for s, (front, _) in fronts.items()}
     prefs = {s: np.array([p["preference"] for p in front]) for s, (front, _) in fronts.items()}
-    return Method(name, points, prefs, {s: minutes for s, (_, minutes) in fronts.items()})
+    return Method(name, points, prefs, {s: minutes for s, (_, minutes) in fronts.items()}, episodes)
 
 
-def methods_n1(records: Path, config: EnvConfig, episodes: int) -> list[Method]:
+def centre_records(records: Path, sweeps: Path, centre: tuple[str, str]) -> list[dict[str, Any]]:
+    """The records of ``centre``'s group (records folder, group) at SEEDS that its sweep file makes as it stands now
+    (:func:`~marl_uav.experiment.records.current`): a preset changed since leaves them out, as it would its own
+    sweep's."""
+    folder, group = centre
+    held = current(read_records(records / folder), load_sweep(sweeps / f"{folder}.yaml"))
+    return [t for t in group_trials(list(held.values())).get(group, []) if int(t["axes"]["seed"]) in SEEDS]
+
+
+def capql_records(folder: Path) -> dict[str, dict[str, Any]]:
+    """CAPQL's records (seed=S.json) on the same budget and evaluation as the conditioned learner's."""
+    held = {path.stem: json.loads(path.read_text()) for path in sorted(folder.glob("seed=*.json"))}
+    return {s: r for s, r in held.items() if r["steps"] == CAPQL_STEPS and r["episodes"] == EPISODES}
+
+
+def methods_n1(records: Path, sweeps: Path, config: EnvConfig, episodes: int) -> list[Method]:
     """The N = 1 methods that have records: lines, fixed-weight runs, the conditioned learner, CAPQL."""
     line_points = lines(records / FOLDER, config, episodes)
     found = [Method("straight lines (every speed)", {"all": np.array([objectives(p["team"]) for p in line_points])},
                     None, {})]
-    centre_folder, centre_group = CENTRE
-    centre = group_trials(list(read_records(records / centre_folder).values())).get(centre_group, [])
-    fixed = [*read_records(records / FIXED).values(), *[t for t in centre if int(t["axes"]["seed"]) in SEEDS]]
+    fixed = [*read_records(records / FIXED).values(), *centre_records(records, sweeps, CENTRE)]
     by_seed: dict[str, list[dict]] = {}
     for trial in fixed:
         by_seed.setdefault(f"seed={trial['axes']['seed']}", []).append(trial)
@@ -163,11 +184,13 @@ def methods_n1(records: Path, config: EnvConfig, episodes: int) -> list[Method]:
             "tuned learner, one run per weight",
             {s: np.array([objectives(t["results"]["latest"]) for t in ts]) for s, ts in sorted(by_seed.items())},
             {s: np.array([preference_of(t["env"]["weights"], anchor) for t in ts]) for s, ts in sorted(by_seed.items())},
-            {s: float(sum(t["minutes"] for t in ts)) for s, ts in sorted(by_seed.items())}))
-    conditioned = {f"seed={t['axes']['seed']}": (t["front"], t["minutes"])
-                   for t in read_records(records / CONDITIONED).values() if "front" in t}
-    capql = {path.stem: json.loads(path.read_text()) for path in sorted((records / FOLDER / "capql").glob("seed=*.json"))}
-    for method in (_conditioned("conditioned tuned learner, one run", conditioned),
+            {s: float(sum(t["minutes"] for t in ts)) for s, ts in sorted(by_seed.items())},
+            {s: float(sum(t["train"]["episodes"] for t in ts)) for s, ts in sorted(by_seed.items())}))
+    held = [t for t in read_records(records / CONDITIONED).values() if "front" in t]
+    conditioned = {f"seed={t['axes']['seed']}": (t["front"], t["minutes"]) for t in held}
+    conditioned_episodes = {f"seed={t['axes']['seed']}": float(t["train"]["episodes"]) for t in held}
+    capql = capql_records(records / FOLDER / "capql")
+    for method in (_conditioned("conditioned tuned learner, one run", conditioned, conditioned_episodes),
                    _conditioned("CAPQL (morl-baselines), one run", {s: (r["front"], r["minutes"]) for s, r in capql.items()})):
         if method is not None:
             found.append(method)
@@ -289,14 +312,12 @@ def plot_fronts(path: Path, methods: list[Method], title: str) -> None:
 N3_CENTRE = ("learners_n3", "train.algo=maddpg,config=multi_uav_tuned")  # the tuned MADDPG at the env's own w
 
 
-def methods_n3(records: Path, config: EnvConfig, episodes: int) -> list[Method]:
+def methods_n3(records: Path, sweeps: Path, config: EnvConfig, episodes: int) -> list[Method]:
     """The N = 3 methods that have records: lines, the tuned MADDPG at the env's w, the conditioned MADDPG."""
     line_points = lines(records / FOLDER, config, episodes)
     found = [Method("straight lines (every speed, every UAV)",
                     {"all": np.array([objectives(p["team"]) for p in line_points])}, None, {})]
-    folder, group = N3_CENTRE
-    centre = [t for t in group_trials(list(read_records(records / folder).values())).get(group, [])
-              if int(t["axes"]["seed"]) in SEEDS]
+    centre = centre_records(records, sweeps, N3_CENTRE)
     if centre:
         found.append(Method("tuned MADDPG at the env's w (learners_n3)",
                             {f"seed={t['axes']['seed']}": objectives(t["results"]["latest"])[None] for t in centre},
@@ -319,7 +340,8 @@ def main() -> int:
                            not args.report_only, measures, **limits)
         n1 = load_env_config(ROOT / "configs" / "paper_static.yaml")
         n3 = load_env_config(ROOT / "configs" / "multi_uav.yaml")
-        found = {1: methods_n1(args.records, n1, 30), 3: methods_n3(args.records, n3, 30)}
+        found = {1: methods_n1(args.records, args.sweeps, n1, EPISODES),
+                 3: methods_n3(args.records, args.sweeps, n3, EPISODES)}
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -387,7 +409,14 @@ def _method_notes() -> list[str]:
         "trained at.",
         "- **Cost**: training minutes of one front: for the fixed-weight runs, the sum over its 10 runs (one seed); "
         "for a one-run learner, its run (evaluation at the 28 preferences not counted); CAPQL's in CPU minutes of "
-        "its one-thread process (it ran niced in the other runs' gaps; its wall-clock minutes are in its record).",
+        "its one-thread process (it ran niced in the other runs' gaps; its wall-clock minutes are in its record). "
+        "Point 2's budget is weighed in training episodes (the conditioned run's 900 against a fixed-weight run's "
+        "300), since wall-clock minutes on a shared machine measure its load too; the minutes stand beside. CAPQL "
+        f"trains on {CAPQL_STEPS} env steps, the conditioned run's episodes at about 575 steps each; a record of "
+        "fewer steps (a smoke run) is left out.",
+        "- **N = 3**: every UAV learns its own reward vector (`team_reward: false`, as `configs/multi_uav.yaml` and "
+        "issue 15's tuned MADDPG have it) under the preference the team shares; the objectives are the team's sums, "
+        "what the UAVs' own rewards add up to. `--set env.team_reward=true` would train each UAV on those sums.",
         "- **Share of the union**: each seed's hypervolume over that of the union of the fixed-weight runs' fronts "
         "(all 3 seeds, 30 runs), the mean over seeds. The fixed-weight row itself says what one seed's 10 runs "
         "cover of that union: the yardstick for point 2's 95 %, which a single run must reach.",
@@ -406,23 +435,26 @@ def _goal(methods: list[Method], low: np.ndarray, high: np.ndarray, reference: M
                 "conditioned runs are recorded."]
     union = hypervolume(reference.union(), low, high)
     runs = len(reference.union())
-    cost = np.mean(list(conditioned.minutes.values())) / (sum(reference.minutes.values()) / runs)
+    budget = np.mean(list(conditioned.episodes.values())) / (sum(reference.episodes.values()) / runs)
+    minutes = np.mean(list(conditioned.minutes.values())) / (sum(reference.minutes.values()) / runs)
     texts = []
     for variant, where in ((conditioned, f"at the {FINE_POINTS} preferences of simplex_grid({FINE_GRID})"),
                            (conditioned.coarse(), f"at the {len(simplex_grid(GRID))} weights alone")):
         ratios = np.array([hypervolume(p, low, high) / union for p in variant.points.values()])
         texts.append((mean_estimate(ratios), ratios, where))
-    mean = texts[0][0]
-    if cost > 3:
-        held = "does not hold (the run costs more than 3 fixed-weight runs)"
+    lows, highs = [m[1] for m, _, _ in texts], [m[2] for m, _, _ in texts]
+    if budget > 3:
+        held = "does not hold (the run trains on more than 3 fixed-weight runs' episodes)"
     else:
-        held = ("holds" if mean[1] >= 0.95 else "does not hold" if mean[2] < 0.95 else
-                "is not settled (the interval spans 95 %)")
+        held = ("holds" if min(lows) >= 0.95 else "does not hold" if max(highs) < 0.95 else
+                "is not settled (an interval spans 95 %, or one front reaches it and the other does not)")
     parts = [f"{_estimate_text(m, 3)} {where} (seeds {', '.join(f'{r:.3f}' for r in ratios)})"
              for m, ratios, where in texts]
     return [f"Point 2's goal {held}: the conditioned run's hypervolume is {parts[0]} of the hypervolume of the union "
-            f"of the {runs} fixed-weight runs' fronts; {parts[1]}; at {cost:.2f} times the minutes of one fixed-weight "
-            "run (the goal: at least 0.95, at most 3)."]
+            f"of the {runs} fixed-weight runs' fronts; {parts[1]}. It trains on {budget:.2f} times the episodes of "
+            f"one fixed-weight run (the budget), in {minutes:.2f} times its minutes (wall-clock beside other runs on "
+            "the machine's two cores, so a figure of the load as well). The goal: at least 0.95 on both fronts, at "
+            "most 3 times the episodes."]
 
 
 if __name__ == "__main__":

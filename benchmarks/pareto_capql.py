@@ -37,12 +37,12 @@ import torch
 
 from marl_uav.config import load_env_config
 from marl_uav.envs.mo_gymnasium import MOUAVNetworkEnv
-from pareto import front  # benchmarks/pareto.py, beside this script: the same evaluation at every preference
+from pareto import CAPQL_STEPS, front  # benchmarks/pareto.py, beside this script: the same evaluation at every preference
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "configs" / "paper_static.yaml"
 RESULTS = ROOT / "benchmarks" / "results" / "pareto" / "capql"
-STEPS = 900 * 575  # the conditioned learner's budget: 900 episodes of about 575 steps
+STEPS = CAPQL_STEPS  # the conditioned learner's budget: 900 episodes of about 575 steps
 GAMMA = 0.95
 SCALE = 0.001
 CHUNKS = 20

@@ -112,6 +112,22 @@ def test_the_conditioned_actor_takes_the_preference_and_its_output_changes_with_
     assert learner.condition(np.zeros((2, 6))).tolist() == [[0] * 6 + [0, 0, 1]] * 2
 
 
+@pytest.mark.parametrize("algo, num_uavs", [("moddpg", 1), ("maddpg", 2)])
+def test_the_conditioned_critic_takes_the_preference_and_its_value_changes_with_it(algo, num_uavs):
+    env, learner = conditioned(num_uavs=num_uavs, algo=algo)
+    fixed = make_learner(algo, env, DDPGConfig(**TINY), seed=0)
+    critic = learner.cores[0].critics[0]
+    width = critic.net[0].in_features
+    assert width == fixed.cores[0].critics[0].net[0].in_features + 3  # the UAV's own observation carries lambda
+    # lambda ends the own observation: [obs, action] (MODDPG), [state, obs, joint action] (MADDPG)
+    end = learner.obs_dim + (learner.spec.state_dim if algo == "maddpg" else 0)
+    x = torch.zeros(2, width)
+    x[0, end - 3:end], x[1, end - 3:end] = torch.tensor([1.0, 0.0, 0.0]), torch.tensor([0.0, 0.0, 1.0])
+    with torch.no_grad():
+        q = critic(x)
+    assert q[0].item() != q[1].item()
+
+
 def test_the_conditioned_critic_scalarises_each_transition_with_its_own_preferences_weights():
     _, learner = conditioned(reward_scale=0.01, weight_factors=(1.0, 1.0, 0.6, 1.0))
     r = torch.tensor([[1.0, 2.0, 3.0, 4.0], [1.0, 2.0, 3.0, 4.0]])
@@ -231,6 +247,7 @@ def test_the_mo_gymnasium_adapter_folds_the_shaping_into_each_objective_so_any_p
         check_env(env, skip_render_check=True)
     obs, _ = env.reset(seed=3)
     lams = simplex_grid(3)
+    flight_only = 0
     for _ in range(40):
         obs, reward, terminated, truncated, info = env.step(np.array([0.6, 0.25]))
         for lam in lams:
@@ -239,7 +256,9 @@ def test_the_mo_gymnasium_adapter_folds_the_shaping_into_each_objective_so_any_p
         assert not terminated
         r_dc, r_eh, r_ec, r_aux = info["reward_vector"]
         if r_dc == r_eh == 0:  # a slot of flight alone: r = [0, 0, -P, r_aux] -> 0.001 [r_aux, r_aux, -15 P + r_aux]
+            flight_only += 1
             assert reward == pytest.approx(0.001 * np.array([r_aux, r_aux, 15 * r_ec + r_aux]), rel=1e-5)
+    assert flight_only > 0  # the branch above ran
     a, b = MOUAVNetworkEnv(), MOUAVNetworkEnv()
     first = a.reset(seed=5)[0], b.reset(seed=5)[0]
     assert np.array_equal(*first)
