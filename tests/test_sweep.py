@@ -396,26 +396,30 @@ def test_a_record_outlives_its_run_directory_and_a_changed_preset_drops_it(tmp_p
     assert read_records(folder) == {}
 
 
-def test_run_and_record_records_each_batch_of_trials_before_the_next_starts(tmp_path, monkeypatch):
+def test_run_and_record_records_each_trial_as_it_ends_before_the_next_starts(tmp_path, monkeypatch):
     from marl_uav.experiment import records as records_module
 
     path = write_sweep(tmp_path, GRID)
     out, folder = tmp_path / "out", tmp_path / "records"
-    batches, recorded_before = [], []
+    started, recorded_before, runs = [], [], []
 
-    def run_batch(sweep, sweep_dir, workers, only):
-        batches.append(list(only))
-        recorded_before.append(sorted(records_module.read_records(folder)))
-        return run_sweep(sweep, sweep_dir, workers, progress=False, only=only)
+    def run(sweep, sweep_dir, workers, only, may_start, on_done):
+        def asked(trial):
+            started.append(trial.name)
+            recorded_before.append(sorted(records_module.read_records(folder)))
+            return may_start(trial)
 
-    monkeypatch.setattr(records_module, "run_sweep", run_batch)
+        runs.append(list(only))
+        return run_sweep(sweep, sweep_dir, workers, progress=False, only=only, may_start=asked, on_done=on_done)
+
+    monkeypatch.setattr(records_module, "run_sweep", run)
     monkeypatch.setattr(records_module, "write_report", lambda out: None)  # the sweep's own report: minutes of bootstrap
     records_module.run_and_record(path, out, folder, workers=1)
-    assert batches == [["seed=0"], ["seed=1"]]
-    assert recorded_before == [[], ["seed=0"]]  # the first trial's record was written before the second ran
+    assert runs == [["seed=0", "seed=1"]] and started == ["seed=0", "seed=1"]
+    assert recorded_before == [[], ["seed=0"]]  # the first trial's record was written before the second started
     assert sorted(records_module.read_records(folder)) == ["seed=0", "seed=1"]
     records_module.run_and_record(path, out, folder, workers=1)
-    assert len(batches) == 2  # every trial recorded: nothing runs again
+    assert len(runs) == 1  # every trial recorded: nothing runs again
 
 
 def test_run_and_record_without_run_records_what_the_sweep_dir_holds_and_writes_nothing_there(tmp_path, monkeypatch):
@@ -429,7 +433,7 @@ def test_run_and_record_without_run_records_what_the_sweep_dir_holds_and_writes_
     (folder / records_module.TRIALS_FILE).write_text(json.dumps({"seed=0": held["seed=0"]}))
     reports, batches = [], []
     monkeypatch.setattr(records_module, "write_report", reports.append)
-    monkeypatch.setattr(records_module, "run_sweep", lambda sweep, sweep_dir, workers, only: batches.append(only))
+    monkeypatch.setattr(records_module, "run_sweep", lambda sweep, sweep_dir, workers, **kw: batches.append(kw))
     (out / "report.md").unlink(missing_ok=True)
     records_module.run_and_record(path, out, folder, workers=1, run=False)
     assert batches == [] and reports == []  # a report from the records alone: the sweep directory is only read
@@ -451,24 +455,26 @@ def test_no_batch_starts_after_start_before_whose_clock_time_is_the_next_occurre
     with pytest.raises(ConfigError, match="--start-before '2026-13-01T07:20'"):
         records_module.clock_time("2026-13-01T07:20")
     path = write_sweep(tmp_path, GRID)
-    batches = []
-    monkeypatch.setattr(records_module, "run_sweep", lambda sweep, sweep_dir, workers, only: batches.append(only))
     records_module.run_and_record(path, tmp_path / "out", tmp_path / "records", workers=1, start_before=time.time() - 1)
-    assert batches == [] and "2 trial(s) not started: --start-before has passed" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "seed=0 not started: --start-before has passed" in out and "seed=1 not started" in out
+    assert not list((tmp_path / "out").glob("trials/*/checkpoints/latest.pt"))  # nothing trained
+    with pytest.raises(ConfigError, match="engine 'ray': may_start and on_done are for the local engine"):
+        run_sweep(load_sweep(path), tmp_path / "out", 1, engine="ray", on_done=lambda name, state: None)
 
 
-def test_expected_minutes_of_a_batch_is_the_margin_times_its_longest_trials_median_over_other_seeds():
-    from marl_uav.experiment.records import BATCH_MARGIN, expected_minutes
+def test_expected_minutes_of_a_trial_is_the_margin_times_the_median_of_its_other_seeds():
+    from marl_uav.experiment.records import MARGIN, expected_minutes
 
     records = {name: {"name": name, "minutes": minutes} for name, minutes in [
         ("seed=0,num_uavs=2", 10.0), ("seed=1,num_uavs=2", 30.0), ("seed=2,num_uavs=2", 11.0),  # median 11
         ("seed=0,num_uavs=4", 40.0)]}
-    assert expected_minutes(["seed=3,num_uavs=2"], records) == pytest.approx(BATCH_MARGIN * 11.0)
-    assert expected_minutes(["seed=3,num_uavs=2", "seed=3,num_uavs=4"], records) == pytest.approx(BATCH_MARGIN * 40.0)
-    assert expected_minutes(["seed=3,num_uavs=2", "seed=3,num_uavs=8"], records) is None  # N = 8 never recorded
+    assert expected_minutes("seed=3,num_uavs=2", records) == pytest.approx(MARGIN * 11.0)
+    assert expected_minutes("seed=3,num_uavs=4", records) == pytest.approx(MARGIN * 40.0)
+    assert expected_minutes("seed=3,num_uavs=8", records) is None  # N = 8 never recorded
 
 
-def test_a_batch_expected_to_end_after_end_by_is_passed_over_for_a_later_shorter_one(tmp_path, monkeypatch, capsys):
+def test_a_trial_expected_to_end_after_end_by_is_passed_over_for_a_later_shorter_one(tmp_path, monkeypatch, capsys):
     from marl_uav.experiment import records as records_module
 
     path = write_sweep(tmp_path, GRID.replace("seed: [0, 1]", "seed: [0, 1, 2]\n  env.mission_s: [20.0, 40.0]"))
@@ -476,10 +482,19 @@ def test_a_batch_expected_to_end_after_end_by_is_passed_over_for_a_later_shorter
     held = {name: {"name": name, "minutes": minutes}
             for name, minutes in [("seed=0,env.mission_s=20.0", 10.0), ("seed=0,env.mission_s=40.0", 100.0)]}
     monkeypatch.setattr(records_module, "update_records", lambda sweep, sweep_dir, folder, measures: held)
-    batches = []
-    monkeypatch.setattr(records_module, "run_sweep", lambda sweep, sweep_dir, workers, only: batches.append(only))
+    started = []
+
+    def run(sweep, sweep_dir, workers, only, may_start, on_done):  # starts what may_start lets, in order
+        for trial in (t for t in sweep.trials if t.name in only):
+            why = may_start(trial)
+            if why is None:
+                started.append(trial.name)
+            else:
+                print(f"{trial.name} not started: {why}")
+
+    monkeypatch.setattr(records_module, "run_sweep", run)
     records_module.run_and_record(path, tmp_path / "out", tmp_path / "records", workers=1, end_by=time.time() + 3600)
-    assert batches == [["seed=1,env.mission_s=20.0"], ["seed=2,env.mission_s=20.0"]]
+    assert started == ["seed=1,env.mission_s=20.0", "seed=2,env.mission_s=20.0"]
     out = capsys.readouterr().out
     assert "seed=1,env.mission_s=40.0 not started: expected to take 125 min, it would end after --end-by" in out
     with pytest.raises(ConfigError, match="--end-by '7h20': need a clock time HH:MM"):

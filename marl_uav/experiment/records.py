@@ -25,6 +25,7 @@ import csv
 import datetime
 import json
 import os
+import threading
 import time
 from pathlib import Path
 from typing import Any, Callable, Mapping
@@ -38,16 +39,16 @@ from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED, FlightRecorder
 from marl_uav.experiment.experiment import SECTION_TYPES, experiment_from_sections
-from marl_uav.experiment.sweep import Sweep, load_sweep, run_sweep
+from marl_uav.experiment.sweep import Sweep, Trial, load_sweep, run_sweep
 from marl_uav.experiment.sweep_report import read_trials, write_report
 
 TRIALS_FILE = "trials.json"
 #: A measurement kept in a record: a finished trial's run directory and evaluation episodes -> a JSON value.
 Measure = Callable[[Path, int], Any]
-#: A batch's expected wall-clock over its trials' recorded minutes: the evaluation and the record's replay of the
-#: final policy come after a trial's own minutes. Measured 1.05-1.10 for multi_uav_main's N = 2, 4 and 8 pairs on
-#: an idle 2-core machine; the rest is room for a loaded one.
-BATCH_MARGIN = 1.25
+#: A trial's expected wall-clock over the recorded minutes of its other seeds: the evaluation and the record's
+#: replay of the final policy come after a trial's own minutes. Measured 1.05-1.10 for multi_uav_main's N = 2, 4
+#: and 8 pairs on an idle 2-core machine; the rest is room for a loaded one.
+MARGIN = 1.25
 
 
 def validation_curve(run_dir: Path) -> dict[str, list[float]]:
@@ -130,20 +131,14 @@ def update_records(sweep: Sweep, sweep_dir: Path, folder: Path,
     return records
 
 
-def expected_minutes(names: list[str], records: Mapping[str, dict[str, Any]]) -> float | None:
-    """The wall-clock a batch of the trials ``names`` (run side by side) is expected to take: BATCH_MARGIN times
-    the longest of its trials' median minutes over the records of trials that differ from it only in their seed;
-    None where a trial has no such record."""
-    def others(name: str) -> str:
-        return ",".join(part for part in name.split(",") if not part.startswith("seed="))
+def expected_minutes(name: str, records: Mapping[str, dict[str, Any]]) -> float | None:
+    """The wall-clock the trial ``name`` is expected to take: MARGIN times the median minutes of the records of
+    trials that differ from it only in their seed; None where there is none."""
+    def others(trial: str) -> str:
+        return ",".join(part for part in trial.split(",") if not part.startswith("seed="))
 
-    medians = []
-    for name in names:
-        minutes = [r["minutes"] for r in records.values() if others(r["name"]) == others(name)]
-        if not minutes:
-            return None
-        medians.append(float(np.median(minutes)))
-    return BATCH_MARGIN * max(medians)
+    minutes = [r["minutes"] for r in records.values() if others(r["name"]) == others(name)]
+    return MARGIN * float(np.median(minutes)) if minutes else None
 
 
 def run_and_record(sweep_file: Path, sweep_dir: Path, folder: Path, workers: int, run: bool = True,
@@ -151,32 +146,34 @@ def run_and_record(sweep_file: Path, sweep_dir: Path, folder: Path, workers: int
                    end_by: float | None = None) -> Sweep:
     """Run (``run``) the trials of ``sweep_file`` that ``folder`` holds no current record of, in ``sweep_dir``, then
     record every finished one there (with ``measures``, as :func:`update_records`); return the sweep. The trials run
-    ``workers`` at a time, in the sweep's order, and each batch is recorded as soon as it ends: a machine lost
-    mid-sweep loses at most the batch it was running (a sweep file that puts trials of about the same length side by
-    side loses little to the batches' ends). On a machine held until a known hour, no batch starts at or after
-    ``start_before`` (a ``time.time()``), so that the cores are free for the report; nor does one that
-    :func:`expected_minutes` says would end after ``end_by``, while a later batch of shorter trials still may: the
-    last hours go to what they can finish. With ``run``, the sweep directory's own report (``python -m marl_uav.sweep
-    report``) is rewritten when an evaluation is newer than it (at N > 1 it takes minutes); without, the sweep
-    directory is only read."""
+    ``workers`` at a time in the sweep's order, the next started as one ends, and each is recorded as soon as it
+    ends: a machine lost mid-sweep loses only the trials it was running. On a machine held until a known hour, no
+    trial starts at or after ``start_before`` (a ``time.time()``), so that the cores are free for the report; nor
+    does one that :func:`expected_minutes` says would end after ``end_by``, while a later, shorter one still may:
+    the last hours go to what they can finish. With ``run``, the sweep directory's own report (``python -m
+    marl_uav.sweep report``) is rewritten when an evaluation is newer than it (at N > 1 it takes minutes); without,
+    the sweep directory is only read."""
     sweep = load_sweep(sweep_file)
     records = update_records(sweep, sweep_dir, folder, measures)
     todo = [t.name for t in sweep.trials if t.name not in records]
     if run and todo:
         print(f"sweep {sweep_file.name} -> {sweep_dir}: {len(todo)} trial(s) to run, {workers} at a time", flush=True)
-        for start in range(0, len(todo), workers):
-            batch = todo[start:start + workers]
+        held, lock = {"records": records}, threading.Lock()
+
+        def may_start(trial: Trial) -> str | None:
             if start_before is not None and time.time() >= start_before:
-                print(f"sweep {sweep_file.name}: {len(todo) - start} trial(s) not started: --start-before has passed",
-                      flush=True)
-                break
-            minutes = expected_minutes(batch, records)
+                return "--start-before has passed"
+            with lock:
+                minutes = expected_minutes(trial.name, held["records"])
             if end_by is not None and minutes is not None and time.time() + 60 * minutes > end_by:
-                print(f"sweep {sweep_file.name}: {', '.join(batch)} not started: expected to take {minutes:.0f} min, "
-                      "it would end after --end-by", flush=True)
-                continue
-            run_sweep(sweep, sweep_dir, workers, only=batch)  # Ctrl-C / SIGTERM: raises
-            records = update_records(sweep, sweep_dir, folder, measures)
+                return f"expected to take {minutes:.0f} min, it would end after --end-by"
+            return None
+
+        def record(name: str, state: str) -> None:
+            with lock:
+                held["records"] = update_records(sweep, sweep_dir, folder, measures)
+
+        run_sweep(sweep, sweep_dir, workers, only=todo, may_start=may_start, on_done=record)  # Ctrl-C: raises
     if not run:
         return sweep
     evaluated = [p.stat().st_mtime for p in (sweep_dir / "trials").glob("*/evaluation.json")]
@@ -218,11 +215,11 @@ def benchmark_parser(description: str, report: Path, records: Path, sweeps: Path
     parser.add_argument("--records", type=Path, default=records, help="folder of the sweeps' records")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="trials at once")
     parser.add_argument("--report-only", action="store_true", help="run no trial: record what OUT holds, then report")
-    parser.add_argument("--start-before", metavar="HH:MM", help="start no batch of trials at or after this clock time, HH:MM "
+    parser.add_argument("--start-before", metavar="HH:MM", help="start no trial at or after this clock time, HH:MM "
                         "(its next occurrence) or YYYY-MM-DDTHH:MM (the machine is held until then); the report is "
                         "written from what is recorded")
-    parser.add_argument("--end-by", metavar="HH:MM", help="start no batch expected to end after this clock time (as "
-                        "--start-before), by its trials' recorded minutes at other seeds; a later, shorter one may")
+    parser.add_argument("--end-by", metavar="HH:MM", help="start no trial expected to end after this clock time (as "
+                        "--start-before), by its recorded minutes at other seeds; a later, shorter one may")
     parser.add_argument("--report", type=Path, default=report)
     parser.add_argument("--sweeps", type=Path, default=sweeps, help="folder of the sweep files")
     return parser

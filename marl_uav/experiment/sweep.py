@@ -50,7 +50,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Collection, Iterator
+from collections.abc import Callable, Collection, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -350,20 +350,31 @@ def _run_on_ray(sweep: Sweep, out: Path, todo: list[Trial], workers: int, addres
         ray.shutdown()
 
 
+#: Asked as a trial is about to start (engine 'local'): None to start it, or why not (it is left as it stands).
+MayStart = Callable[["Trial"], "str | None"]
+#: Called as each trial ends (engine 'local'), with its name and status, while the others run on.
+OnDone = Callable[[str, str], None]
+
+
 def run_sweep(sweep: Sweep, out: Path, workers: int, retry_failed: bool = False, progress: bool = True,
-              engine: str = "local", address: str | None = None, only: Collection[str] | None = None) -> dict:
+              engine: str = "local", address: str | None = None, only: Collection[str] | None = None,
+              may_start: MayStart | None = None, on_done: OnDone | None = None) -> dict:
     """Run every trial of ``sweep`` not yet done under ``out`` with ``engine`` ('local': ``workers`` processes on
     this machine; 'ray': Ray tasks, on the cluster at ``address`` or a local instance); return the count of
     trials by status. ``only``: the names of the trials to run, the others left as they stand (a report that
-    holds some trials' records from an earlier machine runs the rest). The sweep holds ``out``'s lock while it
-    runs: a second sweep on it stops with a ConfigError."""
+    holds some trials' records from an earlier machine runs the rest). With the local engine, ``may_start`` is
+    asked before each trial starts (a machine held until a known hour starts only what it can finish) and
+    ``on_done`` told as each ends (so that its results are kept before the next ends). The sweep holds ``out``'s
+    lock while it runs: a second sweep on it stops with a ConfigError."""
     if only is not None:
         unknown = sorted(set(only) - {t.name for t in sweep.trials})
         if unknown:
             raise ConfigError(f"{sweep.path} has no trial named {', '.join(map(repr, unknown))}")
+    if engine != "local" and (may_start or on_done):
+        raise ConfigError(f"engine {engine!r}: may_start and on_done are for the local engine")
     prepare(sweep, out)
     with hold_directory(out, "marl_uav.sweep"), _stop_on_signals():
-        return _run_sweep(sweep, out, workers, retry_failed, progress, engine, address, only)
+        return _run_sweep(sweep, out, workers, retry_failed, progress, engine, address, only, may_start, on_done)
 
 
 @contextmanager
@@ -388,7 +399,8 @@ def _interrupt(signum: int, frame: Any) -> None:
 
 
 def _run_sweep(sweep: Sweep, out: Path, workers: int, retry_failed: bool, progress: bool, engine: str,
-               address: str | None, only: Collection[str] | None) -> dict:
+               address: str | None, only: Collection[str] | None, may_start: MayStart | None,
+               on_done: OnDone | None) -> dict:
     states = {t.name: status(out / "trials" / t.name) for t in sweep.trials}
     if retry_failed:
         for trial in sweep.trials:
@@ -402,7 +414,7 @@ def _run_sweep(sweep: Sweep, out: Path, workers: int, retry_failed: bool, progre
         if todo and engine == "ray":
             states |= _run_on_ray(sweep, out, todo, workers, address, bar)
         elif todo:
-            states |= _run_here(sweep, out, todo, workers, bar)
+            states |= _run_here(sweep, out, todo, workers, bar, may_start, on_done)
     finally:
         bar.show(out, running=0)
         bar.close()
@@ -410,11 +422,24 @@ def _run_sweep(sweep: Sweep, out: Path, workers: int, retry_failed: bool, progre
     return {k: v for k, v in counts.items() if v}
 
 
-def _run_here(sweep: Sweep, out: Path, todo: list[Trial], workers: int, bar: _SweepProgress) -> dict[str, str]:
-    """Run ``todo`` on this machine, ``workers`` trials at a time (each a subprocess); Ctrl-C stops them all."""
+def _run_here(sweep: Sweep, out: Path, todo: list[Trial], workers: int, bar: _SweepProgress,
+              may_start: MayStart | None = None, on_done: OnDone | None = None) -> dict[str, str]:
+    """Run ``todo`` on this machine in its order, ``workers`` trials at a time (each a subprocess, the next started
+    as one ends, if ``may_start`` lets it); Ctrl-C stops them all."""
     runner = _Runner(sweep, out)
+
+    def run(trial: Trial) -> str:
+        why = may_start(trial) if may_start is not None else None
+        if why is not None:
+            print(f"{trial.name} not started: {why}", flush=True)
+            return status(out / "trials" / trial.name)
+        state = runner.run(trial)
+        if on_done is not None:
+            on_done(trial.name, state)
+        return state
+
     with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="trial") as pool:
-        futures = {pool.submit(runner.run, t): t for t in todo}
+        futures = {pool.submit(run, t): t for t in todo}
         try:
             while any(not f.done() for f in futures):
                 bar.show(out, running=sum(1 for f in futures if f.running()))
