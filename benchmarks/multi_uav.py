@@ -176,18 +176,28 @@ VERDICT_METRICS = {"return": (1, "return"), "data_collected_mbit": (1, "data"), 
 VERDICT_MARKS = {"better": "**better**", "worse": "*worse*", "level": "level"}
 
 
+def side(metric: str, ours: tuple[float, float], theirs: tuple[float, float]) -> str:
+    """"better", "worse" or "level": the interval ``ours`` lies wholly on the better side of ``theirs`` (a point is
+    an interval of one value) on ``metric``, wholly on the worse side, or they overlap."""
+    sign = VERDICT_METRICS[metric][0]
+    (our_low, our_high), (their_low, their_high) = sorted(sign * v for v in ours), sorted(sign * v for v in theirs)
+    return "better" if our_low > their_high else "worse" if our_high < their_low else "level"
+
+
+def difference(point: float, base: float) -> str:
+    """``point - base``, and in % of ``base`` where it is positive."""
+    share = f" ({100 * (point - base) / base:+.1f} %)" if base > 0 else ""
+    return f"{format_number(point - base)}{share}"
+
+
 def verdict(cell: Cell, played: dict[str, Any], metric: str, heuristic: str) -> tuple[str, str]:
     """The learner against ``heuristic`` on ``metric``: "better", "worse" or "level" (the learner's 95 % interval
     over seeds lies on the better side of the heuristic's mean, on the worse side, or spans it) and the difference
-    of the learner's IQM and that mean (and in % of it where the mean is positive); the cell has learner records."""
+    of the learner's IQM and that mean; the cell has learner records."""
     figures = estimates(cell, played, metric)
     point, low, high = figures["learner"]
     other = figures[heuristic][0]
-    sign = VERDICT_METRICS[metric][0]
-    worst, best = sorted((sign * low, sign * high))
-    word = "better" if worst > sign * other else "worse" if best < sign * other else "level"
-    share = f" ({100 * (point - other) / other:+.1f} %)" if other > 0 else ""
-    return word, f"{format_number(point - other)}{share}"
+    return side(metric, (low, high), (other, other)), difference(point, other)
 
 
 def verdict_section(cells: list[Cell], played: dict[str, dict]) -> list[str]:
@@ -217,6 +227,13 @@ def verdict_section(cells: list[Cell], played: dict[str, dict]) -> list[str]:
     return lines + [""]
 
 
+def hovers_of(cell: Cell) -> tuple[float, float]:
+    """The learner's hovers a mission and the data a hover brings (Mbit), each the mean over the cell's seeds."""
+    hovers = float(np.mean([r["results"]["latest"]["served"] for r in cell.records]))
+    mbit = float(np.mean([r["results"]["latest"]["data_collected_mbit"] for r in cell.records]))
+    return hovers, mbit / hovers if hovers else float("nan")
+
+
 def slice_effect_section(main: Cell, slices: list[Cell], played: dict[str, dict]) -> list[str]:
     """What each slice's one change does: its learner against the main cell's learner (the IQMs' difference, marked
     where the two 95 % intervals over seeds are disjoint), and the straight line's data against the main cell's line
@@ -227,16 +244,8 @@ def slice_effect_section(main: Cell, slices: list[Cell], played: dict[str, dict]
 
     def change(cell: Cell, metric: str) -> tuple[str, str]:
         (point, low, high), (base, base_low, base_high) = learner(cell, metric), learner(main, metric)
-        sign = VERDICT_METRICS[metric][0]
-        ours, theirs = sorted((sign * low, sign * high)), sorted((sign * base_low, sign * base_high))
-        word = "better" if ours[0] > theirs[1] else "worse" if ours[1] < theirs[0] else "level"
-        share = f" ({100 * (point - base) / base:+.1f} %)" if base > 0 else ""
-        return word, f"{VERDICT_MARKS[word]}, {format_number(point - base)}{share}"
-
-    def per_hover(cell: Cell) -> tuple[float, float]:
-        hovers = float(np.mean([r["results"]["latest"]["served"] for r in cell.records]))
-        mbit = float(np.mean([r["results"]["latest"]["data_collected_mbit"] for r in cell.records]))
-        return hovers, mbit / hovers if hovers else float("nan")
+        word = side(metric, (low, high), (base_low, base_high))
+        return word, f"{VERDICT_MARKS[word]}, {difference(point, base)}"
 
     line_base = estimates(main, played[main.label], "data_collected_mbit")["straight line"][0]
     lines = ["Each slice against the main cell: its learner's IQM less the main cell learner's (in % of it where that "
@@ -245,13 +254,13 @@ def slice_effect_section(main: Cell, slices: list[Cell], played: dict[str, dict]
              "policy that does not learn (none where the slice changes only the learner).", "",
              "| slice | seeds | return | data | J/Mbit | line's data | hovers (Mbit a hover) |",
              "|---|---|---|---|---|---|---|"]
-    main_hovers, main_per_hover = per_hover(main)
+    main_hovers, main_per_hover = hovers_of(main)
     farms = []
     for cell in (cell for cell in slices if cell.records):
         (ret_word, ret), (data_word, data), (_, energy) = (change(cell, m) for m in VERDICT_METRICS)
         line = estimates(cell, played[cell.label], "data_collected_mbit")["straight line"][0] - line_base
         line_text = "-" if cell.env == main.env else f"{line:+.1f} ({100 * line / line_base:+.1f} %)"
-        hovers, mbit = per_hover(cell)
+        hovers, mbit = hovers_of(cell)
         lines.append(f"| {cell.label} | {len(cell.records)} | {ret} | {data} | {energy} | {line_text} | "
                      f"{hovers:.0f} ({mbit:.3g}) |")
         if ret_word == "better" and data_word == "worse" and hovers > main_hovers:
@@ -355,9 +364,8 @@ def flight_section(cells: list[Cell], played: dict[str, dict]) -> list[str]:
     for cell in cells:
         speeds = [r["flight"]["speed_mps"] for r in cell.records]
         if speeds:
-            hovers = np.mean([r["results"]["latest"]["served"] for r in cell.records])
-            mbit = np.mean([r["results"]["latest"]["data_collected_mbit"] for r in cell.records])
-            per_hover = f"{mbit / hovers:.3g}" if hovers else "-"
+            hovers, mbit = hovers_of(cell)
+            per_hover = f"{mbit:.3g}" if hovers else "-"
             lines.append(f"| {cell.label} | {np.mean(speeds):.1f} | {min(speeds):.1f}-{max(speeds):.1f} | "
                          f"{played[cell.label]['speed_mps']:.1f} | {hovers:.1f} | {per_hover} |")
     return lines + [""]
@@ -670,7 +678,7 @@ def report(args: argparse.Namespace, sweeps: dict[str, Sweep], cells: dict[tuple
     lines += ["## How the learner flies", "", *flight_section([*cells.values(), *slices.values()], played)]
     lines += ["## Where the learner beats the heuristics", "", "The main table's cells:", "",
               *verdict_section(list(cells.values()), played),
-              "The slices' (each on its own seeds so far; one seed's interval is its point):", "",
+              "The slices' (each learner over its own seeds, a slice's heuristics on its own env):", "",
               *verdict_section(list(slices.values()), played)]
     lines += ["## Scaling", "", *scaling_section(cells, played)]
     main = cells.get((4, "clustered"))

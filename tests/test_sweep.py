@@ -474,7 +474,7 @@ def test_expected_minutes_of_a_trial_is_the_margin_times_the_median_of_its_other
     assert expected_minutes("seed=3,num_uavs=8", records) is None  # N = 8 never recorded
 
 
-def test_a_trial_expected_to_end_after_end_by_is_passed_over_for_a_later_shorter_one(tmp_path, monkeypatch, capsys):
+def test_a_trial_expected_to_end_after_end_by_is_passed_over_for_a_later_shorter_one(tmp_path, monkeypatch):
     from marl_uav.experiment import records as records_module
 
     path = write_sweep(tmp_path, GRID.replace("seed: [0, 1]", "seed: [0, 1, 2]\n  env.mission_s: [20.0, 40.0]"))
@@ -482,7 +482,7 @@ def test_a_trial_expected_to_end_after_end_by_is_passed_over_for_a_later_shorter
     held = {name: {"name": name, "minutes": minutes}
             for name, minutes in [("seed=0,env.mission_s=20.0", 10.0), ("seed=0,env.mission_s=40.0", 100.0)]}
     monkeypatch.setattr(records_module, "update_records", lambda sweep, sweep_dir, folder, measures: held)
-    started = []
+    started, passed_over = [], {}
 
     def run(sweep, sweep_dir, workers, only, may_start, on_done):  # starts what may_start lets, in order
         for trial in (t for t in sweep.trials if t.name in only):
@@ -490,12 +490,12 @@ def test_a_trial_expected_to_end_after_end_by_is_passed_over_for_a_later_shorter
             if why is None:
                 started.append(trial.name)
             else:
-                print(f"{trial.name} not started: {why}")
+                passed_over[trial.name] = why
 
     monkeypatch.setattr(records_module, "run_sweep", run)
     records_module.run_and_record(path, tmp_path / "out", tmp_path / "records", workers=1, end_by=time.time() + 3600)
     assert started == ["seed=1,env.mission_s=20.0", "seed=2,env.mission_s=20.0"]
-    out = capsys.readouterr().out
-    assert "seed=1,env.mission_s=40.0 not started: expected to take 125 min, it would end after --end-by" in out
+    assert passed_over == {name: "expected to take 125 min, it would end after --end-by"
+                           for name in ("seed=1,env.mission_s=40.0", "seed=2,env.mission_s=40.0")}
     with pytest.raises(ConfigError, match="--end-by '7h20': need a clock time HH:MM"):
         records_module.clock_time("7h20", option="--end-by")

@@ -158,20 +158,21 @@ def run_and_record(sweep_file: Path, sweep_dir: Path, folder: Path, workers: int
     todo = [t.name for t in sweep.trials if t.name not in records]
     if run and todo:
         print(f"sweep {sweep_file.name} -> {sweep_dir}: {len(todo)} trial(s) to run, {workers} at a time", flush=True)
-        held, lock = {"records": records}, threading.Lock()
+        lock = threading.Lock()
 
         def may_start(trial: Trial) -> str | None:
             if start_before is not None and time.time() >= start_before:
                 return "--start-before has passed"
             with lock:
-                minutes = expected_minutes(trial.name, held["records"])
+                minutes = expected_minutes(trial.name, records)
             if end_by is not None and minutes is not None and time.time() + 60 * minutes > end_by:
                 return f"expected to take {minutes:.0f} min, it would end after --end-by"
             return None
 
         def record(name: str, state: str) -> None:
+            nonlocal records
             with lock:
-                held["records"] = update_records(sweep, sweep_dir, folder, measures)
+                records = update_records(sweep, sweep_dir, folder, measures)
 
         run_sweep(sweep, sweep_dir, workers, only=todo, may_start=may_start, on_done=record)  # Ctrl-C: raises
     if not run:
