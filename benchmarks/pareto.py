@@ -409,7 +409,8 @@ def _method_notes() -> list[str]:
         "trained at.",
         "- **Cost**: training minutes of one front: for the fixed-weight runs, the sum over its 10 runs (one seed); "
         "for a one-run learner, its run (evaluation at the 28 preferences not counted); CAPQL's in CPU minutes of "
-        "its one-thread process (what it would take on a core of its own, whether or not it ran niced in other runs' gaps; its wall-clock minutes are in its record). "
+        "its one-thread process (what it would take on a core of its own, whether or not it ran niced in other "
+        "runs' gaps; its wall-clock minutes are in its record). "
         "Point 2's budget is weighed in training episodes (the conditioned run's 900 against a fixed-weight run's "
         "300), since wall-clock minutes on a shared machine measure its load too; the minutes stand beside. CAPQL "
         f"trains on {CAPQL_STEPS} env steps, the conditioned run's episodes at about 575 steps each; a record of "
