@@ -12,7 +12,8 @@ objectives), each a point of objectives per policy, the mean over the 30 evaluat
 - ``pareto_conditioned_n1.yaml`` / ``_n3.yaml``: the preference-conditioned learner (``algo.preference:
   sampled``), 3 seeds, each final policy evaluated at every preference of ``simplex_grid(6)`` (28, which hold the
   10 of ``simplex_grid(3)``) while its run directory is there (a record's ``front``);
-- ``benchmarks/pareto_capql.py``'s records: morl-baselines' CAPQL on the same budget and evaluation.
+- ``benchmarks/pareto_capql.py``'s records: morl-baselines' CAPQL on the same budget and evaluation, on the env's
+  own actions and (``--moves target``) on the speed alone, flown as our tuned learner flies its commands.
 
 The objectives are the sum rate (bit/s/Hz, what r_dc sums), the harvested energy (uJ) and minus the propulsion
 energy of flight and hover (kJ: the reward counts flight power only, but a hover's rotors spin too, so serving
@@ -65,6 +66,9 @@ OVERRUN = 1.1  # the last hover may run past the mission time: the most energy i
 #: CAPQL's budget in env steps, the conditioned learner's 900 episodes of about 575 steps (pareto_capql.py's default):
 #: a record trained on fewer (a smoke run) is not on the same budget and stays out of the table.
 CAPQL_STEPS = 900 * 575
+#: CAPQL's records (pareto_capql.py --moves env / target) under records/FOLDER, by the method's name in the tables.
+CAPQL_FOLDERS = {"CAPQL (morl-baselines) on the env's actions, one run": "capql",
+                 "CAPQL flying the tuned learner's moves, one run": "capql_target"}
 EPISODES = 30  # evaluation episodes of every point
 
 
@@ -189,9 +193,10 @@ def methods_n1(records: Path, sweeps: Path, config: EnvConfig, episodes: int) ->
     held = [t for t in read_records(records / CONDITIONED).values() if "front" in t]
     conditioned = {f"seed={t['axes']['seed']}": (t["front"], t["minutes"]) for t in held}
     conditioned_episodes = {f"seed={t['axes']['seed']}": float(t["train"]["episodes"]) for t in held}
-    capql = capql_records(records / FOLDER / "capql")
+    capql = {name: capql_records(records / FOLDER / folder) for name, folder in CAPQL_FOLDERS.items()}
     for method in (_conditioned("conditioned tuned learner, one run", conditioned, conditioned_episodes),
-                   _conditioned("CAPQL (morl-baselines), one run", {s: (r["front"], r["minutes"]) for s, r in capql.items()})):
+                   *(_conditioned(name, {s: (r["front"], r["minutes"]) for s, r in held.items()})
+                     for name, held in capql.items())):
         if method is not None:
             found.append(method)
     return found
@@ -357,7 +362,8 @@ def report(args: Any, found: dict[int, list[Method]], configs: dict[int, EnvConf
     out = str(args.out).replace(str(Path.home()), "~")
     lines_ = ["# Pareto fronts (issue 18)", "",
               f"Written by `python benchmarks/pareto.py --out {out}` (`--report-only` to rebuild it from the records in "
-              "`benchmarks/results/` alone); CAPQL's records by `python benchmarks/pareto_capql.py --seeds 1 2 3`. "
+              "`benchmarks/results/` alone); CAPQL's records by `python benchmarks/pareto_capql.py --seeds 1 2 3` "
+              "(and `--moves target`). "
               "Every point is a policy's mean over the 30 evaluation episodes (seeds 10000+); nothing here was "
               "chosen on them.", "", *_method_notes(), ""]
     for n, methods in found.items():
@@ -402,11 +408,13 @@ def _method_notes() -> list[str]:
         "(`weights_of`); the expected utility's lambda weighs the *normalised* objectives. Both are points of the "
         "same simplex, and a table row labelled by a preference is the learner's lambda.",
         "- **CAPQL** runs as morl-baselines publishes it: SAC with a vector critic, its own hyperparameters but for the "
-        "discount (0.95, the tuned learner's), the raw yaw of the env's action (our learner flies in its target's "
-        "frame, which the ablation of issue 15 says is worth 11-33 % of the return at one weight), and a new weight "
-        "every step drawn within 22.5 deg of (1, 1, 1): of the 28 evaluation preferences only 7 (the centre and the "
-        "permutations of (3, 2, 1) / 6) lie within that cone, so the corners and edges are preferences it never "
-        "trained at.",
+        "discount (0.95, the tuned learner's), and a new weight every step drawn within 22.5 deg of (1, 1, 1): of the "
+        "28 evaluation preferences only 7 (the centre and the permutations of (3, 2, 1) / 6) lie within that cone, "
+        "so the corners and edges are preferences it never trained at. Two interfaces: *the env's actions* (speed "
+        "and world-frame yaw: it must learn to navigate, which our learner never does) and *the tuned learner's "
+        "moves* (`--moves target`: its action is the speed alone, flown straight at the target, slot-fitted and kept "
+        "in the area by the functions of marl_uav/algos/moves.py that our tuned learner's commands go through), "
+        "the fair comparison of the learning itself.",
         "- **Cost**: training minutes of one front: for the fixed-weight runs, the sum over its 10 runs (one seed); "
         "for a one-run learner, its run (evaluation at the 28 preferences not counted); CAPQL's in CPU minutes of "
         "its one-thread process (what it would take on a core of its own, whether or not it ran niced in other "

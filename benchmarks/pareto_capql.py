@@ -2,6 +2,7 @@
 
     python benchmarks/pareto_capql.py --seed 1 --out ~/sweeps/pareto_capql     # one seed, about an hour
     python benchmarks/pareto_capql.py --seeds 1 2 3 --out ~/sweeps/pareto_capql
+    python benchmarks/pareto_capql.py --seeds 1 2 3 --moves target --out ~/sweeps/pareto_capql
 
 CAPQL (Lu et al., ICLR 2023: SAC with actor and critics conditioned on the weight, a vector critic)
 learns ``configs/paper_static.yaml`` through :class:`~marl_uav.envs.mo_gymnasium.MOUAVNetworkEnv`,
@@ -21,6 +22,15 @@ call of CAPQL's trainer starts a new episode, so 19 of its ~900 episodes end ear
 training process's CPU minutes (one torch thread: one core), so that a run niced beside others, filling
 their gaps, is charged what it would take alone, as a sweep trial's wall-clock minutes on a core of its
 own; the wall-clock minutes are kept beside. Needs the ``peers`` extra (morl-baselines).
+
+``--moves``: what CAPQL's action is. ``env`` (default): the env's own, speed and yaw fractions, the yaw in the
+world's frame. ``target``: the speed fraction alone, flown as issue 15's tuned learner flies its commands
+(``configs/learners/tuned.yaml``: ``yaw_encoding: target`` with ``heading_limit_deg: 0``, ``fit_slots``,
+``stay_in_area``), through the same functions of :mod:`marl_uav.algos.moves` (:class:`TargetMoves`): straight at
+the target, at the least speed that arrives on the same slot, never out of the area. Our learner gets that
+interface for free; a peer scored against it without it has to learn navigation from a raw yaw (on the env's own
+actions CAPQL's seed 1 serves no device at any preference). Its records go to
+``benchmarks/results/pareto/capql_target/``, its runs to ``OUT/seed=S,moves=target``.
 """
 
 from __future__ import annotations
@@ -32,30 +42,72 @@ import sys
 import time
 from pathlib import Path
 
+import gymnasium
 import numpy as np
 import torch
 
-from marl_uav.config import load_env_config
+from marl_uav.algos.moves import fit_to_slots, project_into_area, target_bearing, turn_yaw
+from marl_uav.config import EnvConfig, load_env_config
 from marl_uav.envs.mo_gymnasium import MOUAVNetworkEnv
 from pareto import CAPQL_STEPS, front  # benchmarks/pareto.py, beside this script: the same evaluation at every preference
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "configs" / "paper_static.yaml"
-RESULTS = ROOT / "benchmarks" / "results" / "pareto" / "capql"
+RESULTS = ROOT / "benchmarks" / "results" / "pareto"
+MOVES = {"env": "capql", "target": "capql_target"}  # --moves: its records' folder under RESULTS
 STEPS = CAPQL_STEPS  # the conditioned learner's budget: 900 episodes of about 575 steps
 GAMMA = 0.95
 SCALE = 0.001
 CHUNKS = 20
 
 
-def train_seed(seed: int, out: Path, steps: int) -> tuple["object", dict]:
-    """Train (or continue) CAPQL with ``seed`` in ``out``; the agent and its progress (steps, CPU and wall minutes)."""
+def target_move(obs: np.ndarray, speed: np.ndarray, config: EnvConfig) -> np.ndarray:
+    """The env action (speed, world yaw) of the speed fraction ``speed`` (shape (1,)) commanded at the observation
+    ``obs``, flown as the tuned learner flies it (Learner.shape with heading_limit_deg 0, fit_slots, stay_in_area):
+    the speed lowered to the least that reaches the target's D_dc disc on the same slot, the yaw the target's
+    bearing, the move's end projected into the area."""
+    scale, reach = (config.area_width_m, config.area_height_m), config.max_speed_mps * config.slot_s
+    o = np.asarray(obs, dtype=np.float64)[None]
+    v = fit_to_slots(np.clip(np.asarray(speed, dtype=np.float64).reshape(1), 0.0, 1.0), o, scale, reach,
+                     config.dc_radius_m)
+    move = turn_yaw(np.stack([v, np.zeros(1)], axis=-1), target_bearing(o, scale))
+    return project_into_area(o, move, scale, reach)[0].astype(np.float32)
+
+
+class TargetMoves(gymnasium.Wrapper):
+    """``--moves target``: the action is the speed fraction alone, Box([0], [1]); each step flies it with
+    :func:`target_move` from the observation the step starts at."""
+
+    def __init__(self, env: MOUAVNetworkEnv) -> None:
+        super().__init__(env)
+        self.action_space = gymnasium.spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32)
+        self._obs: np.ndarray | None = None
+
+    def reset(self, **kwargs):
+        self._obs, info = self.env.reset(**kwargs)
+        return self._obs, info
+
+    def step(self, action: np.ndarray):
+        obs, reward, terminated, truncated, info = self.env.step(target_move(self._obs, action, self.env.unwrapped.config))
+        self._obs = obs
+        return obs, reward, terminated, truncated, info
+
+
+def make_env(moves: str) -> gymnasium.Env:
+    """The env CAPQL trains on: the MO-Gymnasium adapter, wrapped in :class:`TargetMoves` for ``--moves target``."""
+    env = MOUAVNetworkEnv(CONFIG, scale=SCALE)
+    return TargetMoves(env) if moves == "target" else env
+
+
+def train_seed(seed: int, out: Path, steps: int, moves: str = "env") -> tuple["object", dict]:
+    """Train (or continue) CAPQL with ``seed`` in ``out`` on ``moves``' actions; the agent and its progress (steps,
+    CPU and wall minutes)."""
     from morl_baselines.multi_policy.capql.capql import CAPQL
 
     torch.set_num_threads(1)
     random.seed(seed)
     torch.manual_seed(seed)
-    env = MOUAVNetworkEnv(CONFIG, scale=SCALE)
+    env = make_env(moves)
     env.reset(seed=seed)
     env.action_space.seed(seed)
     agent = CAPQL(env, gamma=GAMMA, log=False, seed=seed, device="cpu")
@@ -89,13 +141,18 @@ def train_seed(seed: int, out: Path, steps: int) -> tuple["object", dict]:
     return agent, progress
 
 
-def capql_front(agent, episodes: int) -> list[dict]:
-    """The agent's mean team metrics at each preference of the grid, on the evaluation episodes (pareto.front)."""
+def capql_front(agent, episodes: int, moves: str = "env") -> list[dict]:
+    """The agent's mean team metrics at each preference of the grid, on the evaluation episodes (pareto.front),
+    its actions flown as in training (``moves``)."""
+    config = load_env_config(CONFIG)
+
     def act_for(weights: tuple[float, ...], lam: np.ndarray):
         w = lam.astype(np.float32)
+        if moves == "target":
+            return lambda obs: {a: target_move(o, agent.eval(o, w), config) for a, o in obs.items()}
         return lambda obs: {a: agent.eval(o, w) for a, o in obs.items()}
 
-    return front(load_env_config(CONFIG), act_for, episodes)
+    return front(config, act_for, episodes)
 
 
 def main() -> int:
@@ -105,7 +162,11 @@ def main() -> int:
                         help="folder of the runs (seed=S/ each)")
     parser.add_argument("--steps", type=int, default=STEPS, help=f"env steps of training (default {STEPS})")
     parser.add_argument("--episodes", type=int, default=30, help="evaluation episodes at each preference")
-    parser.add_argument("--results", type=Path, default=RESULTS, help="folder of the records, seed=S.json each")
+    parser.add_argument("--moves", choices=sorted(MOVES), default="env",
+                        help="CAPQL's action: 'env' (speed and world yaw) or 'target' (speed alone, flown straight "
+                        "at the target as the tuned learner flies it)")
+    parser.add_argument("--results", type=Path, default=RESULTS,
+                        help="folder of the records: capql/seed=S.json each (capql_target/ with --moves target)")
     args = parser.parse_args()
     if args.steps < 1 or args.episodes < 1 or min(args.seeds) < 0:
         print(f"error: --steps {args.steps}, --episodes {args.episodes}, --seeds {args.seeds}: need steps and "
@@ -116,21 +177,23 @@ def main() -> int:
     except ImportError as exc:
         print(f"error: CAPQL needs morl-baselines (pip install -e '.[peers]'): {exc}", file=sys.stderr)
         return 2
+    results = args.results / MOVES[args.moves]
     for seed in args.seeds:
         name = f"seed={seed}"
-        path = args.results / f"{name}.json"
+        path = results / f"{name}.json"
         held = json.loads(path.read_text()) if path.is_file() else {}
         if held.get("steps") == args.steps and held.get("episodes") == args.episodes:
             print(f"{name}: recorded in {path}")
             continue
-        agent, progress = train_seed(seed, args.out / name, args.steps)
+        run = args.out / (name if args.moves == "env" else f"{name},moves={args.moves}")
+        agent, progress = train_seed(seed, run, args.steps, args.moves)
         minutes = progress["minutes"]
         began = time.perf_counter()
-        points = capql_front(agent, args.episodes)
-        record = {"steps": args.steps, "episodes": args.episodes, "minutes": minutes,
+        points = capql_front(agent, args.episodes, args.moves)
+        record = {"steps": args.steps, "episodes": args.episodes, "moves": args.moves, "minutes": minutes,
                   "wall_minutes": progress["wall_minutes"], "evaluation_minutes": (time.perf_counter() - began) / 60,
                   "gamma": GAMMA, "scale": SCALE, "front": points}
-        args.results.mkdir(parents=True, exist_ok=True)
+        results.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(record, indent=1) + "\n")
         print(f"{name}: {minutes:.1f} CPU min of training; front of {len(points)} preferences in {path}")
     return 0

@@ -266,3 +266,27 @@ def test_the_mo_gymnasium_adapter_folds_the_shaping_into_each_objective_so_any_p
     assert np.array_equal(*again) and not np.array_equal(first[0], again[0])
     with pytest.raises(ValueError, match="single-agent"):
         MOUAVNetworkEnv(num_uavs=2)
+
+
+def test_capqls_target_moves_fly_a_speed_as_the_tuned_learners_shape_flies_its_command():
+    import importlib
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+    try:
+        capql = importlib.import_module("pareto_capql")
+    finally:
+        sys.path.pop(0)
+    env = capql.make_env("target")
+    assert env.action_space.shape == (1,)
+    tuned = DDPGConfig(yaw_encoding="target", heading_limit_deg=0, fit_slots=True, stay_in_area=True, **TINY)
+    learner = make_learner("moddpg", UAVNetworkEnv(env.unwrapped.config), tuned, seed=0)
+    obs, _ = env.reset(seed=3)
+    served = 0
+    for speed in np.linspace(0.05, 1.0, 60):
+        move = capql.target_move(obs, np.array([speed]), env.unwrapped.config)
+        shaped = learner.shape(np.array([[speed, 0.0]]), obs[None])[0]
+        np.testing.assert_allclose(move, shaped, rtol=1e-6, atol=1e-6)
+        obs, _, _, _, info = env.step(np.array([speed], dtype=np.float32))
+        served += info["reward_vector"][0] > 0
+    assert served > 0  # flown straight at its targets, it reaches some and serves them
