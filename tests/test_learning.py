@@ -237,6 +237,28 @@ def test_ctrl_c_or_sigterm_saves_the_last_finished_episode_and_the_run_resumes(s
     assert [int(r["episode"]) for r in rows(run)] == [0, 1, 2, 3, 4]
 
 
+@pytest.mark.parametrize("written", [False, True])
+def test_ctrl_c_while_latest_is_written_leaves_that_episode_and_says_so(small, tmp_path, monkeypatch, capsys, written):
+    # The interrupt falls in the write of episode 2's latest.pt: before its rename (the file still holds episode
+    # 1) or after it, while the folder is synced (the file holds 2, but the save has not returned).
+    real = train_cli.save_checkpoint
+    pressed = []
+
+    def interrupted(path: Path, payload: dict) -> None:
+        if path.name == "latest.pt" and payload["episodes_done"] == 2 and not pressed:
+            pressed.append(True)
+            if written:
+                real(path, payload)
+            raise KeyboardInterrupt
+        real(path, payload)
+
+    monkeypatch.setattr(train_cli, "save_checkpoint", interrupted)
+    run = tmp_path / "run"
+    assert train_cli.main(["--config", str(small), "--episodes", "4", "--out", str(run), "--no-progress"]) == 130
+    assert "holds the 2 episodes finished" in capsys.readouterr().err
+    assert torch.load(run / "checkpoints" / "latest.pt", weights_only=True)["episodes_done"] == 2
+
+
 def test_ctrl_c_in_the_first_episode_says_there_is_nothing_to_resume(small, tmp_path, monkeypatch, capsys):
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt

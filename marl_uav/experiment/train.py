@@ -231,7 +231,7 @@ def _train(experiment: Experiment, run_dir: Path, resume: bool, progress: bool, 
     episodes = experiment.train.episodes
     bar = _Progress(episodes, start, progress)
     episode, saved = start, start  # saved: the episodes latest.pt holds
-    unsaved: dict | None = None  # with checkpoint_every > 1, a copy of the last finished episode's checkpoint
+    unsaved: dict | None = None  # the last finished episode's checkpoint while latest.pt may not hold it
 
     def payload(done: int) -> dict:
         return {"format": CHECKPOINT_FORMAT, "algo": experiment.algorithm, "num_uavs": experiment.env.num_uavs,
@@ -261,10 +261,11 @@ def _train(experiment: Experiment, run_dir: Path, resume: bool, progress: bool, 
             # A new best is written to latest.pt and then to best.pt, so that a resume never starts behind the best
             # it knows of, and can write best.pt again from latest.pt if the interrupt fell between the two.
             if improved or done % experiment.train.checkpoint_every == 0 or done == episodes:
-                unsaved = None  # cleared first: an interrupt during the write must not put an older copy back
-                state = payload(done)
+                # Until latest.pt is written, Ctrl-C writes this same checkpoint (nothing trains in between): an
+                # interrupt during the write, or after its rename while the folder is synced, leaves this episode.
+                state = unsaved = payload(done)
                 save_checkpoint(run_dir / CHECKPOINT, state)
-                saved = done
+                saved, unsaved = done, None
                 if improved:
                     save_checkpoint(run_dir / BEST_CHECKPOINT, state)
             else:
