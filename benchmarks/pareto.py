@@ -280,6 +280,18 @@ def weight_table(methods: list[Method]) -> list[str]:
     return rows + [""]
 
 
+def reach_table(methods: list[Method]) -> list[str]:
+    """The best value of each objective on a method's points (all seeds), and which method reaches the highest: how
+    far along each axis a front extends, which the hypervolume folds into one number."""
+    best = [np.max(m.union(), axis=0) for m in methods]
+    top = np.max(best, axis=0)
+    rows = ["| method | " + " | ".join(f"best {o}" for o in OBJECTIVES) + " |", "|---|" + "---|" * len(OBJECTIVES)]
+    for method, values in zip(methods, best):
+        cells = [f"**{format_number(v)}**" if np.isclose(v, t) else format_number(v) for v, t in zip(values, top)]
+        rows.append(f"| {method.name} | " + " | ".join(cells) + " |")
+    return rows + ["", "Bold: the highest of the column.", ""]
+
+
 def plot_fronts(path: Path, methods: list[Method], title: str) -> None:
     """The 2-D projections of every method's points (all seeds), those on the method's 3-D front filled."""
     import matplotlib
@@ -376,6 +388,8 @@ def report(args: Any, found: dict[int, list[Method]], configs: dict[int, EnvConf
         lines_ += outside_bounds(methods, low, high) or ["Every point lies within the bounds."]
         lines_ += ["", *(_goal(methods, low, high, reference) if n == 1 else []), "", "Objectives at each weight of the grid "
                    "(mean over seeds; sum rate, harvested energy, -propulsion energy in kJ):", "", *weight_table(methods),
+                   "How far each front reaches along each objective (the best of its points, all seeds):", "",
+                   *reach_table(methods),
                    f"![fronts at N = {n}]({os.path.relpath(images / f'pareto_n{n}.png', args.report.parent)})", ""]
     return lines_
 
