@@ -231,7 +231,8 @@ def complete(method: Method | None) -> bool:
 def score_table(methods: list[Method], low: np.ndarray, high: np.ndarray, reference: Method | None) -> list[str]:
     """Hypervolume, expected utility and cost of each method (and of its coarse-grid points, where it has more);
     the share of the reference's union once the reference is complete (for the reference itself, what one
-    seed's front covers of the union of all three: the scale the one-run learners' shares are read on)."""
+    seed's front covers of the union of all three: the scale the one-run learners' shares are read on). A
+    fixed-weight seed's minutes count only once it holds every weight: a partial sum is no front's cost."""
     reference_hv = hypervolume(reference.union(), low, high) if complete(reference) else None
     rows = ["| method | seeds | points a front | hypervolume | all seeds' points together | expected utility | "
             "share of the fixed-weight runs' union | minutes a front |", "|---|---|---|---|---|---|---|---|"]
@@ -242,7 +243,8 @@ def score_table(methods: list[Method], low: np.ndarray, high: np.ndarray, refere
         for variant in variants:
             s = scores(variant, low, high)
             share = "-" if reference_hv is None else _estimate_text(mean_estimate(s["hv"] / reference_hv), 3)
-            minutes = list(variant.minutes.values())
+            minutes = [m for s, m in variant.minutes.items()
+                       if variant is not reference or len(variant.points[s]) == len(simplex_grid(GRID))]
             cost = f"{np.mean(minutes):.1f}" if minutes else "-"
             rows.append(f"| {variant.name} | {len(variant.points) if variant.preferences is not None else '-'} | "
                         f"{s['points']} | {_estimate_text(s['hv_estimate'])} | {s['hv_union']:.4f} | "
