@@ -431,7 +431,7 @@ def _method_notes() -> list[str]:
         "moves* (`--moves target`: its action is the speed alone, flown straight at the target, slot-fitted and kept "
         "in the area by the functions of marl_uav/algos/moves.py that our tuned learner's commands go through), "
         "the fair comparison of the learning itself.",
-        "- **Cost**: training minutes of one front: for the fixed-weight runs, the sum over its 10 runs (one seed); "
+        "- **Cost**: training minutes of one front: for the fixed-weight runs, the sum over its 10 runs (one seed; the mean over the seeds whose 10 runs are all recorded); "
         "for a one-run learner, its run (evaluation at the 28 preferences not counted); CAPQL's in CPU minutes of "
         "its one-thread process (what it would take on a core of its own, whether or not it ran niced in other "
         "runs' gaps; its wall-clock minutes are in its record). "
