@@ -84,6 +84,7 @@ def watch(out: Path, episodes: int, timeout_s: float, chromium: str, driver: str
         threading.Thread(target=lambda: errors.extend(run.stderr), daemon=True).start()
         print(f"viewer: {url}", flush=True)
         from selenium.common.exceptions import WebDriverException
+        from urllib3.exceptions import HTTPError
 
         page = browser(chromium, driver)
         try:
@@ -94,7 +95,7 @@ def watch(out: Path, episodes: int, timeout_s: float, chromium: str, driver: str
             while time.monotonic() - began < timeout_s:
                 try:
                     png = page.get_screenshot_as_png()
-                except WebDriverException as exc:  # a renderer slow to answer (a busy machine): try again
+                except (WebDriverException, HTTPError) as exc:  # a renderer or driver slow to answer (a busy machine)
                     print(f"{time.monotonic() - began:5.1f} s: no screenshot ({str(exc).splitlines()[0]})", flush=True)
                     continue
                 counts = class_pixels(png)

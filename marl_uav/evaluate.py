@@ -1,8 +1,7 @@
 """``python -m marl_uav.evaluate``: the command line of marl_uav/experiment/evaluate.py (its docstring is the manual)."""
 
-import sys
-
 from marl_uav.experiment.evaluate import main
+from marl_uav.viz.rerun_logger import exit_process
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_process(main())

@@ -376,9 +376,10 @@ class _HealthySink(_FrozenSink):
 def test_ending_a_frozen_sink_gives_up_after_its_timeout_and_unregisters_rerun_exit_handler(monkeypatch):
     unregistered = []
     monkeypatch.setattr(rerun_logger.rr, "unregister_shutdown", lambda: unregistered.append(True))
+    monkeypatch.setattr(rerun_logger, "_ABANDONED", threading.Event())
     began = time.monotonic()
     assert end_within(_FrozenSink(), 0.5) is False
-    assert time.monotonic() - began < 0.5 + 1.5 and unregistered == [True]
+    assert time.monotonic() - began < 0.5 + 1.5 and unregistered == [True] and rerun_logger._ABANDONED.is_set()
     healthy = _HealthySink()
     assert end_within(healthy, 0.5) is True and healthy.disconnected and unregistered == [True]
 
@@ -386,6 +387,7 @@ def test_ending_a_frozen_sink_gives_up_after_its_timeout_and_unregisters_rerun_e
 def test_ctrl_c_while_ending_a_frozen_sink_abandons_it_and_goes_through(monkeypatch):
     unregistered = []
     monkeypatch.setattr(rerun_logger.rr, "unregister_shutdown", lambda: unregistered.append(True))
+    monkeypatch.setattr(rerun_logger, "_ABANDONED", threading.Event())
 
     class InterruptedJoin(threading.Thread):
         def join(self, timeout=None):
@@ -395,6 +397,32 @@ def test_ctrl_c_while_ending_a_frozen_sink_abandons_it_and_goes_through(monkeypa
     with pytest.raises(KeyboardInterrupt):
         end_within(_FrozenSink(), 5.0)
     assert unregistered == [True]  # else Rerun's exit handler would wait for the frozen sink for ever
+
+
+def test_a_command_exits_with_its_status_through_sys_exit_when_no_recording_was_abandoned(monkeypatch):
+    monkeypatch.setattr(rerun_logger, "_ABANDONED", threading.Event())
+    with pytest.raises(SystemExit) as exited:
+        rerun_logger.exit_process(2)
+    assert exited.value.code == 2
+
+
+def test_a_process_that_abandoned_a_recording_ends_at_once_with_its_status_and_its_output():
+    # The abandoned thread sleeps for an hour; the process must not wait for it, must skip the shutdown it could
+    # come back during (the exit handlers: this one prints), and must not lose what it printed to a buffered pipe.
+    script = (
+        "import atexit, time\n"
+        "atexit.register(print, 'the shutdown ran')\n"
+        "from marl_uav.viz.rerun_logger import end_within, exit_process\n"
+        "class Frozen:\n"
+        "    def flush(self, *, timeout_sec): time.sleep(3600)\n"
+        "    def disconnect(self): pass\n"
+        "assert end_within(Frozen(), 0.2) is False\n"
+        "print('the results')\n"
+        "exit_process(3)\n")
+    began = time.monotonic()
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 3 and done.stdout == "the results\n", done.stderr
+    assert time.monotonic() - began < 60
 
 
 def test_human_render_mode_without_a_display_warns_once_and_runs(headless):

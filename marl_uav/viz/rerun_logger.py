@@ -47,7 +47,7 @@ import time
 import urllib.parse
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Any, Callable, NoReturn
 
 import numpy as np
 import pyarrow as pa
@@ -72,6 +72,8 @@ DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
 CLOSE_TIMEOUT_S = 5.0
 _JOIN_GRACE_S = 1.0
 _JOIN_SLICE_S = 0.1
+#: Set once :func:`end_within` has abandoned a recording in this process (see :func:`exit_process`).
+_ABANDONED = threading.Event()
 #: What a native viewer window needs on Linux, one of them (the check its windowing library makes).
 _DISPLAY_VARIABLES = ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET")
 CIRCLE_POINTS = 65
@@ -219,7 +221,8 @@ def end_within(recording: rr.RecordingStream, timeout_s: float, send_rest: Calla
     flush may block inside its native code, past its timeout and deaf to Ctrl-C, when a viewer accepts the
     connection but never reads (a frozen one) and the send buffer is full. A recording that did not end in time
     is abandoned to that thread, which the interpreter does not wait for, and Rerun's exit handler (which would
-    wait for it for ever) is unregistered; other recordings of the process then get no flush at exit either.
+    wait for it for ever) is unregistered; other recordings of the process then get no flush at exit either, and
+    the process should end through :func:`exit_process`.
     The caller must drop its own references to ``recording``.
     """
     flushed: list[bool] = []
@@ -240,12 +243,35 @@ def end_within(recording: rr.RecordingStream, timeout_s: float, send_rest: Calla
         while worker.is_alive() and time.monotonic() < deadline:
             worker.join(_JOIN_SLICE_S)
     except BaseException:  # Ctrl-C while waiting: abandon the recording too, else the exit handler waits for it
-        rr.unregister_shutdown()
+        _abandon()
         raise
     if worker.is_alive() or flushed != [True]:
-        rr.unregister_shutdown()
+        _abandon()
         return False
     return True
+
+
+def _abandon() -> None:
+    rr.unregister_shutdown()
+    _ABANDONED.set()
+
+
+def exit_process(code: int) -> NoReturn:
+    """End a command line with status ``code``: ``sys.exit(code)``, or, once :func:`end_within` has abandoned a
+    recording in this process, ``os._exit(code)`` after flushing stdout and stderr.
+
+    The abandoned thread waits inside Rerun's native code and comes back when the sink lets go (a served web
+    viewer's tab closed: about 1 s later). Coming back while the process shuts down (the interpreter's
+    finalization, the native libraries' exit handlers) can abort it: status -6 and "terminate called without an
+    active exception", seen once from a ``--rerun serve`` run on a busy machine whose browser was closed around
+    the close's wait. Skipping the shutdown leaves that thread nothing to come back to. The commands write and
+    close their files before they return their status.
+    """
+    if not _ABANDONED.is_set():
+        sys.exit(code)
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    os._exit(code)
 
 
 class _Rows:
