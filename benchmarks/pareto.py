@@ -148,6 +148,11 @@ class Method:
     def union(self) -> np.ndarray:
         return np.concatenate(list(self.points.values()))
 
+    def whole_seeds(self) -> list[str]:
+        """The seeds with a point at every weight of ``simplex_grid(GRID)``: for the fixed-weight runs, a seed
+        whose front is complete (its minutes the cost of a front)."""
+        return [s for s, p in self.points.items() if len(p) == len(simplex_grid(GRID))]
+
 
 def _conditioned(name: str, fronts: dict[str, tuple[list[dict], float]],
                  episodes: dict[str, float] | None = None) -> Method | None:
@@ -224,8 +229,7 @@ def _estimate_text(estimate: tuple[float, float, float], digits: int = 4) -> str
 
 def complete(method: Method | None) -> bool:
     """Whether a fixed-weight method has every seed at every weight of simplex_grid(GRID)."""
-    return method is not None and len(method.points) == len(SEEDS) and all(
-        len(p) == len(simplex_grid(GRID)) for p in method.points.values())
+    return method is not None and len(method.whole_seeds()) == len(SEEDS)
 
 
 def score_table(methods: list[Method], low: np.ndarray, high: np.ndarray, reference: Method | None) -> list[str]:
@@ -243,8 +247,8 @@ def score_table(methods: list[Method], low: np.ndarray, high: np.ndarray, refere
         for variant in variants:
             s = scores(variant, low, high)
             share = "-" if reference_hv is None else _estimate_text(mean_estimate(s["hv"] / reference_hv), 3)
-            minutes = [m for s, m in variant.minutes.items()
-                       if variant is not reference or len(variant.points[s]) == len(simplex_grid(GRID))]
+            minutes = [variant.minutes[seed] for seed in (variant.whole_seeds() if variant is reference
+                                                          else variant.minutes)]
             cost = f"{np.mean(minutes):.1f}" if minutes else "-"
             rows.append(f"| {variant.name} | {len(variant.points) if variant.preferences is not None else '-'} | "
                         f"{s['points']} | {_estimate_text(s['hv_estimate'])} | {s['hv_union']:.4f} | "
@@ -431,10 +435,11 @@ def _method_notes() -> list[str]:
         "moves* (`--moves target`: its action is the speed alone, flown straight at the target, slot-fitted and kept "
         "in the area by the functions of marl_uav/algos/moves.py that our tuned learner's commands go through), "
         "the fair comparison of the learning itself.",
-        "- **Cost**: training minutes of one front: for the fixed-weight runs, the sum over its 10 runs (one seed; the mean over the seeds whose 10 runs are all recorded); "
-        "for a one-run learner, its run (evaluation at the 28 preferences not counted); CAPQL's in CPU minutes of "
-        "its one-thread process (what it would take on a core of its own, whether or not it ran niced in other "
-        "runs' gaps; its wall-clock minutes are in its record). "
+        "- **Cost**: training minutes of one front: for the fixed-weight runs, the sum over its 10 runs (one seed; "
+        "the mean over the seeds whose 10 runs are all recorded); for a one-run learner, its run (evaluation at the "
+        "28 preferences not counted); CAPQL's in CPU minutes of its one-thread process (what it would take on a "
+        "core of its own, whether or not it ran niced in other runs' gaps; its wall-clock minutes are in its "
+        "record). "
         "Point 2's budget is weighed in training episodes (the conditioned run's 900 against a fixed-weight run's "
         "300), since wall-clock minutes on a shared machine measure its load too; the minutes stand beside. CAPQL "
         f"trains on {CAPQL_STEPS} env steps, the conditioned run's episodes at about 575 steps each; a record of "

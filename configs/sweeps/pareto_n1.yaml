@@ -4,7 +4,7 @@
 # final policies on the 30 evaluation episodes. The centre is the paper's w = [100, 100, 5, 1], whose seeds 1-3
 # are configs/sweeps/learners_n1.yaml's paper_static_tuned trials: benchmarks/pareto.py takes them from there, so
 # this file holds the other nine weights. The seed is the outer axis (a sweep cut short has every weight at its
-# first seeds). About 25 min a trial with two on the machine's two cores (seed 1's nine took 24-45, median 25):
+# first seeds). About 25 min a trial with two on the machine's two cores (the 23 recorded took 21-45, median 25):
 # the 27 trials take about 5.6 h.
 # benchmarks/pareto.py runs it; to run it alone, or to resume it:
 #   python -m marl_uav.sweep configs/sweeps/pareto_n1.yaml --out ~/sweeps/pareto_n1 --workers 2
