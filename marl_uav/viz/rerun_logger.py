@@ -270,7 +270,10 @@ def exit_process(code: int) -> NoReturn:
     if not _ABANDONED.is_set():
         sys.exit(code)
     for stream in (sys.stdout, sys.stderr):
-        stream.flush()
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a reader gone (`| head`) or a stream closed: nothing more to save
+            pass
     os._exit(code)
 
 
