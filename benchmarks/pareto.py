@@ -298,6 +298,19 @@ def reach_table(methods: list[Method]) -> list[str]:
     return rows + ["", "Bold: the highest of the column.", ""]
 
 
+def spread_table(methods: list[Method]) -> list[str]:
+    """For each method with several preferences, how far its points move as the preference does: per objective, the
+    range (highest less lowest) over one seed's points, the mean over seeds. A policy that ignores its preference input covers one
+    point of the front whatever it is asked for, which its hypervolume alone does not say."""
+    rows = ["| method | " + " | ".join(f"range of {o}" for o in OBJECTIVES) + " |", "|---|" + "---|" * len(OBJECTIVES)]
+    for method in methods:
+        if method.preferences is None or all(len(p) < 2 for p in method.points.values()):
+            continue
+        spread = np.mean([np.ptp(p, axis=0) for p in method.points.values() if len(p) > 1], axis=0)
+        rows.append(f"| {method.name} | " + " | ".join(format_number(v) for v in spread) + " |")
+    return rows + [""]
+
+
 def plot_fronts(path: Path, methods: list[Method], title: str) -> None:
     """The 2-D projections of every method's points (all seeds), those on the method's 3-D front filled."""
     import matplotlib
@@ -396,6 +409,8 @@ def report(args: Any, found: dict[int, list[Method]], configs: dict[int, EnvConf
                    "(mean over seeds; sum rate, harvested energy, -propulsion energy in kJ):", "", *weight_table(methods),
                    "How far each front reaches along each objective (the best of its points, all seeds):", "",
                    *reach_table(methods),
+                   "How far each method's points move with the preference it is trained or asked at (the range "
+                   "over one seed's points, the mean over seeds):", "", *spread_table(methods),
                    f"![fronts at N = {n}]({os.path.relpath(images / f'pareto_n{n}.png', args.report.parent)})", ""]
     return lines_
 
