@@ -300,14 +300,13 @@ def reach_table(methods: list[Method]) -> list[str]:
 
 def spread_table(methods: list[Method]) -> list[str]:
     """For each method with several preferences, how far its points move as the preference does: per objective, the
-    range (highest less lowest) over one seed's points, the mean over seeds. A policy that ignores its preference input covers one
-    point of the front whatever it is asked for, which its hypervolume alone does not say."""
+    range (highest less lowest) over one seed's points, the mean over seeds. A policy that ignores its preference
+    input covers one point of the front whatever it is asked for, which its hypervolume alone does not say."""
     rows = ["| method | " + " | ".join(f"range of {o}" for o in OBJECTIVES) + " |", "|---|" + "---|" * len(OBJECTIVES)]
     for method in methods:
-        if method.preferences is None or all(len(p) < 2 for p in method.points.values()):
-            continue
-        spread = np.mean([np.ptp(p, axis=0) for p in method.points.values() if len(p) > 1], axis=0)
-        rows.append(f"| {method.name} | " + " | ".join(format_number(v) for v in spread) + " |")
+        ranges = [np.ptp(p, axis=0) for p in method.points.values() if len(p) > 1]
+        if method.preferences is not None and ranges:
+            rows.append(f"| {method.name} | " + " | ".join(format_number(v) for v in np.mean(ranges, axis=0)) + " |")
     return rows + [""]
 
 
@@ -410,7 +409,9 @@ def report(args: Any, found: dict[int, list[Method]], configs: dict[int, EnvConf
                    "How far each front reaches along each objective (the best of its points, all seeds):", "",
                    *reach_table(methods),
                    "How far each method's points move with the preference it is trained or asked at (the range "
-                   "over one seed's points, the mean over seeds):", "", *spread_table(methods),
+                   f"over one seed's points, the mean over seeds; a one-run learner's {FINE_POINTS} preferences hold "
+                   f"the {len(simplex_grid(GRID))} of the fixed-weight runs, so its range can only be the wider):", "",
+                   *spread_table(methods),
                    f"![fronts at N = {n}]({os.path.relpath(images / f'pareto_n{n}.png', args.report.parent)})", ""]
     return lines_
 
