@@ -425,6 +425,21 @@ def test_a_process_that_abandoned_a_recording_ends_at_once_with_its_status_and_i
     assert time.monotonic() - began < 60
 
 
+def test_a_process_that_abandoned_a_recording_keeps_its_status_when_its_stdout_is_closed():
+    # A reader gone (`evaluate ... | head`) makes the last flush fail; the status must still be the command's own.
+    script = (
+        "import sys, time\n"
+        "from marl_uav.viz.rerun_logger import end_within, exit_process\n"
+        "class Frozen:\n"
+        "    def flush(self, *, timeout_sec): time.sleep(3600)\n"
+        "    def disconnect(self): pass\n"
+        "assert end_within(Frozen(), 0.2) is False\n"
+        "sys.stdout.close()\n"
+        "exit_process(3)\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 3, done.stderr
+
+
 def test_human_render_mode_without_a_display_warns_once_and_runs(headless):
     env = UAVNetworkEnv(SMALL, render_mode="human")
     with pytest.warns(RerunUnavailable, match="render_mode='human': there is no display") as caught:
