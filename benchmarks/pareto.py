@@ -404,7 +404,7 @@ def report(args: Any, found: dict[int, list[Method]], configs: dict[int, EnvConf
                    "low corner.", ""]
         lines_ += score_table(methods, low, high, reference)
         lines_ += outside_bounds(methods, low, high) or ["Every point lies within the bounds."]
-        lines_ += ["", *(_goal(methods, low, high, reference) if n == 1 else []), "", "Objectives at each weight of the grid "
+        lines_ += ["", *([*_goal(methods, low, high, reference), ""] if n == 1 else []), "Objectives at each weight of the grid "
                    "(mean over seeds; sum rate, harvested energy, -propulsion energy in kJ):", "", *weight_table(methods),
                    "How far each front reaches along each objective (the best of its points, all seeds):", "",
                    *reach_table(methods),
