@@ -13,7 +13,8 @@ objectives), each a point of objectives per policy, the mean over the 30 evaluat
   sampled``), 3 seeds, each final policy evaluated at every preference of ``simplex_grid(6)`` (28, which hold the
   10 of ``simplex_grid(3)``) while its run directory is there (a record's ``front``);
 - ``benchmarks/pareto_capql.py``'s records: morl-baselines' CAPQL on the same budget and evaluation, on the env's
-  own actions and (``--moves target``) on the speed alone, flown as our tuned learner flies its commands.
+  own actions and (``--moves target``) on the speed alone, flown as our tuned learner flies its commands, and
+  there with its weights drawn over the whole simplex (``--weights simplex``) rather than near the centre.
 
 The objectives are the sum rate (bit/s/Hz, what r_dc sums), the harvested energy (uJ) and minus the propulsion
 energy of flight and hover (kJ: the reward counts flight power only, but a hover's rotors spin too, so serving
@@ -66,9 +67,12 @@ OVERRUN = 1.1  # the last hover may run past the mission time: the most energy i
 #: CAPQL's budget in env steps, the conditioned learner's 900 episodes of about 575 steps (pareto_capql.py's default):
 #: a record trained on fewer (a smoke run) is not on the same budget and stays out of the table.
 CAPQL_STEPS = 900 * 575
-#: CAPQL's records (pareto_capql.py --moves env / target) under records/FOLDER, by the method's name in the tables.
+#: CAPQL's records (pareto_capql.py --moves env / target, --weights simplex) under records/FOLDER, by the method's
+#: name in the tables.
 CAPQL_FOLDERS = {"CAPQL (morl-baselines) on the env's actions, one run": "capql",
-                 "CAPQL flying the tuned learner's moves, one run": "capql_target"}
+                 "CAPQL flying the tuned learner's moves, one run": "capql_target",
+                 "CAPQL flying the tuned learner's moves, weights over the whole simplex, one run":
+                     "capql_target_simplex"}
 EPISODES = 30  # evaluation episodes of every point
 
 
@@ -450,7 +454,10 @@ def _method_notes() -> list[str]:
         "and world-frame yaw: it must learn to navigate, which our learner never does) and *the tuned learner's "
         "moves* (`--moves target`: its action is the speed alone, flown straight at the target, slot-fitted and kept "
         "in the area by the functions of marl_uav/algos/moves.py that our tuned learner's commands go through), "
-        "the fair comparison of the learning itself.",
+        "the fair comparison of the learning itself. A third row, when recorded, is a check of whether the cone is "
+        "why CAPQL flies one policy at every preference: CAPQL on the tuned learner's moves with its weights drawn "
+        "from the symmetric Dirichlet(1) over the whole simplex (`--weights simplex`), as our conditioned learner "
+        "draws them.",
         "- **Cost**: training minutes of one front: for the fixed-weight runs, the sum over its 10 runs (one seed; "
         "the mean over the seeds whose 10 runs are all recorded); for a one-run learner, its run (evaluation at the "
         "28 preferences not counted); CAPQL's in CPU minutes of its one-thread process (what it would take on a "

@@ -3,6 +3,7 @@
     python benchmarks/pareto_capql.py --seed 1 --out ~/sweeps/pareto_capql     # one seed, about an hour
     python benchmarks/pareto_capql.py --seeds 1 2 3 --out ~/sweeps/pareto_capql
     python benchmarks/pareto_capql.py --seeds 1 2 3 --moves target --out ~/sweeps/pareto_capql
+    python benchmarks/pareto_capql.py --seeds 1 --moves target --weights simplex --out ~/sweeps/pareto_capql
 
 CAPQL (Lu et al., ICLR 2023: SAC with actor and critics conditioned on the weight, a vector critic)
 learns ``configs/paper_static.yaml`` through :class:`~marl_uav.envs.mo_gymnasium.MOUAVNetworkEnv`,
@@ -31,6 +32,12 @@ the target, at the least speed that arrives on the same slot, never out of the a
 interface for free; a peer scored against it without it has to learn navigation from a raw yaw (on the env's own
 actions CAPQL's seed 1 serves no device at any preference). Its records go to
 ``benchmarks/results/pareto/capql_target/``, its runs to ``OUT/seed=S,moves=target``.
+
+``--weights``: where CAPQL draws its training weights. ``cone`` (default): as published, within 22.5 deg of the
+centre, where only 7 of the 28 evaluation preferences lie. ``simplex``: a check of whether that cone is why CAPQL
+flies one policy at every preference: the symmetric Dirichlet(1), uniform on the whole simplex, as our conditioned
+learner draws (:class:`SimplexWeights`, put in the place of CAPQL's sampler for the run). Its records go to
+``capql_target_simplex/`` (``capql_simplex/`` on the env's actions), its runs to ``OUT/seed=S,moves=M,weights=simplex``.
 """
 
 from __future__ import annotations
@@ -40,7 +47,9 @@ import json
 import random
 import sys
 import time
+from contextlib import nullcontext
 from pathlib import Path
+from unittest import mock
 
 import gymnasium
 import numpy as np
@@ -55,6 +64,7 @@ ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "configs" / "paper_static.yaml"
 RESULTS = ROOT / "benchmarks" / "results" / "pareto"
 MOVES = {"env": "capql", "target": "capql_target"}  # --moves: its records' folder under RESULTS
+WEIGHTS = ("cone", "simplex")  # --weights: CAPQL's own sampler, or SimplexWeights in its place
 STEPS = CAPQL_STEPS  # the conditioned learner's budget: 900 episodes of about 575 steps
 GAMMA = 0.95
 SCALE = 0.001
@@ -93,15 +103,39 @@ class TargetMoves(gymnasium.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
+class SimplexWeights:
+    """``--weights simplex``: CAPQL's weight sampler (the interface of its WeightSamplerAngle) drawing from the
+    symmetric Dirichlet(1), uniform on the whole simplex, in place of the cone around the centre. It draws from
+    torch's global generator as CAPQL's own does, so the script's seeding and saved generator states hold it."""
+
+    def __init__(self, rwd_dim: int, angle: float, w: torch.Tensor | None = None) -> None:
+        self.dirichlet = torch.distributions.Dirichlet(torch.ones(rwd_dim))
+
+    def sample(self, n_sample: int) -> torch.Tensor:
+        return self.dirichlet.sample((n_sample,)).float()
+
+
+def records_folder(moves: str, weights: str) -> str:
+    """The folder under RESULTS of a run's records: capql[_target][_simplex]."""
+    return MOVES[moves] + ("_simplex" if weights == "simplex" else "")
+
+
+def run_name(seed: int, moves: str, weights: str) -> str:
+    """A run's folder under --out: seed=S, then the options that differ from the defaults."""
+    return ",".join([f"seed={seed}", *([f"moves={moves}"] if moves != "env" else []),
+                     *([f"weights={weights}"] if weights != "cone" else [])])
+
+
 def make_env(moves: str) -> gymnasium.Env:
     """The env CAPQL trains on: the MO-Gymnasium adapter, wrapped in :class:`TargetMoves` for ``--moves target``."""
     env = MOUAVNetworkEnv(CONFIG, scale=SCALE)
     return TargetMoves(env) if moves == "target" else env
 
 
-def train_seed(seed: int, out: Path, steps: int, moves: str = "env") -> tuple["object", dict]:
-    """Train (or continue) CAPQL with ``seed`` in ``out`` on ``moves``' actions; the agent and its progress (steps,
-    CPU and wall minutes)."""
+def train_seed(seed: int, out: Path, steps: int, moves: str = "env", weights: str = "cone") -> tuple["object", dict]:
+    """Train (or continue) CAPQL with ``seed`` in ``out`` on ``moves``' actions, its weights drawn as ``weights``
+    says; the agent and its progress (steps, CPU and wall minutes)."""
+    from morl_baselines.multi_policy.capql import capql as capql_module
     from morl_baselines.multi_policy.capql.capql import CAPQL
 
     torch.set_num_threads(1)
@@ -128,7 +162,9 @@ def train_seed(seed: int, out: Path, steps: int, moves: str = "env") -> tuple["o
     while progress["steps"] < steps:
         began, began_cpu = time.perf_counter(), time.process_time()
         todo = min(chunk, steps - progress["steps"])
-        agent.train(total_timesteps=todo, eval_env=None, ref_point=np.zeros(3))
+        with (mock.patch.object(capql_module, "WeightSamplerAngle", SimplexWeights) if weights == "simplex"
+              else nullcontext()):
+            agent.train(total_timesteps=todo, eval_env=None, ref_point=np.zeros(3))
         progress = {"steps": progress["steps"] + todo,
                     "minutes": progress["minutes"] + (time.process_time() - began_cpu) / 60,
                     "wall_minutes": progress["wall_minutes"] + (time.perf_counter() - began) / 60}
@@ -165,8 +201,12 @@ def main() -> int:
     parser.add_argument("--moves", choices=sorted(MOVES), default="env",
                         help="CAPQL's action: 'env' (speed and world yaw) or 'target' (speed alone, flown straight "
                         "at the target as the tuned learner flies it)")
+    parser.add_argument("--weights", choices=WEIGHTS, default="cone",
+                        help="CAPQL's training weights: 'cone' (as published, within 22.5 deg of the centre) or "
+                        "'simplex' (Dirichlet(1) over the whole simplex)")
     parser.add_argument("--results", type=Path, default=RESULTS,
-                        help="folder of the records: capql/seed=S.json each (capql_target/ with --moves target)")
+                        help="folder of the records: capql/seed=S.json each (capql_target/ with --moves target, "
+                        "a suffix _simplex with --weights simplex)")
     args = parser.parse_args()
     if args.steps < 1 or args.episodes < 1 or min(args.seeds) < 0:
         print(f"error: --steps {args.steps}, --episodes {args.episodes}, --seeds {args.seeds}: need steps and "
@@ -177,7 +217,7 @@ def main() -> int:
     except ImportError as exc:
         print(f"error: CAPQL needs morl-baselines (pip install -e '.[peers]'): {exc}", file=sys.stderr)
         return 2
-    results = args.results / MOVES[args.moves]
+    results = args.results / records_folder(args.moves, args.weights)
     for seed in args.seeds:
         name = f"seed={seed}"
         path = results / f"{name}.json"
@@ -185,13 +225,14 @@ def main() -> int:
         if held.get("steps") == args.steps and held.get("episodes") == args.episodes:
             print(f"{name}: recorded in {path}")
             continue
-        run = args.out / (name if args.moves == "env" else f"{name},moves={args.moves}")
-        agent, progress = train_seed(seed, run, args.steps, args.moves)
+        run = args.out / run_name(seed, args.moves, args.weights)
+        agent, progress = train_seed(seed, run, args.steps, args.moves, args.weights)
         minutes = progress["minutes"]
         began = time.perf_counter()
         points = capql_front(agent, args.episodes, args.moves)
-        record = {"steps": args.steps, "episodes": args.episodes, "moves": args.moves, "minutes": minutes,
-                  "wall_minutes": progress["wall_minutes"], "evaluation_minutes": (time.perf_counter() - began) / 60,
+        record = {"steps": args.steps, "episodes": args.episodes, "moves": args.moves, "weights": args.weights,
+                  "minutes": minutes, "wall_minutes": progress["wall_minutes"],
+                  "evaluation_minutes": (time.perf_counter() - began) / 60,
                   "gamma": GAMMA, "scale": SCALE, "front": points}
         results.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(record, indent=1) + "\n")

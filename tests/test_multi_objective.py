@@ -268,15 +268,20 @@ def test_the_mo_gymnasium_adapter_folds_the_shaping_into_each_objective_so_any_p
         MOUAVNetworkEnv(num_uavs=2)
 
 
-def test_capqls_target_moves_fly_a_speed_as_the_tuned_learners_shape_flies_its_command():
+def _pareto_capql():
+    """benchmarks/pareto_capql.py, imported as its folder's scripts import each other."""
     import importlib
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
     try:
-        capql = importlib.import_module("pareto_capql")
+        return importlib.import_module("pareto_capql")
     finally:
         sys.path.pop(0)
+
+
+def test_capqls_target_moves_fly_a_speed_as_the_tuned_learners_shape_flies_its_command():
+    capql = _pareto_capql()
     env = capql.make_env("target")
     assert env.action_space.shape == (1,)
     tuned = DDPGConfig(yaw_encoding="target", heading_limit_deg=0, fit_slots=True, stay_in_area=True, **TINY)
@@ -290,3 +295,14 @@ def test_capqls_target_moves_fly_a_speed_as_the_tuned_learners_shape_flies_its_c
         obs, _, _, _, info = env.step(np.array([speed], dtype=np.float32))
         served += info["reward_vector"][0] > 0
     assert served > 0  # flown straight at its targets, it reaches some and serves them
+
+
+def test_capqls_simplex_weights_reach_the_corners_its_published_cone_never_draws():
+    import torch
+
+    torch.manual_seed(0)
+    drawn = _pareto_capql().SimplexWeights(3, angle=torch.pi / 8).sample(2000).numpy()
+    assert drawn.shape == (2000, 3) and (drawn >= 0).all()
+    np.testing.assert_allclose(drawn.sum(axis=1), 1.0, rtol=1e-6)
+    # the cone within 22.5 deg of (1, 1, 1) keeps every weight at or above (1 - sqrt(2) tan 22.5 deg) / 3 = 0.138
+    assert (drawn.min(axis=1) < 0.138).mean() > 0.5 and (drawn.max(axis=1) > 0.9).any()
