@@ -71,6 +71,7 @@ CAPQL_STEPS = 900 * 575
 #: name in the tables.
 CAPQL_FOLDERS = {"CAPQL (morl-baselines) on the env's actions, one run": "capql",
                  "CAPQL flying the tuned learner's moves, one run": "capql_target",
+                 "CAPQL on the env's actions, weights over the whole simplex, one run": "capql_simplex",
                  "CAPQL flying the tuned learner's moves, weights over the whole simplex, one run":
                      "capql_target_simplex"}
 EPISODES = 30  # evaluation episodes of every point
