@@ -58,6 +58,7 @@ import torch
 from marl_uav.algos.moves import fit_to_slots, project_into_area, target_bearing, turn_yaw
 from marl_uav.config import EnvConfig, load_env_config
 from marl_uav.envs.mo_gymnasium import MOUAVNetworkEnv
+from marl_uav.multi_objective.preference import sample_preferences
 from pareto import CAPQL_STEPS, front  # benchmarks/pareto.py, beside this script: the same evaluation at every preference
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -69,6 +70,7 @@ STEPS = CAPQL_STEPS  # the conditioned learner's budget: 900 episodes of about 5
 GAMMA = 0.95
 SCALE = 0.001
 CHUNKS = 20
+CONCENTRATION = 1.0  # --weights simplex: the Dirichlet's, the conditioned learner's default preference_concentration
 
 
 def target_move(obs: np.ndarray, speed: np.ndarray, config: EnvConfig) -> np.ndarray:
@@ -104,15 +106,16 @@ class TargetMoves(gymnasium.Wrapper):
 
 
 class SimplexWeights:
-    """``--weights simplex``: CAPQL's weight sampler (the interface of its WeightSamplerAngle) drawing from the
-    symmetric Dirichlet(1), uniform on the whole simplex, in place of the cone around the centre. It draws from
-    torch's global generator as CAPQL's own does, so the script's seeding and saved generator states hold it."""
+    """``--weights simplex``: CAPQL's weight sampler (the interface of its WeightSamplerAngle's ``sample``) drawing
+    as our conditioned learner does (:func:`~marl_uav.multi_objective.preference.sample_preferences` at its default
+    concentration, 1: uniform on the whole simplex), in place of the cone around the centre. ``rng`` outlives the
+    sampler CAPQL builds at each call of its trainer, and its state is saved with the run's other generators."""
 
-    def __init__(self, rwd_dim: int, angle: float, w: torch.Tensor | None = None) -> None:
-        self.dirichlet = torch.distributions.Dirichlet(torch.ones(rwd_dim))
+    def __init__(self, rng: np.random.Generator) -> None:
+        self.rng = rng
 
     def sample(self, n_sample: int) -> torch.Tensor:
-        return self.dirichlet.sample((n_sample,)).float()
+        return torch.from_numpy(sample_preferences(self.rng, CONCENTRATION, size=n_sample)).float()
 
 
 def records_folder(moves: str, weights: str) -> str:
@@ -144,6 +147,7 @@ def train_seed(seed: int, out: Path, steps: int, moves: str = "env", weights: st
     env = make_env(moves)
     env.reset(seed=seed)
     env.action_space.seed(seed)
+    preferences = np.random.default_rng(seed)  # --weights simplex's draws
     agent = CAPQL(env, gamma=GAMMA, log=False, seed=seed, device="cpu")
     out.mkdir(parents=True, exist_ok=True)
     progress_path, saved, generators = out / "progress.json", out / "CAPQL.tar", out / "generators.pt"
@@ -157,20 +161,23 @@ def train_seed(seed: int, out: Path, steps: int, moves: str = "env", weights: st
         random.setstate(state["random"])
         env.np_random.bit_generator.state = state["env"]
         env.action_space.np_random.bit_generator.state = state["action_space"]
+        preferences.bit_generator.state = state.get("preferences", preferences.bit_generator.state)
         print(f"seed {seed}: continuing from step {progress['steps']} of {steps}", flush=True)
     chunk = -(-steps // CHUNKS)
     while progress["steps"] < steps:
         began, began_cpu = time.perf_counter(), time.process_time()
         todo = min(chunk, steps - progress["steps"])
-        with (mock.patch.object(capql_module, "WeightSamplerAngle", SimplexWeights) if weights == "simplex"
-              else nullcontext()):
+        # CAPQL's trainer builds its sampler as WeightSamplerAngle(reward_dim, angle) at each call
+        with (mock.patch.object(capql_module, "WeightSamplerAngle", lambda *_: SimplexWeights(preferences))
+              if weights == "simplex" else nullcontext()):
             agent.train(total_timesteps=todo, eval_env=None, ref_point=np.zeros(3))
         progress = {"steps": progress["steps"] + todo,
                     "minutes": progress["minutes"] + (time.process_time() - began_cpu) / 60,
                     "wall_minutes": progress["wall_minutes"] + (time.perf_counter() - began) / 60}
         agent.save(str(out), filename="CAPQL")
         torch.save({"torch": torch.get_rng_state(), "random": random.getstate(), "env": env.np_random.bit_generator.state,
-                    "action_space": env.action_space.np_random.bit_generator.state}, generators)
+                    "action_space": env.action_space.np_random.bit_generator.state,
+                    "preferences": preferences.bit_generator.state}, generators)
         progress_path.write_text(json.dumps(progress))
         print(f"seed {seed}: {progress['steps']}/{steps} steps, {progress['minutes']:.1f} CPU min "
               f"({progress['wall_minutes']:.1f} wall)", flush=True)

@@ -298,10 +298,7 @@ def test_capqls_target_moves_fly_a_speed_as_the_tuned_learners_shape_flies_its_c
 
 
 def test_capqls_simplex_weights_reach_the_corners_its_published_cone_never_draws():
-    import torch
-
-    torch.manual_seed(0)
-    drawn = _pareto_capql().SimplexWeights(3, angle=torch.pi / 8).sample(2000).numpy()
+    drawn = _pareto_capql().SimplexWeights(np.random.default_rng(0)).sample(2000).numpy()
     assert drawn.shape == (2000, 3) and (drawn >= 0).all()
     np.testing.assert_allclose(drawn.sum(axis=1), 1.0, rtol=1e-6)
     # the cone within 22.5 deg of (1, 1, 1) keeps every weight at or above (1 - sqrt(2) tan 22.5 deg) / 3 = 0.138
