@@ -71,7 +71,8 @@ CAPQL_STEPS = 900 * 575
 #: name in the tables.
 CAPQL_FOLDERS = {"CAPQL (morl-baselines) on the env's actions, one run": "capql",
                  "CAPQL flying the tuned learner's moves, one run": "capql_target",
-                 "CAPQL on the env's actions, weights over the whole simplex, one run": "capql_simplex",
+                 "CAPQL (morl-baselines) on the env's actions, weights over the whole simplex, one run":
+                     "capql_simplex",
                  "CAPQL flying the tuned learner's moves, weights over the whole simplex, one run":
                      "capql_target_simplex"}
 EPISODES = 30  # evaluation episodes of every point
@@ -455,10 +456,9 @@ def _method_notes() -> list[str]:
         "and world-frame yaw: it must learn to navigate, which our learner never does) and *the tuned learner's "
         "moves* (`--moves target`: its action is the speed alone, flown straight at the target, slot-fitted and kept "
         "in the area by the functions of marl_uav/algos/moves.py that our tuned learner's commands go through), "
-        "the fair comparison of the learning itself. A third row, when recorded, is a check of whether the cone is "
-        "why CAPQL flies one policy at every preference: CAPQL on the tuned learner's moves with its weights drawn "
-        "from the symmetric Dirichlet(1) over the whole simplex (`--weights simplex`), as our conditioned learner "
-        "draws them.",
+        "the fair comparison of the learning itself. Rows 'weights over the whole simplex', when recorded, check "
+        "whether the cone is why CAPQL flies one policy at every preference: its weights drawn from the symmetric "
+        "Dirichlet(1) (`--weights simplex`), as our conditioned learner draws its preferences.",
         "- **Cost**: training minutes of one front: for the fixed-weight runs, the sum over its 10 runs (one seed; "
         "the mean over the seeds whose 10 runs are all recorded); for a one-run learner, its run (evaluation at the "
         "28 preferences not counted); CAPQL's in CPU minutes of its one-thread process (what it would take on a "
