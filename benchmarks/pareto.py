@@ -325,7 +325,7 @@ def plot_fronts(path: Path, methods: list[Method], title: str) -> None:
 
     pairs = [(0, 1), (0, 2), (1, 2)]
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
-    markers = ["-", "o", "s", "^", "D"]
+    markers = ["o", "s", "^", "D", "v", "P"]  # for the methods of points (the lines are a line)
     for k, method in enumerate(methods):
         union = method.union()
         front = non_dominated(union)
@@ -335,16 +335,16 @@ def plot_fronts(path: Path, methods: list[Method], title: str) -> None:
                 ax.plot(union[:, i], union[:, j], "-", color=colour, lw=1, alpha=0.7, label=method.name)
                 ax.scatter(union[front, i], union[front, j], s=14, color=colour)
                 continue
-            ax.scatter(union[~front, i], union[~front, j], s=22, marker=markers[k % 5], facecolors="none",
+            ax.scatter(union[~front, i], union[~front, j], s=22, marker=markers[k % len(markers)], facecolors="none",
                        edgecolors=colour, alpha=0.6)
-            ax.scatter(union[front, i], union[front, j], s=22, marker=markers[k % 5], color=colour, label=method.name)
+            ax.scatter(union[front, i], union[front, j], s=22, marker=markers[k % len(markers)], color=colour, label=method.name)
     for ax, (i, j) in zip(axes, pairs):
         ax.set_xlabel(OBJECTIVES[i])
         ax.set_ylabel(OBJECTIVES[j])
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8, loc="best")
+    fig.legend(*axes[0].get_legend_handles_labels(), fontsize=8, loc="lower center", ncol=3)  # below, not over a panel
     fig.suptitle(f"{title}: filled = on the method's own 3-D front (all seeds' points), hollow = dominated")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.14, 1, 1))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
