@@ -329,15 +329,15 @@ def plot_fronts(path: Path, methods: list[Method], title: str) -> None:
     for k, method in enumerate(methods):
         union = method.union()
         front = non_dominated(union)
-        colour = f"C{k}"
+        colour, marker = f"C{k}", markers[k % len(markers)]
         for ax, (i, j) in zip(axes, pairs):
             if method.preferences is None:  # the line family, in speed order
                 ax.plot(union[:, i], union[:, j], "-", color=colour, lw=1, alpha=0.7, label=method.name)
                 ax.scatter(union[front, i], union[front, j], s=14, color=colour)
                 continue
-            ax.scatter(union[~front, i], union[~front, j], s=22, marker=markers[k % len(markers)], facecolors="none",
-                       edgecolors=colour, alpha=0.6)
-            ax.scatter(union[front, i], union[front, j], s=22, marker=markers[k % len(markers)], color=colour, label=method.name)
+            ax.scatter(union[~front, i], union[~front, j], s=22, marker=marker, facecolors="none", edgecolors=colour,
+                       alpha=0.6)
+            ax.scatter(union[front, i], union[front, j], s=22, marker=marker, color=colour, label=method.name)
     for ax, (i, j) in zip(axes, pairs):
         ax.set_xlabel(OBJECTIVES[i])
         ax.set_ylabel(OBJECTIVES[j])
