@@ -352,19 +352,42 @@ def parse_value(text: str) -> Any:
     return yaml.load(text, Loader=_Loader)
 
 
+#: The presets: a config given by a bare name (``multi_uav``) is ``CONFIG_DIR / "multi_uav.yaml"``.
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
+
+
+def config_path(config: str | Path) -> Path:
+    """The file of ``config``: a path to an existing file, or the name of a preset of :data:`CONFIG_DIR`
+    (``multi_uav`` or ``multi_uav.yaml``), so that a preset loads from any working directory."""
+    path = Path(config)
+    if path.is_file() or len(path.parts) != 1:
+        return path
+    preset = CONFIG_DIR / (path.name if path.suffix == ".yaml" else f"{path.name}.yaml")
+    if preset.is_file():
+        return preset
+    names = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
+    raise ConfigError(f"config {str(config)!r} not found: neither a file nor a preset of {CONFIG_DIR} "
+                      f"(presets: {', '.join(names)})")
+
+
 def read_sections(path: str | Path, seen: tuple[Path, ...] = ()) -> dict[str, dict[str, Any]]:
-    """Every section of ``path`` as a raw mapping, with the file(s) it ``extends`` merged underneath (a list in
-    order: each on top of the ones before it)."""
-    path = Path(path).resolve()
+    """Every section of ``path`` (a file, or a preset's name: :func:`config_path`) as a raw mapping, with the
+    file(s) it ``extends`` merged underneath (a list in order: each on top of the ones before it). An empty
+    file is refused: it would silently run on the defaults."""
+    path = (Path(path) if seen else config_path(path)).resolve()
     if path in seen:
         raise ConfigError(f"{path}: 'extends' makes a cycle through {[str(p) for p in seen]}")
     if not path.is_file():
-        raise ConfigError(f"config file not found: {path}")
+        extended_by = f" (extended by {seen[-1]})" if seen else ""
+        raise ConfigError(f"config file not found: {path}{extended_by}")
     with path.open() as fh:
         try:
-            doc = yaml.load(fh, Loader=_Loader) or {}
+            doc = yaml.load(fh, Loader=_Loader)
         except yaml.YAMLError as exc:
             raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+    if doc is None:
+        raise ConfigError(f"{path}: is empty; a config holds an 'env', 'algo' or 'train' section or 'extends' "
+                          "(write 'env: {}' to mean the paper's defaults)")
     if not isinstance(doc, dict):
         raise ConfigError(f"{path}: must hold a mapping with an 'env' section, not {type(doc).__name__}")
     unknown = sorted(set(doc) - {"extends", *SECTIONS})

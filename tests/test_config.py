@@ -158,3 +158,26 @@ def test_docs_config_tables_are_up_to_date(section):
     cls = {"env": EnvConfig, "algo": DDPGConfig, "train": TrainConfig}[section]
     docs = (CONFIGS.parent / "docs" / "config.md").read_text()
     assert fields_markdown(cls) in docs, f"regenerate the {section} table of docs/config.md with fields_markdown"
+
+
+def test_an_empty_file_is_refused_instead_of_training_on_the_defaults(tmp_path):
+    from marl_uav.experiment import load_experiment
+
+    path = write(tmp_path, "# nothing but a comment\n")
+    with pytest.raises(ConfigError, match=r"exp.yaml: is empty.*env: \{\}"):
+        load_experiment(path)
+    assert load_env_config(write(tmp_path, "env: {}\n", "defaults.yaml")) == EnvConfig()  # the defaults, said so
+
+
+def test_a_missing_extends_file_names_the_file_that_extends_it(tmp_path):
+    path = write(tmp_path, "extends: nope.yaml\n")
+    with pytest.raises(ConfigError, match=r"not found: .*nope.yaml \(extended by .*exp.yaml\)"):
+        load_env_config(path)
+
+
+def test_a_preset_loads_by_name_from_any_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert resolve_env_config("multi_uav") == resolve_env_config("multi_uav.yaml") == \
+        load_env_config(CONFIGS / "multi_uav.yaml")
+    with pytest.raises(ConfigError, match="'multi_uv' not found: neither a file nor a preset.*multi_uav_static"):
+        resolve_env_config("multi_uv")

@@ -8,8 +8,8 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def test_the_readme_example_runs_in_ten_lines(capsys, monkeypatch):
-    monkeypatch.chdir(ROOT)  # the example opens configs/multi_uav.yaml
+def test_the_readme_example_runs_in_ten_lines_from_any_directory(capsys, monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)  # the example names a preset, which does not depend on the working directory
     (code,) = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
     assert len(code.strip().splitlines()) <= 10
     exec(compile(code, "README.md", "exec"), {})

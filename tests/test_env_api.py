@@ -247,3 +247,10 @@ def test_bad_reset_options_are_named():
 def test_an_unsupported_render_mode_is_named():
     with pytest.raises(ValueError, match="'ansi'.*'human', 'rgb_array'"):
         UAVNetworkEnv(render_mode="ansi")
+
+
+@pytest.mark.parametrize("seed, error", [(-1, ValueError), ("abc", TypeError), (1.5, TypeError), (True, TypeError)])
+def test_a_bad_reset_seed_gets_the_envs_message_naming_it(seed, error):
+    with pytest.raises(error, match=rf"reset\(seed={seed!r}\): the seed must be an integer >= 0 or None"):
+        UAVNetworkEnv().reset(seed=seed)
+    UAVNetworkEnv().reset(seed=np.int64(3))  # numpy's integers are integers

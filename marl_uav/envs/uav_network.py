@@ -89,7 +89,8 @@ Episode metrics
 Arguments
     ``UAVNetworkEnv(config=None, *, render_mode=None, render_size_px=512, vector_reward=False,
     episode_info=False, **overrides)``: ``config`` is an :class:`~marl_uav.config.EnvConfig`, a
-    mapping of its fields, a YAML path or None (paper defaults); ``overrides`` set fields by name
+    mapping of its fields, a YAML path, a preset's name (``"multi_uav"`` is ``configs/multi_uav.yaml``, from any
+    working directory) or None (paper defaults); ``overrides`` set fields by name
     (``num_uavs=3``, ``max_cycles=25``). ``reset(seed=s)`` determines the whole episode.
     ``reset(options=...)`` may pin a scenario: any of ``uav_positions_m`` (N, 2),
     ``device_positions_m`` (J, 2), ``buffers_packets`` (J,), ``arrival_rates_pps`` (J,) and, in 3-D,
@@ -157,6 +158,15 @@ _NO_HOVER = {"hover_device": -1, "hover_rate_bps": 0.0, "hover_duration_s": 0.0,
 
 def _first(pair: tuple[float, int]) -> float:
     return pair[0]
+
+
+def _check_seed(seed: Any) -> None:
+    """A reset's seed is an integer >= 0 (numpy's SeedSequence takes no other); anything else is refused here,
+    naming the seed, instead of deep in numpy."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"reset(seed={seed!r}): the seed must be an integer >= 0 or None, not {type(seed).__name__}")
+    if seed < 0:
+        raise ValueError(f"reset(seed={seed!r}): the seed must be an integer >= 0 or None")
 
 
 def _stack(parts: list[tuple[str, int]]) -> dict[str, slice]:
@@ -310,6 +320,7 @@ class UAVNetworkEnv(ParallelEnv):
         n = cfg.num_uavs
         self._has_reset = False
         if seed is not None:
+            _check_seed(seed)
             self._rng = np.random.default_rng(seed)
         elif self._rng is None:
             self._rng = np.random.default_rng()
