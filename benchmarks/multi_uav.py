@@ -173,19 +173,24 @@ def metrics_table(rows: list[tuple[str, Cell, dict[str, Any], tuple[str, ...]]])
 #: The metrics the learner is weighed against each heuristic on, each with the sign of "better" and a short name: the
 #: return it is trained on, the data it is for, and the energy that data costs.
 VERDICT_METRICS = {"return": (1, "return"), "data_collected_mbit": (1, "data"), "energy_per_mbit_j": (-1, "J/Mbit")}
-VERDICT_MARKS = {"better": "**better**", "worse": "*worse*", "level": "level"}
+VERDICT_MARKS = {"better": "**better**", "worse": "*worse*", "level": "level", "undefined": "undefined"}
 
 
 def side(metric: str, ours: tuple[float, float], theirs: tuple[float, float]) -> str:
     """"better", "worse" or "level": the interval ``ours`` lies wholly on the better side of ``theirs`` (a point is
-    an interval of one value) on ``metric``, wholly on the worse side, or they overlap."""
+    an interval of one value) on ``metric``, wholly on the worse side, or they overlap; "undefined" where either is
+    (the energy per Mbit of a policy that collected nothing)."""
+    if np.isnan([*ours, *theirs]).any():
+        return "undefined"
     sign = VERDICT_METRICS[metric][0]
     (our_low, our_high), (their_low, their_high) = sorted(sign * v for v in ours), sorted(sign * v for v in theirs)
     return "better" if our_low > their_high else "worse" if our_high < their_low else "level"
 
 
 def difference(point: float, base: float) -> str:
-    """``point - base``, and in % of ``base`` where it is positive."""
+    """``point - base``, and in % of ``base`` where it is positive; "-" where either is undefined."""
+    if np.isnan([point, base]).any():
+        return "-"
     share = f" ({100 * (point - base) / base:+.1f} %)" if base > 0 else ""
     return f"{format_number(point - base)}{share}"
 
@@ -211,7 +216,7 @@ def verdict_section(cells: list[Cell], played: dict[str, dict]) -> list[str]:
              "per Mbit.", "",
              "| cell | " + " | ".join(f"{VERDICT_METRICS[m][1]} vs {h}" for m, h in pairs) + " |",
              "|---|" + "---|" * len(pairs)]
-    counts = {pair: {"better": 0, "worse": 0, "level": 0} for pair in pairs}
+    counts = {pair: dict.fromkeys(VERDICT_MARKS, 0) for pair in pairs}
     for cell in (cell for cell in cells if cell.records):
         texts = []
         for metric, heuristic in pairs:
@@ -222,8 +227,9 @@ def verdict_section(cells: list[Cell], played: dict[str, dict]) -> list[str]:
     lines.append("")
     for metric, heuristic in pairs:
         tally = counts[metric, heuristic]
+        undefined = f", undefined in {tally['undefined']}" if tally["undefined"] else ""
         lines.append(f"- {METRICS[metric]} against the {heuristic}: better in {tally['better']}, level in "
-                     f"{tally['level']}, worse in {tally['worse']} of {sum(tally.values())} cells")
+                     f"{tally['level']}, worse in {tally['worse']}{undefined} of {sum(tally.values())} cells")
     return lines + [""]
 
 

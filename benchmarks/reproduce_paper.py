@@ -148,7 +148,7 @@ def main() -> None:
     best_speed = max(sweep, key=lambda v: sweep[v]["team"]["return"][0])
     results["best_line"] = sweep[best_speed]
     means = {name: {k: m for k, (m, _) in r["team"].items()} for name, r in results.items()}
-    train_means, done = summary["last_100_mean"], summary["episodes"]  # the trainer's own last-100 means
+    train_means, done = summary["last_episodes_mean"], summary["episodes"]  # the trainer's own last-100 means
     means["training"] = train_means
 
     images = args.report.parent / "img"

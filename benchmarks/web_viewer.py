@@ -3,19 +3,21 @@
     python benchmarks/web_viewer.py --out docs/img/rerun-web-viewer.png
 
 Starts ``python -m marl_uav.evaluate --baseline vmr --config configs/multi_uav.yaml --episodes K
---rerun serve WEB_PORT GRPC_PORT`` (the run), reads the viewer's URL from its stderr, opens it in
-headless Chromium (selenium with Debian's ``chromium`` and ``chromium-driver``; the viewer draws with
-SwiftShader's WebGL, no GPU needed), and takes a screenshot every second until the map shows the
-recording: each device rate class's colour covers at least ``MIN_PIXELS`` pixels (before any data
-arrives the viewer shows none of them). It saves that screenshot, then waits for the run to end by
-itself and checks that it exited with status 0. Exit status 0 when all of that held; 1 with the
-reason otherwise. ``tests/test_web_viewer.py`` runs it.
+--rerun serve WEB_PORT GRPC_PORT`` (the run), reads the viewer's URL from its stderr and waits until
+the run says it has ended and is still serving, as a remote user who opens the page late would find
+it. Then it opens the page in headless Chromium (selenium with Debian's ``chromium`` and
+``chromium-driver``; the viewer draws with SwiftShader's WebGL, no GPU needed), and takes a
+screenshot every second until the map shows the recording: each device rate class's colour covers at
+least ``MIN_PIXELS`` pixels (before any data arrives the viewer shows none of them). It saves that
+screenshot, sends the run SIGINT (Ctrl-C) and checks that it then exits with status 0. Exit status 0
+when all of that held; 1 with the reason otherwise. ``tests/test_web_viewer.py`` runs it.
 """
 
 from __future__ import annotations
 
 import argparse
 import io
+import signal
 import socket
 import subprocess
 import sys
@@ -73,16 +75,19 @@ def watch(out: Path, episodes: int, timeout_s: float, chromium: str, driver: str
          "--episodes", str(episodes), "--rerun", "serve", str(web_port), str(grpc_port)],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        url = None
+        url, ended = None, False
         for line in run.stderr:
             if "Rerun web viewer: open " in line:
                 url = line.split("open ", 1)[1].strip()
+            if "The run has ended; its recording is still served" in line:
+                ended = True
                 break
-        if url is None:
-            return f"the run printed no viewer URL (exit status {run.wait()})"
+        if url is None or not ended:
+            return f"the run printed {'no viewer URL' if url is None else 'no word that it still serves'} " \
+                   f"(exit status {run.wait()})"
         errors: list[str] = []  # the rest of its stderr, read on as it comes so that the pipe never fills
         threading.Thread(target=lambda: errors.extend(run.stderr), daemon=True).start()
-        print(f"viewer: {url}", flush=True)
+        print(f"the run has ended and still serves; viewer: {url}", flush=True)
         from selenium.common.exceptions import WebDriverException
         from urllib3.exceptions import HTTPError
 
@@ -109,10 +114,13 @@ def watch(out: Path, episodes: int, timeout_s: float, chromium: str, driver: str
                 return f"the map did not show the recording within {timeout_s:g} s (class pixels {counts})"
         finally:
             page.quit()
+        if run.poll() is not None:
+            return f"the run stopped serving by itself (exit status {run.returncode})"
+        run.send_signal(signal.SIGINT)
         try:
             status = run.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:
-            return f"the run had not ended {timeout_s:g} s after the viewer showed it"
+            return f"the run had not stopped serving {timeout_s:g} s after Ctrl-C"
         return None if status == 0 else f"the run exited with status {status}: {''.join(errors)[-2000:]}"
     finally:
         if run.poll() is None:

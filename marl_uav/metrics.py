@@ -7,7 +7,9 @@ returns and what the evaluation functions average.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from typing import Sequence
 
 import numpy as np
 
@@ -76,7 +78,8 @@ def _derive(t: dict[str, float], uav_time_s: float) -> dict[str, float]:
         "near_collisions": t["near_collisions"],
         "return": t["return"],
         "packets_lost": t["packets_lost"],
-        "energy_per_mbit_j": (t["flight_energy_j"] + t["hover_energy_j"]) / (t["data_bits"] / 1e6) if t["data_bits"] else 0.0,
+        # Undefined (NaN) when nothing was collected: a 0 would read as the best figure of all.
+        "energy_per_mbit_j": (t["flight_energy_j"] + t["hover_energy_j"]) / (t["data_bits"] / 1e6) if t["data_bits"] else math.nan,
     }
 
 
@@ -99,7 +102,18 @@ UAV_METRICS = tuple(_derive(dict.fromkeys(PER_UAV_FIELDS, 0.0), 0.0))
 TEAM_METRICS = (*UAV_METRICS, "overflow", "fairness")
 
 
+def defined(values: Sequence[float]) -> np.ndarray:
+    """``values`` without the undefined (NaN) ones: an average over episodes or seeds is over those where a metric
+    is defined, and undefined itself where none is."""
+    x = np.asarray(values, dtype=np.float64)
+    return x[~np.isnan(x)]
+
+
 def mean_std(episodes: list[dict[str, float]]) -> dict[str, tuple[float, float]]:
-    """Mean and standard deviation of each metric over a list of flat metric dicts."""
-    keys = episodes[0].keys()
-    return {k: (float(np.mean([e[k] for e in episodes])), float(np.std([e[k] for e in episodes]))) for k in keys}
+    """Mean and standard deviation of each metric over a list of flat metric dicts, over the episodes where it is
+    defined (:func:`defined`); (NaN, NaN) where it is defined in none."""
+    result = {}
+    for key in episodes[0]:
+        x = defined([e[key] for e in episodes])
+        result[key] = (float(x.mean()), float(x.std())) if len(x) else (math.nan, math.nan)
+    return result

@@ -26,3 +26,14 @@ def test_every_figure_of_a_results_table_is_in_the_report_its_row_links(page):
         report = (path.parent / link).read_text()
         for figure in re.findall(r"-?\d+\.\d+(?: %)?", row):
             assert figure in report, f"{page}: {figure} of the row for {link} is not in {link}"
+
+
+def test_the_readme_test_command_says_why_a_test_was_skipped(tmp_path):
+    import subprocess
+    import sys
+
+    (tmp_path / "test_skipping.py").write_text("import pytest\n\n\ndef test_x():\n    pytest.skip('no browser here')\n")
+    done = subprocess.run([sys.executable, "-m", "pytest", "-c", str(ROOT / "pyproject.toml"), "--rootdir", str(tmp_path),
+                           "-p", "no:cacheprovider", str(tmp_path / "test_skipping.py")],
+                          capture_output=True, text=True, timeout=120)
+    assert "SKIPPED [1] " in done.stdout and "no browser here" in done.stdout, done.stdout

@@ -3,6 +3,7 @@ interference over a whole hover, clustered layouts, the N > 1 metrics and the ho
 Numbers are worked by hand from the formulas the docstrings cite."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -316,3 +317,24 @@ def test_the_action_and_observation_grow_with_the_options():
     assert env.state_space.shape == (7 * 3 + 100 + 2,)
     obs, _ = env.reset(seed=0)
     assert all(env.observation_space(a).contains(o) for a, o in obs.items())
+
+
+def test_energy_per_mbit_is_undefined_when_nothing_was_collected(tmp_path, capsys):
+    import json
+
+    from marl_uav.experiment import evaluate as evaluate_cli
+    from marl_uav.metrics import mean_std
+
+    env = UAVNetworkEnv("configs/paper_static.yaml", mission_s=2.0)  # no UAV reaches a device in 2 s
+    summary = run_episode(env, StraightLinePolicy(10.0, env.config), seed=1)
+    assert summary["team"]["data_collected_mbit"] == 0 and math.isnan(summary["team"]["energy_per_mbit_j"])
+    assert mean_std([{"x": math.nan}, {"x": 2.0}, {"x": 4.0}])["x"] == (3.0, 1.0)  # over the episodes it is defined in
+    assert all(math.isnan(v) for v in mean_std([{"x": math.nan}])["x"])
+    config = tmp_path / "short.yaml"
+    config.write_text(f"extends: {Path(__file__).resolve().parent.parent / 'configs' / 'paper_static.yaml'}\n"
+                      "env:\n  mission_s: 2.0\n")
+    assert evaluate_cli.main(["--baseline", "vmr", "--config", str(config), "--episodes", "1"]) == 0
+    (row,) = [line for line in capsys.readouterr().out.splitlines() if line.startswith("energy_per_mbit_j")]
+    assert row.split()[1:] == ["-", "-"]  # not 0.000, which would read as the best figure
+    assert evaluate_cli.main(["--baseline", "vmr", "--config", str(config), "--episodes", "1", "--json"]) == 0
+    assert all(math.isnan(v) for v in json.loads(capsys.readouterr().out)["team"]["energy_per_mbit_j"])

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -158,8 +159,9 @@ def test_a_trial_keeps_only_the_checkpoints_its_sweep_keeps_once_it_is_evaluated
 
 
 def test_a_resumed_sweeps_progress_bar_starts_at_the_episodes_earlier_runs_finished(tmp_path):
-    # Its rate and time left then count this run's episodes only: 3 of 4 done before, none since.
-    from marl_uav.experiment.sweep import _SweepProgress
+    # Its rate and time left then count this run's episodes only: 3 of 4 done before, none since (the first
+    # trial's last episode counts once it is evaluated).
+    from marl_uav.experiment.sweep import EVALUATION, _SweepProgress
 
     sweep = load_sweep(write_sweep(tmp_path, GRID))
     out = tmp_path / "out"
@@ -169,10 +171,30 @@ def test_a_resumed_sweeps_progress_bar_starts_at_the_episodes_earlier_runs_finis
     second = out / "trials" / sweep.trials[1].name
     second.mkdir(parents=True)
     (second / "metrics.csv").write_text("episode\n0\n")
+    (first / EVALUATION).write_text("{}")
     bar = _SweepProgress(sweep.trials, enabled=True, out=out)
     try:
         info = bar._bar.format_dict
         assert (info["n"], info["initial"], info["total"]) == (3, 3, 4)
+    finally:
+        bar.close()
+
+
+def test_the_progress_bar_stays_below_100_percent_while_a_trial_is_being_evaluated(tmp_path):
+    from marl_uav.experiment.sweep import EVALUATION, _SweepProgress
+
+    sweep = load_sweep(write_sweep(tmp_path, GRID))
+    out = tmp_path / "out"
+    for trial in sweep.trials:  # both trained all their episodes; the second is not evaluated yet
+        (out / "trials" / trial.name).mkdir(parents=True)
+        (out / "trials" / trial.name / "metrics.csv").write_text("episode\n0\n1\n")
+    (out / "trials" / sweep.trials[0].name / EVALUATION).write_text("{}")
+    bar = _SweepProgress(sweep.trials, enabled=True, out=out)
+    try:
+        assert (bar._bar.format_dict["n"], bar._bar.format_dict["total"]) == (3, 4)
+        (out / "trials" / sweep.trials[1].name / EVALUATION).write_text("{}")
+        bar.show(out, running=0)
+        assert bar._bar.format_dict["n"] == 4
     finally:
         bar.close()
 
@@ -239,7 +261,17 @@ def test_a_failing_trial_is_recorded_the_others_finish_and_retry_is_on_request(t
     broken.mkdir(parents=True)
     (broken / "latest.pt").write_bytes(b"not a checkpoint")  # a checkpoint but no run around it: its resume fails
     assert sweep_cli.main([str(path), "--out", str(out), "--no-progress", "--workers", "2"]) == 1
-    assert json.loads(capsys.readouterr().out)["trials"] == {"done": 1, "failed": 1}
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["trials"] == {"done": 1, "failed": 1}
+    last = captured.err.strip().splitlines()  # the sweep's last lines say which trial failed, where, why, and what next
+    trial = out / "trials" / "seed=1"
+    head = last.index("1 trial(s) failed:")
+    assert last[head + 1] == (f"  seed=1: train exited with status 2; see {trial / 'failed.json'} and "
+                              f"{out / 'trials' / 'seed=1.log'}")
+    assert last[head + 2].startswith("    | $ ") and "marl_uav.train --resume" in last[head + 2]  # the log's end
+    assert last[head + 3].startswith("    | error: ") and "is not a run directory" in last[head + 3]
+    assert last[head + 4:] == [f"Once mended, run them again with: python -m marl_uav.sweep {path} --out {out} "
+                               "--retry-failed"]
     (invocation,) = [json.loads(line) for line in (out / "invocations.jsonl").read_text().splitlines()]
     assert invocation["trials"] == {"done": 1, "failed": 1} and invocation["workers"] == 2 and invocation["wall_min"] > 0
     failed = json.loads((out / "trials" / "seed=1" / "failed.json").read_text())
@@ -499,3 +531,79 @@ def test_a_trial_expected_to_end_after_end_by_is_passed_over_for_a_later_shorter
                            for name in ("seed=1,env.mission_s=40.0", "seed=2,env.mission_s=40.0")}
     with pytest.raises(ConfigError, match="--end-by '7h20': need a clock time HH:MM"):
         records_module.clock_time("7h20", option="--end-by")
+
+
+def test_a_sweep_killed_with_sigkill_takes_its_trainers_with_it_and_its_rerun_goes_on(tmp_path):
+    from marl_uav.experiment.checkpoint import load_checkpoint, lock_holder
+
+    path = write_sweep(tmp_path, GRID.replace("[0, 1]", "[0]").replace("episodes: 2\ngrid", "episodes: 5000\ngrid"))
+    out = tmp_path / "out"
+    argv = [sys.executable, "-m", "marl_uav.sweep", str(path), "--out", str(out), "--no-progress"]
+    sweep = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    trial = out / "trials" / "seed=0"
+    deadline = time.monotonic() + 300
+    while not (trial / "checkpoints" / "latest.pt").is_file() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    holder = lock_holder(trial)
+    assert holder is not None and holder.endswith("(marl_uav.train)"), "the trainer saved no episode in 5 min"
+    orphan = int(holder.split()[1])
+    sweep.kill()  # SIGKILL, as the out-of-memory killer sends: the sweep forwards nothing
+    sweep.wait()
+    # The rerun the docs recommend, at once, while the orphan may still be stopping: it waits for it, not failing.
+    rerun = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        holder = lock_holder(trial)
+        if holder is not None and int(holder.split()[1]) != orphan:
+            break  # the rerun's own trainer holds the trial
+        time.sleep(0.05)
+    with pytest.raises(ProcessLookupError):
+        os.kill(orphan, 0)  # the orphan did not outlive its sweep (5000 episodes would take it many minutes)
+    assert holder is not None and int(holder.split()[1]) != orphan, "the rerun started no trainer of its own"
+    rerun.send_signal(signal.SIGINT)
+    assert rerun.wait(timeout=60) == 130
+    assert status(trial) == "interrupted"  # not failed: no "is in use by pid"
+    assert load_checkpoint(trial)["episodes_done"] >= 1
+
+
+def test_a_trial_held_by_a_live_trainer_is_waited_for_and_never_marked_failed(tmp_path, monkeypatch, capsys):
+    import threading
+
+    from marl_uav.experiment.sweep import FAILED, _Runner
+
+    path = write_sweep(tmp_path, GRID.replace("[0, 1]", "[0]"))
+    out = tmp_path / "out"
+    sweep_cli.prepare(load_sweep(path), out)
+    (trial,) = load_sweep(path).trials
+    run_dir = out / "trials" / trial.name
+    monkeypatch.setattr(sweep_cli, "HELD_WAIT_S", 0.5)
+    with hold_directory(run_dir, "marl_uav.train"):  # a trainer that does not stop in time: left as it stands
+        assert _Runner(load_sweep(path), out).run(trial) == "new"
+    assert "still held by pid" in capsys.readouterr().err and not (run_dir / FAILED).exists()
+    monkeypatch.setattr(sweep_cli, "HELD_WAIT_S", 60.0)
+    held, release = threading.Event(), threading.Event()
+
+    def stopping_trainer():
+        with hold_directory(run_dir, "marl_uav.train"):
+            held.set()
+            release.wait(1.0)
+
+    threading.Thread(target=stopping_trainer).start()
+    held.wait()
+    assert _Runner(load_sweep(path), out).run(trial) == "done"  # it waited, then trained
+    assert "waiting up to 60 s" in capsys.readouterr().err
+
+
+def test_an_undefined_figure_is_a_dash_and_stays_out_of_the_statistics():
+    import math
+
+    import numpy as np
+
+    from marl_uav.experiment.sweep_report import format_estimate, format_number, interval_estimates, mean_interval
+
+    assert format_number(math.nan) == "-" and format_estimate((math.nan, math.nan, math.nan)) == "-"
+    assert format_number(244.37) == "244.4"
+    with_nan = np.array([math.nan, 1.0, 2.0, 3.0])
+    assert mean_interval(with_nan) == mean_interval(with_nan[1:])  # the episode that collected nothing is left out
+    assert interval_estimates(with_nan) == interval_estimates(with_nan[1:])
+    assert all(math.isnan(v) for v in mean_interval(np.array([math.nan, math.nan])))

@@ -1,5 +1,6 @@
 """Views: the Rerun recording says what the env did, and the rgb_array frame puts things where they are."""
 
+import signal
 import socket
 import subprocess
 import sys
@@ -324,7 +325,7 @@ def test_a_sink_that_can_show_nothing_warns_once_and_the_run_finishes(tmp_path, 
         else:
             assert evaluate_cli.main(["--baseline", "vmr", "--episodes", "1", "--json", "--rerun", *words]) == 0
     assert len([w for w in caught if w.category is RerunUnavailable]) == 1
-    assert ('"last_100_mean"' if cli == "train" else '"team"') in capsys.readouterr().out  # results printed
+    assert ('"last_episodes_mean"' if cli == "train" else '"team"') in capsys.readouterr().out  # results printed
     assert time.monotonic() - began < 30  # the connect probe waits 1 s; nothing blocks
 
 
@@ -343,6 +344,33 @@ def test_a_viewer_that_accepts_but_never_reads_does_not_hang_the_run():
     assert done.returncode == 0 and '"team"' in done.stdout
     assert "did not take the whole recording within 5 s" in done.stderr
     assert time.monotonic() - began < 60
+
+
+def test_serve_keeps_serving_after_the_run_until_ctrl_c(tmp_path):
+    import urllib.request
+
+    web, grpc = free_port(), free_port()
+    run = subprocess.Popen([sys.executable, "-m", "marl_uav.evaluate", "--baseline", "vmr", "--episodes", "1", "--json",
+                            "--rerun", "serve", str(web), str(grpc)],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        for line in run.stderr:  # the run ends, says it still serves, and waits
+            if "The run has ended; its recording is still served" in line:
+                break
+        else:
+            pytest.fail(f"the run ended without serving on (status {run.wait()})")
+        time.sleep(1.0)
+        assert run.poll() is None
+        with urllib.request.urlopen(f"http://127.0.0.1:{web}/", timeout=30) as page:  # opened after the run ended
+            assert page.status == 200
+        with socket.create_connection(("127.0.0.1", grpc), timeout=30):
+            pass  # the recording's gRPC server too
+        run.send_signal(signal.SIGINT)
+        assert run.wait(timeout=60) == 0
+        assert "stopped serving" in run.stderr.read() and '"team"' in run.stdout.read()  # its results were printed
+    finally:
+        if run.poll() is None:
+            run.kill()
 
 
 def test_serve_refuses_ports_in_use_before_the_run(capsys):

@@ -1,4 +1,5 @@
-"""``--rerun serve`` as a user on a headless machine sees it: the web viewer in headless Chromium shows the run."""
+"""``--rerun serve`` as a user on a headless machine sees it: the web viewer in headless Chromium, opened after the run
+has ended, shows the run."""
 
 import os
 import shutil
@@ -22,7 +23,7 @@ def _browser_missing() -> str | None:
     return None
 
 
-def test_serve_shows_the_run_in_a_headless_browser_and_exits_with_it(tmp_path):
+def test_serve_shows_the_whole_run_in_a_browser_opened_after_it_ended_and_stops_at_ctrl_c(tmp_path):
     missing = _browser_missing()
     if missing:
         if os.environ.get("CI"):  # .ci/run installs the browser: its absence there is a broken CI, not a skip

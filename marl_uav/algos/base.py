@@ -25,6 +25,7 @@ many preferences, each transition teaching its own (nothing relabels it with ano
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Callable
 
 import numpy as np
 import torch
@@ -70,6 +71,10 @@ class EnvSpec:
                    cfg.max_speed_mps * cfg.slot_s, cfg.dc_radius_m, scores, candidates)
 
 
+#: Called by a learner under construction with its :meth:`Learner.memory_bytes`; raises to refuse it.
+MemoryCheck = Callable[[dict[str, int]], None]
+
+
 @dataclass
 class Transition:
     """One UAV's decision and what followed until it could decide again."""
@@ -107,7 +112,7 @@ class Learner:
     #: observation (a centralised critic); the trainer skips computing them otherwise.
     centralised = True
 
-    def __init__(self, spec: EnvSpec, config: DDPGConfig, seed: int) -> None:
+    def __init__(self, spec: EnvSpec, config: DDPGConfig, seed: int, check_memory: MemoryCheck | None = None) -> None:
         self.spec, self.config = spec, config
         self.num_agents = len(spec.agents)
         # What the critics learn the return of: reward_scale * (w * weight_factors) . r (exactly w . r by default).
@@ -132,8 +137,14 @@ class Learner:
         if config.share_parameters and not self.shared:
             raise ValueError(f"share_parameters=True with {self.name}: this learner has no parameter sharing")
         units = 1 if self.shared else self.num_agents
-        self.cores = [DDPGCore(self._policy_dim(), self._critic_dim(), config, self.generator, extra) for _ in range(units)]
-        self.buffers = [ReplayBuffer(config.buffer_size, self._buffer_fields()) for _ in range(units)]
+        self.buffers = [ReplayBuffer(config.buffer_size, self._buffer_fields()) for _ in range(units)]  # lazy
+        # One core first, so that ``check_memory`` can refuse a learner too large for the machine before the rest
+        # (the same draws of the generator as building them all at once).
+        self.cores = [DDPGCore(self._policy_dim(), self._critic_dim(), config, self.generator, extra)]
+        if check_memory is not None:
+            check_memory(self.memory_bytes(units))
+        self.cores += [DDPGCore(self._policy_dim(), self._critic_dim(), config, self.generator, extra)
+                       for _ in range(units - 1)]
         self._windows: list[list[Transition]] = [[] for _ in spec.agents]  # n-step: each UAV's last decisions
 
     # --- what subclasses define -------------------------------------------------------------
@@ -280,6 +291,15 @@ class Learner:
         out[..., 0] = slot_range_middle(out[..., 0], obs, self.spec.target_scale, self.spec.slot_reach_m,
                                         self.spec.dc_radius_m)
         return out
+
+    def memory_bytes(self, units: int | None = None) -> dict[str, int]:
+        """What the learner holds once its replay is full: ``replay``, every replay's rows (allocated when the
+        first transition is stored), ``networks``, every unit's networks and targets with Adam's two moments of each
+        trained parameter (float32), and ``replays``, their number. ``units``: of a learner whose first core alone
+        is built."""
+        units = units or len(self.cores)
+        core = sum(4 * p.numel() * (3 if p.requires_grad else 1) for p in self.cores[0].parameters())
+        return {"replay": sum(b.nbytes for b in self.buffers), "networks": units * core, "replays": len(self.buffers)}
 
     def ready(self) -> bool:
         """Whether every replay holds enough transitions to learn (the paper: a full replay)."""

@@ -7,9 +7,13 @@ trainer's timing and the resolved experiment it was trained with.
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import fcntl
 import os
 import pickle
+import re
+import shutil
 import warnings
 from contextlib import contextmanager
 from pathlib import Path
@@ -28,13 +32,97 @@ CHECKPOINT_FORMAT = 1
 LOCK = ".lock"  # held by the one process that writes a run (or sweep) directory; see hold_directory
 
 
+class WriteError(Exception):
+    """A file of a run could not be written: ``path``, and ``cause`` in words ("the disk is full (0.0 MiB free on
+    /mnt)", "permission denied"). ``then`` may tell the user what was kept and how to go on."""
+
+    def __init__(self, path: Path, cause: str) -> None:
+        super().__init__(f"could not write {path}: {cause}")
+        self.path, self.cause, self.then = path, cause, ""
+
+    def __str__(self) -> str:
+        return f"could not write {self.path}: {self.cause}" + (f". {self.then}" if self.then else "")
+
+    @property
+    def remedy(self) -> str:
+        """What the user can do about the cause, as the start of a sentence."""
+        if self.cause.startswith("the disk is full"):
+            return "Free some space"
+        if self.cause in _DENIED.values():
+            return f"Make {self.path.parent} writable again"
+        return "Mend that"
+
+
+_FULL = (errno.ENOSPC, errno.EDQUOT)
+#: Free space below which a write cut short is put down to a full disk.
+_FULL_BELOW_BYTES = 1 << 20
+_DENIED = {errno.EACCES: "permission denied", errno.EPERM: "permission denied",
+           errno.EROFS: "the file system is read-only"}
+
+
+def _existing(path: Path) -> Path:
+    """``path``, or its nearest parent that exists."""
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _free_space(path: Path) -> str:
+    """The space left on the file system of ``path`` (or its nearest existing parent), in words."""
+    folder = _existing(path)
+    try:
+        return f"{shutil.disk_usage(folder).free / 2**20:.1f} MiB free on {folder}"
+    except OSError:
+        return "free space unknown"
+
+
+def write_failure(path: Path, exc: BaseException) -> WriteError:
+    """What went wrong writing ``path``, in words: the disk full, permission denied, a read-only file system, or
+    the system's own reason. torch.save's C++ writer reports a full disk as "unexpected pos ..." and a refused open
+    as "... strerror: Permission denied": these are read too. Call it before the partial file is removed, so that a
+    full disk is still full."""
+    for error in (exc, exc.__cause__, exc.__context__):
+        if isinstance(error, OSError) and error.errno is not None:
+            if error.errno in _FULL:
+                return WriteError(path, f"the disk is full ({_free_space(path)})")
+            if error.errno in _DENIED:
+                return WriteError(path, _DENIED[error.errno])
+            return WriteError(path, os.strerror(error.errno).lower())
+    text = str(exc)
+    reason = re.search(r"strerror: ([^.\n]+)", text)
+    if reason:
+        return WriteError(path, reason.group(1).strip().lower())
+    with contextlib.suppress(OSError):
+        if shutil.disk_usage(_existing(path)).free < _FULL_BELOW_BYTES:
+            return WriteError(path, f"the disk is full ({_free_space(path)})")
+    first = text.splitlines()[0] if text else type(exc).__name__
+    return WriteError(path, f"the write was cut short ({first}; {_free_space(path)})")
+
+
+@contextmanager
+def writing(path: Path) -> Iterator[None]:
+    """Turn an OSError of the block into the :class:`WriteError` of ``path``."""
+    try:
+        yield
+    except OSError as exc:
+        raise write_failure(path, exc) from exc
+
+
 @contextmanager
 def hold_directory(directory: Path, by: str) -> Iterator[None]:
     """Hold ``directory``'s lock for the block, or raise ConfigError naming its holder: two trainers (or two sweeps)
     writing one directory would interleave their checkpoints and logs. The lock is the kernel's (``flock``), so a
-    process that dies, however it dies, leaves it free; the file keeps the last holder's pid for the message."""
-    directory.mkdir(parents=True, exist_ok=True)
-    fh = (directory / LOCK).open("a+")
+    process that dies, however it dies, leaves it free; the file keeps the last holder's pid for the message.
+    A directory that cannot be made or written is a ConfigError too, before anything starts."""
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        fh = (directory / LOCK).open("a+")
+    except OSError as exc:
+        cause = write_failure(directory / LOCK, exc).cause
+        if isinstance(exc, (NotADirectoryError, FileExistsError)):
+            cause = "a part of the path is a file, not a directory"
+        raise ConfigError(f"{directory}: cannot be written ({cause}); pick another directory or make it "
+                          "writable") from None
     try:
         fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
@@ -53,25 +141,47 @@ def hold_directory(directory: Path, by: str) -> Iterator[None]:
         fh.close()  # releases the lock
 
 
+def lock_holder(directory: Path) -> str | None:
+    """Who holds ``directory``'s lock ("pid 123 (marl_uav.train)"), or None when nobody does."""
+    try:
+        fh = (directory / LOCK).open("r")
+    except OSError:  # no lock file (or none readable): nobody holds it
+        return None
+    with fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return fh.read().strip() or "another process"
+        fcntl.flock(fh, fcntl.LOCK_UN)
+    return None
+
+
 def write_atomically(path: Path, write: Callable[[Path], None]) -> None:
     """``write`` to a temporary file in the same folder, flush it to disk, then rename it to ``path``: a crash
     or an interrupt at any moment leaves the old file or the new one, never a part of either, and no temporary
-    file behind."""
-    path.parent.mkdir(parents=True, exist_ok=True)
+    file behind. A write that fails raises the :class:`WriteError` of ``path``, which says why."""
     tmp = path.with_suffix(".tmp")
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         write(tmp)
         with tmp.open("rb") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
+    except BaseException as exc:
+        # A failed write (OSError, or torch.save's RuntimeError) is put in words while its partial file still fills
+        # the disk; the old file stays as it was.
+        failure = write_failure(path, exc) if isinstance(exc, (OSError, RuntimeError)) else None
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        if failure is not None:
+            raise failure from exc
         raise
-    folder = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(folder)  # the rename itself
-    finally:
-        os.close(folder)
+    with writing(path):
+        folder = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(folder)  # the rename itself
+        finally:
+            os.close(folder)
 
 
 def save_checkpoint(path: Path, payload: dict) -> None:
@@ -201,11 +311,30 @@ def load_trained(run_dir: Path, which: str = "latest") -> tuple[Experiment, Lear
     checkpoint."""
     check_run_dir(run_dir)
     experiment = load_experiment(run_dir / "config.yaml")
+    if which == "best" and not (run_dir / BEST_CHECKPOINT).is_file():
+        raise ConfigError(_not_validated(run_dir, experiment))
     checkpoint = load_checkpoint(run_dir, which)
     check_same_run(checkpoint, experiment, run_dir)
     learner = make_learner(experiment.algorithm, UAVNetworkEnv(experiment.env), experiment.algo, experiment.train.seed)
     restore(learner, checkpoint, run_dir)
     return experiment, learner, checkpoint
+
+
+def _not_validated(run_dir: Path, experiment: Experiment) -> str:
+    """Why a run has no best.pt yet, and how to get one."""
+    every = experiment.train.eval_every
+    head = f"no checkpoint at {run_dir / BEST_CHECKPOINT}: the run has not been validated yet"
+    if every == 0:
+        return f"{head}: it never validates (train.eval_every = 0). Evaluate its final policy (--checkpoint latest)"
+    try:
+        with (run_dir / "metrics.csv").open() as fh:
+            trained = max(sum(1 for _ in fh) - 1, 0)
+    except OSError:
+        trained = 0
+    return (f"{head}: it validates its policy every train.eval_every = {every} episodes and has trained {trained}. "
+            f"Evaluate its final policy (--checkpoint latest, the default), or train it on until it validates (after "
+            f"episode {every}): "
+            f"python -m marl_uav.train --resume {run_dir} --episodes {max(every, experiment.train.episodes)}")
 
 
 def restore_best(run_dir: Path, checkpoint: dict) -> None:

@@ -32,8 +32,9 @@ from marl_uav.config import ConfigError, EnvConfig, resolve_env_config
 from marl_uav.algos.moves import aim_at_chosen
 from marl_uav.envs import UAVNetworkEnv, action_layout, observation_layout
 from marl_uav.experiment.checkpoint import load_trained
+from marl_uav.experiment.lifeline import exit_with_parent
 from marl_uav.physics import max_endurance_speed_mps, propulsion_power_w
-from marl_uav.viz.cli import add_rerun_arguments, make_logger
+from marl_uav.viz.cli import add_rerun_arguments, keep_serving, make_logger
 
 #: Yu et al.'s published code, trained logs (last 100 of 1601 episodes; SPEC section 5).
 YU_TRAINED = {"served": 40.9, "sum_rate": 209.6, "mean_flight_power_w": 156.0, "hover_time_s": 64.0, "charged_devices": 75.0}
@@ -128,7 +129,8 @@ def format_report(result: dict, title: str, bounds: dict[str, float], num_uavs: 
         refs = "".join(f"{'' if key not in figures else f'{figures[key]:.2f}':>12}" for figures in references.values())
         bound = {"mean_hover_rate_mbps": "<= ", "mean_flight_power_w": ">= "}.get(key, "")
         bound = f"{bound}{bounds[key]:.3f}" if key in bounds else ""
-        lines.append(f"{key:<26}{mean:>13.3f}{std:>11.3f}{refs}  {bound}")
+        figures = f"{mean:>13.3f}{std:>11.3f}" if not math.isnan(mean) else f"{'-':>13}{'-':>11}"  # undefined
+        lines.append(f"{key:<26}{figures}{refs}  {bound}")
     if references:
         lines.append("* Yu et al.'s trained logs: static devices, w = [100, 100, 5, 1] (configs/paper_static.yaml)")
         lines.append("** thesis Table 5.3: mobile devices, SODR and SOEC weights (configs/sodr.yaml, configs/soec.yaml)")
@@ -175,6 +177,7 @@ def main(argv: list[str] | None = None) -> int:
                              "target: commanded speed and heading error against the target's bearing")
     add_rerun_arguments(parser, training=False)
     args = parser.parse_args(argv)
+    exit_with_parent()  # an evaluation of a sweep's trial ends when the sweep dies
     logger = None
     try:
         if args.episodes < 1:
@@ -217,11 +220,26 @@ def main(argv: list[str] | None = None) -> int:
         recorder = FlightRecorder(policy, config) if args.flight else None
         result = evaluate(env, recorder or policy, args.episodes, args.seed, observer=logger)
     except (ConfigError, ValueError) as exc:
+        if logger is not None:
+            logger.close()
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except BaseException:
+        if logger is not None:
+            logger.close()
+        raise
+    try:
+        _print_result(args, config, result, title, recorder)
+        keep_serving(args.rerun, logger)
     finally:
         if logger is not None:
             logger.close()
+    return 0
+
+
+def _print_result(args: argparse.Namespace, config: EnvConfig, result: dict, title: str,
+                  recorder: FlightRecorder | None) -> None:
+    """The evaluation as a table, or as JSON with ``--json``."""
     bounds = physical_bounds(config)
     title += f", N = {config.num_uavs}, {args.episodes} episode(s) from seed {args.seed}"
     if args.json:
@@ -239,4 +257,3 @@ def main(argv: list[str] | None = None) -> int:
             flight = recorder.summary()
             print(f"flight, steps begun more than {FlightRecorder.FAR_M:g} m from the target: "
                   + (", ".join(f"{k} {v:.3f}" for k, v in flight.items()) if flight else "none"))
-    return 0

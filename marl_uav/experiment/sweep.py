@@ -28,7 +28,11 @@ failed (``failed.json``: its exit status and the end of its log) is left alone u
 came in with SIGINT ignored, under ``nohup ... &``) stops every running trial the way Ctrl-C stops
 ``train`` (each keeps its last finished episode) and the sweep exits with status 130. The sweep holds
 ``DIR``'s lock, and each trial its run directory's: a second sweep on ``DIR`` stops, naming the first.
-The progress bar counts the episodes of all trials and shows trials done / running / failed.
+A sweep killed outright (SIGKILL) takes its trials with it (:mod:`marl_uav.experiment.lifeline`), and a
+rerun waits up to ``HELD_WAIT_S`` for a trial's trainer that is still stopping rather than fail it.
+The progress bar counts the episodes of all trials (a trial's last once it is evaluated) and shows
+trials done / running / failed; a sweep with failures ends by naming each failed trial, its
+``failed.json``, the end of its log and the ``--retry-failed`` command.
 Each run of the command appends a line to ``invocations.jsonl`` (start, minutes, workers, trials by
 status), so that the wall-clock time of a sweep that spans sessions is their sum.
 With ``--engine ray`` each trial is a Ray task of one CPU running the same commands, on the cluster at
@@ -60,9 +64,10 @@ from typing import Any
 import yaml
 
 from marl_uav.config import ConfigError
-from marl_uav.experiment.checkpoint import BEST_CHECKPOINT, CHECKPOINT, hold_directory
+from marl_uav.experiment.checkpoint import BEST_CHECKPOINT, CHECKPOINT, hold_directory, lock_holder
 from marl_uav.experiment.evaluate import EVALUATION_SEED
 from marl_uav.experiment.experiment import Experiment, load_experiment
+from marl_uav.experiment.lifeline import PARENT_PID
 
 #: Axis keys that are not ``--set`` keys: the base file of a trial, its number of UAVs and its seed.
 SPECIAL_AXES = ("config", "num_uavs", "seed")
@@ -71,6 +76,10 @@ EVALUATION = "evaluation.json"
 INVOCATIONS = "invocations.jsonl"  # one line per run of the sweep command: when, how, and what it left
 FAILED = "failed.json"
 CHECKPOINTS = ("latest", "best")
+#: How long a trial waits for a trainer that still holds its run directory (s) before it is left as it stands.
+HELD_WAIT_S = 120.0
+#: Lines of a failed trial's log that the sweep's last lines show.
+FAILURE_LINES = 5
 
 
 @dataclass(frozen=True)
@@ -259,7 +268,7 @@ class _Runner:
                 fh.write(f"$ {' '.join(argv)}\n")
                 fh.flush()
                 process = subprocess.Popen(argv, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True,
-                                           env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                                           env={**os.environ, "PYTHONUNBUFFERED": "1", PARENT_PID: str(os.getpid())})
             self.running[name] = process
         try:
             return process.wait()
@@ -274,6 +283,8 @@ class _Runner:
     def run(self, trial: Trial) -> str:
         """Train and evaluate one trial; its final status."""
         run_dir = self.out / "trials" / trial.name
+        if not self._released(trial.name, run_dir):
+            return status(run_dir)
         if not (run_dir / CHECKPOINT).is_file() and run_dir.exists():
             shutil.rmtree(run_dir)  # an earlier start that ended before its first episode: nothing to keep
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -288,8 +299,9 @@ class _Runner:
             argv = [sys.executable, "-m", "marl_uav.evaluate", str(run_dir), "--checkpoint", which, "--episodes",
                     str(self.sweep.eval_episodes), "--seed", str(EVALUATION_SEED), "--json"]
             out_file = run_dir / f"evaluation-{which}.tmp"
-            with out_file.open("w") as fh:
-                code = subprocess.run(argv, stdout=fh, stderr=subprocess.DEVNULL).returncode
+            with out_file.open("w") as fh, log.open("a") as errors:  # its messages go to the trial's log
+                code = subprocess.run(argv, stdout=fh, stderr=errors,
+                                      env={**os.environ, PARENT_PID: str(os.getpid())}).returncode
             if code != 0:
                 return self._ended(run_dir, log, code, f"evaluate --checkpoint {which}")
             results[which] = json.loads(out_file.read_text())
@@ -298,6 +310,25 @@ class _Runner:
         if "best" not in self.sweep.keep_checkpoints:
             (run_dir / BEST_CHECKPOINT).unlink(missing_ok=True)
         return "done"
+
+    def _released(self, name: str, run_dir: Path) -> bool:
+        """Whether ``run_dir`` is free to train in, after waiting up to :data:`HELD_WAIT_S` for a trainer that
+        still holds it: one of an earlier run of this sweep that died (it stops within a second of its sweep, but
+        saving its checkpoint can take a while), or one a user started there. A trial still held is left as it
+        stands, and said so, not marked failed."""
+        holder = lock_holder(run_dir)
+        if holder is None:
+            return True
+        print(f"{name}: its run directory is held by {holder} (a trainer of an earlier run of this sweep, stopping?);"
+              f" waiting up to {HELD_WAIT_S:g} s for it", file=sys.stderr, flush=True)
+        deadline = time.monotonic() + HELD_WAIT_S
+        while holder is not None and time.monotonic() < deadline and not self.stopping:
+            time.sleep(0.5)
+            holder = lock_holder(run_dir)
+        if holder is not None:
+            print(f"{name}: still held by {holder}; left as it stands (stop that process, then run the sweep again)",
+                  file=sys.stderr, flush=True)
+        return holder is None
 
     def _ended(self, run_dir: Path, log: Path, code: int, stage: str) -> str:
         if self.stopping or code in (130, 128 + signal.SIGTERM, -signal.SIGINT):
@@ -467,7 +498,7 @@ def prepare(sweep: Sweep, out: Path) -> None:
 
 class _SweepProgress:
     """A tqdm bar of the episodes of the trials this run of the sweep covers (all, or those ``only`` names), with
-    trials done / running / failed (nothing when off). It starts at the episodes earlier runs left in ``out``, so
+    trials done / running / failed (nothing when off); a trial's last episode counts once it is evaluated. It starts at the episodes earlier runs left in ``out``, so
     that the rate and the time left of a resumed sweep count only this run's episodes."""
 
     def __init__(self, trials: list[Trial], enabled: bool, out: Path) -> None:
@@ -480,7 +511,13 @@ class _SweepProgress:
             self._bar = tqdm(total=total, initial=self._episodes(out), unit="ep", dynamic_ncols=True, file=sys.stderr)
 
     def _episodes(self, out: Path) -> int:
-        return sum(min(episodes_done(out / "trials" / t.name), t.experiment.train.episodes) for t in self._trials)
+        """The episodes trained, a trial's last one counted once the trial is evaluated too: the bar reads 100 %
+        only when every trial is done."""
+        counted = 0
+        for trial in self._trials:
+            run_dir, episodes = out / "trials" / trial.name, trial.experiment.train.episodes
+            counted += min(episodes_done(run_dir), episodes if status(run_dir) == "done" else episodes - 1)
+        return counted
 
     def show(self, out: Path, running: int) -> None:
         if self._bar is None:
@@ -567,4 +604,23 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     minutes = (time.monotonic() - began) / 60
     print(json.dumps({"sweep_dir": str(out), "trials": counts, "wall_min": round(minutes, 1)}, indent=1))
-    return 1 if counts.get("failed") else 0
+    if counts.get("failed"):
+        retry = f"python -m marl_uav.sweep {args.sweep}" + (f" --out {args.out}" if args.out else "") + " --retry-failed"
+        print(failures_text(sweep, out, retry), file=sys.stderr)
+        return 1
+    return 0
+
+
+def failures_text(sweep: Sweep, out: Path, retry: str) -> str:
+    """The failed trials of ``sweep`` in ``out``, each with its failed.json, its stage and exit status and the last
+    lines of its log, and the command that runs them again."""
+    failed = [t for t in sweep.trials if status(out / "trials" / t.name) == "failed"]
+    lines = [f"{len(failed)} trial(s) failed:"]
+    for trial in failed:
+        run_dir = out / "trials" / trial.name
+        failure = json.loads((run_dir / FAILED).read_text())
+        lines.append(f"  {trial.name}: {failure['stage']} exited with status {failure['exit_status']}; "
+                     f"see {run_dir / FAILED} and {run_dir.parent / (trial.name + '.log')}")
+        tail = [line for line in failure["log_tail"].splitlines() if line.strip()][-FAILURE_LINES:]
+        lines += [f"    | {line}" for line in tail]
+    return "\n".join([*lines, f"Once mended, run them again with: {retry}"])

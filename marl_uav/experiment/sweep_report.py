@@ -23,6 +23,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
+import math
 import re
 import warnings
 from collections.abc import Iterable
@@ -36,7 +37,7 @@ from marl_uav.baselines import baseline_speed_mps, speed_sweep, sweep_speeds_mps
 from marl_uav.config import ConfigError, env_config_from_dict
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.evaluate import EVALUATION_SEED
-from marl_uav.metrics import TEAM_METRICS
+from marl_uav.metrics import TEAM_METRICS, defined
 
 #: Bootstrap resamples of each interval (rliable's default is 50,000; 10,000 gives the same two digits here).
 BOOTSTRAP_REPS = 10_000
@@ -115,6 +116,9 @@ def interval_estimates(per_seed: np.ndarray, seed: int = 0) -> dict[str, tuple[f
     def aggregate(scores: np.ndarray) -> np.ndarray:
         return np.array([metrics.aggregate_iqm(scores), metrics.aggregate_mean(scores)])
 
+    per_seed = defined(per_seed)
+    if not len(per_seed):
+        return {name: (math.nan, math.nan, math.nan) for name in ("iqm", "mean")}
     points, intervals = _bootstrap(per_seed.reshape(-1, 1), aggregate, seed)
     return {name: (float(points[k]), float(intervals[0, k]), float(intervals[1, k]))
             for k, name in enumerate(("iqm", "mean"))}
@@ -127,7 +131,10 @@ def mean_interval(values: np.ndarray, seed: int = 0) -> tuple[float, float, floa
     report of many cells needs hundreds of heuristic intervals; learners' few-seed figures stay rliable's."""
     from scipy.stats import bootstrap
 
-    values = np.asarray(values, dtype=float)
+    values = defined(values)
+    if len(values) < 2:  # no spread to resample
+        point = float(values[0]) if len(values) else math.nan
+        return point, point, point
     result = bootstrap((values,), np.mean, n_resamples=BOOTSTRAP_REPS, confidence_level=CONFIDENCE,
                        method="percentile", vectorized=True, rng=np.random.default_rng(seed))
     return float(values.mean()), float(result.confidence_interval.low), float(result.confidence_interval.high)
@@ -176,12 +183,17 @@ def best_line(baselines: dict[str, dict[str, float]]) -> tuple[float, dict[str, 
 
 
 def format_number(value: float) -> str:
-    """Four significant digits, but whole numbers from 10,000 on (a return of -386012, not -3.86e+05)."""
+    """Four significant digits, but whole numbers from 10,000 on (a return of -386012, not -3.86e+05); "-" for an
+    undefined (NaN) figure."""
+    if math.isnan(value):
+        return "-"
     return f"{value:.0f}" if abs(value) >= 1e4 else f"{value:.4g}"
 
 
 def format_estimate(estimate: tuple[float, float, float]) -> str:
-    """``point [low, high]``, each as :func:`format_number` writes it."""
+    """``point [low, high]``, each as :func:`format_number` writes it; "-" for an undefined figure."""
+    if math.isnan(estimate[0]):
+        return "-"
     point, low, high = map(format_number, estimate)
     return f"{point} [{low}, {high}]"
 

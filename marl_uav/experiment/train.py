@@ -19,7 +19,10 @@ learned is the same with it or without it.
 only change ``train.episodes`` (to extend the run), ``checkpoint_every``, ``eval_every``,
 ``eval_episodes`` and ``torch_threads`` (config.yaml is checked against the experiment stored in the
 checkpoint, so a hand edit is refused too); Ctrl-C, and SIGTERM from a job scheduler, stop cleanly
-with the checkpoint of the last finished episode in ``latest.pt``. ``--rerun spawn | save PATH.rrd |
+with the checkpoint of the last finished episode in ``latest.pt``. A file that cannot be written (a full
+disk, a directory made unwritable) stops the run with one line naming it, the cause and the ``--resume``
+command (exit status 1; the old ``latest.pt`` stays whole); an unwritable run directory, and a learner
+too large for the machine's memory (:func:`check_memory`), are refused before the run starts (status 2). ``--rerun spawn | save PATH.rrd |
 connect [URL]`` logs every ``--rerun-every``-th episode to Rerun (:mod:`marl_uav.viz.rerun_logger`);
 the logger only reads the env, so what is learned is the same with it or without it.
 """
@@ -27,8 +30,10 @@ the logger only reads the env, so what is learned is the same with it or without
 from __future__ import annotations
 
 import argparse
+import contextlib
 import copy
 import csv
+import functools
 import json
 import math
 import signal
@@ -46,15 +51,17 @@ from marl_uav.baselines import EpisodeObserver, evaluate
 from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import (
-    BEST_CHECKPOINT, CHECKPOINT, CHECKPOINT_FORMAT, LOCK, check_run_dir, check_same_run, hold_directory,
-    load_checkpoint, restore, restore_best, save_checkpoint, write_atomically,
+    BEST_CHECKPOINT, CHECKPOINT, CHECKPOINT_FORMAT, LOCK, WriteError, check_run_dir, check_same_run, hold_directory,
+    load_checkpoint, restore, restore_best, save_checkpoint, write_atomically, writing,
 )
 from marl_uav.experiment.experiment import Experiment, load_experiment
-from marl_uav.metrics import TEAM_METRICS, UAV_METRICS
-from marl_uav.viz.cli import add_rerun_arguments, make_logger
+from marl_uav.experiment.lifeline import exit_with_parent
+from marl_uav.metrics import TEAM_METRICS, UAV_METRICS, mean_std
+from marl_uav.viz.cli import add_rerun_arguments, keep_serving, make_logger
 
 DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "configs" / "paper.yaml"
 VALIDATION_SEED = 20_000  # validation episodes use seeds 20000, 20001, ...
+LAST_EPISODES = 100  # summary.json's last_episodes_mean: the team metrics' mean over the run's last 100 episodes
 
 
 def episode_seed(run_seed: int, episode: int) -> int:
@@ -145,6 +152,40 @@ def run_episode(
     }
 
 
+def available_memory_bytes() -> int | None:
+    """The memory the kernel can give this process without swapping (MemAvailable of /proc/meminfo); None where
+    that is not known (not Linux)."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def check_memory(experiment: Experiment, need: dict[str, int]) -> None:
+    """Refuse, before its replay is allocated and most of its networks built, a run whose learner
+    (:meth:`Learner.memory_bytes` ``need``) cannot fit in the memory available: the full replay twice (a checkpoint
+    copies it while it is written) and the networks. A ConfigError that names the keys that set the size."""
+    available = available_memory_bytes()
+    total = 2 * need["replay"] + need["networks"]
+    if available is None or total <= available:
+        return
+    gib = 2.0 ** 30
+    replays = need["replays"]
+    shared = "one replay shared by the UAVs" if replays == 1 else f"{replays} replays, one a UAV"
+    raise ConfigError(
+        f"the run needs about {total / gib:.1f} GiB of memory but this machine has {available / gib:.1f} GiB "
+        f"available: the replay {need['replay'] / gib:.2f} GiB ({shared}, of algo.buffer_size = "
+        f"{experiment.algo.buffer_size} transitions each, whose size grows with env.num_uavs = "
+        f"{experiment.env.num_uavs} and env.num_devices = {experiment.env.num_devices}), twice while a checkpoint is "
+        f"written, and the networks {need['networks'] / gib:.2f} GiB. Lower algo.buffer_size or env.num_uavs"
+        + (", or share one replay (algo.share_parameters: true)" if replays > 1 and experiment.algorithm == "maddpg"
+           else ""))
+
+
 def _write_config(path: Path, experiment: Experiment) -> None:
     """The resolved experiment as YAML, atomically (a resume may extend ``train.episodes``)."""
     write_atomically(path, lambda tmp: tmp.write_text(yaml.safe_dump(experiment.to_dict(), sort_keys=False)))
@@ -167,15 +208,19 @@ class _CsvLog:
                 writer.writerows(kept)
 
         write_atomically(path, write_kept)
-        self._file = path.open("a", newline="")
+        self.path = path
+        with writing(path):
+            self._file = path.open("a", newline="")
         self._writer = csv.DictWriter(self._file, fieldnames=columns)
 
     def write(self, row: dict) -> None:
-        self._writer.writerow(row)
-        self._file.flush()
+        with writing(self.path):
+            self._writer.writerow(row)
+            self._file.flush()
 
     def close(self) -> None:
-        self._file.close()
+        with contextlib.suppress(OSError):  # a row that a full disk refused is refused again: it was reported
+            self._file.close()
 
 
 def validate(env: UAVNetworkEnv, learner: Learner, episodes: int) -> dict[str, float]:
@@ -209,7 +254,8 @@ def _train(experiment: Experiment, run_dir: Path, resume: bool, progress: bool, 
     torch.set_num_threads(experiment.train.torch_threads)
     torch.set_flush_denormal(experiment.train.flush_denormal)
     env = UAVNetworkEnv(experiment.env)
-    learner = make_learner(experiment.algorithm, env, experiment.algo, experiment.train.seed)
+    learner = make_learner(experiment.algorithm, env, experiment.algo, experiment.train.seed,
+                           functools.partial(check_memory, experiment))
     # wall_s: the training episodes' time (metrics.csv's column); validation_s: the validations' beside it.
     timing = {"env_s": 0.0, "update_s": 0.0, "updates": 0, "env_steps": 0, "wall_s": 0.0, "validation_s": 0.0}
     start, best = 0, None
@@ -220,13 +266,16 @@ def _train(experiment: Experiment, run_dir: Path, resume: bool, progress: bool, 
         restore(learner, checkpoint, run_dir)
         timing.update(checkpoint["timing"])
         restore_best(run_dir, checkpoint)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    _write_config(run_dir / "config.yaml", experiment)
     every = experiment.train.eval_every
-    metrics = _CsvLog(run_dir / "metrics.csv", metrics_columns(env.possible_agents), keep=start)
-    # Opened also when validation is now off, so that rows of episodes this resume replays are dropped.
-    keep_log = every or (run_dir / "eval.csv").is_file()
-    validation = _CsvLog(run_dir / "eval.csv", EVAL_COLUMNS, keep=start) if keep_log else None
+    try:
+        _write_config(run_dir / "config.yaml", experiment)
+        metrics = _CsvLog(run_dir / "metrics.csv", metrics_columns(env.possible_agents), keep=start)
+        # Opened also when validation is now off, so that rows of episodes this resume replays are dropped.
+        keep_log = every or (run_dir / "eval.csv").is_file()
+        validation = _CsvLog(run_dir / "eval.csv", EVAL_COLUMNS, keep=start) if keep_log else None
+    except WriteError as exc:
+        exc.then = _after_write_failure(exc, run_dir, start)
+        raise
     validation_env = UAVNetworkEnv(experiment.env) if every else None
     episodes = experiment.train.episodes
     bar = _Progress(episodes, start, progress)
@@ -283,25 +332,49 @@ def _train(experiment: Experiment, run_dir: Path, resume: bool, progress: bool, 
             print(f"\ninterrupted in episode {episode}; {run_dir / CHECKPOINT} holds the {saved} episodes "
                   f"finished. Continue with: python -m marl_uav.train --resume {run_dir}", file=sys.stderr)
         raise
+    except WriteError as exc:
+        bar.close()
+        exc.then = _after_write_failure(exc, run_dir, saved)
+        raise
     finally:
         metrics.close()
         if validation is not None:
             validation.close()
     bar.close()
     summary = _summary(run_dir, experiment, timing, best)
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    try:
+        with writing(run_dir / "summary.json"):
+            (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    except WriteError as exc:
+        exc.then = _after_write_failure(exc, run_dir, saved, ended=True)
+        raise
     return summary
+
+
+def _after_write_failure(exc: WriteError, run_dir: Path, saved: int, ended: bool = False) -> str:
+    """What a write failure left and how to go on, for its message: the episodes latest.pt holds, the remedy and the
+    command that continues the run."""
+    if ended:
+        return (f"The run itself finished and is saved in {run_dir / CHECKPOINT}. {exc.remedy}, then write the summary "
+                f"again with: python -m marl_uav.train --resume {run_dir}")
+    if saved == 0:
+        return (f"No episode had been saved yet. {exc.remedy}, then start the run again in an empty directory "
+                f"(remove {run_dir} first)")
+    return (f"Nothing saved is lost: {run_dir / CHECKPOINT} holds the {saved} episode(s) finished before. "
+            f"{exc.remedy}, then continue with: python -m marl_uav.train --resume {run_dir}")
 
 
 def _summary(run_dir: Path, experiment: Experiment, timing: dict, best: dict | None) -> dict:
     with (run_dir / "metrics.csv").open() as fh:
         rows = list(csv.DictReader(fh))
-    last = rows[-100:]
+    last = rows[-LAST_EPISODES:]
     return {
         "algo": experiment.algorithm,
         "num_uavs": experiment.env.num_uavs,
         "episodes": len(rows),
-        "last_100_mean": {k: float(np.mean([float(r[k]) for r in last])) for k in TEAM_METRICS},
+        "last_episodes": len(last),  # the training episodes last_episodes_mean is over: the last 100, or all
+        "last_episodes_mean": {k: m for k, (m, _) in mean_std([{k: float(r[k]) for k in TEAM_METRICS}
+                                                               for r in last]).items()},
         "best_validation": best,  # the validation means of checkpoints/best.pt (None without validation)
         "wall_s": timing["wall_s"],
         "validation_s": timing["validation_s"],
@@ -363,6 +436,7 @@ def main(argv: list[str] | None = None) -> int:
     previous_sigterm = signal.signal(signal.SIGTERM, _raise_terminated)
     # Ctrl-C saves and stops even where SIGINT came in ignored (a parent started with nohup or `&`).
     previous_sigint = signal.signal(signal.SIGINT, signal.default_int_handler)
+    exit_with_parent()  # a trainer of a sweep stops, saving, when the sweep dies (even by SIGKILL)
     try:
         if args.resume and (args.config or args.out):
             raise ConfigError("--resume uses the run's own config.yaml and directory; drop --config and --out")
@@ -382,9 +456,14 @@ def main(argv: list[str] | None = None) -> int:
             logger = make_logger(args.rerun, experiment.env, f"train {run_dir}")
         summary = train(experiment, run_dir, resume=bool(args.resume), progress=not args.no_progress,
                         observer=logger, observe_every=args.rerun_every)
+        print(json.dumps({"run_dir": str(run_dir), **summary}, indent=2), flush=True)
+        keep_serving(args.rerun, logger)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except WriteError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     except Terminated:
         return 128 + signal.SIGTERM
     except KeyboardInterrupt:
@@ -394,5 +473,4 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGINT, previous_sigint)
         if logger is not None:
             logger.close()
-    print(json.dumps({"run_dir": str(run_dir), **summary}, indent=2))
     return 0

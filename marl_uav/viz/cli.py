@@ -7,6 +7,8 @@ Kept apart from :mod:`marl_uav.viz.rerun_logger` so that a CLI imports rerun-sdk
 from __future__ import annotations
 
 import argparse
+import sys
+import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -64,6 +66,21 @@ def add_rerun_arguments(parser: argparse.ArgumentParser, *, training: bool) -> N
     if training:
         parser.add_argument("--rerun-every", type=int, default=DEFAULT_EVERY, metavar="K",
                             help=f"with --rerun, log every K-th training episode (default {DEFAULT_EVERY})")
+
+
+def keep_serving(words: list[str] | None, logger: RerunLogger | None) -> None:
+    """After a run that logged to ``--rerun serve``: keep serving its recording until Ctrl-C (or SIGTERM), so that
+    a user who opens the page after the run has ended still sees all of it; return at once for any other sink.
+    Says so on stderr."""
+    if logger is None or not words or words[0] != "serve":
+        return
+    print("The run has ended; its recording is still served at the URL above, so that it can be opened and watched "
+          "whole. Press Ctrl-C to stop serving.", file=sys.stderr, flush=True)
+    try:
+        while True:
+            time.sleep(3600.0)
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM where the command raises it as one (train)
+        print("stopped serving", file=sys.stderr, flush=True)
 
 
 def make_logger(words: list[str], config: EnvConfig, name: str) -> RerunLogger | None:

@@ -202,7 +202,7 @@ def open_recording(sink: RerunSink, config: EnvConfig, name: str | None = None,
         rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=grpc_url)
         print(f"Rerun web viewer: open {viewer_url(web_port, grpc_url)}\n  (on another machine, forward both ports "
               f"first: ssh -L {web_port}:localhost:{web_port} -L {grpc_port}:localhost:{grpc_port} HOST). It is "
-              "served while the run goes on.", file=sys.stderr, flush=True)
+              "served while the run goes on, and after it until Ctrl-C.", file=sys.stderr, flush=True)
     else:
         recording.connect_grpc(url, default_blueprint=layout)
     return recording
