@@ -57,7 +57,6 @@ from marl_uav.experiment.sweep_report import (
 )
 from marl_uav.physics import data_bits, offered_bits
 from marl_uav.viz.raster import draw_frame
-from marl_uav.viz.scene import scene_of
 
 ROOT = Path(__file__).resolve().parent.parent
 SWEEPS = ROOT / "configs" / "sweeps"
@@ -439,7 +438,7 @@ class MapAt:
 
     def step(self, env: UAVNetworkEnv, infos: dict) -> None:
         if not self._held and (env.mission_time_s >= self.at_s or not env.agents):
-            self.frame, self._held = draw_frame(scene_of(env), 512), True
+            self.frame, self._held = draw_frame(env.scene(), 512), True
 
 
 class Both:

@@ -1,7 +1,7 @@
 """``python -m marl_uav.evaluate``: the command line of marl_uav/experiment/evaluate.py (its docstring is the manual)."""
 
 from marl_uav.experiment.evaluate import main
-from marl_uav.viz.rerun_logger import exit_process
+from marl_uav.viz.shutdown import exit_process
 
 if __name__ == "__main__":
     exit_process(main())

@@ -21,7 +21,7 @@ from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv, env as aec_env
 from marl_uav.experiment import evaluate as evaluate_cli
 from marl_uav.experiment import train as train_cli
-from marl_uav.viz import draw_frame, rerun_logger, scene_of, world_to_pixel
+from marl_uav.viz import draw_frame, rerun_logger, shutdown, world_to_pixel
 from marl_uav.viz.cli import RerunSink
 from marl_uav.viz.rerun_logger import RerunLogger, RerunUnavailable, end_within, open_recording
 from marl_uav.viz.scene import FULL_COLOR, RATE_CLASS_COLORS, rate_classes, uav_colors
@@ -404,10 +404,10 @@ class _HealthySink(_FrozenSink):
 def test_ending_a_frozen_sink_gives_up_after_its_timeout_and_unregisters_rerun_exit_handler(monkeypatch):
     unregistered = []
     monkeypatch.setattr(rerun_logger.rr, "unregister_shutdown", lambda: unregistered.append(True))
-    monkeypatch.setattr(rerun_logger, "_ABANDONED", threading.Event())
+    monkeypatch.setattr(rerun_logger, "ABANDONED", threading.Event())
     began = time.monotonic()
     assert end_within(_FrozenSink(), 0.5) is False
-    assert time.monotonic() - began < 0.5 + 1.5 and unregistered == [True] and rerun_logger._ABANDONED.is_set()
+    assert time.monotonic() - began < 0.5 + 1.5 and unregistered == [True] and rerun_logger.ABANDONED.is_set()
     healthy = _HealthySink()
     assert end_within(healthy, 0.5) is True and healthy.disconnected and unregistered == [True]
 
@@ -415,7 +415,7 @@ def test_ending_a_frozen_sink_gives_up_after_its_timeout_and_unregisters_rerun_e
 def test_ctrl_c_while_ending_a_frozen_sink_abandons_it_and_goes_through(monkeypatch):
     unregistered = []
     monkeypatch.setattr(rerun_logger.rr, "unregister_shutdown", lambda: unregistered.append(True))
-    monkeypatch.setattr(rerun_logger, "_ABANDONED", threading.Event())
+    monkeypatch.setattr(rerun_logger, "ABANDONED", threading.Event())
 
     class InterruptedJoin(threading.Thread):
         def join(self, timeout=None):
@@ -428,9 +428,9 @@ def test_ctrl_c_while_ending_a_frozen_sink_abandons_it_and_goes_through(monkeypa
 
 
 def test_a_command_exits_with_its_status_through_sys_exit_when_no_recording_was_abandoned(monkeypatch):
-    monkeypatch.setattr(rerun_logger, "_ABANDONED", threading.Event())
+    monkeypatch.setattr(shutdown, "ABANDONED", threading.Event())
     with pytest.raises(SystemExit) as exited:
-        rerun_logger.exit_process(2)
+        shutdown.exit_process(2)
     assert exited.value.code == 2
 
 
@@ -440,7 +440,7 @@ def test_a_process_that_abandoned_a_recording_ends_at_once_with_its_status_and_i
     script = (
         "import atexit, time\n"
         "atexit.register(print, 'the shutdown ran')\n"
-        "from marl_uav.viz.rerun_logger import end_within, exit_process\n"
+        "from marl_uav.viz.rerun_logger import end_within\nfrom marl_uav.viz.shutdown import exit_process\n"
         "class Frozen:\n"
         "    def flush(self, *, timeout_sec): time.sleep(3600)\n"
         "    def disconnect(self): pass\n"
@@ -457,7 +457,7 @@ def test_a_process_that_abandoned_a_recording_keeps_its_status_when_its_stdout_i
     # A reader gone (`evaluate ... | head`) makes the last flush fail; the status must still be the command's own.
     script = (
         "import sys, time\n"
-        "from marl_uav.viz.rerun_logger import end_within, exit_process\n"
+        "from marl_uav.viz.rerun_logger import end_within\nfrom marl_uav.viz.shutdown import exit_process\n"
         "class Frozen:\n"
         "    def flush(self, *, timeout_sec): time.sleep(3600)\n"
         "    def disconnect(self): pass\n"
@@ -517,7 +517,7 @@ def test_rgb_array_frame_puts_uavs_and_devices_at_their_pixels():
     area = (env.config.area_width_m, env.config.area_height_m)
     for (col, row), color in zip(world_to_pixel(env.uav_positions_m, area, 256).round().astype(int), uav_colors(2)):
         assert (frame[row, col] == color).all()
-    scene = scene_of(env)
+    scene = env.scene()
     for j in (0, 1, 2, 7):  # static (0..3 are mobile: drawn as squares, same centre colour), empty buffers
         col, row = world_to_pixel(env.device_positions_m[j], area, 256).round().astype(int)
         assert (frame[row, col] == RATE_CLASS_COLORS[scene.rate_class[j]]).all(), j
@@ -534,7 +534,7 @@ def test_rgb_array_frame_follows_the_uavs():
     env.step({a: np.array([1.0, 0.0]) for a in env.possible_agents})
     after = env.render()
     assert not np.array_equal(before, after)
-    assert np.array_equal(after, draw_frame(scene_of(env), 256))
+    assert np.array_equal(after, draw_frame(env.scene(), 256))
 
 
 def test_render_without_a_mode_warns_and_returns_none():

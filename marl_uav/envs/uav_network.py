@@ -139,7 +139,7 @@ from marl_uav.physics import (
     walk_m,
 )
 from marl_uav.viz.raster import draw_frame
-from marl_uav.viz.scene import scene_of
+from marl_uav.viz.scene import Scene, rate_classes
 
 #: N_f is divided by this in observations and the state (the paper's normaliser).
 REJECTED_MOVES_SCALE = 400.0
@@ -592,7 +592,7 @@ class UAVNetworkEnv(ParallelEnv):
             raise ValueError("render() called before reset()")
         if self.render_mode == "human":
             return None
-        return draw_frame(scene_of(self), self.render_size_px)
+        return draw_frame(self.scene(), self.render_size_px)
 
     def close(self) -> None:
         if self._viewer is not None:
@@ -600,6 +600,24 @@ class UAVNetworkEnv(ParallelEnv):
             self._viewer = None
 
     # ------------------------------------------------------------------ read-only views
+    def scene(self) -> Scene:
+        """A snapshot of the episode after ``reset`` or ``step``, as plain data for the views
+        (:mod:`marl_uav.viz`): what the ``rgb_array`` frame and the Rerun logger draw."""
+        cfg = self.config
+        mobile = np.zeros(cfg.num_devices, dtype=bool)
+        mobile[self.mobile_devices] = True
+        return Scene(
+            area_m=(cfg.area_width_m, cfg.area_height_m), mission_time_s=self._t,
+            device_xy_m=self.device_positions_m, buffer_fill=self.buffers_packets / cfg.buffer_capacity_packets,
+            rate_class=rate_classes(self._lam_pps, cfg.arrival_rates_pps), mobile=mobile,
+            uav_xy_m=self.uav_positions_m, altitude_m=self.uav_altitudes_m, target=self.targets, busy=self.busy,
+            hover_end_s=self.hover_end_s, channel=self.uplink_channels, started_hovers=self.started_hovers,
+            uav_totals={k: np.array(v) for k, v in self.stats.per_uav.items()}, overflow=self.stats.overflow,
+            ended=not self.agents, dc_radius_m=cfg.dc_radius_m, eh_radius_m=cfg.eh_radius_m,
+            candidates=self.candidates if self._learned_targets else None,
+            candidate_scores=self.candidate_scores if self._learned_targets else None,
+        )
+
     @property
     def mission_time_s(self) -> float:
         """Mission clock t in seconds."""

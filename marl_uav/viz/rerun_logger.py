@@ -1,8 +1,8 @@
 """Log episodes of :class:`~marl_uav.envs.UAVNetworkEnv` to Rerun (rerun-sdk 0.41).
 
-The logger reads the env after ``reset`` and after every ``step`` (its read-only properties, its
-``stats``, ``started_hovers`` and ``episode_summary()``, and the step's ``infos``) and computes no
-physics. It writes to an explicit
+The logger reads the env after ``reset`` and after every ``step``: the :class:`~marl_uav.viz.scene.Scene` it
+hands over (``env.scene()``), its ``episode_summary()`` at the end of an episode, and the step's ``infos``; it
+computes no physics and imports no env. It writes to an explicit
 ``rerun.RecordingStream``; :func:`open_recording` makes one for a sink (a spawned viewer, a
 ``.rrd`` file or a running viewer's gRPC URL) and sends :func:`blueprint`.
 
@@ -47,7 +47,7 @@ import time
 import urllib.parse
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, NoReturn
+from typing import Any, Callable, Protocol
 
 import numpy as np
 import pyarrow as pa
@@ -56,10 +56,17 @@ import rerun.blueprint as rrb
 
 from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.viz.cli import RerunSink
-from marl_uav.viz.scene import FULL_COLOR, OTHER_RATE_COLOR, RATE_CLASS_COLORS, Scene, scene_of, uav_colors
+from marl_uav.viz.scene import FULL_COLOR, OTHER_RATE_COLOR, RATE_CLASS_COLORS, Scene, uav_colors
+from marl_uav.viz.shutdown import ABANDONED
 
-if TYPE_CHECKING:
-    from marl_uav.envs import UAVNetworkEnv
+
+class SceneSource(Protocol):
+    """What the logger reads of an env (:class:`~marl_uav.envs.UAVNetworkEnv` is one)."""
+
+    def scene(self) -> Scene: ...
+
+    def episode_summary(self) -> dict[str, dict]: ...
+
 
 Infos = dict[str, dict[str, Any]]
 When = tuple[int, float, int]  # (step, mission time in s, episode)
@@ -72,8 +79,6 @@ DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
 CLOSE_TIMEOUT_S = 5.0
 _JOIN_GRACE_S = 1.0
 _JOIN_SLICE_S = 0.1
-#: Set once :func:`end_within` has abandoned a recording in this process (see :func:`exit_process`).
-_ABANDONED = threading.Event()
 #: What a native viewer window needs on Linux, one of them (the check its windowing library makes).
 _DISPLAY_VARIABLES = ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET")
 CIRCLE_POINTS = 65
@@ -83,7 +88,7 @@ UAV_SERIES = ("served", "power_w", "harvested_energy_uj", "altitude_m")
 CHANNEL_COLORS = np.array([[0, 150, 255], [255, 80, 200], [0, 200, 120], [255, 140, 0], [150, 90, 255], [120, 120, 0]],
                           dtype=np.uint8)
 EPISODE_SERIES = ("return", "served", "mean_flight_power_w")
-#: Per-UAV totals of env.stats read each step to find what changed in it.
+#: Per-UAV totals of the scene read each step to find what changed in it.
 _COUNTED = ("rejected_moves", "near_collisions", "flight_energy_j", "hover_energy_j", "flight_time_s", "hover_time_s")
 _ANGLES = np.linspace(0.0, 2.0 * np.pi, CIRCLE_POINTS)
 _UNIT_CIRCLE = np.stack([np.cos(_ANGLES), np.sin(_ANGLES)], axis=1)
@@ -222,7 +227,7 @@ def end_within(recording: rr.RecordingStream, timeout_s: float, send_rest: Calla
     connection but never reads (a frozen one) and the send buffer is full. A recording that did not end in time
     is abandoned to that thread, which the interpreter does not wait for, and Rerun's exit handler (which would
     wait for it for ever) is unregistered; other recordings of the process then get no flush at exit either, and
-    the process should end through :func:`exit_process`.
+    the process should end through :func:`marl_uav.viz.shutdown.exit_process`.
     The caller must drop its own references to ``recording``.
     """
     flushed: list[bool] = []
@@ -253,28 +258,7 @@ def end_within(recording: rr.RecordingStream, timeout_s: float, send_rest: Calla
 
 def _abandon() -> None:
     rr.unregister_shutdown()
-    _ABANDONED.set()
-
-
-def exit_process(code: int) -> NoReturn:
-    """End a command line with status ``code``: ``sys.exit(code)``, or, once :func:`end_within` has abandoned a
-    recording in this process, ``os._exit(code)`` after flushing stdout and stderr.
-
-    The abandoned thread waits inside Rerun's native code and comes back when the sink lets go (a served web
-    viewer's tab closed: about 1 s later). Coming back while the process shuts down (the interpreter's
-    finalization, the native libraries' exit handlers) can abort it: status -6 and "terminate called without an
-    active exception", seen once from a ``--rerun serve`` run on a busy machine whose browser was closed around
-    the close's wait. Skipping the shutdown leaves that thread nothing to come back to. The commands write and
-    close their files before they return their status.
-    """
-    if not _ABANDONED.is_set():
-        sys.exit(code)
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError):  # a reader gone (`| head`) or a stream closed: nothing more to save
-            pass
-    os._exit(code)
+    ABANDONED.set()
 
 
 class _Rows:
@@ -401,42 +385,40 @@ class RerunLogger:
             rec.log(f"episodes/{name}", rr.SeriesPoints(names=name, marker_sizes=3.0), static=True)
 
     # ------------------------------------------------------------------ per episode and step
-    def reset(self, env: UAVNetworkEnv, infos: Infos, episode: int) -> None:
+    def reset(self, env: SceneSource, infos: Infos, episode: int) -> None:
         """Call after ``env.reset``: starts episode ``episode`` on a step of its own."""
         self.flush()  # what an interrupted episode left goes out under its own steps
         n = len(self.agents)
         self._global_step += 1
         self._episode = episode
-        scene = scene_of(env)
+        scene = env.scene()
         self._when = (self._global_step, scene.mission_time_s, episode)
         steps = int(np.ceil(self.config.mission_s / self.config.slot_s)) + 1  # every step advances >= one slot
         self._trail = np.empty((steps + 1, n, 2))  # a new array each episode: buffered rows hold views of it
-        self._trail[0] = env.uav_positions_m
+        self._trail[0] = scene.uav_xy_m
         self._trail_len = 1
         self._hovering: list[int | None] = [None] * n  # device of each UAV's hover in progress
         self._charging = [np.empty(0, np.int64)] * n
-        self._counts = self._uav_counts(env)
-        self._read_options(env)
+        self._counts = self._uav_counts(scene)
         self._log_map(scene)
         self._log_text(f"episode {episode} starts", "INFO")
 
-    def step(self, env: UAVNetworkEnv, infos: Infos) -> None:
+    def step(self, env: SceneSource, infos: Infos) -> None:
         """Call after ``env.step`` with its ``infos``."""
         if self._episode is None:
             raise RuntimeError("RerunLogger.step() before reset()")
         self._global_step += 1
-        scene = scene_of(env)
+        scene = env.scene()
         self._when = (self._global_step, scene.mission_time_s, self._episode)
-        counts = self._uav_counts(env)
-        self._log_events(env, infos, counts)
+        counts = self._uav_counts(scene)
+        self._log_events(scene, counts)
         self._trail[self._trail_len] = scene.uav_xy_m
         self._trail_len += 1
-        self._read_options(env)
         self._log_map(scene)
-        self._log_series(env, scene, infos, counts)
+        self._log_series(scene, infos, counts)
         self._counts = counts
-        if not env.agents:  # the episode has ended
-            self._log_episode_end(env, env.episode_summary()["team"])
+        if scene.ended:
+            self._log_episode_end(scene, env.episode_summary()["team"])
             self.flush()
         elif self._global_step % self.flush_every == 0:
             self.flush()
@@ -461,16 +443,8 @@ class RerunLogger:
 
     # ------------------------------------------------------------------ pieces
     @staticmethod
-    def _uav_counts(env: UAVNetworkEnv) -> dict[str, np.ndarray]:
-        per_uav = env.stats.per_uav
-        return {k: np.array(per_uav[k]) for k in _COUNTED}
-
-    def _read_options(self, env: UAVNetworkEnv) -> None:
-        """What the env's options add to the map: altitudes, uplink channels, candidates and their scores."""
-        self._altitude_m = env.uav_altitudes_m
-        self._channels = env.uplink_channels
-        if self._learned_targets:
-            self._candidates, self._candidate_scores = env.candidates, env.candidate_scores
+    def _uav_counts(scene: Scene) -> dict[str, np.ndarray]:
+        return {k: scene.uav_totals[k] for k in _COUNTED}
 
     def _log_map(self, scene: Scene) -> None:
         rows, when, n = self._rows, self._when, len(self.agents)
@@ -485,7 +459,7 @@ class RerunLogger:
         uav_xy, colors = scene.uav_xy_m, self._colors
         labels = [f"{a} hovering" if b else a for a, b in zip(self.agents, scene.busy)]
         if self.config.flight == "3d":
-            labels = [f"{label} {h:.0f} m" for label, h in zip(labels, self._altitude_m)]
+            labels = [f"{label} {h:.0f} m" for label, h in zip(labels, scene.altitude_m)]
         rows["map/uavs"].add(when, n, positions=uav_xy, colors=colors, labels=labels,
                              radii=np.full(n, 0.01 * max(scene.area_m)))
         rows["map/trails"].add(when, n, strips=list(self._trail[: self._trail_len].transpose(1, 0, 2)), colors=colors)
@@ -498,22 +472,22 @@ class RerunLogger:
                  for device in scene.device_xy_m[charged]]
         rows["map/charging"].add(when, len(beams), strips=beams)
         uplinks = [i for i in range(n) if scene.busy[i]]
-        channel_colors = CHANNEL_COLORS[self._channels[uplinks] % len(CHANNEL_COLORS)]
+        channel_colors = CHANNEL_COLORS[scene.channel[uplinks] % len(CHANNEL_COLORS)]
         rows["map/uplinks"].add(when, len(uplinks), strips=[np.array([uav_xy[i], scene.target_xy_m[i]]) for i in uplinks],
-                                colors=channel_colors, labels=[f"ch {c}" for c in self._channels[uplinks].tolist()])
+                                colors=channel_colors, labels=[f"ch {c}" for c in scene.channel[uplinks].tolist()])
         if self._learned_targets:
-            xy = scene.device_xy_m[self._candidates].reshape(-1, 2)
-            scores = self._candidate_scores.ravel()
+            xy = scene.device_xy_m[scene.candidates].reshape(-1, 2)
+            scores = scene.candidate_scores.ravel()
             rows["map/candidates"].add(when, len(xy), positions=xy, labels=[f"{v:+.2f}" for v in scores],
-                                       colors=np.repeat(colors, self._candidates.shape[1], axis=0),
+                                       colors=np.repeat(colors, scene.candidates.shape[1], axis=0),
                                        radii=0.004 * max(scene.area_m) * (1.5 + scores))
         rows["buffers"].add(when, 1, values=scene.buffer_fill[None, :])
 
-    def _log_events(self, env: UAVNetworkEnv, infos: Infos, counts: dict[str, np.ndarray]) -> None:
+    def _log_events(self, scene: Scene, counts: dict[str, np.ndarray]) -> None:
         t = self._when[1]
-        busy_now = env.busy.tolist()
-        hover_end = env.hover_end_s.tolist()
-        started = env.started_hovers
+        busy_now = scene.busy.tolist()
+        hover_end = scene.hover_end_s.tolist()
+        started = scene.started_hovers
         for i, agent in enumerate(self.agents):
             hover = started.get(agent)
             if hover is not None:
@@ -537,7 +511,7 @@ class RerunLogger:
     def _log_text(self, text: str, level: str) -> None:
         self._rows["events"].add(self._when, 1, text=[text], level=[level])
 
-    def _log_series(self, env: UAVNetworkEnv, scene: Scene, infos: Infos, counts: dict[str, np.ndarray]) -> None:
+    def _log_series(self, scene: Scene, infos: Infos, counts: dict[str, np.ndarray]) -> None:
         rows, when, n = self._rows, self._when, len(self.agents)
         vectors = np.array([infos[a]["reward_vector"] for a in self.agents], dtype=np.float64)
         for k, name in enumerate(REWARD_COMPONENTS):
@@ -548,15 +522,15 @@ class RerunLogger:
         energy_j = sum(counts[k] - before[k] for k in ("flight_energy_j", "hover_energy_j"))
         time_s = sum(counts[k] - before[k] for k in ("flight_time_s", "hover_time_s"))
         rows["uav/power_w"].add(when, n, scalars=energy_j / np.maximum(time_s, 1e-12))
-        per_uav = env.stats.per_uav
+        per_uav = scene.uav_totals
         rows["uav/served"].add(when, n, scalars=np.array(per_uav["served"]))
         rows["uav/harvested_energy_uj"].add(when, n, scalars=np.array(per_uav["harvested_energy_uj"]))
-        rows["uav/altitude_m"].add(when, n, scalars=self._altitude_m)
+        rows["uav/altitude_m"].add(when, n, scalars=scene.altitude_m)
         rows["team/full_buffers"].add(when, 1, scalars=np.array([float(scene.full.sum())]))
-        rows["team/overflow"].add(when, 1, scalars=np.array([env.stats.overflow]))
+        rows["team/overflow"].add(when, 1, scalars=np.array([scene.overflow]))
 
-    def _log_episode_end(self, env: UAVNetworkEnv, team: dict[str, float]) -> None:
-        hover_end = env.hover_end_s.tolist()
+    def _log_episode_end(self, scene: Scene, team: dict[str, float]) -> None:
+        hover_end = scene.hover_end_s.tolist()
         for i, agent in enumerate(self.agents):
             if self._hovering[i] is not None:
                 self._log_text(f"t={self._when[1]:.1f} s the mission ends during {agent}'s hover over device "
@@ -577,12 +551,12 @@ class HumanViewer:
         self._logger = None if recording is None else RerunLogger(recording, config, flush_every=1)
         self._episode = -1
 
-    def reset(self, env: UAVNetworkEnv, infos: Infos) -> None:
+    def reset(self, env: SceneSource, infos: Infos) -> None:
         self._episode += 1
         if self._logger is not None:
             self._logger.reset(env, infos, self._episode)
 
-    def step(self, env: UAVNetworkEnv, infos: Infos) -> None:
+    def step(self, env: SceneSource, infos: Infos) -> None:
         if self._logger is not None:
             self._logger.step(env, infos)
 

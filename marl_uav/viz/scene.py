@@ -1,21 +1,20 @@
-"""What the views draw: a snapshot of the env read through its public read-only properties.
+"""What the views draw: a snapshot of an episode, handed over by the env as plain data.
 
 Both the env's ``rgb_array`` frame (:mod:`marl_uav.viz.raster`) and the Rerun logger
-(:mod:`marl_uav.viz.rerun_logger`) draw a :class:`Scene`, so the two pictures agree and neither
-computes any physics: positions, buffers, targets and hover state are the env's own numbers. The
-colours of the lambda classes and of the UAVs are defined here, once.
+(:mod:`marl_uav.viz.rerun_logger`) draw a :class:`Scene` that the env makes (``env.scene()``), so the two
+pictures agree, neither computes any physics, and nothing in viz imports the env: positions, buffers,
+targets, hovers and running totals are the env's own numbers. The colours of the lambda classes and of the
+UAVs are defined here, once.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
-
-if TYPE_CHECKING:
-    from marl_uav.envs import UAVNetworkEnv
 
 #: RGB of the lambda classes, slowest to fastest (a colour-blind-safe sequential ramp).
 RATE_CLASS_COLORS = np.array(
@@ -44,9 +43,19 @@ def rate_class_colors(rate_class: NDArray[np.int64]) -> NDArray[np.uint8]:
     return colors
 
 
+class StartedHover(Protocol):
+    """A hover that started on the last step, as the env records it (:class:`marl_uav.envs.HoverStart`)."""
+
+    device: int
+    rate_bps: float
+    duration_s: float
+    charged: NDArray[np.int64]
+    channel: int
+
+
 @dataclass(frozen=True)
 class Scene:
-    """One moment of an episode, in metres and fractions (no pixels, no viewer)."""
+    """One moment of an episode, in metres, seconds and fractions (no pixels, no viewer)."""
 
     area_m: tuple[float, float]
     mission_time_s: float
@@ -55,10 +64,22 @@ class Scene:
     rate_class: NDArray[np.int64]  # (J,) index into the config's arrival_rates_pps, -1 if none
     mobile: NDArray[np.bool_]  # (J,)
     uav_xy_m: NDArray[np.float64]  # (N, 2)
+    altitude_m: NDArray[np.float64]  # (N,)
     target: NDArray[np.int64]  # (N,) target device of each UAV
     busy: NDArray[np.bool_]  # (N,) hovering
+    hover_end_s: NDArray[np.float64]  # (N,) when each busy UAV's upload ends (stale for free UAVs)
+    channel: NDArray[np.int64]  # (N,) channel of each UAV's current (or last) uplink
+    started_hovers: Mapping[str, StartedHover]  # the hovers that started on the last step, by agent
+    #: Each UAV's running totals of the episode (:data:`marl_uav.metrics.PER_UAV_FIELDS`), (N,) each.
+    uav_totals: Mapping[str, NDArray[np.float64]]
+    overflow: float  # the sum over slots so far of the devices with a full buffer
+    ended: bool  # the episode has ended (every agent truncated)
     dc_radius_m: float
     eh_radius_m: float
+    #: ('learned' association) the devices each UAV observed as candidates (N, K), nearest first, and the scores
+    #: it last gave them; None otherwise.
+    candidates: NDArray[np.int64] | None = None
+    candidate_scores: NDArray[np.float64] | None = None
 
     @property
     def full(self) -> NDArray[np.bool_]:
@@ -76,23 +97,3 @@ def rate_classes(rates_pps: NDArray[np.float64], classes_pps: tuple[float, ...])
     levels = np.unique(np.asarray(classes_pps, dtype=np.float64))
     index = np.clip(np.searchsorted(levels, rates_pps), 0, len(levels) - 1)
     return np.where(np.isclose(levels[index], rates_pps), index, -1).astype(np.int64)
-
-
-def scene_of(env: UAVNetworkEnv) -> Scene:
-    """Snapshot of a :class:`~marl_uav.envs.UAVNetworkEnv` after ``reset`` or ``step``."""
-    cfg = env.config
-    mobile = np.zeros(cfg.num_devices, dtype=bool)
-    mobile[env.mobile_devices] = True
-    return Scene(
-        area_m=(cfg.area_width_m, cfg.area_height_m),
-        mission_time_s=env.mission_time_s,
-        device_xy_m=env.device_positions_m,
-        buffer_fill=env.buffers_packets / cfg.buffer_capacity_packets,
-        rate_class=rate_classes(env.arrival_rates_pps, cfg.arrival_rates_pps),
-        mobile=mobile,
-        uav_xy_m=env.uav_positions_m,
-        target=env.targets,
-        busy=env.busy,
-        dc_radius_m=cfg.dc_radius_m,
-        eh_radius_m=cfg.eh_radius_m,
-    )
