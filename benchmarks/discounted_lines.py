@@ -29,32 +29,13 @@ from pathlib import Path
 
 import numpy as np
 
-from marl_uav.algos.moves import fit_to_slots
 from marl_uav.baselines import StraightLinePolicy
 from marl_uav.config import EnvConfig, resolve_env_config
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.train import VALIDATION_SEED
+from study import SlotFittedPolicy
 
 GAMMAS = (0.9, 0.95, 0.97, 0.99)
-
-
-class SlotFittedPolicy:
-    """Straight at the target, at the lowest speed that reaches the D_dc disc in as few whole slots as
-    ``speed_mps`` would (one UAV, the paper's observation): the learners' ``algo.fit_slots`` at a constant
-    commanded speed."""
-
-    def __init__(self, speed_mps: float, config: EnvConfig) -> None:
-        self.speed_mps, self._config = speed_mps, config
-
-    def __call__(self, observations: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        cfg, actions = self._config, {}
-        area_m, reach_m = (cfg.area_width_m, cfg.area_height_m), cfg.max_speed_mps * cfg.slot_s
-        for agent, obs in observations.items():
-            speed = fit_to_slots(np.array([self.speed_mps / cfg.max_speed_mps]), obs[None], area_m, reach_m,
-                                 cfg.dc_radius_m)
-            dx_m, dy_m = float(obs[0]) * cfg.area_width_m, float(obs[1]) * cfg.area_height_m
-            actions[agent] = np.array([speed[0], math.atan2(dy_m, dx_m) / math.pi])
-        return actions
 
 
 def returns_to_go(rewards: np.ndarray, gamma: float) -> np.ndarray:

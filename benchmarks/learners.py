@@ -14,7 +14,7 @@ The sweeps (configs/sweeps/, each resumable with the same command) are
   curves (point 4).
 
 Each finished trial is kept as a record in ``benchmarks/results/<sweep>/trials.json``
-(marl_uav/experiment/records.py), committed: the sweeps take hours more than one machine is held, so a
+(benchmarks/study.py), committed: the sweeps take hours more than one machine is held, so a
 later machine runs only the trials that have no record (or whose record a changed preset made stale) and
 the report is written from the records alone. The straight lines of the records' envs are cached beside
 them (``baselines.json``, ``validation_line.json``).
@@ -42,11 +42,11 @@ from marl_uav.baselines import speed_sweep, sweep_speeds_mps
 from marl_uav.config import ConfigError, env_config_from_dict
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.evaluate import FlightRecorder
-from marl_uav.experiment.records import benchmark_parser, deadlines, read_records, run_and_record
 from marl_uav.experiment.sweep_report import (
     baselines_for, best_line, format_estimate, format_number, group_trials, interval_estimates, iqm_difference,
 )
 from marl_uav.experiment.train import VALIDATION_SEED
+from study import benchmark_parser, deadlines, read_records, run_and_record
 
 ROOT = Path(__file__).resolve().parent.parent
 SWEEPS = ROOT / "configs" / "sweeps"

@@ -49,7 +49,6 @@ from marl_uav.config import ConfigError, EnvConfig, env_config_from_dict
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED
-from marl_uav.experiment.records import benchmark_parser, deadlines, read_records, run_and_record, validation_curve
 from marl_uav.experiment.sweep import Sweep, load_sweep
 from marl_uav.experiment.sweep_report import (
     baselines_for, best_line, cache_key, format_estimate, format_number, group_key, group_trials,
@@ -57,6 +56,7 @@ from marl_uav.experiment.sweep_report import (
 )
 from marl_uav.physics import data_bits, offered_bits
 from marl_uav.viz.raster import draw_frame
+from study import benchmark_parser, deadlines, read_records, run_and_record, validation_curve
 
 ROOT = Path(__file__).resolve().parent.parent
 SWEEPS = ROOT / "configs" / "sweeps"
@@ -569,7 +569,7 @@ def frames_section(images: Path, doc: Path, records: Path) -> list[str]:
                           f"{abs(ours[0] / theirs[0] - 1):.0e} of the return "
                           f"({ours[0]:.4f} and {theirs[0]:.4f}), "
                           f"their second do not ({ours[1]:.0f} and {theirs[1]:.0f}): on one machine a seed repeats "
-                          "a run's episodes exactly (tests/test_learning.py checks its first ones), and a "
+                          "a run's episodes exactly (tests/test_runs.py checks its first ones), and a "
                           "difference in the last digits of the arithmetic grows, over the updates, into another "
                           "policy. Its recording and map are of the policy it learned.")
     if reruns:

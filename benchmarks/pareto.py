@@ -41,12 +41,12 @@ from marl_uav.config import ConfigError, EnvConfig, load_env_config, to_plain
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED
-from marl_uav.experiment.records import benchmark_parser, current, deadlines, read_records, run_and_record
 from marl_uav.experiment.sweep import load_sweep
 from marl_uav.experiment.sweep_report import cache_key, format_number, group_trials, interval_estimates
 from marl_uav.multi_objective import preference_of, simplex_grid, weights_of
 from marl_uav.multi_objective.front import expected_utility, hypervolume, non_dominated, normalise
 from marl_uav.physics import propulsion_power_w
+from study import CAPQL_STEPS, FINE_GRID, KEPT, benchmark_parser, current, deadlines, front, read_records, run_and_record
 
 ROOT = Path(__file__).resolve().parent.parent
 SWEEPS = ROOT / "configs" / "sweeps"
@@ -55,18 +55,13 @@ FOLDER = "pareto"  # the records folder of the lines and of CAPQL
 FIXED, CONDITIONED, CONDITIONED_N3 = "pareto_n1", "pareto_conditioned_n1", "pareto_conditioned_n3"
 CENTRE = ("learners_n1", "config=paper_static_tuned")  # the fixed-weight sweep's centre: these records' seeds 1-3
 SEEDS = (1, 2, 3)
-GRID, FINE_GRID = 3, 6  # simplex_grid divisions: the fixed-weight runs' weights, the conditioned policies' evaluation
+GRID = 3  # simplex_grid divisions of the fixed-weight runs' weights (FINE_GRID: the conditioned policies' evaluation)
 FINE_POINTS = (FINE_GRID + 1) * (FINE_GRID + 2) // 2
 OBJECTIVES = ("sum rate (bit/s/Hz)", "harvested energy (uJ)", "-propulsion energy (kJ)")
-KEPT = ("return", "served", "sum_rate", "harvested_energy_uj", "flight_energy_j", "hover_energy_j",
-        "data_collected_mbit", "mean_flight_power_w")
 #: Upper bounds of the sum rate and the harvested energy per UAV: round numbers above every point measured
 #: (the report checks it); the propulsion energy's bounds are physical (:func:`bounds`).
 SUM_RATE_PER_UAV, HARVEST_PER_UAV_UJ = 400.0, 400.0
 OVERRUN = 1.1  # the last hover may run past the mission time: the most energy is the most power over 1.1 missions
-#: CAPQL's budget in env steps, the conditioned learner's 900 episodes of about 575 steps (pareto_capql.py's default):
-#: a record trained on fewer (a smoke run) is not on the same budget and stays out of the table.
-CAPQL_STEPS = 900 * 575
 #: CAPQL's records (pareto_capql.py --moves env / target, --weights simplex) under records/FOLDER, by the method's
 #: name in the tables.
 CAPQL_FOLDERS = {"CAPQL (morl-baselines) on the env's actions, one run": "capql",
@@ -91,18 +86,6 @@ def bounds(config: EnvConfig) -> tuple[np.ndarray, np.ndarray]:
     power = propulsion_power_w(speeds, **config.rotor_kwargs())
     least, most = n * power.min() * config.mission_s / 1e3, n * power.max() * OVERRUN * config.mission_s / 1e3
     return np.array([0.0, 0.0, -most]), np.array([n * SUM_RATE_PER_UAV, n * HARVEST_PER_UAV_UJ, -least])
-
-
-def front(config: EnvConfig, act_for: Any, episodes: int) -> list[dict[str, Any]]:
-    """Mean team metrics over the evaluation episodes at every preference of ``simplex_grid(FINE_GRID)``, of the
-    policy ``act_for(weights, lam)`` returns for it (scored with those weights)."""
-    points = []
-    for lam in simplex_grid(FINE_GRID):
-        weights = tuple(float(w) for w in weights_of(lam, config.weights))
-        env = UAVNetworkEnv(config.replace(weights=weights))
-        result = evaluate(env, act_for(weights, lam), episodes, seed=EVALUATION_SEED)
-        points.append({"preference": lam.tolist(), "team": {k: result["team"][k][0] for k in KEPT}})
-    return points
 
 
 def front_of_run(run_dir: Path, episodes: int) -> list[dict[str, Any]]:
@@ -171,7 +154,7 @@ def _conditioned(name: str, fronts: dict[str, tuple[list[dict], float]],
 
 def centre_records(records: Path, sweeps: Path, centre: tuple[str, str]) -> list[dict[str, Any]]:
     """The records of ``centre``'s group (records folder, group) at SEEDS that its sweep file makes as it stands now
-    (:func:`~marl_uav.experiment.records.current`): a preset changed since leaves them out, as it would its own
+    (:func:`study.current`): a preset changed since leaves them out, as it would its own
     sweep's."""
     folder, group = centre
     held = current(read_records(records / folder), load_sweep(sweeps / f"{folder}.yaml"))

@@ -59,7 +59,7 @@ from marl_uav.algos.moves import fit_to_slots, project_into_area, target_bearing
 from marl_uav.config import EnvConfig, load_env_config
 from marl_uav.envs.mo_gymnasium import MOUAVNetworkEnv
 from marl_uav.multi_objective.preference import sample_preferences
-from pareto import CAPQL_STEPS, front  # benchmarks/pareto.py, beside this script: the same evaluation at every preference
+from study import CAPQL_STEPS, front  # benchmarks/study.py: the same evaluation at every preference as pareto.py's
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "configs" / "paper_static.yaml"

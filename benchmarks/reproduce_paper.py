@@ -26,10 +26,9 @@ from marl_uav.config import ConfigError
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment import load_experiment
 from marl_uav.experiment.checkpoint import BEST_CHECKPOINT, CHECKPOINT, load_trained
-from marl_uav.experiment.evaluate import (
-    EVALUATION_SEED, GOAL_FLIGHT_POWER_W, GOAL_SERVED, YU_TRAINED, FlightRecorder, meets_goal, physical_bounds,
-)
+from marl_uav.experiment.evaluate import EVALUATION_SEED, FlightRecorder, physical_bounds
 from marl_uav.experiment.plot import plot_run
+from marl_uav.references import GOAL_FLIGHT_POWER_W, GOAL_SERVED, YU_TRAINED, meets_goal
 from marl_uav.experiment.train import VALIDATION_SEED, train
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -25,7 +25,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from discounted_lines import SlotFittedPolicy
 
 from marl_uav.algos import Learner
 from marl_uav.algos.moves import disc_legs, slot_range_middle, target_distance_m
@@ -34,6 +33,7 @@ from marl_uav.config import ConfigError, resolve_env_config
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.train import VALIDATION_SEED
+from study import SlotFittedPolicy
 
 FAR_M = 20.0  # nearer than this the leg is its last slot or two: every policy takes the same count
 SPAN = 2  # --critic-choice weighs the actor's slot count and SPAN more and fewer

@@ -37,7 +37,8 @@ import numpy as np
 from marl_uav.baselines import RewardTotals, StraightLinePolicy, baseline_speed_mps, evaluate, sweep_speeds_mps
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment import load_experiment
-from marl_uav.experiment.evaluate import EVALUATION_SEED, GOAL_FLIGHT_POWER_W, GOAL_SERVED, meets_goal
+from marl_uav.experiment.evaluate import EVALUATION_SEED
+from marl_uav.references import GOAL_FLIGHT_POWER_W, GOAL_SERVED, meets_goal
 
 ROOT = Path(__file__).resolve().parent.parent
 

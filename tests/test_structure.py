@@ -19,7 +19,8 @@ ALLOWED = {
     "envs": {"config", "metrics", "multi_objective", "physics", "viz"},
     "algos": {"config", "multi_objective"},
     "baselines": {"config", "envs", "metrics", "physics"},
-    "experiment": {"algos", "baselines", "config", "envs", "metrics", "multi_objective", "physics", "viz"},
+    "references": set(),
+    "experiment": {"algos", "baselines", "config", "envs", "metrics", "multi_objective", "physics", "references", "viz"},
 }
 
 

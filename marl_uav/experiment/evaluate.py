@@ -25,7 +25,6 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from marl_uav.baselines import BASELINES, evaluate, make_baseline, overhead_rate_bps
 from marl_uav.config import ConfigError, EnvConfig, resolve_env_config
@@ -34,25 +33,11 @@ from marl_uav.envs import UAVNetworkEnv, action_layout, observation_layout
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.lifeline import exit_with_parent
 from marl_uav.physics import max_endurance_speed_mps, propulsion_power_w
+from marl_uav.references import THESIS_TABLE_5_3, YU_TRAINED
 from marl_uav.viz.cli import add_rerun_arguments, keep_serving, make_logger
 
-#: Yu et al.'s published code, trained logs (last 100 of 1601 episodes; SPEC section 5).
-YU_TRAINED = {"served": 40.9, "sum_rate": 209.6, "mean_flight_power_w": 156.0, "hover_time_s": 64.0, "charged_devices": 75.0}
-#: Thesis Table 5.3 (mobile devices, SODR and SOEC weights; SPEC section 5). Their rates exceed the
-#: hover-rate bound and the SOEC power lies below the least flight power: compare with the bounds.
-THESIS_TABLE_5_3 = {
-    "SODR": {"mean_hover_rate_mbps": 10.7, "mean_flight_power_w": 165.7},
-    "SOEC": {"mean_hover_rate_mbps": 6.48, "mean_flight_power_w": 120.76},
-}
 #: Evaluation episodes use seeds EVALUATION_SEED, +1, ... (the trainer validates on 20000+).
 EVALUATION_SEED = 10_000
-#: The paper run's goal, Yu et al.'s operating point rounded: at least 40 served at no more than 156 W.
-GOAL_SERVED, GOAL_FLIGHT_POWER_W = 40.0, 156.0
-
-
-def meets_goal(served: ArrayLike, flight_power_w: ArrayLike) -> np.ndarray:
-    """Whether (mean) served devices and flight power reach the paper run's goal, elementwise."""
-    return (np.asarray(served) >= GOAL_SERVED) & (np.asarray(flight_power_w) <= GOAL_FLIGHT_POWER_W)
 
 
 class FlightRecorder:

@@ -1,4 +1,9 @@
-"""A sweep's finished trials as one small JSON file that outlives their run directories.
+"""What the studies of benchmarks/ share, and only they: records of finished trials, the studies' command line
+and deadlines, a policy's Pareto front over preferences, and the slot-fitted straight line.
+
+Scripts beside this file import it by name (``from study import ...``); the library (``marl_uav/``) never does.
+
+Records: a sweep's finished trials as one small JSON file that outlives their run directories.
 
 A run directory holds megabytes of checkpoints and lives outside the repository, on a machine that a later
 session may not get back. A report that spans sweeps of many hours (``benchmarks/learners.py``) instead reads
@@ -30,17 +35,21 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
+import math
+
 import numpy as np
 import yaml
 
+from marl_uav.algos.moves import fit_to_slots
 from marl_uav.baselines import evaluate
-from marl_uav.config import ConfigError
+from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED, FlightRecorder
 from marl_uav.experiment.experiment import SECTION_TYPES, experiment_from_sections
 from marl_uav.experiment.sweep import Sweep, Trial, load_sweep, run_sweep
 from marl_uav.experiment.sweep_report import read_trials, write_report
+from marl_uav.multi_objective import simplex_grid, weights_of
 
 TRIALS_FILE = "trials.json"
 #: A measurement kept in a record: a finished trial's run directory and evaluation episodes -> a JSON value.
@@ -224,3 +233,46 @@ def benchmark_parser(description: str, report: Path, records: Path, sweeps: Path
     parser.add_argument("--report", type=Path, default=report)
     parser.add_argument("--sweeps", type=Path, default=sweeps, help="folder of the sweep files")
     return parser
+
+
+# ------------------------------------------------------------------------------------------ Pareto fronts
+#: simplex_grid divisions of the preferences a conditioned policy is evaluated at (benchmarks/pareto.py's FINE_GRID).
+FINE_GRID = 6
+#: The mean team metrics a front keeps of each point.
+KEPT = ("return", "served", "sum_rate", "harvested_energy_uj", "flight_energy_j", "hover_energy_j",
+        "data_collected_mbit", "mean_flight_power_w")
+#: CAPQL's budget in env steps, the conditioned learner's 900 episodes of about 575 steps (pareto_capql.py's default):
+#: a record trained on fewer (a smoke run) is not on the same budget and stays out of the table.
+CAPQL_STEPS = 900 * 575
+
+
+def front(config: EnvConfig, act_for: Any, episodes: int) -> list[dict[str, Any]]:
+    """Mean team metrics over the evaluation episodes at every preference of ``simplex_grid(FINE_GRID)``, of the
+    policy ``act_for(weights, lam)`` returns for it (scored with those weights)."""
+    points = []
+    for lam in simplex_grid(FINE_GRID):
+        weights = tuple(float(w) for w in weights_of(lam, config.weights))
+        env = UAVNetworkEnv(config.replace(weights=weights))
+        result = evaluate(env, act_for(weights, lam), episodes, seed=EVALUATION_SEED)
+        points.append({"preference": lam.tolist(), "team": {k: result["team"][k][0] for k in KEPT}})
+    return points
+
+
+# ------------------------------------------------------------------------------------------ policies
+class SlotFittedPolicy:
+    """Straight at the target, at the lowest speed that reaches the D_dc disc in as few whole slots as
+    ``speed_mps`` would (one UAV, the paper's observation): the learners' ``algo.fit_slots`` at a constant
+    commanded speed."""
+
+    def __init__(self, speed_mps: float, config: EnvConfig) -> None:
+        self.speed_mps, self._config = speed_mps, config
+
+    def __call__(self, observations: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        cfg, actions = self._config, {}
+        area_m, reach_m = (cfg.area_width_m, cfg.area_height_m), cfg.max_speed_mps * cfg.slot_s
+        for agent, obs in observations.items():
+            speed = fit_to_slots(np.array([self.speed_mps / cfg.max_speed_mps]), obs[None], area_m, reach_m,
+                                 cfg.dc_radius_m)
+            dx_m, dy_m = float(obs[0]) * cfg.area_width_m, float(obs[1]) * cfg.area_height_m
+            actions[agent] = np.array([speed[0], math.atan2(dy_m, dx_m) / math.pi])
+        return actions
