@@ -1,3 +1,0 @@
-# paper_static.yaml learned with the changes every trial of issue 15's learner search shares
-# (configs/learners/search_base.yaml).
-extends: [paper_static.yaml, learners/search_base.yaml]
