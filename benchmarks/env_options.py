@@ -1,6 +1,6 @@
-"""What the env options of issue 16 change, measured with the baselines: writes docs/results-options.md.
+"""What the env options of issue 16 change, measured with the baselines: writes docs/results/options.md.
 
-    python benchmarks/env_options.py [--episodes 10] [--out docs/results-options.md]
+    python benchmarks/env_options.py [--episodes 10] [--out docs/results/options.md]
 
 Two studies on Yu et al.'s static setting (``configs/paper_static.yaml``), every figure the mean over
 the same evaluation episodes (seeds 10000, 10001, ...) with a 95 % t-interval:
@@ -124,7 +124,7 @@ def hotspot_table(episodes: int) -> list[str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=10, help="evaluation episodes per cell")
-    parser.add_argument("--out", type=Path, default=Path("docs/results-options.md"))
+    parser.add_argument("--out", type=Path, default=Path("docs/results/options.md"))
     args = parser.parse_args()
     if args.episodes < 2:
         parser.error(f"--episodes {args.episodes}: need at least 2 for an interval")

@@ -1,4 +1,4 @@
-"""Issue 15's learners against the best straight line: runs their sweeps and writes docs/results-learners.md.
+"""Issue 15's learners against the best straight line: runs their sweeps and writes docs/results/learners.md.
 
     python benchmarks/learners.py --out ~/sweeps            # run what is not recorded yet, then write the report
     python benchmarks/learners.py --report-only              # the report from the records alone
@@ -46,7 +46,7 @@ from marl_uav.experiment.sweep_report import (
     baselines_for, best_line, format_estimate, format_number, group_trials, interval_estimates, iqm_difference,
 )
 from marl_uav.experiment.train import VALIDATION_SEED
-from study import benchmark_parser, deadlines, read_records, run_and_record
+from study import IMAGES, benchmark_parser, deadlines, image_link, read_records, run_and_record
 
 ROOT = Path(__file__).resolve().parent.parent
 SWEEPS = ROOT / "configs" / "sweeps"
@@ -184,7 +184,7 @@ def _env_name(env_dict: dict) -> str:
     return f"{env_dict['num_uavs']} UAV(s), {'static' if not env_dict['mobile_devices'] else 'mobile'}"
 
 
-def curves_section(records: Path, images: Path, sweeps: list[dict], papers: list[Path]) -> list[str]:
+def curves_section(records: Path, images: Path, sweeps: list[dict], papers: list[Path], report: Path) -> list[str]:
     """One figure per env config: each group's validation curves against minutes, the paper learner's, the line."""
     import matplotlib
 
@@ -243,7 +243,7 @@ def curves_section(records: Path, images: Path, sweeps: list[dict], papers: list
         path = images / f"learners-curves-{k}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
-        lines.append(f"![validation return against minutes]({path.relative_to(images.parent).as_posix()})")
+        lines.append(f"![validation return against minutes]({image_link(path, report)})")
         lines.append("")
     return lines + table + [""]
 
@@ -306,7 +306,7 @@ def ablation_section(records: Path) -> list[str]:
 
 
 def main() -> int:
-    parser = benchmark_parser(__doc__.splitlines()[0], ROOT / "docs" / "results-learners.md", RECORDS, SWEEPS)
+    parser = benchmark_parser(__doc__.splitlines()[0], ROOT / "docs" / "results" / "learners.md", RECORDS, SWEEPS)
     args = parser.parse_args()
     try:
         limits = deadlines(args)
@@ -314,7 +314,7 @@ def main() -> int:
                                              args.records / Path(name).stem, args.workers, not args.report_only,
                                              **limits).trials)
                     for name in (*MAIN, *PAPERS, ABLATION)}
-        images = args.report.parent / "img"
+        images = IMAGES
         images.mkdir(parents=True, exist_ok=True)
         sections, sweeps = [], []
         for name, n1 in zip(MAIN, (True, False)):
@@ -323,7 +323,7 @@ def main() -> int:
             sweeps.append(sweep)
         papers = [args.records / Path(name).stem for name in PAPERS]
         sections += ["## Validation return against wall-clock (point 4)", "",
-                     *curves_section(args.records, images, sweeps, papers)]
+                     *curves_section(args.records, images, sweeps, papers, args.report)]
         sections += ["## Ablation (point 5)", "", *ablation_section(args.records)]
         sections += ["## How the final policies fly", "", *flight_section(sweeps)]
     except ConfigError as exc:

@@ -1,4 +1,4 @@
-"""Issue 17's multi-UAV experiments: runs their sweeps, plays the heuristics and writes docs/results-multi-uav.md.
+"""Issue 17's multi-UAV experiments: runs their sweeps, plays the heuristics and writes docs/results/multi-uav.md.
 
     python benchmarks/multi_uav.py --out ~/sweeps                # run what is not recorded yet, then write the report
     python benchmarks/multi_uav.py --report-only                 # the report from the records alone
@@ -56,7 +56,7 @@ from marl_uav.experiment.sweep_report import (
 )
 from marl_uav.physics import data_bits, offered_bits
 from marl_uav.viz.raster import draw_frame
-from study import benchmark_parser, deadlines, read_records, run_and_record, validation_curve
+from study import IMAGES, benchmark_parser, deadlines, read_records, run_and_record, validation_curve
 
 ROOT = Path(__file__).resolve().parent.parent
 SWEEPS = ROOT / "configs" / "sweeps"
@@ -623,7 +623,7 @@ def compute_section(records: Path, sweeps: dict[str, Sweep], cells: list[Cell], 
 
 
 def main() -> int:
-    parser = benchmark_parser(__doc__.splitlines()[0], ROOT / "docs" / "results-multi-uav.md", RECORDS, SWEEPS)
+    parser = benchmark_parser(__doc__.splitlines()[0], ROOT / "docs" / "results" / "multi-uav.md", RECORDS, SWEEPS)
     parser.add_argument("--recordings", type=Path, help="also write the Rerun recordings (and the PNGs) here")
     parser.add_argument("--heuristics-only", action="store_true",
                         help="only play the heuristics of every env the sweep files train on (cached), no report")
@@ -641,7 +641,7 @@ def main() -> int:
         cells, slices = main_cells(args.records), slice_cells(args.records, sweeps)
         folder = args.records / HEURISTICS
         played = {cell.label: heuristics(folder, cell) for cell in [*cells.values(), *slices.values()]}
-        images = args.report.parent / "img"
+        images = IMAGES
         for layout in LAYOUTS:
             plot_against_n(images / f"multi_uav_{layout}.png", cells, played, layout)
         done = (write_recordings(args.recordings, images, args.out, args.records, cells, played)
@@ -718,7 +718,7 @@ def report(args: argparse.Namespace, sweeps: dict[str, Sweep], cells: dict[tuple
 def methods_section() -> list[str]:
     return [
         "## What is compared", "",
-        "- **learner**: issue 15's best learner (docs/results-learners.md): at N = 1 its N = 1 preset "
+        "- **learner**: issue 15's best learner (docs/results/learners.md): at N = 1 its N = 1 preset "
         "(`configs/paper_tuned.yaml`, MODDPG, 300 episodes), for N > 1 its N > 1 preset "
         "(`configs/multi_uav_tuned.yaml`: MADDPG with separate parameters, 80 episodes), which beat independent "
         "MODDPG learners at N = 3. The final policy, played without noise; nothing chosen on evaluation episodes.",

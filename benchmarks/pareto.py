@@ -46,7 +46,9 @@ from marl_uav.experiment.sweep_report import cache_key, format_number, group_tri
 from marl_uav.multi_objective import preference_of, simplex_grid, weights_of
 from marl_uav.multi_objective.front import expected_utility, hypervolume, non_dominated, normalise
 from marl_uav.physics import propulsion_power_w
-from study import CAPQL_STEPS, FINE_GRID, KEPT, benchmark_parser, current, deadlines, front, read_records, run_and_record
+from study import (
+    CAPQL_STEPS, FINE_GRID, IMAGES, KEPT, benchmark_parser, current, deadlines, front, read_records, run_and_record,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 SWEEPS = ROOT / "configs" / "sweeps"
@@ -369,7 +371,7 @@ def main() -> int:
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    images = args.report.parent / "img"
+    images = IMAGES
     for n, methods in found.items():
         plot_fronts(images / f"pareto_n{n}.png", methods, f"N = {n}")
     args.report.write_text("\n".join(report(args, found, {1: n1, 3: n3}, images)) + "\n")

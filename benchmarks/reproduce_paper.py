@@ -1,11 +1,11 @@
 """The paper run: MODDPG on Yu et al.'s setting, beside their trained logs and the baselines.
 
-    python benchmarks/reproduce_paper.py --frontier docs/speed-frontier.md   # 1600 episodes on paper_static.yaml
+    python benchmarks/reproduce_paper.py --frontier docs/results/speed-frontier.md   # 1600 episodes on paper_static.yaml
     python benchmarks/reproduce_paper.py --config configs/paper.yaml --out runs/paper-mobile
     python benchmarks/reproduce_paper.py --episodes 400 --out runs/short --report runs/short/results.md
 
 Trains (or resumes, if ``--out`` holds a run of the same config and seed) with ``marl_uav.train``,
-then writes ``docs/results.md`` (or ``--report``): last-100-episode means of the training episodes, the final
+then writes ``docs/results/paper-run.md`` (or ``--report``): last-100-episode means of the training episodes, the final
 policy without exploration, P_Vmax, P_V_ME, V_MR and the best constant speed of a 0.5-m/s sweep of
 the straight-line policy on the same config, Yu et al.'s figures, where the goal (at least 40 served
 at no more than 156 W) lies on that sweep, the physical bounds, the training-curve PNGs and the
@@ -29,6 +29,7 @@ from marl_uav.experiment.checkpoint import BEST_CHECKPOINT, CHECKPOINT, load_tra
 from marl_uav.experiment.evaluate import EVALUATION_SEED, FlightRecorder, physical_bounds
 from marl_uav.experiment.plot import plot_run
 from marl_uav.references import GOAL_FLIGHT_POWER_W, GOAL_SERVED, YU_TRAINED, meets_goal
+from study import IMAGES, image_link
 from marl_uav.experiment.train import VALIDATION_SEED, train
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -114,8 +115,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the training run (default: 0)")
     parser.add_argument("--out", type=Path, default=ROOT / "runs" / "paper-static",
                         help="run directory; a run already there with the same config and seed is resumed")
-    parser.add_argument("--report", type=Path, default=ROOT / "docs" / "results.md",
-                        help="Markdown report to write; the PNGs go to img/ beside it")
+    parser.add_argument("--report", type=Path, default=ROOT / "docs" / "results" / "paper-run.md",
+                        help="Markdown report to write; the PNGs go to docs/img/")
     parser.add_argument("--eval-episodes", type=int, default=30,
                         help="evaluation episodes (seeds 10000+) of each policy and baseline speed")
     parser.add_argument("--frontier", type=Path,
@@ -150,14 +151,13 @@ def main() -> None:
     train_means, done = summary["last_episodes_mean"], summary["episodes"]  # the trainer's own last-100 means
     means["training"] = train_means
 
-    images = args.report.parent / "img"
-    images.mkdir(parents=True, exist_ok=True)
+    IMAGES.mkdir(parents=True, exist_ok=True)
     tag = args.out.name
     pictures = []
     for path in plot_run(args.out, args.out / "plots"):
-        target = images / f"{tag}-{path.name}"
+        target = IMAGES / f"{tag}-{path.name}"
         shutil.copy(path, target)
-        pictures.append(target.relative_to(args.report.parent))
+        pictures.append(target)
 
     bounds = physical_bounds(experiment.env)
     algo_name = experiment.algorithm.upper()
@@ -213,7 +213,7 @@ def main() -> None:
         "",
         "## Training curves",
         "",
-        *[f"![{p.stem}]({p.as_posix()})" for p in pictures],
+        *[f"![{p.stem}]({image_link(p, args.report)})" for p in pictures],
         "",
         "```json",
         json.dumps({"summary": summary}, indent=2),

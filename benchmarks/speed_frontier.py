@@ -23,7 +23,7 @@ average therefore leaves out the last steps of each episode, where the discount 
 steps cut off by the time limit is still 1 % or more. (For N = 1: with more UAVs each UAV's value
 would need its own transitions, so the script refuses them.)
 
-It writes a markdown report (default ``docs/speed-frontier.md``) and a PNG beside it in ``img/``.
+It writes a markdown report (default ``docs/results/speed-frontier.md``) and a PNG in ``docs/img/``.
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment import load_experiment
 from marl_uav.experiment.evaluate import EVALUATION_SEED
 from marl_uav.references import GOAL_FLIGHT_POWER_W, GOAL_SERVED, meets_goal
+from study import IMAGES, image_link
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -146,7 +147,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", type=Path, default=ROOT / "configs" / "paper_static.yaml")
     parser.add_argument("--episodes", type=int, default=30, help="evaluation episodes per speed")
-    parser.add_argument("--report", type=Path, default=ROOT / "docs" / "speed-frontier.md")
+    parser.add_argument("--report", type=Path, default=ROOT / "docs" / "results" / "speed-frontier.md")
     args = parser.parse_args()
     if args.episodes < 1:
         parser.error(f"--episodes {args.episodes}: must be >= 1")
@@ -171,9 +172,8 @@ def main() -> None:
     best_by_w_ec = best_speed_by_w_ec(points["rewards"], weights, w_ec_values)
     best_value_by_w_ec = best_speed_by_w_ec(points["discounted"], weights, w_ec_values)
 
-    images = args.report.parent / "img"
-    images.mkdir(parents=True, exist_ok=True)
-    picture = images / f"{args.report.stem}.png"
+    IMAGES.mkdir(parents=True, exist_ok=True)
+    picture = IMAGES / f"{args.report.stem}.png"
     plot(points, returns, marked, picture)
 
     shown = args.config.relative_to(ROOT) if args.config.is_relative_to(ROOT) else args.config
@@ -199,7 +199,7 @@ def main() -> None:
         value_gap = 100 * (values[i] - values[best_value]) / abs(values[best_value])
         lines.append(f"| {label} | {points['served'][i]:.1f} | {points['power'][i]:.1f} | {returns[i]:.0f} | "
                      f"{gap:+.1f} % | {'yes' if goal[i] else ''} | {values[i]:.1f} | {value_gap:+.1f} % |")
-    lines += ["", f"![speed frontier](img/{picture.name})", ""]
+    lines += ["", f"![speed frontier]({image_link(picture, args.report)})", ""]
 
     best_goal = int(np.flatnonzero(goal)[np.argmax(returns[goal])]) if goal.any() else None
     lines.append(

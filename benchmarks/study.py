@@ -235,6 +235,16 @@ def benchmark_parser(description: str, report: Path, records: Path, sweeps: Path
     return parser
 
 
+# ------------------------------------------------------------------------------------------ reports
+#: Where every report's pictures go, whichever page shows them.
+IMAGES = Path(__file__).resolve().parent.parent / "docs" / "img"
+
+
+def image_link(picture: Path, report: Path) -> str:
+    """The Markdown path of ``picture`` as seen from the page ``report``."""
+    return Path(os.path.relpath(picture, report.parent)).as_posix()
+
+
 # ------------------------------------------------------------------------------------------ Pareto fronts
 #: simplex_grid divisions of the preferences a conditioned policy is evaluated at (benchmarks/pareto.py's FINE_GRID).
 FINE_GRID = 6

@@ -1,5 +1,5 @@
 # Issue 15's tuned learner: MODDPG (N = 1) and MADDPG / independent MODDPG (N > 1) with the changes its
-# search chose on validation episodes (docs/learner-search.md), each undone in
+# search chose on validation episodes (docs/results/learner-search.md), each undone in
 # configs/sweeps/learners_ablation.yaml. Only algo and train: it sits on an env config,
 # `extends: [paper_static.yaml, learners/tuned.yaml]` (configs/*_tuned.yaml). The paper learner stays the
 # default; its values are those of Algorithm 1.

@@ -1,5 +1,5 @@
 # Issue 15's tuned learner for N > 1: configs/learners/tuned.yaml (chosen at N = 1) with what the N = 3 search
-# changed on validation episodes (docs/learner-search.md, rounds 13-14). Only algo and train: it sits on an env
+# changed on validation episodes (docs/results/learner-search.md, rounds 13-14). Only algo and train: it sits on an env
 # config, `extends: [multi_uav.yaml, learners/tuned_multi.yaml]` (configs/multi_uav*_tuned.yaml). MADDPG with
 # separate parameters by default; independent MODDPG learners with --set train.algo=moddpg.
 extends: tuned.yaml

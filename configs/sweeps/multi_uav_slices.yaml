@@ -1,7 +1,7 @@
 # Issue 17's slices at N = 4 over clustered devices: the main cell (multi_uav_main.yaml's num_uavs=4,
 # device_layout=clustered: priority association, orthogonal uplinks, MADDPG with separate parameters, 2-D) with one
 # thing changed at a time, 3 seeds each (the issue's fewer seeds where a cell would not fit: with 5, issue 17's
-# grid would have taken about 25 h of wall-clock on this machine, over its ~24 h; docs/results-multi-uav.md,
+# grid would have taken about 25 h of wall-clock on this machine, over its ~24 h; docs/results/multi-uav.md,
 # Compute), the final policies' team metrics on the 30 evaluation episodes; benchmarks/multi_uav.py plays the
 # heuristics of every cell. The seed is the outer axis, so that a sweep cut short has every slice at its first
 # seeds; add seeds 4 and 5 as a block of seven more trials. About 36 min a trial, two at once
