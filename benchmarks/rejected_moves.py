@@ -15,7 +15,9 @@ import argparse
 import math
 from pathlib import Path
 
-from marl_uav.envs import UAVNetworkEnv
+import numpy as np
+
+from marl_uav.envs import UAVNetworkEnv, position_m, target_offset_m
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.train import VALIDATION_SEED
 
@@ -30,6 +32,7 @@ def main() -> None:
     experiment, learner, _ = load_trained(args.run_dir, args.checkpoint)
     env = UAVNetworkEnv(experiment.env)
     cfg = env.config
+    area_m = (cfg.area_width_m, cfg.area_height_m)
     rows, total = [], 0
     for episode in range(args.episodes):
         observations, _ = env.reset(seed=VALIDATION_SEED + episode)
@@ -41,10 +44,10 @@ def main() -> None:
             for i, agent in enumerate(current):
                 if env.stats.per_uav["rejected_moves"][i] > before[i]:
                     obs = current[agent]
-                    dx, dy = float(obs[0]) * cfg.area_width_m, float(obs[1]) * cfg.area_height_m
+                    (dx, dy), (x, y) = (f(obs.astype(np.float64), area_m).tolist() for f in (target_offset_m, position_m))
                     speed, yaw = actions[agent][:2]
                     error = (yaw * math.pi - math.atan2(dy, dx) + math.pi) % (2 * math.pi) - math.pi
-                    rows.append((episode, agent, float(obs[2]) * cfg.area_width_m, float(obs[3]) * cfg.area_height_m,
+                    rows.append((episode, agent, x, y,
                                  math.hypot(dx, dy), speed * cfg.max_speed_mps, math.degrees(error)))
         total += sum(env.stats.per_uav["rejected_moves"])
     print(f"{len(rows)} rejected moves in {args.episodes} validation episode(s), {total / args.episodes:.1f} an episode")

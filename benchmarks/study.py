@@ -43,7 +43,7 @@ import yaml
 from marl_uav.algos.moves import fit_to_slots
 from marl_uav.baselines import evaluate
 from marl_uav.config import ConfigError, EnvConfig
-from marl_uav.envs import UAVNetworkEnv
+from marl_uav.envs import UAVNetworkEnv, target_offset_m
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED, FlightRecorder
 from marl_uav.experiment.experiment import SECTION_TYPES, experiment_from_sections
@@ -283,6 +283,6 @@ class SlotFittedPolicy:
         for agent, obs in observations.items():
             speed = fit_to_slots(np.array([self.speed_mps / cfg.max_speed_mps]), obs[None], area_m, reach_m,
                                  cfg.dc_radius_m)
-            dx_m, dy_m = float(obs[0]) * cfg.area_width_m, float(obs[1]) * cfg.area_height_m
+            dx_m, dy_m = target_offset_m(obs.astype(np.float64), area_m).tolist()
             actions[agent] = np.array([speed[0], math.atan2(dy_m, dx_m) / math.pi])
         return actions

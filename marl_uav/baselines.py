@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
 from marl_uav.config import ConfigError, EnvConfig
-from marl_uav.envs import UAVNetworkEnv, action_layout, observation_layout
+from marl_uav.envs import UAVNetworkEnv, action_bounds, action_layout, candidate_features, target_offset_m
 from marl_uav.metrics import mean_std
 from marl_uav.physics import channel_gain, max_endurance_speed_mps, max_range_speed_mps, uplink_rate_bps
 
@@ -73,18 +73,18 @@ class StraightLinePolicy:
         self.speed_mps = speed_mps
         self._config = config
         self._actions = action_layout(config)
-        self._candidates = observation_layout(config).get("candidates")
+        self._learned = config.association == "learned"
         self._dim = max(part.stop for part in self._actions.values())
+        self._area_m = (config.area_width_m, config.area_height_m)
 
     def __call__(self, observations: Mapping[str, NDArray[np.float32]]) -> dict[str, NDArray[np.float64]]:
         cfg = self._config
         actions = {}
         for agent, obs in observations.items():
-            dx = float(obs[0]) * cfg.area_width_m
-            dy = float(obs[1]) * cfg.area_height_m
+            dx, dy = target_offset_m(obs.astype(np.float64), self._area_m).tolist()
             action = np.zeros(self._dim)
-            if self._candidates is not None:
-                features = obs[self._candidates].reshape(-1, 5).astype(np.float64)
+            if self._learned:
+                features = candidate_features(obs, cfg).astype(np.float64)
                 priority = np.where(features[:, 4] > 0, -1.0, features[:, 2] * features[:, 3])
                 best = int(np.argmax(priority))
                 dx, dy = features[best, 0] * cfg.area_width_m, features[best, 1] * cfg.area_height_m
@@ -170,8 +170,7 @@ class RandomPolicy:
 
     def __init__(self, seed: int = 0, config: EnvConfig | None = None) -> None:
         self._rng = np.random.default_rng(seed)
-        dim = max(part.stop for part in action_layout(config or EnvConfig()).values())
-        self._low = np.array([0.0] + [-1.0] * (dim - 1))
+        self._low = action_bounds(config or EnvConfig())[0]
 
     def __call__(self, observations: Mapping[str, NDArray[np.float32]]) -> dict[str, NDArray[np.float64]]:
         return {agent: self._rng.uniform(self._low, 1.0) for agent in observations}

@@ -17,7 +17,7 @@ ALLOWED = {
     "multi_objective": set(),
     "viz": {"config"},
     "envs": {"config", "metrics", "multi_objective", "physics", "viz"},
-    "algos": {"config", "multi_objective"},
+    "algos": {"config", "envs", "multi_objective"},  # the env's layouts: how to read an observation
     "baselines": {"config", "envs", "metrics", "physics"},
     "references": set(),
     "experiment": {"algos", "baselines", "config", "envs", "metrics", "multi_objective", "physics", "references", "viz"},

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from marl_uav.envs.layouts import position_m, target_offset_m
+
 
 def aim_at_chosen(obs: np.ndarray, scores: np.ndarray, candidates: slice) -> np.ndarray:
     """Observations whose target offset (entries 0 and 1) is that of the candidate each UAV's ``scores`` choose.
@@ -34,12 +36,14 @@ def aim_at_chosen(obs: np.ndarray, scores: np.ndarray, candidates: slice) -> np.
 def target_bearing(obs: np.ndarray, target_scale: tuple[float, float]) -> np.ndarray:
     """Bearing of each UAV's target as a fraction of pi, read from the observations' first two entries
     (dx / X, dy / Y, with ``target_scale`` = (X, Y) in metres); 0 at the target itself (atan2(0, 0))."""
-    return np.arctan2(obs[..., 1] * target_scale[1], obs[..., 0] * target_scale[0]) / np.pi
+    offset = target_offset_m(obs, target_scale)
+    return np.arctan2(offset[..., 1], offset[..., 0]) / np.pi
 
 
 def target_distance_m(obs: np.ndarray, target_scale: tuple[float, float]) -> np.ndarray:
     """Each UAV's horizontal distance to its target, from the observations' first two entries."""
-    return np.hypot(obs[..., 0] * target_scale[0], obs[..., 1] * target_scale[1])
+    offset = target_offset_m(obs, target_scale)
+    return np.hypot(offset[..., 0], offset[..., 1])
 
 
 def target_reach(obs: np.ndarray, target_scale: tuple[float, float], slot_reach_m: float) -> np.ndarray:
@@ -102,7 +106,8 @@ def project_into_area(obs: np.ndarray, actions: np.ndarray, area_m: tuple[float,
     observations' entries 2 and 3 (x / X, y / Y): a move that would leave slides along the edge instead, one that
     stays is unchanged. Returns the speed and yaw of the projected move, which the env never rejects."""
     width, height = area_m
-    x0, y0 = obs[..., 2] * width, obs[..., 3] * height
+    start = position_m(obs, area_m)
+    x0, y0 = start[..., 0], start[..., 1]
     step_m = actions[..., 0] * slot_reach_m
     yaw = actions[..., 1] * np.pi
     x_end, y_end = x0 + step_m * np.cos(yaw), y0 + step_m * np.sin(yaw)

@@ -119,6 +119,7 @@ from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from marl_uav.config import EnvConfig, resolve_env_config
+from marl_uav.envs.layouts import action_bounds, action_layout, observation_layout
 from marl_uav.envs.uplinks import Uplink, Uplinks
 from marl_uav.metrics import EpisodeStats
 from marl_uav.physics import (
@@ -167,33 +168,6 @@ def _check_seed(seed: Any) -> None:
         raise TypeError(f"reset(seed={seed!r}): the seed must be an integer >= 0 or None, not {type(seed).__name__}")
     if seed < 0:
         raise ValueError(f"reset(seed={seed!r}): the seed must be an integer >= 0 or None")
-
-
-def _stack(parts: list[tuple[str, int]]) -> dict[str, slice]:
-    layout, end = {}, 0
-    for name, size in parts:
-        if size:
-            layout[name] = slice(end, end + size)
-            end += size
-    return layout
-
-
-def action_layout(config: EnvConfig) -> dict[str, slice]:
-    """Where each part of an action sits: ``speed``, ``yaw``, then ``climb`` (3-D), ``targets`` (K candidate
-    scores, 'learned' association) and ``channels`` (C channel scores, 'learned' channel choice), each only with
-    its option."""
-    return _stack([("speed", 1), ("yaw", 1), ("climb", int(config.flight == "3d")),
-                   ("targets", config.candidates_k * (config.association == "learned")),
-                   ("channels", config.num_channels * (config.channel_choice == "learned"))])
-
-
-def observation_layout(config: EnvConfig) -> dict[str, slice]:
-    """Where each part of an observation sits: ``own`` (6 floats, 7 in 3-D), ``others`` (2 or 3 per other UAV),
-    ``candidates`` (5 per candidate) and ``channel_load`` (C), each only where it applies."""
-    flight_3d = config.flight == "3d"
-    return _stack([("own", 7 if flight_3d else 6), ("others", (3 if flight_3d else 2) * (config.num_uavs - 1)),
-                   ("candidates", 5 * config.candidates_k * (config.association == "learned")),
-                   ("channel_load", config.num_channels * (config.channel_choice == "learned"))])
 
 
 @dataclass(frozen=True, eq=False)  # eq=False: it holds an array, whose == is elementwise
@@ -280,10 +254,9 @@ class UAVNetworkEnv(ParallelEnv):
         if self._learned_channels:
             obs_low[self.observation_layout["channel_load"]] = 0.0
         self.observation_spaces = {a: spaces.Box(obs_low, obs_high, dtype=np.float32) for a in self.possible_agents}
-        self._action_low = np.array([0.0] + [-1.0] * (self._action_dim - 1))
-        act_low = self._action_low.astype(np.float32)
+        self._action_low, action_high = action_bounds(cfg)
         self.action_spaces = {
-            a: spaces.Box(act_low, np.ones(self._action_dim, np.float32), dtype=np.float32)
+            a: spaces.Box(self._action_low.astype(np.float32), action_high.astype(np.float32), dtype=np.float32)
             for a in self.possible_agents
         }
         self.reward_spaces = {a: spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32) for a in self.possible_agents}

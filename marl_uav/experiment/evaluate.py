@@ -29,7 +29,7 @@ import numpy as np
 from marl_uav.baselines import BASELINES, evaluate, make_baseline, overhead_rate_bps
 from marl_uav.config import ConfigError, EnvConfig, resolve_env_config
 from marl_uav.algos.moves import aim_at_chosen
-from marl_uav.envs import UAVNetworkEnv, action_layout, observation_layout
+from marl_uav.envs import UAVNetworkEnv, action_layout, observation_layout, target_offset_m
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.lifeline import exit_with_parent
 from marl_uav.physics import max_endurance_speed_mps, propulsion_power_w
@@ -65,7 +65,7 @@ class FlightRecorder:
         for agent, obs in observations.items():
             if self._scores is not None:
                 obs = aim_at_chosen(obs, np.asarray(actions[agent])[self._scores], self._candidates)
-            dx, dy = float(obs[0]) * cfg.area_width_m, float(obs[1]) * cfg.area_height_m
+            dx, dy = target_offset_m(obs.astype(np.float64), (cfg.area_width_m, cfg.area_height_m)).tolist()
             if math.hypot(dx, dy) > self.FAR_M:
                 speed, yaw = actions[agent][:2]  # an option's parts (climb, scores) follow: env.action_layout
                 bearing = math.atan2(dy, dx)
