@@ -1,4 +1,9 @@
-"""Environments: the N-UAV PettingZoo ParallelEnv, and PettingZoo's ``parallel_env`` / ``env`` constructors."""
+"""Environments: the N-UAV PettingZoo ParallelEnv, and PettingZoo's ``parallel_env`` / ``env`` constructors.
+
+The env (uav_network.py) keeps the API, the spaces, reset and step; each subsystem beside it has a module of its
+own: layouts.py (where each part of an action and an observation sits), targets.py (the association's target
+rules), uplinks.py (co-channel uplinks over a hover), mo_gymnasium.py (the MO-Gymnasium adapter).
+"""
 
 from marl_uav.envs.layouts import (
     action_bounds, action_layout, candidate_features, observation_layout, position_m, target_offset_m,

@@ -120,6 +120,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 
 from marl_uav.config import EnvConfig, resolve_env_config
 from marl_uav.envs.layouts import action_bounds, action_layout, observation_layout
+from marl_uav.envs.targets import Where, make_target_rule
 from marl_uav.envs.uplinks import Uplink, Uplinks
 from marl_uav.metrics import EpisodeStats
 from marl_uav.physics import (
@@ -136,7 +137,6 @@ from marl_uav.physics import (
     received_power_w,
     uniform_positions_m,
     uplink_rate_bps,
-    upload_priority,
     walk_m,
 )
 from marl_uav.viz.raster import draw_frame
@@ -155,10 +155,6 @@ _SCENARIO_SHAPES = {"uav_positions_m": "N2", "device_positions_m": "J2", "buffer
                     "uav_altitudes_m": "N"}
 #: The info of a UAV whose hover did not start on this step (every key is there on every step).
 _NO_HOVER = {"hover_device": -1, "hover_rate_bps": 0.0, "hover_duration_s": 0.0, "hover_charged_devices": 0}
-
-
-def _first(pair: tuple[float, int]) -> float:
-    return pair[0]
 
 
 def _check_seed(seed: Any) -> None:
@@ -230,12 +226,10 @@ class UAVNetworkEnv(ParallelEnv):
         self._co_channel = cfg.interference == "co_channel"
 
         self._3d = cfg.flight == "3d"
-        self._learned_targets = cfg.association == "learned"
-        self._tour = cfg.association == "nearest"
         self._learned_channels = cfg.channel_choice == "learned"
-        self._k = cfg.candidates_k
-        self._max_rate_pps = max(max(cfg.arrival_rates_pps), 1e-12)
         self.action_layout = action_layout(cfg)
+        self._rule = make_target_rule(cfg, self.action_layout.get("targets"))  # association: how targets are chosen
+        self._learned_targets = self._rule.learned
         self._action_dim = max(part.stop for part in self.action_layout.values())
         self._other_dim = 3 if self._3d else 2
         self.observation_layout = observation_layout(cfg)
@@ -308,9 +302,7 @@ class UAVNetworkEnv(ParallelEnv):
         if options:
             self._apply_scenario(options)
         np.minimum(self._backlog, cfg.buffer_capacity_packets, out=self._backlog)
-        if self._learned_targets:  # the devices' candidate features, filled on every step but the rate
-            self._device_table = np.zeros((cfg.num_devices, 5))
-            self._device_table[:, 3] = self._lam_pps / self._max_rate_pps
+        self._rule.reset(n, self._lam_pps)
         # Views that follow the devices' moves: the coordinates, and the positions as complex numbers x + iy.
         self._dev_x, self._dev_y = self._dev_xy[:, 0], self._dev_xy[:, 1]
         self._dev_z = self._dev_xy.view(np.complex128)[:, 0]
@@ -331,8 +323,6 @@ class UAVNetworkEnv(ParallelEnv):
         self._uplinks = Uplinks(self._gain_matrix, self._rate_bps, cfg.uplink_power_w) if self._co_channel else None
         self._n_rejected = [0] * n
         self._target = [-1] * n
-        self._served = np.zeros(cfg.num_devices, dtype=bool)  # 'nearest': devices served in the tour's round
-        self._scores = [[0.0] * self._k for _ in range(n)]  # 'learned' association: each UAV's last candidate scores
         self._assign_targets(list(range(n)))
         self._n_full = self._count_full()
         self.stats = EpisodeStats(n, cfg.num_devices)
@@ -367,7 +357,7 @@ class UAVNetworkEnv(ParallelEnv):
         #    that would leave the area is rejected and costs P_hov. In 3-D the climb is clipped to the bounds.
         parsed = self._parse_actions(actions)
         if self._learned_targets:
-            self._choose_targets(parsed, busy)
+            self._rule.choose(self._target, self._target_pos, parsed, busy, self._where())
         carry = self._carry_s
         for i, action in enumerate(parsed):
             if busy[i]:
@@ -616,14 +606,14 @@ class UAVNetworkEnv(ParallelEnv):
         """(N, K) 'learned' association: the devices each UAV observed as candidates, nearest first."""
         if not self._learned_targets:
             raise AttributeError("candidates exist only with association 'learned'")
-        return self._candidates.copy()
+        return self._rule.candidates.copy()
 
     @property
     def candidate_scores(self) -> NDArray[np.float64]:
         """(N, K) 'learned' association: the scores each UAV last gave its candidates (when it was last free)."""
         if not self._learned_targets:
             raise AttributeError("candidate scores exist only with association 'learned'")
-        return np.array(self._scores)
+        return np.array(self._rule.scores)
 
     @property
     def device_positions_m(self) -> NDArray[np.float64]:
@@ -826,8 +816,7 @@ class UAVNetworkEnv(ParallelEnv):
         k = len(uavs)
         targets_list = [self._target[i] for i in uavs]
         targets = np.array(targets_list)
-        if self._tour:
-            self._mark_served(targets_list)
+        self._rule.hovers_started(targets_list, self._target)
         uav_xy = np.array([self._pos[i] for i in uavs])
         h2, h = self._heights(uavs)
         if self._learned_channels:
@@ -907,107 +896,13 @@ class UAVNetworkEnv(ParallelEnv):
             per_uav["rate_sum_bps"][i] += change
             per_uav["sum_rate"][i] += change / w
 
+    def _where(self) -> Where:
+        return Where(self._pos, self._dev_xy, self._backlog, self._lam_pps)
+
     def _assign_targets(self, uavs: list[int]) -> None:
-        """Give each UAV in ``uavs`` (in agent order) an untargeted device: the one of highest priority
-        ('priority', the paper's rule), the nearest one not yet served in the round ('nearest'), or the
-        nearest one ('learned' at reset, before any action has scored candidates; a 'learned' UAV released
-        from a hover keeps its served device until its next action chooses)."""
-        if self._learned_targets:  # a released UAV keeps the device it served until its next action chooses
-            uavs = [i for i in uavs if self._target[i] < 0]
-        if uavs:
-            for i in uavs:
-                self._target[i] = -1
-            taken = [t for t in self._target if t >= 0]
-            if self.config.association == "priority":
-                cap = self.config.buffer_capacity_packets
-                priority = upload_priority(buffer_packets(self._backlog, cap), self._lam_pps, cap)
-                priority[taken] = -np.inf
-                for i in sorted(uavs):
-                    self._target[i] = choice = int(np.argmax(priority))
-                    priority[choice] = -np.inf
-            else:
-                served = self._served if self._tour else None
-                for i in sorted(uavs):
-                    self._target[i] = choice = self._nearest_free(i, taken, served)
-                    taken.append(choice)
+        """Give each UAV in ``uavs`` a target by the association's rule (targets.py)."""
+        self._rule.assign(self._target, uavs, self._where())
         self._target_pos = self._dev_xy[self._target].tolist()
-
-    def _nearest_free(self, uav: int, taken: list[int], served: NDArray[np.bool_] | None = None) -> int:
-        """The device nearest to ``uav`` (horizontally) that is not in ``taken`` and, given ``served``, not
-        served in the round; the nearest untargeted one when every untargeted device is served."""
-        gap = self._dev_xy - np.array(self._pos[uav])
-        d2 = (gap * gap).sum(axis=1)
-        d2[taken] = np.inf
-        if served is not None and not np.all(served | np.isinf(d2)):
-            d2[served] = np.inf
-        return int(np.argmin(d2))
-
-    def _mark_served(self, devices: list[int]) -> None:
-        """'nearest': the devices whose hovers start now are served in the round. A round ends once every
-        device is served; the next one starts with the devices a UAV targets (being, or about to be, served)."""
-        self._served[devices] = True
-        if self._served.all():
-            self._served[:] = False
-            self._served[[t for t in self._target if t >= 0]] = True
-
-    def _candidate_features(self) -> NDArray[np.float64]:
-        """'learned' association: each UAV's K nearest devices (horizontally, nearest first), kept for the next
-        step's choice, as (N, 5 K) features [dx/X, dy/Y, L/L_max, lambda/lambda_max, targeted by another UAV].
-
-        It runs on every step, so it is written for few numpy calls (each costs more than its arithmetic on
-        these small arrays): the distances as one complex subtraction and its modulus, the devices' features
-        in a (J, 5) table from which each UAV's K rows are gathered in one ``take``."""
-        cfg, k = self.config, self._k
-        cap = cfg.buffer_capacity_packets
-        xy = np.array(self._pos)
-        distance_m = np.abs(self._dev_z - xy.view(np.complex128))  # (N, J): x + iy of each device minus each UAV's
-        if cfg.num_devices <= 512:
-            near = distance_m.argsort(axis=1)[:, :k]
-        else:  # a partial sort, then the K in order
-            near = np.argpartition(distance_m, k - 1, axis=1)[:, :k]
-            near = np.take_along_axis(near, np.take_along_axis(distance_m, near, 1).argsort(axis=1), 1)
-        self._candidates = near
-        self._candidate_lists = near.tolist()
-        table = self._device_table  # [x, y, fill, lambda/lambda_max (set at reset), targeted by a UAV]
-        table[:, :2] = self._dev_xy
-        fill = table[:, 2]
-        np.minimum(self._backlog, cap, out=fill)
-        fill /= cap
-        targeted = table[:, 4]
-        targeted.fill(0.0)
-        targeted[self._target] = 1.0
-        features = table.take(near, axis=0)
-        relative = features[:, :, :2]
-        relative -= xy[:, None, :]
-        relative /= self._area_m
-        for i, (target, row) in enumerate(zip(self._target, self._candidate_lists)):
-            if target in row:  # a UAV's own target is not "targeted by another UAV"
-                features[i, row.index(target), 4] = 0.0
-        return features.reshape(len(xy), 5 * k)
-
-    def _choose_targets(self, actions: list[list[float]], busy: list[bool]) -> None:
-        """'learned' association: each free UAV, in agent order, takes the highest-scoring of the candidates it
-        observed that no other UAV targets (a hovering UAV's, or one taken earlier on this step); if all are
-        taken, the nearest untargeted device. Free UAVs choose again on every step, so a target is only
-        committed to when the UAV arrives and hovers. A tie goes to the nearer candidate."""
-        scores = self.action_layout["targets"]
-        targets, target_pos = self._target, self._target_pos
-        taken = [t for t, b in zip(targets, busy) if b]
-        for i, action in enumerate(actions):
-            if busy[i]:
-                continue
-            self._scores[i] = mine = action[scores]
-            candidates = self._candidate_lists[i]
-            choice = candidates[mine.index(max(mine))]  # the first of the highest: the nearer on a tie
-            if choice in taken:  # rarely: rank them all (sorted() is stable, so ties stay nearer first)
-                ranked = sorted(zip(mine, candidates), key=_first, reverse=True)
-                choice = next((device for _, device in ranked if device not in taken), None)
-                if choice is None:
-                    choice = self._nearest_free(i, taken)
-            if choice != targets[i]:
-                targets[i] = choice
-                target_pos[i] = self._dev_xy[choice].tolist()
-            taken.append(choice)
 
     def _observe(
         self, reward_rows: list[list[float]]
@@ -1034,7 +929,8 @@ class UAVNetworkEnv(ParallelEnv):
             others = (xy[None, :, :] - xy[:, None, :]) / scale  # [i, j] = position of j relative to i
             parts.append(others[self._offdiag].reshape(n, self._other_dim * (n - 1)))
         if self._learned_targets:
-            parts.append(self._candidate_features())
+            parts.append(self._rule.features(self._target, self._pos, self._dev_xy, self._dev_z, self._backlog,
+                                             self._area_m))
         if self._learned_channels:
             load = np.bincount([c for c, b in zip(self._channel, self._busy) if b], minlength=cfg.num_channels)
             parts.append(np.broadcast_to(load / n, (n, cfg.num_channels)))
