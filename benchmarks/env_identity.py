@@ -3,7 +3,8 @@
     python benchmarks/env_identity.py --record ~/identity/before.json     # before the change
     python benchmarks/env_identity.py --check ~/identity/before.json      # after it: every digest the same
 
-An episode's fingerprint is the SHA-256 of everything the env hands out, byte for byte, in order: each step's
+The env's spaces (bounds and dtypes) are fingerprinted for every option mix and N. An episode's fingerprint is the
+SHA-256 of everything the env hands out, byte for byte, in order: each step's
 observations, rewards, terminations, truncations, infos and global state, the reset's observations and infos, and
 the episode summary at its end. Episodes are played for every option mix of :data:`MIXES` at N = 1, 3 and 8 with
 seeded random actions and with a baseline (the straight line at V_MR; the assignment planner under 'learned'
@@ -121,6 +122,16 @@ def episode_digest(mix: dict[str, Any], num_uavs: int, policy_name: str, seed: i
     return digest.hexdigest(), steps
 
 
+def spaces_digest(mix: dict[str, Any], num_uavs: int) -> str:
+    """The fingerprint of the env's observation, action and state spaces (their bounds and dtypes)."""
+    env = UAVNetworkEnv(num_uavs=num_uavs, **mix)
+    digest = Digest()
+    for space in (env.observation_space(env.possible_agents[0]), env.action_space(env.possible_agents[0]),
+                  env.state_space):
+        digest.add([space.low, space.high, str(space.dtype)])
+    return digest.hexdigest()
+
+
 def learner_digest(config: str, sets: list[str]) -> str:
     """The fingerprint of a short learner run: metrics.csv without wall_s, eval.csv, and the final learner state."""
     import csv
@@ -161,6 +172,7 @@ def fingerprints(learners: bool) -> dict[str, str]:
     began = time.perf_counter()
     for name, mix in MIXES.items():
         for n in SIZES:
+            out[f"spaces/{name}/n{n}"] = spaces_digest(mix, n)
             for policy in ("random", "baseline"):
                 out[f"episode/{name}/n{n}/{policy}"], steps = episode_digest(mix, n, policy)
         print(f"{time.perf_counter() - began:6.1f} s  episodes of {name}", file=sys.stderr, flush=True)

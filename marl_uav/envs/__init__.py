@@ -6,10 +6,11 @@ rules), uplinks.py (co-channel uplinks over a hover), mo_gymnasium.py (the MO-Gy
 """
 
 from marl_uav.envs.layouts import (
-    action_bounds, action_layout, candidate_features, observation_layout, position_m, target_offset_m,
+    REJECTED_MOVES_SCALE, action_bounds, action_layout, candidate_features, observation_bounds, observation_layout,
+    position_m, state_bounds, target_offset_m,
 )
-from marl_uav.envs.uav_network import REJECTED_MOVES_SCALE, HoverStart, UAVNetworkEnv, env, parallel_env
+from marl_uav.envs.uav_network import HoverStart, UAVNetworkEnv, env, parallel_env
 
 __all__ = ["REJECTED_MOVES_SCALE", "HoverStart", "UAVNetworkEnv", "action_bounds", "action_layout",
-           "candidate_features", "env",
+           "candidate_features", "env", "observation_bounds", "state_bounds",
            "observation_layout", "parallel_env", "position_m", "target_offset_m"]

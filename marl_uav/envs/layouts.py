@@ -7,10 +7,15 @@ evaluation's flight recorder, the studies) reads an observation's target offset 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
 from marl_uav.config import EnvConfig
+
+#: N_f is divided by this in observations and the state (the paper's normaliser).
+REJECTED_MOVES_SCALE = 400.0
 
 #: The first entries of every observation: the target's offset (dx / X, dy / Y), then the UAV's position (x / X,
 #: y / Y), both as fractions of the area's width X and height Y.
@@ -50,6 +55,38 @@ def observation_layout(config: EnvConfig) -> dict[str, slice]:
     return _stack([("own", 7 if flight_3d else 6), ("others", (3 if flight_3d else 2) * (config.num_uavs - 1)),
                    ("candidates", 5 * config.candidates_k * (config.association == "learned")),
                    ("channel_load", config.num_channels * (config.channel_choice == "learned"))])
+
+
+def observation_bounds(config: EnvConfig) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+    """The observation box: offsets and relative positions in [-1, 1], the own position, N_d / J, the height,
+    the candidates' fill, rate and targeted flag and the channel loads in [0, 1], N_f / 400 up to its most."""
+    layout = observation_layout(config)
+    dim = max(part.stop for part in layout.values())
+    low, high = np.full(dim, -1.0, dtype=np.float32), np.ones(dim, dtype=np.float32)
+    low[2:6] = 0.0
+    high[4] = _most_rejected(config)
+    if config.flight == "3d":
+        low[6] = 0.0
+    if "candidates" in layout:  # [dx/X, dy/Y, L/L_max, lambda/lambda_max, targeted]: the last three in [0, 1]
+        block = layout["candidates"]
+        low[block][np.arange(block.stop - block.start) % len(CANDIDATE_FIELDS) >= 2] = 0.0
+    if "channel_load" in layout:
+        low[layout["channel_load"]] = 0.0
+    return low, high
+
+
+def state_bounds(config: EnvConfig) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+    """The global state's box: for each UAV [x/X, y/Y, target_x/X, target_y/Y, busy, N_f/400] (and h / h_max in
+    3-D), then N_d / J, every device's L_j / L_max and min(t / T, 1)."""
+    per_uav_high = [1, 1, 1, 1, 1, _most_rejected(config)] + [1] * (config.flight == "3d")
+    n, j = config.num_uavs, config.num_devices
+    return (np.zeros(len(per_uav_high) * n + j + 2, np.float32),
+            np.array(per_uav_high * n + [1] * (j + 2), np.float32))
+
+
+def _most_rejected(config: EnvConfig) -> float:
+    """The largest N_f / 400: every slot of the mission a rejected move."""
+    return math.ceil(config.mission_s / config.slot_s) / REJECTED_MOVES_SCALE
 
 
 def target_offset_m(obs: NDArray, area_m: tuple[float, float]) -> NDArray:

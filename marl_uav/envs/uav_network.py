@@ -119,7 +119,9 @@ from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from marl_uav.config import EnvConfig, resolve_env_config
-from marl_uav.envs.layouts import action_bounds, action_layout, observation_layout
+from marl_uav.envs.layouts import (
+    REJECTED_MOVES_SCALE, action_bounds, action_layout, observation_bounds, observation_layout, state_bounds,
+)
 from marl_uav.envs.targets import Where, make_target_rule
 from marl_uav.envs.uplinks import Uplink, Uplinks
 from marl_uav.metrics import EpisodeStats
@@ -142,8 +144,6 @@ from marl_uav.physics import (
 from marl_uav.viz.raster import draw_frame
 from marl_uav.viz.scene import Scene, rate_classes
 
-#: N_f is divided by this in observations and the state (the paper's normaliser).
-REJECTED_MOVES_SCALE = 400.0
 #: Slots of Poisson arrivals, and moves of the mobile devices, drawn at once. Block sizes change
 #: the speed, not the distribution.
 _ARRIVAL_BLOCK = 256
@@ -233,20 +233,7 @@ class UAVNetworkEnv(ParallelEnv):
         self._action_dim = max(part.stop for part in self.action_layout.values())
         self._other_dim = 3 if self._3d else 2
         self.observation_layout = observation_layout(cfg)
-        obs_dim = max(part.stop for part in self.observation_layout.values())
-
-        max_nf = math.ceil(cfg.mission_s / cfg.slot_s) / REJECTED_MOVES_SCALE
-        obs_low = np.full(obs_dim, -1.0, dtype=np.float32)
-        obs_high = np.ones(obs_dim, dtype=np.float32)
-        obs_low[2:6] = 0.0
-        obs_high[4] = max_nf
-        if self._3d:
-            obs_low[6] = 0.0
-        if self._learned_targets:  # [dx/X, dy/Y, L/L_max, lambda/lambda_max, targeted]: the last three in [0, 1]
-            block = self.observation_layout["candidates"]
-            obs_low[block][np.arange(block.stop - block.start) % 5 >= 2] = 0.0
-        if self._learned_channels:
-            obs_low[self.observation_layout["channel_load"]] = 0.0
+        obs_low, obs_high = observation_bounds(cfg)
         self.observation_spaces = {a: spaces.Box(obs_low, obs_high, dtype=np.float32) for a in self.possible_agents}
         self._action_low, action_high = action_bounds(cfg)
         self.action_spaces = {
@@ -254,12 +241,7 @@ class UAVNetworkEnv(ParallelEnv):
             for a in self.possible_agents
         }
         self.reward_spaces = {a: spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32) for a in self.possible_agents}
-        per_uav_high = [1, 1, 1, 1, 1, max_nf] + [1] * self._3d
-        self.state_space = spaces.Box(
-            np.zeros(len(per_uav_high) * n + j + 2, np.float32),
-            np.array(per_uav_high * n + [1] * (j + 2), np.float32),
-            dtype=np.float32,
-        )
+        self.state_space = spaces.Box(*state_bounds(cfg), dtype=np.float32)
 
         self._rng: np.random.Generator | None = None
         self._slot_arrivals: SlotArrivals | None = None
