@@ -338,3 +338,32 @@ def test_energy_per_mbit_is_undefined_when_nothing_was_collected(tmp_path, capsy
     assert row.split()[1:] == ["-", "-"]  # not 0.000, which would read as the best figure
     assert evaluate_cli.main(["--baseline", "vmr", "--config", str(config), "--episodes", "1", "--json"]) == 0
     assert all(math.isnan(v) for v in json.loads(capsys.readouterr().out)["team"]["energy_per_mbit_j"])
+
+
+@pytest.mark.parametrize("association", ["priority", "learned"])
+def test_chosen_targets_is_the_target_each_free_uav_flies_to_and_changes_nothing(association):
+    env = UAVNetworkEnv(num_uavs=4, association=association, candidates_k=3, num_devices=12, mobile_devices=0)
+    rng = np.random.default_rng(3)
+    box = env.action_space("uav_0")
+    env.reset(seed=5)
+    checked, passed_over = 0, 0
+    for _ in range(200):
+        actions = {a: rng.uniform(box.low, box.high) for a in env.agents}
+        before = env.state()
+        chosen = env.chosen_targets(actions)
+        if association == "learned":  # the candidates' best score, which another UAV may hold
+            best = [env.candidates[i][int(np.argmax(actions[a][env.action_layout["targets"]]))]
+                    for i, a in enumerate(env.possible_agents)]
+            passed_over += int(np.sum((np.array(best) != chosen) & ~env.busy))
+        np.testing.assert_array_equal(env.state(), before)  # a preview: nothing changed
+        free = ~env.busy
+        _, _, _, truncations, infos = env.step(actions)
+        for i, agent in enumerate(env.possible_agents):
+            if free[i]:  # its move flew to the chosen device, where it hovers or still heads
+                hovered = infos[agent]["hover_device"]
+                assert (hovered if hovered >= 0 else infos[agent]["target"]) == chosen[i]
+                checked += 1
+        if not env.agents:
+            break
+    assert checked > 100
+    assert association == "priority" or passed_over > 0  # the choice the env made, not the scores' first guess

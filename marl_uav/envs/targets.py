@@ -175,18 +175,18 @@ class LearnedTargets(TargetRule):
                 features[i, row.index(target), 4] = 0.0
         return features.reshape(len(xy), 5 * k)
 
-    def choose(self, targets: list[int], target_xy_m: list[list[float]], actions: list[list[float]],
-               busy: list[bool], where: Where) -> None:
-        """Each free UAV, in agent order, takes the highest-scoring of the candidates it observed that no other
-        UAV targets (a hovering UAV's, or one taken earlier on this step); if all are taken, the nearest
-        untargeted device. Free UAVs choose again on every step, so a target is only committed to when the UAV
-        arrives and hovers. A tie goes to the nearer candidate. Writes ``targets`` and ``target_xy_m``."""
+    def choice(self, targets: list[int], actions: list[list[float]], busy: list[bool], where: Where) -> list[int]:
+        """The targets the actions' scores choose (:meth:`choose`), without choosing them: each free UAV, in agent
+        order, takes the highest-scoring of the candidates it observed that no other UAV targets (a hovering
+        UAV's, or one taken earlier on this step); if all are taken, the nearest untargeted device. A tie goes
+        to the nearer candidate. Busy UAVs keep theirs."""
         scores = self._scores_part
+        chosen = list(targets)
         taken = [t for t, b in zip(targets, busy) if b]
         for i, action in enumerate(actions):
             if busy[i]:
                 continue
-            self.scores[i] = mine = action[scores]
+            mine = action[scores]
             candidates = self._candidate_lists[i]
             choice = candidates[mine.index(max(mine))]  # the first of the highest: the nearer on a tie
             if choice in taken:  # rarely: rank them all (sorted() is stable, so ties stay nearer first)
@@ -194,10 +194,23 @@ class LearnedTargets(TargetRule):
                 choice = next((device for _, device in ranked if device not in taken), None)
                 if choice is None:
                     choice = nearest_free(where.uav_xy_m[i], where.device_xy_m, taken)
+            chosen[i] = choice
+            taken.append(choice)
+        return chosen
+
+    def choose(self, targets: list[int], target_xy_m: list[list[float]], actions: list[list[float]],
+               busy: list[bool], where: Where) -> None:
+        """Each free UAV takes the target its action's scores choose (:meth:`choice`), on every step, so a target
+        is only committed to when the UAV arrives and hovers. Writes ``targets``, ``target_xy_m`` and the scores
+        each free UAV last gave."""
+        scores = self._scores_part
+        for i, choice in enumerate(self.choice(targets, actions, busy, where)):
+            if busy[i]:
+                continue
+            self.scores[i] = actions[i][scores]
             if choice != targets[i]:
                 targets[i] = choice
                 target_xy_m[i] = where.device_xy_m[choice].tolist()
-            taken.append(choice)
 
 
 def make_target_rule(config: EnvConfig, scores: slice | None) -> TargetRule:

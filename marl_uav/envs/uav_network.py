@@ -22,6 +22,8 @@ Action space (per agent)
     one score per channel). Out-of-box values are clipped. NaN/inf, a wrong shape, an unknown or
     missing agent raise ``ValueError`` naming the agent. A move that would leave the area is
     *rejected*: the UAV stays and the slot costs hover power. A hovering (busy) UAV ignores its action.
+    ``env.chosen_targets(actions)`` tells, without stepping, the device each UAV's move would fly to (under
+    'learned' association the candidate its scores choose, one another UAV holds passed over).
 
 Observation space (per agent), ``float32`` of length ``6 + 2 (N - 1)`` by default
     ``[dx/X, dy/Y, x/X, y/Y, N_f/400, N_d/J]`` then, for each other UAV in agent order, its
@@ -562,6 +564,17 @@ class UAVNetworkEnv(ParallelEnv):
             candidates=self.candidates if self._learned_targets else None,
             candidate_scores=self.candidate_scores if self._learned_targets else None,
         )
+
+    def chosen_targets(self, actions: Mapping[str, Any]) -> NDArray[np.int64]:
+        """(N,) the target device each UAV flies this step's move to, were ``actions`` stepped now: under
+        association 'learned' the candidate the scores choose (another UAV's target passed over), else its
+        current target. It changes nothing; what shapes a move (a wrapper) reads it instead of guessing."""
+        if not self.agents:
+            raise ValueError("chosen_targets() needs an episode in progress: call reset() first")
+        if not self._learned_targets:
+            return self.targets
+        parsed = self._parse_actions(actions)
+        return np.array(self._rule.choice(self._target, parsed, self._busy, self._where()), dtype=np.int64)
 
     @property
     def mission_time_s(self) -> float:
