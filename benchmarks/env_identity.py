@@ -99,8 +99,8 @@ class Digest:
         return self._hash.hexdigest()
 
 
-def episode_digest(mix: dict[str, Any], num_uavs: int, policy_name: str, seed: int = 7) -> tuple[str, int]:
-    """The fingerprint of one seeded episode, and its number of steps."""
+def episode_digest(mix: dict[str, Any], num_uavs: int, policy_name: str, seed: int = 7) -> str:
+    """The fingerprint of one seeded episode."""
     env = UAVNetworkEnv(num_uavs=num_uavs, **mix)
     digest = Digest()
     obs, infos = env.reset(seed=seed)
@@ -113,13 +113,11 @@ def episode_digest(mix: dict[str, Any], num_uavs: int, policy_name: str, seed: i
             return {a: rng.uniform(box.low, box.high) for a in observations}
     else:
         policy = make_baseline("assign" if mix.get("association") == "learned" else "vmr", env.config, seed, env)
-    steps = 0
     while env.agents:
         obs, rewards, terminations, truncations, infos = env.step(policy(obs))
         digest.add([obs, rewards, terminations, truncations, infos, env.state()])
-        steps += 1
     digest.add(env.episode_summary())
-    return digest.hexdigest(), steps
+    return digest.hexdigest()
 
 
 def spaces_digest(mix: dict[str, Any], num_uavs: int) -> str:
@@ -174,7 +172,7 @@ def fingerprints(learners: bool) -> dict[str, str]:
         for n in SIZES:
             out[f"spaces/{name}/n{n}"] = spaces_digest(mix, n)
             for policy in ("random", "baseline"):
-                out[f"episode/{name}/n{n}/{policy}"], steps = episode_digest(mix, n, policy)
+                out[f"episode/{name}/n{n}/{policy}"] = episode_digest(mix, n, policy)
         print(f"{time.perf_counter() - began:6.1f} s  episodes of {name}", file=sys.stderr, flush=True)
     if learners:
         for name, (config, sets) in LEARNER_RUNS.items():

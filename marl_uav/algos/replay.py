@@ -39,8 +39,8 @@ class ReplayBuffer:
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> dict[str, torch.Tensor]:
         """A uniform batch (with replacement) as float32 tensors that share no memory with the buffer."""
-        index = rng.integers(0, self.size, size=batch_size)
-        return {name: torch.from_numpy(column[index]) for name, column in self._columns().items()}
+        index = rng.integers(0, self.size, size=batch_size)  # size > 0: the rows are allocated
+        return {name: torch.from_numpy(column[index]) for name, column in self.data.items()}
 
     def state_dict(self) -> dict:
         rows = {k: torch.from_numpy(v[: self.size].copy()) for k, v in self.data.items()} if self.data else {

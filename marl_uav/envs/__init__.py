@@ -12,5 +12,5 @@ from marl_uav.envs.layouts import (
 from marl_uav.envs.uav_network import HoverStart, UAVNetworkEnv, env, parallel_env
 
 __all__ = ["REJECTED_MOVES_SCALE", "HoverStart", "UAVNetworkEnv", "action_bounds", "action_layout",
-           "candidate_features", "env", "observation_bounds", "state_bounds",
-           "observation_layout", "parallel_env", "position_m", "target_offset_m"]
+           "candidate_features", "env", "observation_bounds", "observation_layout", "parallel_env", "position_m",
+           "state_bounds", "target_offset_m"]

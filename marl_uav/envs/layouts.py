@@ -92,7 +92,7 @@ def _most_rejected(config: EnvConfig) -> float:
 def target_offset_m(obs: NDArray, area_m: tuple[float, float]) -> NDArray:
     """(..., 2) each observation's offset (dx, dy) in metres from the UAV to its target; ``area_m`` = (X, Y).
     In the observations' own precision (float32 as the env hands them out; pass them as float64 for double)."""
-    return np.stack([obs[..., 0] * area_m[0], obs[..., 1] * area_m[1]], axis=-1)
+    return obs[..., TARGET_OFFSET] * np.asarray(area_m, dtype=obs.dtype)
 
 
 def candidate_features(obs: NDArray, config: EnvConfig) -> NDArray:
@@ -106,4 +106,4 @@ def candidate_features(obs: NDArray, config: EnvConfig) -> NDArray:
 def position_m(obs: NDArray, area_m: tuple[float, float]) -> NDArray:
     """(..., 2) each observation's UAV position (x, y) in metres; ``area_m`` = (X, Y); in the observations' own
     precision, as :func:`target_offset_m`."""
-    return np.stack([obs[..., 2] * area_m[0], obs[..., 3] * area_m[1]], axis=-1)
+    return obs[..., POSITION] * np.asarray(area_m, dtype=obs.dtype)

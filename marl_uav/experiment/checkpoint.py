@@ -281,10 +281,10 @@ def check_same_run(checkpoint: dict, experiment: Experiment, where: Path) -> Non
         raise ConfigError(f"{where}: the checkpoint continues the run as it was trained, but config.yaml and --set "
                           f"would change {'; '.join(changed)}. Only train.{', train.'.join(RESUMABLE_CHANGES)} may "
                           "change; start a new run for the rest")
-    episodes_done = int(checkpoint["episodes_done"])
-    if experiment.train.episodes < episodes_done:
+    done = int(checkpoint["episodes_done"])
+    if experiment.train.episodes < done:
         raise ConfigError(f"{where}: episodes = {experiment.train.episodes}, but the run has already trained "
-                          f"{episodes_done}")
+                          f"{done}")
 
 
 def restore(learner: Learner, checkpoint: dict, where: Path) -> None:
@@ -320,18 +320,23 @@ def load_trained(run_dir: Path, which: str = "latest") -> tuple[Experiment, Lear
     return experiment, learner, checkpoint
 
 
+def episodes_done(run_dir: Path) -> int:
+    """Rows of the run's metrics.csv: its finished episodes (0 before the first, or without the file)."""
+    try:
+        with (run_dir / "metrics.csv").open() as fh:
+            return max(sum(1 for _ in fh) - 1, 0)
+    except OSError:
+        return 0
+
+
 def _not_validated(run_dir: Path, experiment: Experiment) -> str:
     """Why a run has no best.pt yet, and how to get one."""
     every = experiment.train.eval_every
     head = f"no checkpoint at {run_dir / BEST_CHECKPOINT}: the run has not been validated yet"
     if every == 0:
         return f"{head}: it never validates (train.eval_every = 0). Evaluate its final policy (--checkpoint latest)"
-    try:
-        with (run_dir / "metrics.csv").open() as fh:
-            trained = max(sum(1 for _ in fh) - 1, 0)
-    except OSError:
-        trained = 0
-    return (f"{head}: it validates its policy every train.eval_every = {every} episodes and has trained {trained}. "
+    return (f"{head}: it validates its policy every train.eval_every = {every} episodes and has trained "
+            f"{episodes_done(run_dir)}. "
             f"Evaluate its final policy (--checkpoint latest, the default), or train it on until it validates (after "
             f"episode {every}): "
             f"python -m marl_uav.train --resume {run_dir} --episodes {max(every, experiment.train.episodes)}")

@@ -204,18 +204,11 @@ def main(argv: list[str] | None = None) -> int:
             logger = make_logger(args.rerun, config, f"evaluate {args.run_dir or args.baseline}")
         recorder = FlightRecorder(policy, config) if args.flight else None
         result = evaluate(env, recorder or policy, args.episodes, args.seed, observer=logger)
+        _print_result(args, config, result, title, recorder)
+        keep_serving(args.rerun, logger)  # --rerun serve: until Ctrl-C, so that the page can still be opened
     except (ConfigError, ValueError) as exc:
-        if logger is not None:
-            logger.close()
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except BaseException:
-        if logger is not None:
-            logger.close()
-        raise
-    try:
-        _print_result(args, config, result, title, recorder)
-        keep_serving(args.rerun, logger)
     finally:
         if logger is not None:
             logger.close()

@@ -64,7 +64,7 @@ from typing import Any
 import yaml
 
 from marl_uav.config import ConfigError
-from marl_uav.experiment.checkpoint import BEST_CHECKPOINT, CHECKPOINT, hold_directory, lock_holder
+from marl_uav.experiment.checkpoint import BEST_CHECKPOINT, CHECKPOINT, episodes_done, hold_directory, lock_holder
 from marl_uav.experiment.evaluate import EVALUATION_SEED
 from marl_uav.experiment.experiment import Experiment, load_experiment
 from marl_uav.experiment.lifeline import PARENT_PID
@@ -240,15 +240,6 @@ def status(run_dir: Path) -> str:
     if (run_dir / FAILED).is_file():
         return "failed"
     return "interrupted" if (run_dir / CHECKPOINT).is_file() else "new"
-
-
-def episodes_done(run_dir: Path) -> int:
-    """Rows of the run's metrics.csv: its finished episodes, as far as the progress bar needs them."""
-    try:
-        with (run_dir / "metrics.csv").open() as fh:
-            return max(sum(1 for _ in fh) - 1, 0)
-    except OSError:
-        return 0
 
 
 class _Runner:
@@ -498,8 +489,9 @@ def prepare(sweep: Sweep, out: Path) -> None:
 
 class _SweepProgress:
     """A tqdm bar of the episodes of the trials this run of the sweep covers (all, or those ``only`` names), with
-    trials done / running / failed (nothing when off); a trial's last episode counts once it is evaluated. It starts at the episodes earlier runs left in ``out``, so
-    that the rate and the time left of a resumed sweep count only this run's episodes."""
+    trials done / running / failed (nothing when off); a trial's last episode counts once it is evaluated. It starts
+    at the episodes earlier runs left in ``out``, so that the rate and the time left of a resumed sweep count only
+    this run's episodes."""
 
     def __init__(self, trials: list[Trial], enabled: bool, out: Path) -> None:
         self._bar = None

@@ -22,8 +22,8 @@ checkpoint, so a hand edit is refused too); Ctrl-C, and SIGTERM from a job sched
 with the checkpoint of the last finished episode in ``latest.pt``. A file that cannot be written (a full
 disk, a directory made unwritable) stops the run with one line naming it, the cause and the ``--resume``
 command (exit status 1; the old ``latest.pt`` stays whole); an unwritable run directory, and a learner
-too large for the machine's memory (:func:`check_memory`), are refused before the run starts (status 2). ``--rerun spawn | save PATH.rrd |
-connect [URL]`` logs every ``--rerun-every``-th episode to Rerun (:mod:`marl_uav.viz.rerun_logger`);
+too large for the machine's memory (:func:`check_memory`), are refused before the run starts (status 2).
+``--rerun spawn | save PATH.rrd | connect [URL]`` logs every ``--rerun-every``-th episode to Rerun (:mod:`marl_uav.viz.rerun_logger`);
 the logger only reads the env, so what is learned is the same with it or without it.
 """
 

@@ -523,8 +523,8 @@ class RerunLogger:
         time_s = sum(counts[k] - before[k] for k in ("flight_time_s", "hover_time_s"))
         rows["uav/power_w"].add(when, n, scalars=energy_j / np.maximum(time_s, 1e-12))
         per_uav = scene.uav_totals
-        rows["uav/served"].add(when, n, scalars=np.array(per_uav["served"]))
-        rows["uav/harvested_energy_uj"].add(when, n, scalars=np.array(per_uav["harvested_energy_uj"]))
+        rows["uav/served"].add(when, n, scalars=per_uav["served"])
+        rows["uav/harvested_energy_uj"].add(when, n, scalars=per_uav["harvested_energy_uj"])
         rows["uav/altitude_m"].add(when, n, scalars=scene.altitude_m)
         rows["team/full_buffers"].add(when, 1, scalars=np.array([float(scene.full.sum())]))
         rows["team/overflow"].add(when, 1, scalars=np.array([scene.overflow]))
