@@ -27,7 +27,7 @@ TERMS = ("w_dc r_dc", "w_eh r_eh", "w_ec r_ec", "w_aux r_aux")
 
 
 def measure(env: UAVNetworkEnv, policy, episodes: int, seed: int) -> dict[str, float]:
-    totals, recorder = RewardTotals(), FlightRecorder(policy, env.config)
+    totals, recorder = RewardTotals(), FlightRecorder(policy, env)
     team = evaluate(env, recorder, episodes, seed, observer=totals)["team"]
     weighted = np.mean(totals.episodes, axis=0) * np.asarray(env.config.weights)
     speeds = np.array(recorder.speeds_mps)
@@ -45,7 +45,7 @@ def main() -> None:
     parser.add_argument("--checkpoint", choices=["latest", "best"], default="latest")
     args = parser.parse_args()
     experiment, learner, _ = load_trained(args.run_dir, args.checkpoint)
-    env = UAVNetworkEnv(experiment.env)
+    env = experiment.make_env()
     policy = measure(env, lambda obs: learner.act(obs, explore=False), args.episodes, args.seed)
     line = measure(env, StraightLinePolicy(args.speed, env.config), args.episodes, args.seed)
     print(f"{args.episodes} episodes from seed {args.seed}; {args.run_dir.name}, {args.checkpoint} checkpoint")

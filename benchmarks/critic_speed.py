@@ -2,7 +2,7 @@
 
     python benchmarks/critic_speed.py RUN_DIR [--episodes 3]
 
-For a run of one UAV with ``yaw_encoding: target`` (the critic sees the yaw measured from the target's
+For a run of one UAV with ``moves.frame: target`` (the critic sees the yaw measured from the target's
 bearing, so yaw 0 flies straight at it), this plays the final policy without noise on the trainer's
 validation episodes (seeds 20000+), and on every step begun more than ``FAR_M`` from the target asks the
 first critic for Q at each speed of a 0.5-m/s grid. It prints the mean and median of the speeds that
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from marl_uav.envs import UAVNetworkEnv
+
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.train import VALIDATION_SEED
 
@@ -29,14 +29,14 @@ SPEEDS_MPS = np.arange(6.0, 18.01, 0.5)
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("run", type=Path, help="a run directory of one UAV trained with yaw_encoding: target")
+    parser.add_argument("run", type=Path, help="a run directory of one UAV trained with moves.frame: target")
     parser.add_argument("--episodes", type=int, default=3, help="validation episodes (seeds 20000+)")
     args = parser.parse_args()
     experiment, learner, _ = load_trained(args.run)
-    if experiment.env.num_uavs != 1 or experiment.algo.yaw_encoding != "target":
-        raise SystemExit(f"error: {args.run}: needs one UAV and yaw_encoding 'target' (it has "
-                         f"{experiment.env.num_uavs} and {experiment.algo.yaw_encoding!r})")
-    env = UAVNetworkEnv(experiment.env)
+    if experiment.env.num_uavs != 1 or experiment.moves.frame != "target":
+        raise SystemExit(f"error: {args.run}: needs one UAV and moves.frame 'target' (it has "
+                         f"{experiment.env.num_uavs} and {experiment.moves.frame!r})")
+    env = experiment.make_env()
     cfg, core = env.config, learner.cores[0]
     grid = torch.tensor(np.stack([SPEEDS_MPS / cfg.max_speed_mps, np.zeros_like(SPEEDS_MPS)], 1), dtype=torch.float32)
     best, flown, gaps = [], [], []

@@ -28,9 +28,9 @@ from marl_uav.experiment.train import VALIDATION_SEED
 def paired_returns(run_dir: Path, speed_mps: float, episodes: int) -> tuple[np.ndarray, np.ndarray]:
     """The team returns of the run's final policy and of the line at ``speed_mps`` on each validation episode."""
     experiment, learner, _ = load_trained(run_dir)
-    env = UAVNetworkEnv(experiment.env)
+    env, moved = UAVNetworkEnv(experiment.env), experiment.make_env()
     line = StraightLinePolicy(speed_mps, env.config)
-    learned = [run_episode(env, lambda obs: learner.act(obs, explore=False), VALIDATION_SEED + k)["team"]["return"]
+    learned = [run_episode(moved, lambda obs: learner.act(obs, explore=False), VALIDATION_SEED + k)["team"]["return"]
                for k in range(episodes)]
     lines = [run_episode(env, line, VALIDATION_SEED + k)["team"]["return"] for k in range(episodes)]
     return np.array(learned), np.array(lines)

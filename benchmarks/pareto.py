@@ -440,7 +440,7 @@ def _method_notes() -> list[str]:
         "so the corners and edges are preferences it never trained at. Two interfaces: *the env's actions* (speed "
         "and world-frame yaw: it must learn to navigate, which our learner never does) and *the tuned learner's "
         "moves* (`--moves target`: its action is the speed alone, flown straight at the target, slot-fitted and kept "
-        "in the area by the functions of marl_uav/algos/moves.py that our tuned learner's commands go through), "
+        "in the area by the env's moves wrapper, marl_uav.envs.Moves, with our tuned learner's moves), "
         "the fair comparison of the learning itself. Rows 'weights over the whole simplex', when recorded, check "
         "whether the cone is why CAPQL flies one policy at every preference: its weights drawn from the symmetric "
         "Dirichlet(1) (`--weights simplex`), as our conditioned learner draws its preferences.",

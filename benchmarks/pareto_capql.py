@@ -25,12 +25,11 @@ their gaps, is charged what it would take alone, as a sweep trial's wall-clock m
 own; the wall-clock minutes are kept beside. Needs the ``peers`` extra (morl-baselines).
 
 ``--moves``: what CAPQL's action is. ``env`` (default): the env's own, speed and yaw fractions, the yaw in the
-world's frame. ``target``: the speed fraction alone, flown as issue 15's tuned learner flies its commands
-(``configs/learners/tuned.yaml``: ``yaw_encoding: target`` with ``heading_limit_deg: 0``, ``fit_slots``,
-``stay_in_area``), through the same functions of :mod:`marl_uav.algos.moves` (:class:`TargetMoves`): straight at
-the target, at the least speed that arrives on the same slot, never out of the area. Our learner gets that
-interface for free; a peer scored against it without it has to learn navigation from a raw yaw (on the env's own
-actions CAPQL's seed 1 serves no device at any preference). Its records go to
+world's frame. ``target``: the speed fraction alone, through the env's moves wrapper with issue 15's tuned
+learner's moves (``configs/learners/tuned.yaml``'s ``moves``: ``frame: target``, ``heading_limit_deg: 0``,
+``fit_slots``, ``stay_in_area``; :data:`TARGET_MOVES`): straight at the target, at the least speed that arrives on
+the same slot, never out of the area. A peer scored against our learner without them has to learn navigation from
+a raw yaw (on the env's own actions CAPQL's seed 1 serves no device at any preference). Its records go to
 ``benchmarks/results/pareto/capql_target/``, its runs to ``OUT/seed=S,moves=target``.
 
 ``--weights``: where CAPQL draws its training weights. ``cone`` (default): as published, within 22.5 deg of the
@@ -55,9 +54,9 @@ import gymnasium
 import numpy as np
 import torch
 
-from marl_uav.algos.moves import fit_to_slots, project_into_area, target_bearing, turn_yaw
-from marl_uav.config import EnvConfig, load_env_config
+from marl_uav.config import load_env_config
 from marl_uav.envs.mo_gymnasium import MOUAVNetworkEnv
+from marl_uav.experiment import load_experiment
 from marl_uav.multi_objective.preference import sample_preferences
 from study import CAPQL_STEPS, front  # benchmarks/study.py: the same evaluation at every preference as pareto.py's
 
@@ -73,36 +72,8 @@ CHUNKS = 20
 CONCENTRATION = 1.0  # --weights simplex: the Dirichlet's, the conditioned learner's default preference_concentration
 
 
-def target_move(obs: np.ndarray, speed: np.ndarray, config: EnvConfig) -> np.ndarray:
-    """The env action (speed, world yaw) of the speed fraction ``speed`` (shape (1,)) commanded at the observation
-    ``obs``, flown as the tuned learner flies it (Learner.shape with heading_limit_deg 0, fit_slots, stay_in_area):
-    the speed lowered to the least that reaches the target's D_dc disc on the same slot, the yaw the target's
-    bearing, the move's end projected into the area."""
-    scale, reach = (config.area_width_m, config.area_height_m), config.max_speed_mps * config.slot_s
-    o = np.asarray(obs, dtype=np.float64)[None]
-    v = fit_to_slots(np.clip(np.asarray(speed, dtype=np.float64).reshape(1), 0.0, 1.0), o, scale, reach,
-                     config.dc_radius_m)
-    move = turn_yaw(np.stack([v, np.zeros(1)], axis=-1), target_bearing(o, scale))
-    return project_into_area(o, move, scale, reach)[0].astype(np.float32)
-
-
-class TargetMoves(gymnasium.Wrapper):
-    """``--moves target``: the action is the speed fraction alone, Box([0], [1]); each step flies it with
-    :func:`target_move` from the observation the step starts at."""
-
-    def __init__(self, env: MOUAVNetworkEnv) -> None:
-        super().__init__(env)
-        self.action_space = gymnasium.spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32)
-        self._obs: np.ndarray | None = None
-
-    def reset(self, **kwargs):
-        self._obs, info = self.env.reset(**kwargs)
-        return self._obs, info
-
-    def step(self, action: np.ndarray):
-        obs, reward, terminated, truncated, info = self.env.step(target_move(self._obs, action, self.env.unwrapped.config))
-        self._obs = obs
-        return obs, reward, terminated, truncated, info
+#: ``--moves target``: the moves of the tuned learner's preset, which CAPQL's speed-only action goes through.
+TARGET_MOVES = load_experiment(ROOT / "configs" / "paper_static_tuned.yaml").moves
 
 
 class SimplexWeights:
@@ -130,9 +101,8 @@ def run_name(seed: int, moves: str, weights: str) -> str:
 
 
 def make_env(moves: str) -> gymnasium.Env:
-    """The env CAPQL trains on: the MO-Gymnasium adapter, wrapped in :class:`TargetMoves` for ``--moves target``."""
-    env = MOUAVNetworkEnv(CONFIG, scale=SCALE)
-    return TargetMoves(env) if moves == "target" else env
+    """The env CAPQL trains on: the MO-Gymnasium adapter, with :data:`TARGET_MOVES` for ``--moves target``."""
+    return MOUAVNetworkEnv(CONFIG, scale=SCALE, moves=TARGET_MOVES if moves == "target" else None)
 
 
 def train_seed(seed: int, out: Path, steps: int, moves: str = "env", weights: str = "cone") -> tuple["object", dict]:

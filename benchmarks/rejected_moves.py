@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from marl_uav.envs import UAVNetworkEnv, position_m, target_offset_m
+from marl_uav.envs import position_m, target_offset_m
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.train import VALIDATION_SEED
 
@@ -30,17 +30,18 @@ def main() -> None:
     parser.add_argument("--show", type=int, default=40, help="rejected moves to print")
     args = parser.parse_args()
     experiment, learner, _ = load_trained(args.run_dir, args.checkpoint)
-    env = UAVNetworkEnv(experiment.env)
+    env = experiment.make_env()
     cfg = env.config
     area_m = (cfg.area_width_m, cfg.area_height_m)
     rows, total = [], 0
     for episode in range(args.episodes):
         observations, _ = env.reset(seed=VALIDATION_SEED + episode)
         while env.agents:
-            actions = learner.act(observations, explore=False)
+            commands = learner.act(observations, explore=False)
+            actions = env.env_actions(commands)  # as the env flies them: world-frame yaw
             before = list(env.stats.per_uav["rejected_moves"])
             current = observations
-            observations, *_ = env.step(actions)
+            observations, *_ = env.step(commands)
             for i, agent in enumerate(current):
                 if env.stats.per_uav["rejected_moves"][i] > before[i]:
                     obs = current[agent]

@@ -133,14 +133,14 @@ def main() -> None:
         raise SystemExit(f"error: {exc}") from None
     print(f"trained in {time.perf_counter() - began:.0f} s")
 
-    env = UAVNetworkEnv(experiment.env)
+    env, moved = UAVNetworkEnv(experiment.env), experiment.make_env()
     results, trained_episodes, flights = {}, {}, {}
     for which, key in (("latest", "policy"), ("best", "best_checkpoint")):
         if which == "best" and not (args.out / BEST_CHECKPOINT).is_file():
             continue  # a run trained without validation
         _, learner, checkpoint = load_trained(args.out, which)
-        flights[key] = FlightRecorder(lambda obs, learner=learner: learner.act(obs, explore=False), env.config)
-        results[key] = evaluate(env, flights[key], args.eval_episodes, seed=EVALUATION_SEED)
+        flights[key] = FlightRecorder(lambda obs, learner=learner: learner.act(obs, explore=False), moved)
+        results[key] = evaluate(moved, flights[key], args.eval_episodes, seed=EVALUATION_SEED)
         trained_episodes[key] = checkpoint["episodes_done"]
     sweep = {p["speed_mps"]: p for p in speed_sweep(env, sweep_speeds_mps(env.config), args.eval_episodes, EVALUATION_SEED)}
     for name in ("vmax", "vme", "vmr"):

@@ -40,7 +40,7 @@ import math
 import numpy as np
 import yaml
 
-from marl_uav.algos.moves import fit_to_slots
+from marl_uav.envs.wrappers import fit_to_slots
 from marl_uav.baselines import evaluate
 from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.envs import UAVNetworkEnv, target_offset_m
@@ -79,8 +79,8 @@ def run_minutes(run_dir: Path) -> float:
 def flight(run_dir: Path, episodes: int) -> dict[str, float]:
     """How the run's final policy flies over ``episodes`` evaluation episodes (FlightRecorder's summary)."""
     experiment, learner, _ = load_trained(run_dir)
-    env = UAVNetworkEnv(experiment.env)
-    recorder = FlightRecorder(lambda obs: learner.act(obs, explore=False), env.config)
+    env = experiment.make_env()
+    recorder = FlightRecorder(lambda obs: learner.act(obs, explore=False), env)
     evaluate(env, recorder, episodes, seed=EVALUATION_SEED)
     return recorder.summary()
 
@@ -99,7 +99,7 @@ def _recorded_config(record: dict[str, Any]) -> str | None:
     """A record's configs as today's config types make them (a field added since at its default), or None
     where they no longer load (a field removed since)."""
     try:
-        return _plain(experiment_from_sections({k: record[k] for k in SECTION_TYPES}, "a record").to_dict())
+        return _plain(experiment_from_sections({k: record[k] for k in SECTION_TYPES if k in record}, "a record").to_dict())
     except ConfigError:
         return None
 
@@ -127,7 +127,7 @@ def update_records(sweep: Sweep, sweep_dir: Path, folder: Path,
     for trial in (t for t in finished if t["name"] not in records):
         run_dir = sweep_dir / "trials" / trial["name"]
         config = yaml.safe_load((run_dir / "config.yaml").read_text())
-        record = trial | {"algo": config["algo"], "train": config["train"]}
+        record = trial | {k: config[k] for k in ("moves", "algo", "train") if k in config}
         if not current({trial["name"]: record}, sweep):
             continue  # trained with other values than the sweep makes now: not worth the replay below
         curve = validation_curve(run_dir) | {"episodes": int(config["train"]["eval_episodes"])}

@@ -344,7 +344,7 @@ _Loader.add_implicit_resolver(
 )
 
 #: Sections a YAML file may hold: the env here, the learner and the run in marl_uav.experiment.
-SECTIONS = ("env", "algo", "train")
+SECTIONS = ("env", "moves", "algo", "train")
 
 
 def parse_value(text: str) -> Any:
@@ -386,7 +386,7 @@ def read_sections(path: str | Path, seen: tuple[Path, ...] = ()) -> dict[str, di
         except yaml.YAMLError as exc:
             raise ConfigError(f"{path}: not valid YAML: {exc}") from None
     if doc is None:
-        raise ConfigError(f"{path}: is empty; a config holds an 'env', 'algo' or 'train' section or 'extends' "
+        raise ConfigError(f"{path}: is empty; a config holds an 'env', 'moves', 'algo' or 'train' section or 'extends' "
                           "(write 'env: {}' to mean the paper's defaults)")
     if not isinstance(doc, dict):
         raise ConfigError(f"{path}: must hold a mapping with an 'env' section, not {type(doc).__name__}")

@@ -21,7 +21,7 @@ def rows(run_dir: Path, name: str = "metrics.csv") -> list[dict]:
 
 def greedy_return(run_dir: Path, episodes: int = 5) -> float:
     experiment, learner, _ = load_trained(run_dir)
-    env = UAVNetworkEnv(experiment.env)
+    env = experiment.make_env()
     return evaluate(env, lambda obs: learner.act(obs, explore=False), episodes, seed=10_000)["team"]["return"][0]
 
 

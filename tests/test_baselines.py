@@ -103,35 +103,38 @@ def test_evaluate_shows_the_single_uav_references_for_one_uav_only(capsys):
     assert "Yu et al." not in table.splitlines()[1] and "165.70" not in table and "N = 1 only" in table
 
 
-def test_the_flight_recorder_reads_speed_and_yaw_before_an_options_action_parts():
+def test_the_flight_recorder_measures_the_move_flown_before_an_options_action_parts():
+    from marl_uav.envs import Moves, MovesConfig
     from marl_uav.experiment.evaluate import FlightRecorder
 
-    # Target 100 m due east (dx / X = 100 / 400); the action is [speed, yaw / pi] then, with association 'learned',
-    # one score per candidate: half of V_max = 10 m/s, heading 0.2 pi = 36 deg off the target's bearing of 0.
-    observations = {"uav_0": np.array([0.25, 0.0, 0.5, 0.5, 0.0, 0.0], dtype=np.float32)}
-    action = np.array([0.5, 0.2, 0.9, -0.4, 0.1], dtype=np.float32)
-    recorder = FlightRecorder(lambda obs: {"uav_0": action}, EnvConfig())
-    assert recorder(observations)["uav_0"] is action
-    assert recorder.speeds_mps == [pytest.approx(10.0)] and recorder.heading_errors_deg == [pytest.approx(36.0)]
+    # 3-D flight: the action is [speed, yaw, climb]. Through the moves' target frame, yaw 0.2 flies 0.2 pi = 36 deg
+    # off the target's bearing: half of V_max = 10 m/s, 36 deg of heading error, the climb part aside.
+    env = Moves(UAVNetworkEnv(flight="3d"), MovesConfig(frame="target"))
+    observations, _ = env.reset(seed=0)
+    assert np.hypot(*(env.device_positions_m[env.targets[0]] - env.uav_positions_m[0])) > FlightRecorder.FAR_M
+    action = np.array([0.5, 0.2, 0.9], dtype=np.float32)
+    recorder = FlightRecorder(lambda obs: {"uav_0": action}, env)
+    assert recorder(observations)["uav_0"] is action  # the policy's own action goes on to the env
+    assert recorder.speeds_mps == [pytest.approx(10.0)]
+    assert recorder.heading_errors_deg == [pytest.approx(36.0, abs=1e-3)]
 
 
 def test_under_learned_association_the_flight_recorder_measures_against_the_target_the_scores_choose():
     from marl_uav.experiment.evaluate import FlightRecorder
 
-    # The observation's target (chosen a step earlier) lies 100 m east; its third candidate, which this step's
-    # scores choose and the env flies to, 100 m north. Heading due north (yaw 0.5 pi) is 0 deg off that one,
-    # where it would be 90 deg off the observation's.
-    config = EnvConfig(association="learned")
-    candidates = np.zeros((config.candidates_k, 5), dtype=np.float32)
-    candidates[0, :2], candidates[2, :2] = (0.25, 0.0), (0.0, 0.25)
-    obs = np.concatenate([[0.25, 0.0, 0.5, 0.5, 0.0, 0.0], candidates.ravel()]).astype(np.float32)
-    scores = np.zeros(config.candidates_k, dtype=np.float32)
-    scores[2] = 0.9
-    action = np.concatenate([[0.5, 0.5], scores]).astype(np.float32)
-    recorder = FlightRecorder(lambda observations: {"uav_0": action}, config)
-    recorder({"uav_0": obs})
+    # The observation's target is reset's nearest device; this step's scores choose the third candidate, which the
+    # env flies to. Heading straight at that one is 0 deg off it.
+    env = UAVNetworkEnv(association="learned", candidates_k=4)
+    observations, _ = env.reset(seed=3)
+    chosen = int(env.candidates[0, 2])
+    assert chosen != env.targets[0]
+    dx, dy = env.device_positions_m[chosen] - env.uav_positions_m[0]
+    assert np.hypot(dx, dy) > FlightRecorder.FAR_M
+    action = np.array([0.5, np.arctan2(dy, dx) / np.pi, -1.0, -1.0, 1.0, -1.0], dtype=np.float32)
+    recorder = FlightRecorder(lambda obs: {"uav_0": action}, env)
+    recorder(observations)
     assert recorder.speeds_mps == [pytest.approx(10.0)]
-    assert recorder.heading_errors_deg == [pytest.approx(0.0, abs=1e-5)]
+    assert recorder.heading_errors_deg == [pytest.approx(0.0, abs=1e-3)]
 
 
 def test_evaluate_flight_shows_the_straight_line_at_its_speed_with_no_heading_error(capsys):

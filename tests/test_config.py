@@ -150,12 +150,11 @@ def test_configs_are_frozen():
         EnvConfig().num_uavs = 2
 
 
-@pytest.mark.parametrize("section", ["env", "algo", "train"])
+@pytest.mark.parametrize("section", ["env", "moves", "algo", "train"])
 def test_docs_config_tables_are_up_to_date(section):
-    from marl_uav.algos import DDPGConfig
-    from marl_uav.experiment import TrainConfig
+    from marl_uav.experiment.experiment import SECTION_TYPES
 
-    cls = {"env": EnvConfig, "algo": DDPGConfig, "train": TrainConfig}[section]
+    cls = SECTION_TYPES[section]
     docs = (CONFIGS.parent / "docs" / "config.md").read_text()
     assert fields_markdown(cls) in docs, f"regenerate the {section} table of docs/config.md with fields_markdown"
 

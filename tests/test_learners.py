@@ -18,10 +18,11 @@ from marl_uav.experiment.train import train
 from helpers import CONFIGS, filled_learner, greedy_return, random_return, rows
 
 
-@pytest.mark.parametrize("yaw_encoding", ["angle", "vector", "target"])
-def test_moddpg_beats_random_on_a_small_map(small, tmp_path, yaw_encoding):
+@pytest.mark.parametrize("yaw", [["algo.yaw_encoding=angle"], ["algo.yaw_encoding=vector"],
+                                 ["algo.yaw_encoding=vector", "moves.frame=target"]], ids=["angle", "vector", "target"])
+def test_moddpg_beats_random_on_a_small_map(small, tmp_path, yaw):
     run = tmp_path / "moddpg"
-    train(load_experiment(small, [f"algo.yaw_encoding={yaw_encoding}"], episodes=40), run, progress=False)
+    train(load_experiment(small, yaw, episodes=40), run, progress=False)
     learned, chance = greedy_return(run), random_return(small)
     assert learned > chance + 400, (learned, chance)  # random scores about -780 here
 
@@ -33,13 +34,16 @@ def test_each_learner_preset_loads_on_an_env_and_beats_random_on_a_small_map(sma
     # reward scale grows 100-fold to keep the critic's values where the preset puts them. The rest is the preset's.
     config = tmp_path / "preset_on_small.yaml"
     config.write_text(f"extends: [{small}, {preset}]\n")
-    algo = yaml.safe_load(preset.read_text()).get("algo") or {}
+    sections = yaml.safe_load(preset.read_text())
+    algo = sections.get("algo") or {}
     scale = 100 * algo.get("reward_scale", 0.01)
     experiment = load_experiment(config, ["algo.buffer_size=5000", "algo.learning_starts=500",
                                           f"algo.reward_scale={scale}"], episodes=40)
     for key, value in algo.items():
         if key not in ("buffer_size", "learning_starts", "reward_scale"):
             assert getattr(experiment.algo, key) == (tuple(value) if isinstance(value, list) else value), key
+    for key, value in (sections.get("moves") or {}).items():
+        assert getattr(experiment.moves, key) == value, key
     train(experiment, tmp_path / "run", progress=False)
     learned, chance = greedy_return(tmp_path / "run"), random_return(small)
     assert learned > chance + 400, (learned, chance)  # random scores about -780 here

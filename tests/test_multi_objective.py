@@ -18,6 +18,7 @@ from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.train import train
 from marl_uav.multi_objective import preference_of, sample_preferences, simplex_grid, weights_of
 from marl_uav.multi_objective.front import expected_utility, hypervolume, non_dominated, normalise
+from helpers import CONFIGS
 
 PAPER_W = (100.0, 100.0, 5.0, 1.0)
 TINY = dict(actor_hidden=(16,), actor_head=8, critic_hidden=(16,), buffer_size=64, batch_size=8)
@@ -152,7 +153,7 @@ def test_each_episode_draws_a_preference_and_the_replay_keeps_it_with_the_observ
     dim, state = learner.spec.obs_dim, np.zeros(learner.spec.state_dim)
     obs_all = rng.normal(size=(2, dim))
     learner.store(0, Transition(obs_all[0], rng.uniform(0, 1, 2), np.zeros(4), obs_all[0], 0.9, state, state,
-                                rng.uniform(0, 1, (2, 2)), obs_all, obs_all))
+                                rng.uniform(0, 1, (2, 2)), obs_all))
     data = learner.buffers[0].data
     assert data["obs"][0, dim:] == pytest.approx(learner.preference)
     assert data["next_obs_all"][0, :, dim:] == pytest.approx(np.tile(learner.preference, (2, 1)))
@@ -280,18 +281,14 @@ def _pareto_capql():
         sys.path.pop(0)
 
 
-def test_capqls_target_moves_fly_a_speed_as_the_tuned_learners_shape_flies_its_command():
+def test_capqls_target_moves_are_the_tuned_learners_moves_wrapper():
     capql = _pareto_capql()
     env = capql.make_env("target")
-    assert env.action_space.shape == (1,)
-    tuned = DDPGConfig(yaw_encoding="target", heading_limit_deg=0, fit_slots=True, stay_in_area=True, **TINY)
-    learner = make_learner("moddpg", UAVNetworkEnv(env.unwrapped.config), tuned, seed=0)
+    assert env.action_space.shape == (1,)  # the speed alone
+    assert capql.TARGET_MOVES == load_experiment(CONFIGS / "paper_static_tuned.yaml").moves
     obs, _ = env.reset(seed=3)
     served = 0
     for speed in np.linspace(0.05, 1.0, 60):
-        move = capql.target_move(obs, np.array([speed]), env.unwrapped.config)
-        shaped = learner.shape(np.array([[speed, 0.0]]), obs[None])[0]
-        np.testing.assert_allclose(move, shaped, rtol=1e-6, atol=1e-6)
         obs, _, _, _, info = env.step(np.array([speed], dtype=np.float32))
         served += info["reward_vector"][0] > 0
     assert served > 0  # flown straight at its targets, it reaches some and serves them

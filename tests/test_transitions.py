@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 
 from marl_uav.algos import DDPGConfig, Transition, make_learner
-from marl_uav.envs import UAVNetworkEnv
+from marl_uav.envs import Moves, UAVNetworkEnv
 from marl_uav.experiment.train import run_episode
 from helpers import TINY
 
 
 def test_hovering_uavs_store_no_transitions_and_folded_slots_are_discounted():
-    env = UAVNetworkEnv(num_uavs=2, num_devices=20, mobile_devices=0, area_width_m=60.0, area_height_m=60.0,
-                        start_box_m=(10.0, 50.0), mission_s=120.0)
+    env = Moves(UAVNetworkEnv(num_uavs=2, num_devices=20, mobile_devices=0, area_width_m=60.0, area_height_m=60.0,
+                              start_box_m=(10.0, 50.0), mission_s=120.0))
     config = DDPGConfig(buffer_size=5000, learning_starts=5000, actor_hidden=(8,), actor_head=8, critic_hidden=(8,),
                         noise_sigma=0.5)
     learner = make_learner("maddpg", env, config, seed=0)
@@ -59,8 +59,8 @@ def test_n_step_chains_a_uavs_decisions_and_flushes_the_rest_at_the_episode_end(
 
 
 def test_the_last_transition_of_an_episode_bootstraps_through_the_truncation():
-    env = UAVNetworkEnv(num_devices=5, mobile_devices=0, area_width_m=60.0, area_height_m=60.0,
-                        start_box_m=(10.0, 50.0), mission_s=30.0)
+    env = Moves(UAVNetworkEnv(num_devices=5, mobile_devices=0, area_width_m=60.0, area_height_m=60.0,
+                              start_box_m=(10.0, 50.0), mission_s=30.0))
     learner = make_learner("moddpg", env, DDPGConfig(**{**TINY, "buffer_size": 5000}), seed=0)
     timing = {"env_s": 0.0, "update_s": 0.0, "updates": 0, "env_steps": 0}
     result = run_episode(env, learner, seed=0, timing=timing)

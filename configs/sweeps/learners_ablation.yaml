@@ -11,13 +11,13 @@ trials:
   - {algo.gamma: 0.9, seed: 2}
   - {algo.gamma: 0.9, seed: 3}
   # undone: the target frame (and its heading limit): the paper's tanh yaw
-  - {algo.yaw_encoding: angle, algo.heading_limit_deg: 180, seed: 1}
-  - {algo.yaw_encoding: angle, algo.heading_limit_deg: 180, seed: 2}
-  - {algo.yaw_encoding: angle, algo.heading_limit_deg: 180, seed: 3}
+  - {moves.frame: world, moves.heading_limit_deg: 180, algo.yaw_encoding: angle, seed: 1}
+  - {moves.frame: world, moves.heading_limit_deg: 180, algo.yaw_encoding: angle, seed: 2}
+  - {moves.frame: world, moves.heading_limit_deg: 180, algo.yaw_encoding: angle, seed: 3}
   # undone: the heading limit (0: straight at the target), the actor's own heading again
-  - {algo.heading_limit_deg: 180, seed: 1}
-  - {algo.heading_limit_deg: 180, seed: 2}
-  - {algo.heading_limit_deg: 180, seed: 3}
+  - {moves.heading_limit_deg: 180, seed: 1}
+  - {moves.heading_limit_deg: 180, seed: 2}
+  - {moves.heading_limit_deg: 180, seed: 3}
   # undone: the reward scale
   - {algo.reward_scale: 1.0, seed: 1}
   - {algo.reward_scale: 1.0, seed: 2}
@@ -31,17 +31,17 @@ trials:
   - {algo.weight_factors: [], seed: 2}
   - {algo.weight_factors: [], seed: 3}
   # undone: the slot fit, back to stop_at_target's cap at the target (the preset before round 10)
-  - {algo.fit_slots: false, algo.stop_at_target: true, seed: 1}
-  - {algo.fit_slots: false, algo.stop_at_target: true, seed: 2}
-  - {algo.fit_slots: false, algo.stop_at_target: true, seed: 3}
+  - {moves.fit_slots: false, moves.stop_at_target: true, seed: 1}
+  - {moves.fit_slots: false, moves.stop_at_target: true, seed: 2}
+  - {moves.fit_slots: false, moves.stop_at_target: true, seed: 3}
   # undone: every speed cap (neither the slot fit nor stop_at_target)
-  - {algo.fit_slots: false, seed: 1}
-  - {algo.fit_slots: false, seed: 2}
-  - {algo.fit_slots: false, seed: 3}
+  - {moves.fit_slots: false, seed: 1}
+  - {moves.fit_slots: false, seed: 2}
+  - {moves.fit_slots: false, seed: 3}
   # undone: stay_in_area
-  - {algo.stay_in_area: false, seed: 1}
-  - {algo.stay_in_area: false, seed: 2}
-  - {algo.stay_in_area: false, seed: 3}
+  - {moves.stay_in_area: false, seed: 1}
+  - {moves.stay_in_area: false, seed: 2}
+  - {moves.stay_in_area: false, seed: 3}
   # undone: the learning-rate decay
   - {algo.lr_decay_steps: 0, seed: 1}
   - {algo.lr_decay_steps: 0, seed: 2}

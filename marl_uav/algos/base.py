@@ -6,12 +6,11 @@ on a step where it acted and ends on the first step after which it is free again
 hovering UAV spends ignoring its actions are folded into one transition with the discounted sum of
 their rewards and the matching discount (for N = 1 every transition is one step, discount gamma).
 
-With ``yaw_encoding: target`` the learner works in its target's frame: the yaw its actors output,
-its replay stores and its critics see is measured from the bearing of the UAV's target, which it
-reads from the observation's first two entries (the target's offset dx / X, dy / Y). :meth:`act`
-turns it into the env's world-frame yaw and :meth:`store` turns the env's actions back; that and the
-other shaping of moves (the speed caps, the slot fit, the area projection) are the pure functions of
-``moves.py``.
+What an action means (the yaw's frame and bound, the speed caps, the area projection) is the env's
+moves wrapper's (:class:`marl_uav.envs.wrappers.Moves`): the actors output speed, yaw and the env's
+other parts in the wrapper's frame, within its heading limit (none at a limit of 0, where the
+wrapper's action has no yaw and :meth:`act` leaves it out), and the replay stores the move the
+wrapper reports it flew (``infos[agent]["move"]``), which the trainer hands over as the action.
 
 With ``preference: sampled`` the learner is preference-conditioned: :meth:`begin_episode` draws a
 preference lambda on the simplex of the three objectives from a Dirichlet, and every observation an
@@ -32,9 +31,6 @@ import torch
 from pettingzoo import ParallelEnv
 
 from marl_uav.algos.ddpg import DDPGConfig, DDPGCore, ExplorationNoise
-from marl_uav.algos.moves import (
-    aim_at_chosen, fit_to_slots, project_into_area, slot_range_middle, target_bearing, target_reach, turn_yaw,
-)
 from marl_uav.algos.networks import ACTION_DIM
 from marl_uav.algos.replay import ReplayBuffer
 from marl_uav.multi_objective import NUM_OBJECTIVES, preference_of, sample_preferences
@@ -48,27 +44,22 @@ class EnvSpec:
     obs_dim: int
     state_dim: int
     weights: tuple[float, ...]
-    action_dim: int  # the env's: speed and yaw, then what its options add (climb, scores)
-    #: The area's (X, Y) in metres: the observation's first two entries are the target's offset dx / X, dy / Y.
-    target_scale: tuple[float, float]
-    #: Metres a UAV flies in one slot at the speed fraction 1 (V_max * slot_s).
-    slot_reach_m: float
-    #: Horizontal radius D_dc within which a free UAV at the end of a slot starts to hover over its target.
-    dc_radius_m: float
-    #: Association 'learned': where the action's candidate scores and the observation's candidate features sit
-    #: (the env's layouts; the moves aim at the candidate the scores choose); None otherwise.
-    target_scores: slice | None = None
-    candidates: slice | None = None
+    action_dim: int  # speed and yaw, then what the env's options add (climb, scores): the env's width
+    #: The yaw's bound as a fraction of pi (the moves' heading limit); 0: the action space has no yaw part.
+    yaw_limit: float = 1.0
 
     @classmethod
     def of(cls, env: ParallelEnv) -> EnvSpec:
-        """The spec of a PettingZoo env that also has ``state_space`` and ``config.weights`` (UAVNetworkEnv)."""
+        """The spec of a PettingZoo env that also has ``state_space``, ``config.weights`` and ``action_layout``
+        (UAVNetworkEnv, or its :class:`~marl_uav.envs.wrappers.Moves`)."""
         agents = tuple(env.possible_agents)
-        cfg = env.config
-        scores, candidates = env.action_layout.get("targets"), env.observation_layout.get("candidates")
-        return cls(agents, env.observation_space(agents[0]).shape[0], env.state_space.shape[0], tuple(cfg.weights),
-                   env.action_space(agents[0]).shape[0], (cfg.area_width_m, cfg.area_height_m),
-                   cfg.max_speed_mps * cfg.slot_s, cfg.dc_radius_m, scores, candidates)
+        space = env.action_space(agents[0])
+        yaw = env.action_layout.get("yaw")
+        width, yaw_limit = space.shape[0], 0.0
+        if yaw is not None:
+            yaw_limit = float(space.high[yaw][0])
+        return cls(agents, env.observation_space(agents[0]).shape[0], env.state_space.shape[0],
+                   tuple(env.config.weights), width + (yaw is None), yaw_limit)
 
 
 #: Called by a learner under construction with its :meth:`Learner.memory_bytes`; raises to refuse it.
@@ -80,16 +71,15 @@ class Transition:
     """One UAV's decision and what followed until it could decide again."""
 
     obs: np.ndarray  # (obs_dim,)
-    action: np.ndarray  # (A,) the env action
+    action: np.ndarray  # (A,) the move flown (the moves wrapper's infos[agent]["move"])
     reward: np.ndarray  # (4,) discounted sum of reward vectors
     next_obs: np.ndarray
     discount: float  # gamma ** (steps until the UAV decides again)
     # What centralised critics see (None for learners whose critic sees only the UAV's own data):
     state: np.ndarray | None  # global state when it acted
     next_state: np.ndarray | None
-    joint_action: np.ndarray | None  # (N, A) every UAV's env action on the step it acted
+    joint_action: np.ndarray | None  # (N, A) every UAV's move on the step it acted
     next_obs_all: np.ndarray | None  # (N, obs_dim) every UAV's observation when it decides again
-    obs_all: np.ndarray | None = None  # (N, obs_dim) every UAV's observation on the step it acted
 
 
 def chain(transitions: list[Transition]) -> Transition:
@@ -128,11 +118,10 @@ class Learner:
         noise_seed, torch_seed = np.random.SeedSequence(seed).spawn(2)
         self.rng = np.random.default_rng(noise_seed)  # exploration noise and replay sampling
         self.generator = torch.Generator().manual_seed(int(torch_seed.generate_state(1)[0]))
-        self.noise = ExplorationNoise(config)
+        self.noise = ExplorationNoise(config, spec.yaw_limit)
         extra = spec.action_dim - 2
         self.action_dim = ACTION_DIM[config.yaw_encoding] + extra  # an action as actors output it, critics see it
         self.learning_steps = 0
-        self.target_frame = config.yaw_encoding == "target"
         self.shared = self._shares_parameters()
         if config.share_parameters and not self.shared:
             raise ValueError(f"share_parameters=True with {self.name}: this learner has no parameter sharing")
@@ -140,10 +129,10 @@ class Learner:
         self.buffers = [ReplayBuffer(config.buffer_size, self._buffer_fields()) for _ in range(units)]  # lazy
         # One core first, so that ``check_memory`` can refuse a learner too large for the machine before the rest
         # (the same draws of the generator as building them all at once).
-        self.cores = [DDPGCore(self._policy_dim(), self._critic_dim(), config, self.generator, extra)]
+        self.cores = [DDPGCore(self._policy_dim(), self._critic_dim(), config, self.generator, extra, spec.yaw_limit)]
         if check_memory is not None:
             check_memory(self.memory_bytes(units))
-        self.cores += [DDPGCore(self._policy_dim(), self._critic_dim(), config, self.generator, extra)
+        self.cores += [DDPGCore(self._policy_dim(), self._critic_dim(), config, self.generator, extra, spec.yaw_limit)
                        for _ in range(units - 1)]
         self._windows: list[list[Transition]] = [[] for _ in spec.agents]  # n-step: each UAV's last decisions
 
@@ -195,15 +184,22 @@ class Learner:
         return torch.cat([obs, torch.nn.functional.one_hot(ids, self.num_agents).float()], dim=-1)
 
     def act(self, observations: dict[str, np.ndarray], explore: bool) -> dict[str, np.ndarray]:
-        """Each agent's env action for its observation, with exploration noise when ``explore``: its
-        :meth:`command`, then :meth:`shape`."""
-        obs = np.stack([observations[a] for a in self.spec.agents])
-        return dict(zip(self.spec.agents, self.shape(self.command(obs, explore), obs)))
+        """Each agent's action for its observation, with exploration noise when ``explore``: its :meth:`command`
+        as :meth:`actions`."""
+        return self.actions(self.command(np.stack([observations[a] for a in self.spec.agents]), explore))
+
+    def actions(self, commands: np.ndarray) -> dict[str, np.ndarray]:
+        """Each agent's action of the actors' ``commands`` (N, A): less the yaw where the env's action has none (a
+        heading limit of 0)."""
+        if self.spec.yaw_limit == 0:
+            commands = np.delete(commands, 1, axis=-1)
+        return dict(zip(self.spec.agents, commands))
 
     @torch.inference_mode()
     def command(self, obs: np.ndarray, explore: bool) -> np.ndarray:
         """The actors' actions (N, A) for the agents' observations (N, obs_dim), with exploration noise when
-        ``explore``: speed fraction and yaw fraction, in the target's frame with ``yaw_encoding: target``."""
+        ``explore``: speed fraction, yaw fraction (in the moves' frame; 0 at a heading limit of 0), the env's
+        other parts."""
         observations = torch.from_numpy(self.condition(obs))
         if self.shared:
             core = self.cores[0]
@@ -214,32 +210,6 @@ class Learner:
                                 for i, core in enumerate(self.cores)])
         actions = actions.astype(np.float64)
         return self.noise.perturb(actions, self.rng) if explore else actions
-
-    def aimed(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        """The observations as the move shaping reads their target: under association 'learned', the candidate
-        the actions' scores choose on this step (:func:`~marl_uav.algos.moves.aim_at_chosen`); else ``obs``."""
-        spec = self.spec
-        if spec.target_scores is None:
-            return obs
-        return aim_at_chosen(obs, actions[..., spec.target_scores], spec.candidates)
-
-    def shape(self, commands: np.ndarray, obs: np.ndarray) -> np.ndarray:
-        """The env actions (N, A) of the actors' ``commands`` (:meth:`command`) by the config's move shaping
-        (moves.py), in this order: the speed cap (fit_slots or stop_at_target), the target frame turned into
-        the world's, the projection into the area (stay_in_area). The target is the one the env flies the
-        move to (:meth:`aimed`)."""
-        actions = np.array(commands, dtype=np.float64)
-        spec = self.spec
-        obs = self.aimed(obs, actions)
-        if self.config.fit_slots:  # each leg ends at a slot's end; the replay keeps its commands' middle (_add)
-            actions[:, 0] = fit_to_slots(actions[:, 0], obs, spec.target_scale, spec.slot_reach_m, spec.dc_radius_m)
-        elif self.config.stop_at_target:  # no slot flies past the target; the replay keeps the speed flown
-            np.minimum(actions[:, 0], target_reach(obs, spec.target_scale, spec.slot_reach_m), out=actions[:, 0])
-        if self.target_frame:
-            actions = turn_yaw(actions, target_bearing(obs, spec.target_scale))
-        if self.config.stay_in_area:  # no move leaves the area, so none is rejected
-            actions = project_into_area(obs, actions, spec.target_scale, spec.slot_reach_m)
-        return actions
 
     def store(self, agent: int, transition: Transition) -> None:
         """Add a UAV's finished decision; with ``n_step`` > 1 what reaches the replay is the chain of its last
@@ -262,35 +232,10 @@ class Learner:
 
     def _add(self, agent: int, transition: Transition) -> None:
         t = transition
-        # The targets the moves were shaped towards (:meth:`aimed`); the replay keeps the observations themselves.
-        aim = self.aimed(t.obs, t.action)
-        aim_all = None if t.obs_all is None or t.joint_action is None else self.aimed(t.obs_all, t.joint_action)
-        if self.config.fit_slots:  # each flown speed as the middle of the commands that fly it
-            t = replace(t, action=self._commanded(t.action, aim),
-                        joint_action=None if t.joint_action is None else self._commanded(t.joint_action, aim_all))
-        if self.target_frame:  # the env's world-frame yaws, measured again from each UAV's target bearing
-            scale = self.spec.target_scale
-            joint = t.joint_action
-            if joint is not None:
-                if aim_all is None:
-                    raise ValueError("yaw_encoding 'target' with a centralised critic needs Transition.obs_all, every "
-                                     "UAV's observation on the step it acted")
-                joint = turn_yaw(joint, -target_bearing(aim_all, scale))
-            t = replace(t, action=turn_yaw(t.action, -target_bearing(aim, scale)), joint_action=joint)
         if self.conditioned:  # the episode's lambda on every observation the transition holds
             t = replace(t, obs=self.condition(t.obs), next_obs=self.condition(t.next_obs),
-                        obs_all=None if t.obs_all is None else self.condition(t.obs_all),
                         next_obs_all=None if t.next_obs_all is None else self.condition(t.next_obs_all))
         self.buffers[0 if self.shared else agent].add(**self._row(agent, t))
-
-    def _commanded(self, actions: np.ndarray, obs: np.ndarray | None) -> np.ndarray:
-        if obs is None:
-            raise ValueError("fit_slots with a centralised critic needs Transition.obs_all, every UAV's observation "
-                             "on the step it acted")
-        out = np.array(actions, dtype=np.float64)
-        out[..., 0] = slot_range_middle(out[..., 0], obs, self.spec.target_scale, self.spec.slot_reach_m,
-                                        self.spec.dc_radius_m)
-        return out
 
     def memory_bytes(self, units: int | None = None) -> dict[str, int]:
         """What the learner holds once its replay is full: ``replay``, every replay's rows (allocated when the

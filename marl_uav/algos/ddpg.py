@@ -55,27 +55,9 @@ class DDPGConfig(Validated):
     noise_floor: float = param(0.1, "", "lowest noise std")
     actor_hidden: tuple[int, ...] = param((400, 300), "units", "actor trunk widths")
     actor_head: int = param(300, "units", "width of each of the actor's two heads")
-    yaw_encoding: YawEncoding = param("angle", "", "actor's yaw: 'angle' (paper: tanh, a fraction of pi), "
-                                      "'vector' (unit (cos, sin), no seam at +-180 deg) or 'target' (the vector encoding of "
-                                      "the yaw measured from the bearing of the UAV's target, for actor and critic; with association "
-                                      "'learned', of the candidate the action's scores choose on that step)")
-    stop_at_target: bool = param(False, "", "cap each commanded speed at the one that reaches the target in the slot "
-                                 "(as the straight line does): no move flies past it, or out of the area beyond a "
-                                 "target on its edge; actions beyond the cap fly as the cap, and the replay keeps "
-                                 "the speed flown")
-    fit_slots: bool = param(False, "", "lower each commanded speed to the least that reaches the target's D_dc disc "
-                            "(0.5 m inside its edge) in as many whole slots as the commanded speed would: it "
-                            "arrives on the same slot on less power, and no move flies past the disc (nearer than "
-                            "stop_at_target's cap, which it replaces); the replay keeps the middle of the "
-                            "commanded speeds that fly the same move, not the lower edge where the actor would sit")
-    stay_in_area: bool = param(False, "", "a move that would leave the area ends 1 cm inside its edge instead (its end "
-                               "point projected onto the area: it slides along the edge), so that none is rejected (a "
-                               "rejected move leaves the observation all but unchanged, and a deterministic policy "
-                               "repeats it); the replay keeps the move flown")
-    heading_limit_deg: float = param(180.0, "deg", "with yaw_encoding 'target': the actor flies at most this far off "
-                                     "its target's bearing (a tanh yaw head scaled to +-limit; exploration noise is "
-                                     "clipped there); 0 = straight at the target, the actor learning only its speed "
-                                     "(and the env's extra action parts); 180 = any heading")
+    yaw_encoding: YawEncoding = param("angle", "", "actor's yaw: 'angle' (paper: tanh, a fraction of pi) or 'vector' "
+                                      "(unit (cos, sin), no seam at +-180 deg); measured in the frame of the env's "
+                                      "moves (moves.frame), bounded by their heading limit")
     critic_hidden: tuple[int, ...] = param((400, 300), "units", "critic widths")
     layer_norm: bool = param(False, "", "layer-normalise every hidden layer of actors and critics before its ReLU")
     twin_critics: bool = param(False, "", "TD3: two critics, bootstrap from the smaller; they train on the sum of "
@@ -106,12 +88,6 @@ class DDPGConfig(Validated):
         rules += [
             ("gamma", self.gamma < 1, "must be < 1: episodes are truncated, never terminated"),
             ("tau", self.tau <= 1, "must be <= 1"),
-            ("heading_limit_deg", 0 <= self.heading_limit_deg <= 180, "must be in [0, 180]"),
-            ("stop_at_target", not (self.stop_at_target and self.fit_slots),
-             "must be false with fit_slots, whose cap at the D_dc disc replaces it"),
-            ("heading_limit_deg", self.heading_limit_deg == 180 or self.yaw_encoding == "target",
-             f"must be 180 with yaw_encoding {self.yaw_encoding!r}: a limit is measured from the target's bearing, "
-             "which only the 'target' encoding uses"),
             ("lr_final_fraction", 0 <= self.lr_final_fraction <= 1, "must be in [0, 1]"),
             ("noise_decay", 0 < self.noise_decay <= 1, "must be in (0, 1]"),
             ("noise_floor", self.noise_floor <= self.noise_sigma, f"must be <= noise_sigma ({self.noise_sigma}): "
@@ -133,25 +109,20 @@ class DDPGConfig(Validated):
         return 1.0 - (1.0 - self.lr_final_fraction) * progress
 
     @property
-    def yaw_limit(self) -> float:
-        """heading_limit_deg as a fraction of pi, the unit of the env's yaw."""
-        return self.heading_limit_deg / 180.0
-
-    @property
     def warmup(self) -> int:
         """Replay size at which learning starts."""
         return self.learning_starts or self.buffer_size
 
 
 def limit_action(env_action: torch.Tensor, encoding: YawEncoding, yaw_limit: float = 1.0) -> torch.Tensor:
-    """A perturbed env action brought back into the box: clipped (paper), or with the vector
-    encodings the yaw wrapped around the circle, which has no edge there; with a ``yaw_limit`` < 1
-    (a fraction of pi, the target frame's heading limit) the yaw is clipped to +- it."""
+    """A perturbed action brought back into the box: clipped (paper), or with the vector encoding the
+    yaw wrapped around the circle, which has no edge there; with a ``yaw_limit`` < 1 (a fraction of pi,
+    the moves' heading limit) the yaw is clipped to +- it."""
     speed = env_action[..., :1].clamp(0.0, 1.0)
-    if encoding == "angle":
-        return torch.cat([speed, env_action[..., 1:].clamp(-1.0, 1.0)], dim=-1)
     if yaw_limit < 1.0:
         yaw = env_action[..., 1:2].clamp(-yaw_limit, yaw_limit)
+    elif encoding == "angle":
+        yaw = env_action[..., 1:2].clamp(-1.0, 1.0)
     else:
         yaw = torch.remainder(env_action[..., 1:2] + 1.0, 2.0) - 1.0
     return torch.cat([speed, yaw, env_action[..., 2:].clamp(-1.0, 1.0)], dim=-1)
@@ -181,22 +152,26 @@ def adam_step(optimizer: torch.optim.Adam) -> None:
 
 
 class ExplorationNoise:
-    """Gaussian noise N(0, sigma^2) on each component of the env action; sigma decays per learning
-    step. The noise is the same for both yaw encodings; only where it is brought back differs."""
+    """Gaussian noise N(0, sigma^2) on each component of the action (speed, yaw, the env's other parts);
+    sigma decays per learning step. The noise is the same for both yaw encodings; only where it is
+    brought back differs. ``yaw_limit``: the yaw's bound as a fraction of pi (the moves' heading limit)."""
 
-    def __init__(self, config: DDPGConfig) -> None:
+    def __init__(self, config: DDPGConfig, yaw_limit: float = 1.0) -> None:
         self.sigma = config.noise_sigma
         self._decay, self._floor = config.noise_decay, config.noise_floor
-        self._encoding, self._yaw_limit = config.yaw_encoding, config.yaw_limit
-        self._low: dict[int, np.ndarray] = {}  # the box's lower corner, per action width
+        self._encoding, self._yaw_limit = config.yaw_encoding, yaw_limit
+        self._box: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # the box's corners, per action width
 
     def perturb(self, env_action: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         noisy = env_action + rng.normal(0.0, self.sigma, size=env_action.shape)
         if self._encoding == "angle":
-            low = self._low.get(noisy.shape[-1])
-            if low is None:  # [0, -1, -1, ...]: speed in [0, 1], every other part in [-1, 1]
-                low = self._low[noisy.shape[-1]] = np.array([0.0] + [-1.0] * (noisy.shape[-1] - 1))
-            return np.clip(noisy, low, 1.0)
+            width = noisy.shape[-1]
+            box = self._box.get(width)
+            if box is None:  # speed in [0, 1], the yaw within its limit, every other part in [-1, 1]
+                low, high = np.array([0.0] + [-1.0] * (width - 1)), np.ones(width)
+                low[1], high[1] = -self._yaw_limit, self._yaw_limit
+                box = self._box[width] = (low, high)
+            return np.clip(noisy, *box)
         return limit_action(torch.from_numpy(noisy), self._encoding, self._yaw_limit).numpy()
 
     def step(self) -> None:
@@ -212,17 +187,17 @@ class DDPGCore(nn.Module):
     """
 
     def __init__(self, obs_dim: int, critic_input_dim: int, config: DDPGConfig, generator: torch.Generator,
-                 extra_actions: int = 0) -> None:
+                 extra_actions: int = 0, yaw_limit: float = 1.0) -> None:
         super().__init__()
-        self.config = config
+        self.config, self.yaw_limit = config, yaw_limit
         norm = config.layer_norm
         self.actor = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding, extra_actions,
-                           norm, config.yaw_limit)
+                           norm, yaw_limit)
         self.critics = nn.ModuleList(
             Critic(critic_input_dim, config.critic_hidden, generator, norm) for _ in range(2 if config.twin_critics else 1)
         )
         self.actor_target = Actor(obs_dim, config.actor_hidden, config.actor_head, generator, config.yaw_encoding,
-                                  extra_actions, norm, config.yaw_limit)
+                                  extra_actions, norm, yaw_limit)
         self.critics_target = nn.ModuleList(
             Critic(critic_input_dim, config.critic_hidden, generator, norm) for _ in self.critics
         )
@@ -258,7 +233,7 @@ class DDPGCore(nn.Module):
             noise = torch.randn(env_action.shape, generator=generator) * self.config.target_noise
             clip = self.config.target_noise_clip
             noisy = env_action + noise.clamp(-clip, clip)
-            action = self.critic_action(limit_action(noisy, self.config.yaw_encoding, self.config.yaw_limit))
+            action = self.critic_action(limit_action(noisy, self.config.yaw_encoding, self.yaw_limit))
         return action
 
     def update_critic(

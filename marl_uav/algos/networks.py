@@ -4,13 +4,12 @@ Actor: obs -> 400 -> 300, then two heads of 300 units, one for the speed (sigmoi
 one for the yaw. The paper's yaw head is one tanh unit, the yaw as a fraction of pi, so the actor's
 output is an action of the env's box. With the ``"vector"`` yaw encoding the yaw head has two
 linear units normalised to (cos theta, sin theta): a target due west of the UAV (theta near
-+-180 deg) no longer asks a continuous network for a jump from +1 to -1. ``"target"`` is the vector
-encoding of a yaw measured from the bearing of the UAV's target (the learner's frame, see
-:mod:`marl_uav.algos.base`): flying straight at the target is then a constant output, (1, 0).
-With a heading limit (``heading_limit_deg`` < 180, target frame only) the yaw head is one tanh unit
-scaled to +- the limit, turned into (cos, sin) of that angle: the actor cannot fly further than
-the limit off its target's bearing, and the critic sees the same encoding as without one. A limit of
-0 has no yaw head: the actor flies straight at its target, (1, 0), and learns its speed alone.
++-180 deg) no longer asks a continuous network for a jump from +1 to -1. The yaw is the env's moves'
+(:mod:`marl_uav.envs.wrappers`): measured from the target's bearing under ``moves.frame: target``,
+where flying straight at the target is a constant output. With a heading limit (a yaw bound < 1, a
+fraction of pi) the yaw head is one tanh unit scaled to +- the limit (turned into (cos, sin) of that
+angle with the vector encoding): the actor cannot fly further than the limit off its target's bearing.
+A limit of 0 has no yaw head: the actor flies straight at its target and learns its speed alone.
 :func:`encode_action` and :func:`decode_action` translate between the actions a learner stores and
 what the actor outputs and the critic sees. Env options that add to the action (a climb rate, candidate or channel scores: the
 parts after speed and yaw) get a third head of tanh units, in [-1, 1] like the env's box; the
@@ -28,15 +27,15 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-YawEncoding = Literal["angle", "vector", "target"]
+YawEncoding = Literal["angle", "vector"]
 #: Width of the speed and yaw part of an action as the actor outputs it and the critic sees it, per yaw encoding
 #: (the env's extra parts, if any, follow unchanged).
-ACTION_DIM: dict[str, int] = {"angle": 2, "vector": 3, "target": 3}
+ACTION_DIM: dict[str, int] = {"angle": 2, "vector": 3}
 
 
 def encode_action(env_action: torch.Tensor, encoding: YawEncoding) -> torch.Tensor:
     """Env actions ``(..., A)`` [speed, yaw / pi, extras...] as the critic sees them: unchanged, or
-    [speed, cos yaw, sin yaw, extras...] with the vector and target encodings."""
+    [speed, cos yaw, sin yaw, extras...] with the vector encoding."""
     if encoding == "angle":
         return env_action
     yaw = env_action[..., 1:2] * math.pi
@@ -74,8 +73,8 @@ def mlp(sizes: list[int], generator: torch.Generator, layer_norm: bool = False) 
 
 class Actor(nn.Module):
     """Deterministic policy mu(obs) -> [speed fraction in [0, 1], yaw fraction in [-1, 1]], or
-    [speed fraction, cos yaw, sin yaw] with the vector and target yaw encodings; then ``extra`` values in
-    [-1, 1]."""
+    [speed fraction, cos yaw, sin yaw] with the vector yaw encoding; then ``extra`` values in [-1, 1].
+    ``yaw_limit``: the yaw's bound as a fraction of pi (1 = any heading, 0 = none: straight at the target)."""
 
     def __init__(
         self, obs_dim: int, hidden: tuple[int, ...], head: int, generator: torch.Generator,
@@ -83,8 +82,8 @@ class Actor(nn.Module):
     ) -> None:
         super().__init__()
         self.yaw_encoding = yaw_encoding
-        self.limited = yaw_encoding == "target" and yaw_limit < 1.0
-        self.yaw_limit_rad = yaw_limit * math.pi
+        self.limited = yaw_limit < 1.0
+        self.yaw_limit = yaw_limit
         trunk = [mlp([obs_dim, *hidden], generator, layer_norm), *([nn.LayerNorm(hidden[-1])] if layer_norm else [])]
         self.trunk = nn.Sequential(*trunk, nn.ReLU())
         self.speed = mlp([hidden[-1], head, 1], generator, layer_norm)
@@ -94,11 +93,16 @@ class Actor(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         z = self.trunk(obs)
-        if self.yaw is None:  # straight at the target: (cos 0, sin 0)
-            yaw = torch.cat([torch.ones_like(z[..., :1]), torch.zeros_like(z[..., :1])], dim=-1)
+        vector = self.yaw_encoding == "vector"
+        if self.yaw is None:  # straight at the target: (cos 0, sin 0), or the angle 0
+            zero = torch.zeros_like(z[..., :1])
+            yaw = torch.cat([torch.ones_like(zero), zero], dim=-1) if vector else zero
         elif self.limited:
-            angle = torch.tanh(self.yaw(z)) * self.yaw_limit_rad
-            yaw = torch.cat([torch.cos(angle), torch.sin(angle)], dim=-1)
+            if vector:
+                angle = torch.tanh(self.yaw(z)) * (self.yaw_limit * math.pi)
+                yaw = torch.cat([torch.cos(angle), torch.sin(angle)], dim=-1)
+            else:
+                yaw = torch.tanh(self.yaw(z)) * self.yaw_limit
         elif self.yaw_encoding == "angle":
             yaw = torch.tanh(self.yaw(z))
         else:

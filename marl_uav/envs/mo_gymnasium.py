@@ -14,9 +14,11 @@ tuned learner's critic also applies its ``weight_factors``, a learner-side choic
 make), and ``scale`` puts the values where the tuned learner's reward_scale does. ``info["reward_vector"]`` keeps the
 env's own 4 components.
 
-Observation: the env's 6 floats. Action: Box([0, -1], [1, 1]), speed and yaw fractions (SPEC section 2).
-Termination: never; truncation when the mission time is up. Arguments: ``MOUAVNetworkEnv(config=None, *,
-scale=1.0, **overrides)`` as :class:`~marl_uav.envs.UAVNetworkEnv`, with ``num_uavs`` 1.
+Observation: the env's 6 floats. Action: Box([0, -1], [1, 1]), speed and yaw fractions (SPEC section 2), or
+the moves wrapper's with ``moves`` (:class:`~marl_uav.envs.wrappers.MovesConfig`: e.g. the speed alone, flown
+straight at the target). Termination: never; truncation when the mission time is up. Arguments:
+``MOUAVNetworkEnv(config=None, *, scale=1.0, moves=None, **overrides)`` as :class:`~marl_uav.envs.UAVNetworkEnv`,
+with ``num_uavs`` 1.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from numpy.typing import NDArray
 
 from marl_uav.config import EnvConfig
 from marl_uav.envs.uav_network import UAVNetworkEnv
+from marl_uav.envs.wrappers import Moves, MovesConfig
 from marl_uav.multi_objective import NUM_OBJECTIVES
 
 
@@ -38,8 +41,8 @@ class MOUAVNetworkEnv(gymnasium.Env):
     metadata = {"render_modes": ["rgb_array"]}
 
     def __init__(self, config: EnvConfig | str | None = None, *, scale: float = 1.0, render_mode: str | None = None,
-                 **overrides: Any) -> None:
-        self._env = UAVNetworkEnv(config, render_mode=render_mode, **overrides)
+                 moves: MovesConfig | None = None, **overrides: Any) -> None:
+        self._env = Moves(UAVNetworkEnv(config, render_mode=render_mode, **overrides), moves)
         if self._env.config.num_uavs != 1:
             raise ValueError(f"num_uavs = {self._env.config.num_uavs}: the MO-Gymnasium adapter is single-agent (1)")
         if not scale > 0:

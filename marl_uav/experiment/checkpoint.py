@@ -23,7 +23,6 @@ import torch
 
 from marl_uav.algos import Learner, make_learner
 from marl_uav.config import ConfigError
-from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.experiment import Experiment, experiment_from_sections, load_experiment
 
 CHECKPOINT = Path("checkpoints") / "latest.pt"
@@ -315,7 +314,7 @@ def load_trained(run_dir: Path, which: str = "latest") -> tuple[Experiment, Lear
         raise ConfigError(_not_validated(run_dir, experiment))
     checkpoint = load_checkpoint(run_dir, which)
     check_same_run(checkpoint, experiment, run_dir)
-    learner = make_learner(experiment.algorithm, UAVNetworkEnv(experiment.env), experiment.algo, experiment.train.seed)
+    learner = make_learner(experiment.algorithm, experiment.make_env(), experiment.algo, experiment.train.seed)
     restore(learner, checkpoint, run_dir)
     return experiment, learner, checkpoint
 

@@ -28,8 +28,8 @@ import numpy as np
 
 from marl_uav.baselines import BASELINES, evaluate, make_baseline, overhead_rate_bps
 from marl_uav.config import ConfigError, EnvConfig, resolve_env_config
-from marl_uav.algos.moves import aim_at_chosen
-from marl_uav.envs import UAVNetworkEnv, action_layout, observation_layout, target_offset_m
+from marl_uav.envs import UAVNetworkEnv, target_offset_m
+from marl_uav.envs.wrappers import Moves, aim_at
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.lifeline import exit_with_parent
 from marl_uav.physics import max_endurance_speed_mps, propulsion_power_w
@@ -41,33 +41,35 @@ EVALUATION_SEED = 10_000
 
 
 class FlightRecorder:
-    """A policy wrapper that keeps, for each UAV step begun more than ``FAR_M`` from the target, the commanded
-    speed, how far the commanded heading is from the target's direction (the straight line's is 0) and
-    whether that direction lies within ``SEAM_DEG`` of +-180 deg, where the paper's tanh yaw jumps from
-    +1 to -1. The target is the one the env flies the step to: under association 'learned' the candidate the
-    action's scores choose on this step (:func:`~marl_uav.algos.moves.aim_at_chosen`), not the observation's,
-    which was chosen on the step before."""
+    """A policy wrapper that keeps, for each UAV step begun more than ``FAR_M`` from the target, the speed flown,
+    how far the heading flown is from the target's direction (the straight line's is 0) and whether that
+    direction lies within ``SEAM_DEG`` of +-180 deg, where the paper's tanh yaw jumps from +1 to -1. ``env`` is
+    the env the policy acts on: a :class:`~marl_uav.envs.wrappers.Moves` hands the env its actions as moves
+    (:meth:`~marl_uav.envs.wrappers.Moves.env_actions`), and those are what is measured. The target is the one
+    the env flies the step to (``env.chosen_targets``: under association 'learned' the candidate the action's
+    scores choose on this step, not the observation's, which was chosen on the step before)."""
 
     FAR_M = 20.0  # nearer than this a policy may rightly slow down or turn to land on the target
     SEAM_DEG = 45.0
 
-    def __init__(self, policy: Callable, config: EnvConfig) -> None:
-        self._policy, self._config = policy, config
-        self._scores = action_layout(config).get("targets")
-        self._candidates = observation_layout(config).get("candidates")
+    def __init__(self, policy: Callable, env: UAVNetworkEnv | Moves) -> None:
+        self._policy, self._env, self._config = policy, env, env.config
         self.speeds_mps: list[float] = []
         self.heading_errors_deg: list[float] = []
         self.near_seam: list[bool] = []
 
     def __call__(self, observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         actions = self._policy(observations)
-        cfg = self._config
-        for agent, obs in observations.items():
-            if self._scores is not None:
-                obs = aim_at_chosen(obs, np.asarray(actions[agent])[self._scores], self._candidates)
-            dx, dy = target_offset_m(obs.astype(np.float64), (cfg.area_width_m, cfg.area_height_m)).tolist()
+        env, cfg = self._env, self._config
+        flown = env.env_actions(actions) if isinstance(env, Moves) else actions
+        agents = list(observations)
+        obs = np.stack([observations[a] for a in agents])
+        if cfg.association == "learned":
+            obs = aim_at(obs, env.chosen_targets(actions), env.candidates, cfg)
+        offsets = target_offset_m(obs.astype(np.float64), (cfg.area_width_m, cfg.area_height_m)).tolist()
+        for agent, (dx, dy) in zip(agents, offsets):
             if math.hypot(dx, dy) > self.FAR_M:
-                speed, yaw = actions[agent][:2]  # an option's parts (climb, scores) follow: env.action_layout
+                speed, yaw = flown[agent][:2]  # an option's parts (climb, scores) follow: env.action_layout
                 bearing = math.atan2(dy, dx)
                 error = (yaw * math.pi - bearing + math.pi) % (2 * math.pi) - math.pi
                 self.speeds_mps.append(float(speed) * cfg.max_speed_mps)
@@ -195,14 +197,14 @@ def main(argv: list[str] | None = None) -> int:
             policy = lambda obs: learner.act(obs, explore=False)  # noqa: E731
             title = (f"{experiment.algorithm} from {args.run_dir}, {args.checkpoint} checkpoint "
                      f"({checkpoint['episodes_done']} episodes trained)")
-            env = UAVNetworkEnv(config)
+            env = experiment.make_env(config)
             if learner.conditioned:
                 title += f", acting for the preference {np.round(learner.preference, 4).tolist()}"
         if weights is not None:
             title += f", scored with w = {list(weights)}"
         if args.rerun:
             logger = make_logger(args.rerun, config, f"evaluate {args.run_dir or args.baseline}")
-        recorder = FlightRecorder(policy, config) if args.flight else None
+        recorder = FlightRecorder(policy, env) if args.flight else None
         result = evaluate(env, recorder or policy, args.episodes, args.seed, observer=logger)
         _print_result(args, config, result, title, recorder)
         keep_serving(args.rerun, logger)  # --rerun serve: until Ctrl-C, so that the page can still be opened

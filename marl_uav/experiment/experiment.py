@@ -1,8 +1,11 @@
 """An experiment: the env, learner and run configs of one training run, and how YAML and ``--set`` make one.
 
-A YAML file holds up to three sections, each validated into its frozen dataclass once, at load time:
-``env`` (:class:`~marl_uav.config.EnvConfig`), ``algo`` (:class:`~marl_uav.algos.DDPGConfig`) and
-``train`` (:class:`TrainConfig`). ``extends: other.yaml`` merges a base file underneath.
+A YAML file holds up to four sections, each validated into its frozen dataclass once, at load time:
+``env`` (:class:`~marl_uav.config.EnvConfig`), ``moves`` (:class:`~marl_uav.envs.wrappers.MovesConfig`: what
+an action means, the env wrapper every client of the run's env goes through), ``algo``
+(:class:`~marl_uav.algos.DDPGConfig`) and ``train`` (:class:`TrainConfig`). ``extends: other.yaml`` merges a
+base file underneath. Configs written before the moves were the env's (``algo.yaw_encoding: target``,
+``algo.fit_slots`` and the like, in old run directories) load into the same experiment (:func:`moved_to_moves`).
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ from marl_uav.algos import DDPGConfig
 from marl_uav.config import (
     ConfigError, EnvConfig, Validated, field_names, from_mapping, param, parse_value, read_sections, to_plain,
 )
+from marl_uav.envs import UAVNetworkEnv
+from marl_uav.envs.wrappers import Moves, MovesConfig
 
 
 @dataclass(frozen=True)
@@ -42,9 +47,10 @@ class TrainConfig(Validated):
 
 @dataclass(frozen=True)
 class Experiment:
-    """The three layers of a run, each validated on its own."""
+    """The layers of a run, each validated on its own."""
 
     env: EnvConfig
+    moves: MovesConfig
     algo: DDPGConfig
     train: TrainConfig
 
@@ -59,11 +65,19 @@ class Experiment:
             return self.train.algo
         return "moddpg" if self.env.num_uavs == 1 else "maddpg"
 
+    def make_env(self, env: EnvConfig | None = None, **kwargs: Any) -> Moves:
+        """The run's env (``env`` or its own config; ``kwargs`` to UAVNetworkEnv) in its moves wrapper: what its
+        learner acts on."""
+        return Moves(UAVNetworkEnv(env or self.env, **kwargs), self.moves)
+
     def to_dict(self) -> dict[str, dict[str, Any]]:
-        return {"env": to_plain(self.env), "algo": to_plain(self.algo), "train": to_plain(self.train)}
+        return {"env": to_plain(self.env), "moves": to_plain(self.moves), "algo": to_plain(self.algo),
+                "train": to_plain(self.train)}
 
 
-SECTION_TYPES = {"env": EnvConfig, "algo": DDPGConfig, "train": TrainConfig}
+SECTION_TYPES = {"env": EnvConfig, "moves": MovesConfig, "algo": DDPGConfig, "train": TrainConfig}
+#: The algo keys that are the moves' since the moves became an env wrapper (same names in ``moves``).
+MOVED_KEYS = ("stop_at_target", "fit_slots", "stay_in_area", "heading_limit_deg")
 
 
 def load_experiment(
@@ -94,9 +108,26 @@ def load_experiment(
 def experiment_from_sections(
     sections: Mapping[str, Mapping[str, Any]], source: str, origins: Mapping[str, Mapping[str, str]] | None = None
 ) -> Experiment:
-    """Validate the ``env``, ``algo`` and ``train`` mappings into an :class:`Experiment`; errors name ``source``."""
-    return Experiment(**{name: from_mapping(cls, sections[name], source, name, (origins or {}).get(name))
+    """Validate the ``env``, ``moves``, ``algo`` and ``train`` mappings into an :class:`Experiment`; errors name
+    ``source``."""
+    sections = moved_to_moves(sections)
+    return Experiment(**{name: from_mapping(cls, sections.get(name, {}), source, name, (origins or {}).get(name))
                          for name, cls in SECTION_TYPES.items()})
+
+
+def moved_to_moves(sections: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Sections of a config written before the moves were the env's, as they are written now: the ``algo`` keys of
+    :data:`MOVED_KEYS` in ``moves``, and ``algo.yaw_encoding: target`` (the vector encoding of a yaw measured from
+    the target's bearing) as ``algo.yaw_encoding: vector`` with ``moves.frame: target``."""
+    out = {name: dict(values) for name, values in sections.items()}
+    algo, moves = out.setdefault("algo", {}), out.setdefault("moves", {})
+    for key in MOVED_KEYS:
+        if key in algo:
+            moves.setdefault(key, algo.pop(key))
+    if algo.get("yaw_encoding") == "target":
+        algo["yaw_encoding"] = "vector"
+        moves.setdefault("frame", "target")
+    return out
 
 
 def _parse_set(item: str) -> tuple[str, str, Any]:

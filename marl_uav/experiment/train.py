@@ -49,7 +49,7 @@ import yaml
 from marl_uav.algos import Learner, Transition, make_learner
 from marl_uav.baselines import EpisodeObserver, evaluate
 from marl_uav.config import ConfigError
-from marl_uav.envs import UAVNetworkEnv
+from marl_uav.envs.wrappers import Moves
 from marl_uav.experiment.checkpoint import (
     BEST_CHECKPOINT, CHECKPOINT, CHECKPOINT_FORMAT, LOCK, WriteError, check_run_dir, check_same_run, hold_directory,
     load_checkpoint, restore, restore_best, save_checkpoint, write_atomically, writing,
@@ -82,20 +82,21 @@ def metrics_columns(agents: list[str]) -> tuple[str, ...]:
 class _Pending:
     """A UAV's open transition: started when it acted, closed when it may act again."""
 
-    __slots__ = ("obs", "action", "state", "joint_action", "obs_all", "reward", "discount")
+    __slots__ = ("obs", "action", "state", "joint_action", "reward", "discount")
 
     def __init__(self, obs: np.ndarray, action: np.ndarray, state: np.ndarray | None,
-                 joint_action: np.ndarray | None, obs_all: np.ndarray | None) -> None:
-        self.obs, self.action, self.state, self.joint_action, self.obs_all = obs, action, state, joint_action, obs_all
+                 joint_action: np.ndarray | None) -> None:
+        self.obs, self.action, self.state, self.joint_action = obs, action, state, joint_action
         self.reward = np.zeros(4)
         self.discount = 1.0
 
 
 def run_episode(
-    env: UAVNetworkEnv, learner: Learner, seed: int, timing: dict[str, float],
+    env: Moves, learner: Learner, seed: int, timing: dict[str, float],
     observer: EpisodeObserver | None = None, episode: int = 0,
 ) -> dict[str, Any]:
-    """One training episode: act with exploration, store transitions, learn every step."""
+    """One training episode: act with exploration, store transitions (of the moves flown, as the moves wrapper
+    reports them), learn every step."""
     agents = env.possible_agents
     gamma = learner.config.gamma
     central = learner.centralised
@@ -104,18 +105,16 @@ def run_episode(
     if observer is not None:
         observer.reset(env, infos, episode)
     state = env.state() if central else None
-    obs_all = np.stack([obs[a] for a in agents]) if central else None
     pending: dict[int, _Pending] = {}
     steps, losses = 0, []
     while env.agents:
-        actions = learner.act(obs, explore=True)
-        joint = np.stack([actions[a] for a in agents]) if central else None
-        for i, agent in enumerate(agents):
-            if not infos[agent]["busy"]:
-                pending[i] = _Pending(obs[agent], actions[agent], state, joint, obs_all)
+        acting = [i for i, agent in enumerate(agents) if not infos[agent]["busy"]]
         began = time.perf_counter()
-        next_obs, _, _, truncations, infos = env.step(actions)
+        next_obs, _, _, truncations, infos = env.step(learner.act(obs, explore=True))
         timing["env_s"] += time.perf_counter() - began
+        joint = np.stack([infos[a]["move"] for a in agents]) if central else None
+        for i in acting:
+            pending[i] = _Pending(obs[agents[i]], infos[agents[i]]["move"], state, joint)
         if observer is not None:
             observer.step(env, infos)
         next_state = env.state() if central else None
@@ -128,7 +127,7 @@ def run_episode(
             p.discount *= gamma
             if not infos[agent]["busy"] or truncations[agent]:
                 learner.store(i, Transition(p.obs, p.action, p.reward, next_obs[agent], p.discount, p.state,
-                                            next_state, p.joint_action, next_all, p.obs_all))
+                                            next_state, p.joint_action, next_all))
                 del pending[i]
         began = time.perf_counter()
         loss = learner.update()
@@ -136,7 +135,7 @@ def run_episode(
             timing["update_s"] += time.perf_counter() - began
             timing["updates"] += 1
             losses.append(loss)
-        obs, state, obs_all = next_obs, next_state, next_all
+        obs, state = next_obs, next_state
         steps += 1
     learner.end_episode()
     timing["env_steps"] += steps
@@ -223,7 +222,7 @@ class _CsvLog:
             self._file.close()
 
 
-def validate(env: UAVNetworkEnv, learner: Learner, episodes: int) -> dict[str, float]:
+def validate(env: Moves, learner: Learner, episodes: int) -> dict[str, float]:
     """Mean team metrics and return of the noiseless policy over the validation seeds; a preference-conditioned
     learner acts for the env's own weights (its next training episode draws a preference again)."""
     if learner.conditioned:
@@ -253,7 +252,7 @@ def _train(experiment: Experiment, run_dir: Path, resume: bool, progress: bool, 
            observe_every: int) -> dict:
     torch.set_num_threads(experiment.train.torch_threads)
     torch.set_flush_denormal(experiment.train.flush_denormal)
-    env = UAVNetworkEnv(experiment.env)
+    env = experiment.make_env()
     learner = make_learner(experiment.algorithm, env, experiment.algo, experiment.train.seed,
                            functools.partial(check_memory, experiment))
     # wall_s: the training episodes' time (metrics.csv's column); validation_s: the validations' beside it.
@@ -276,7 +275,7 @@ def _train(experiment: Experiment, run_dir: Path, resume: bool, progress: bool, 
     except WriteError as exc:
         exc.then = _after_write_failure(exc, run_dir, start)
         raise
-    validation_env = UAVNetworkEnv(experiment.env) if every else None
+    validation_env = experiment.make_env() if every else None
     episodes = experiment.train.episodes
     bar = _Progress(episodes, start, progress)
     episode, saved = start, start  # saved: the episodes latest.pt holds
