@@ -18,7 +18,7 @@ from torchrl.envs.libs.pettingzoo import PettingZooWrapper
 from torchrl.envs.utils import check_env_specs
 
 import marl_uav.envs
-from marl_uav.envs import UAVNetworkEnv, env as aec_env, parallel_env
+from marl_uav.envs import Moves, MovesConfig, UAVNetworkEnv, env as aec_env, parallel_env
 
 SIZES = [1, 3, 8]
 SHORT = dict(mission_s=60.0)  # PettingZoo's tests run many cycles; a short mission ends episodes within them
@@ -98,6 +98,39 @@ def test_torchrl_rollout_through_two_episode_ends_is_the_env_stepped_by_hand(num
         assert bool(td["next", "done"][t]) == all(truncations.values())
         if all(truncations.values()):
             obs, _ = env.reset()
+
+
+#: The tuned learner's moves (configs/learners/tuned.yaml): the action is the speed alone, flown at the target.
+SPEED_ONLY = MovesConfig(frame="target", heading_limit_deg=0.0, fit_slots=True, stay_in_area=True)
+
+
+def test_torchrl_drives_the_moves_wrapper_and_gets_its_moves():
+    moved = Moves(UAVNetworkEnv(num_uavs=3, mobile_devices=0), SPEED_ONLY)
+    check_env_specs(PettingZooWrapper(env=moved, return_state=True, use_mask=False))
+    wrapped = PettingZooWrapper(env=Moves(UAVNetworkEnv(num_uavs=3, mobile_devices=0), SPEED_ONLY),
+                                return_state=True, use_mask=False, seed=2)
+    torch.manual_seed(0)
+    td = wrapped.rollout(400, break_when_any_done=False)
+    assert td["uav", "action"].shape == (400, 3, 1)  # the speed alone
+    assert td["next", "uav", "info", "move"].shape == (400, 3, 2)  # the move flown: speed, yaw off the bearing
+    flown = td["next", "uav", "info", "move"][..., 1].abs()
+    assert (flown < 1e-5).float().mean() > 0.9  # straight at the target but where the area's edge turned it
+    assert td["next", "uav", "info", "reward_vector"][..., 0].gt(0).any()  # random speeds at the targets serve some
+    assert list(wrapped._env.stats.per_uav["rejected_moves"]) == [0, 0, 0]  # stay_in_area: none rejected
+
+
+def test_supersuit_vectorises_the_moves_wrapper():
+    num_uavs, copies = 3, 2
+    vector = supersuit.pettingzoo_env_to_vec_env_v1(Moves(UAVNetworkEnv(num_uavs=num_uavs, mission_s=40.0),
+                                                          SPEED_ONLY))
+    vector = supersuit.concat_vec_envs_v1(vector, copies, num_cpus=0, base_class="gymnasium")
+    assert vector.action_space.shape == (1,)
+    vector.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(45):
+        obs, rewards, _, truncations, infos = vector.step(rng.uniform(0, 1, (copies * num_uavs, 1)))
+        assert obs.shape == (copies * num_uavs, 6 + 2 * (num_uavs - 1)) and all(i["move"].shape == (2,) for i in infos)
+    assert truncations.sum() == 0  # reset after the first mission's end, running the second
 
 
 # ---------------------------------------------------------------------------------------------- SuperSuit

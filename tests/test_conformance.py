@@ -1,6 +1,7 @@
-"""PettingZoo's own API, seed and state tests over every combination of the env's options, as PettingZoo's
-``all_parameter_combs_test`` runs its envs' arguments: each option changes the spaces, the observations or the
-episode's course, and each combination must still be a conforming ParallelEnv and AEC env."""
+"""PettingZoo's own API, seed and state tests over every combination of the env's options and the moves
+wrapper's settings, as PettingZoo's ``all_parameter_combs_test`` runs its envs' arguments: each option changes
+the spaces, the observations or the episode's course, and each combination must still be a conforming ParallelEnv
+and AEC env."""
 
 import itertools
 import warnings
@@ -8,9 +9,9 @@ import warnings
 import pytest
 from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, seed_test
 from pettingzoo.test.state_test import state_test
+from pettingzoo.utils import parallel_to_aec
 
-from marl_uav.envs import env as aec_env
-from marl_uav.envs import parallel_env
+from marl_uav.envs import Moves, MovesConfig, parallel_env
 
 #: Each axis: its settings, each a set of EnvConfig overrides (the first is the paper's).
 AXES = {
@@ -23,6 +24,9 @@ AXES = {
     "rules": {"paper": {}, "exact_segment_team": {"hover_release": "exact", "arrival_check": "segment",
                                                   "team_reward": True}},
     "uavs": {"n1": {"num_uavs": 1}, "n3": {"num_uavs": 3}},
+    "moves": {"none": {}, "speed_only": {"moves": {"frame": "target", "heading_limit_deg": 0.0, "fit_slots": True,
+                                                   "stay_in_area": True}},
+              "limited_stop": {"moves": {"frame": "target", "heading_limit_deg": 45.0, "stop_at_target": True}}},
 }
 COMBINATIONS = [
     pytest.param({k: v for part in parts for k, v in part[1].items()}, id="-".join(name for name, _ in parts))
@@ -38,11 +42,15 @@ def _quiet():
         yield
 
 
+def _parallel(options: dict) -> Moves:
+    moves = options.get("moves", {})
+    return Moves(parallel_env(**{k: v for k, v in options.items() if k != "moves"}, **SHORT), MovesConfig(**moves))
+
+
 @pytest.mark.parametrize("options", COMBINATIONS)
 def test_every_option_combination_passes_pettingzoos_api_seed_and_state_tests(options):
-    options = {**options, **SHORT}
-    parallel_api_test(parallel_env(**options), num_cycles=200)
-    api_test(aec_env(**options), num_cycles=200)
-    parallel_seed_test(lambda: parallel_env(**options), num_cycles=100)
-    seed_test(lambda: aec_env(**options), num_cycles=100)
-    state_test(aec_env(**options), parallel_env(**options), num_cycles=50)
+    parallel_api_test(_parallel(options), num_cycles=200)
+    api_test(parallel_to_aec(_parallel(options)), num_cycles=200)
+    parallel_seed_test(lambda: _parallel(options), num_cycles=100)
+    seed_test(lambda: parallel_to_aec(_parallel(options)), num_cycles=100)
+    state_test(parallel_to_aec(_parallel(options)), _parallel(options), num_cycles=50)

@@ -34,7 +34,8 @@ Infos
     move the env was handed, expressed in this wrapper's frame (the yaw from the target's bearing under
     ``frame: target``, so a slide along the edge shows as a turn), and under ``fit_slots`` with the middle of
     the speeds that fly the same whole-slot leg instead of the lower edge a learner would otherwise sit on.
-    It is what a learner stores as its action: the command that flies what was flown.
+    It is what a learner stores as its action: the command that flies what was flown. Zeros at reset, so that
+    reset's and every step's infos have the same keys.
 
 Everything is computed from the observation the client saw (float32, as the env hands it out), so a learner
 reading the same observation computes the same move. The moves are pure numpy functions over arrays of UAVs
@@ -231,6 +232,8 @@ class Moves(BaseParallelWrapper):
 
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
         observations, infos = self.env.reset(seed=seed, options=options)
+        for info in infos.values():
+            info["move"] = np.zeros(self._width)  # none yet: every step's infos have the same keys as reset's
         self._obs = observations
         return observations, infos
 
