@@ -674,7 +674,9 @@ def report(args: argparse.Namespace, sweeps: dict[str, Sweep], cells: dict[tuple
              "in `benchmarks/results/` alone). Learners: the IQM over seeds of each seed's mean over the 30 "
              "evaluation episodes (seeds 10000+), with its 95 % interval over seeds (5 seeds unless a cell says "
              "fewer); heuristics: the mean over the same episodes with its 95 % interval over episodes.", "",
-             *methods_section(), ""]
+             "## What is compared", "",
+             "The learner, the straight line and the assignment planner, and how to read the team return: "
+             "[multi-uav-methods.md](multi-uav-methods.md).", ""]
     for layout in LAYOUTS:
         rows = [(f"N = {n}", cells[(n, layout)], played[cells[(n, layout)].label], METHODS)
                 for n in UAV_COUNTS if (n, layout) in cells]
@@ -713,30 +715,6 @@ def report(args: argparse.Namespace, sweeps: dict[str, Sweep], cells: dict[tuple
               *compute_section(args.records, sweeps, [*cells.values(), *slices.values()], played), ""]
     lines += ["## How to run your own", "", *own_section(cells, slices), ""]
     return lines
-
-
-def methods_section() -> list[str]:
-    return [
-        "## What is compared", "",
-        "- **learner**: issue 15's best learner (docs/results/learners.md): at N = 1 its N = 1 preset "
-        "(`configs/paper_tuned.yaml`, MODDPG, 300 episodes), for N > 1 its N > 1 preset "
-        "(`configs/multi_uav_tuned.yaml`: MADDPG with separate parameters, 80 episodes), which beat independent "
-        "MODDPG learners at N = 3. The final policy, played without noise; nothing chosen on evaluation episodes.",
-        "- **straight line**: every UAV flies straight at its target at one constant speed, the best of a sweep "
-        "(0.5-m/s steps, V_ME, V_MR and V_max) on the cell's evaluation episodes (which favours it), with the "
-        "cell's own association rule.",
-        "- **assignment**: a centralised planner on the env's state (`marl_uav.baselines.AssignmentPolicy`): on "
-        "every step the free UAVs are matched to devices among their 8 nearest by a minimum-cost assignment of "
-        "upload priority per second of UAV time (flight, upload, the slot of the hover start), flown straight at "
-        "the straight line's speed. It sets targets through the candidates' scores, so it plays the cell's env "
-        "with association 'learned'.",
-        "",
-        "The team return is the paper's reward summed over the UAVs, and it counts hovers: each hover start earns "
-        "w_dc R/W (about 460, whatever the buffer holds), 500 of r_aux and w_eh for each device it charges, against "
-        "w_ec times the propulsion power of every slot. A target rule that hovers more often (the tour of "
-        "association 'nearest', the assignment's nearby devices) earns more return, over emptier buffers too, "
-        "and may collect less data for it; read the return beside data collected and packets lost, not alone.",
-    ]
 
 
 def own_section(cells: dict[tuple[int, str], Cell], slices: dict[str, Cell]) -> list[str]:

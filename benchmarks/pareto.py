@@ -99,7 +99,7 @@ def front_of_run(run_dir: Path, episodes: int) -> list[dict[str, Any]]:
         learner.set_preference(weights)
         return lambda obs: learner.act(obs, explore=False)
 
-    return front(experiment.env, act_for, episodes)
+    return front(experiment.env, act_for, episodes, experiment.moves)
 
 
 def lines(folder: Path, config: EnvConfig, episodes: int) -> list[dict[str, Any]]:

@@ -161,11 +161,9 @@ def capql_front(agent, episodes: int, moves: str = "env") -> list[dict]:
 
     def act_for(weights: tuple[float, ...], lam: np.ndarray):
         w = lam.astype(np.float32)
-        if moves == "target":
-            return lambda obs: {a: target_move(o, agent.eval(o, w), config) for a, o in obs.items()}
         return lambda obs: {a: agent.eval(o, w) for a, o in obs.items()}
 
-    return front(config, act_for, episodes)
+    return front(config, act_for, episodes, TARGET_MOVES if moves == "target" else None)
 
 
 def main() -> int:

@@ -40,10 +40,10 @@ import math
 import numpy as np
 import yaml
 
-from marl_uav.envs.wrappers import fit_to_slots
 from marl_uav.baselines import evaluate
 from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.envs import UAVNetworkEnv, target_offset_m
+from marl_uav.envs.wrappers import Moves, MovesConfig, fit_to_slots
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED, FlightRecorder
 from marl_uav.experiment.experiment import SECTION_TYPES, experiment_from_sections
@@ -256,13 +256,13 @@ KEPT = ("return", "served", "sum_rate", "harvested_energy_uj", "flight_energy_j"
 CAPQL_STEPS = 900 * 575
 
 
-def front(config: EnvConfig, act_for: Any, episodes: int) -> list[dict[str, Any]]:
+def front(config: EnvConfig, act_for: Any, episodes: int, moves: MovesConfig | None = None) -> list[dict[str, Any]]:
     """Mean team metrics over the evaluation episodes at every preference of ``simplex_grid(FINE_GRID)``, of the
-    policy ``act_for(weights, lam)`` returns for it (scored with those weights)."""
+    policy ``act_for(weights, lam)`` returns for it (scored with those weights), acting through ``moves``."""
     points = []
     for lam in simplex_grid(FINE_GRID):
         weights = tuple(float(w) for w in weights_of(lam, config.weights))
-        env = UAVNetworkEnv(config.replace(weights=weights))
+        env = Moves(UAVNetworkEnv(config.replace(weights=weights)), moves)
         result = evaluate(env, act_for(weights, lam), episodes, seed=EVALUATION_SEED)
         points.append({"preference": lam.tolist(), "team": {k: result["team"][k][0] for k in KEPT}})
     return points
@@ -271,7 +271,7 @@ def front(config: EnvConfig, act_for: Any, episodes: int) -> list[dict[str, Any]
 # ------------------------------------------------------------------------------------------ policies
 class SlotFittedPolicy:
     """Straight at the target, at the lowest speed that reaches the D_dc disc in as few whole slots as
-    ``speed_mps`` would (one UAV, the paper's observation): the learners' ``algo.fit_slots`` at a constant
+    ``speed_mps`` would (one UAV, the paper's observation): the moves' ``fit_slots`` at a constant
     commanded speed."""
 
     def __init__(self, speed_mps: float, config: EnvConfig) -> None:

@@ -38,6 +38,56 @@ class EpisodeStats:
         self.per_uav = {name: [0.0] * self.num_uavs for name in PER_UAV_FIELDS}
         self.device_bits = np.zeros(self.num_devices)
 
+    # --- what the env reports as it happens (one UAV i at a time; seconds and watts) ----------------------
+    def flew(self, i: int, seconds: float, power_w: float) -> None:
+        """UAV i flew (or, a rejected move, hovered in place) for ``seconds`` at ``power_w``."""
+        self.per_uav["flight_time_s"][i] += seconds
+        self.per_uav["flight_energy_j"][i] += power_w * seconds
+
+    def hovered(self, i: int, seconds: float, power_w: float) -> None:
+        """UAV i hovered for ``seconds`` (negative: time it was counted hovering but flew) at ``power_w``."""
+        self.per_uav["hover_time_s"][i] += seconds
+        self.per_uav["hover_energy_j"][i] += power_w * seconds
+
+    def rejected(self, i: int) -> None:
+        """UAV i's move would have left the area."""
+        self.per_uav["rejected_moves"][i] += 1
+
+    def came_close(self, counts: list[int]) -> None:
+        """Each UAV's count of others within the safety distance at the end of a slot; the team counts pairs."""
+        self.near_collision_pairs += sum(counts) // 2
+        for i, count in enumerate(counts):
+            if count:
+                self.per_uav["near_collisions"][i] += count
+
+    def served_device(self, i: int, rate_bps: float, bandwidth_hz: float, bits: float, harvested_uj: float,
+                      charged: int, packets_lost: float) -> None:
+        """UAV i's hover started: its upload's rate and bits, the energy it charges and to how many devices, and
+        the packets its device lost before."""
+        per_uav = self.per_uav
+        per_uav["served"][i] += 1
+        per_uav["sum_rate"][i] += rate_bps / bandwidth_hz
+        per_uav["rate_sum_bps"][i] += rate_bps
+        per_uav["data_bits"][i] += bits
+        per_uav["harvested_energy_uj"][i] += harvested_uj
+        per_uav["charged_devices"][i] += charged
+        per_uav["packets_lost"][i] += packets_lost
+
+    def hover_revised(self, i: int, harvested_uj: float, rate_change_bps: float | None, bandwidth_hz: float) -> None:
+        """Co-channel: UAV i's hover lasts longer or shorter, charging ``harvested_uj`` more (or less), and its
+        mean rate changed by ``rate_change_bps`` (None: an empty buffer's hover, which has no rate)."""
+        self.per_uav["harvested_energy_uj"][i] += harvested_uj
+        if rate_change_bps is not None:
+            self.per_uav["rate_sum_bps"][i] += rate_change_bps
+            self.per_uav["sum_rate"][i] += rate_change_bps / bandwidth_hz
+
+    def rewarded(self, returns: list[float], team_return: float) -> None:
+        """A step's w . r for each UAV and for the team."""
+        totals = self.per_uav["return"]
+        for i, value in enumerate(returns):
+            totals[i] += value
+        self.team_return += team_return
+
     def summary(self, agents: list[str], mission_time_s: float, packets_still_lost: float) -> dict[str, dict]:
         """``{"per_uav": {agent: {UAV_METRICS}}, "team": {TEAM_METRICS, mission_time_s}}`` at mission time
         ``mission_time_s``. A UAV's ``packets_lost`` are those lost in the buffers it emptied; the team's add

@@ -110,7 +110,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
 from functools import partial
 from typing import Any, Mapping, Sequence
 
@@ -121,24 +120,22 @@ from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from marl_uav.config import EnvConfig, resolve_env_config
+from marl_uav.envs.flight import make_flight
 from marl_uav.envs.layouts import (
     REJECTED_MOVES_SCALE, action_bounds, action_layout, observation_bounds, observation_layout, state_bounds,
 )
 from marl_uav.envs.targets import Where, make_target_rule
-from marl_uav.envs.uplinks import Uplink, Uplinks
+from marl_uav.envs.hovers import HoverStart, Hovers
 from marl_uav.metrics import EpisodeStats
 from marl_uav.physics import (
     PowerCurve,
     SlotArrivals,
     buffer_packets,
     channel_gain,
-    climb_power_w,
     clustered_positions_m,
-    data_bits,
     draw_steps_m,
     harvested_power_w,
     lost_packets,
-    received_power_w,
     uniform_positions_m,
     uplink_rate_bps,
     walk_m,
@@ -166,17 +163,6 @@ def _check_seed(seed: Any) -> None:
         raise TypeError(f"reset(seed={seed!r}): the seed must be an integer >= 0 or None, not {type(seed).__name__}")
     if seed < 0:
         raise ValueError(f"reset(seed={seed!r}): the seed must be an integer >= 0 or None")
-
-
-@dataclass(frozen=True, eq=False)  # eq=False: it holds an array, whose == is elementwise
-class HoverStart:
-    """A hover that started on the last step: the device uploading, its rate, how long, whom it charges."""
-
-    device: int
-    rate_bps: float
-    duration_s: float
-    charged: NDArray[np.int64]  # indices of the devices this hover charges (the target excluded)
-    channel: int = 0  # the uplink's channel
 
 
 class UAVNetworkEnv(ParallelEnv):
@@ -225,15 +211,15 @@ class UAVNetworkEnv(ParallelEnv):
         self._area_m = np.array([cfg.area_width_m, cfg.area_height_m])
         self._offdiag = ~np.eye(n, dtype=bool)
         self._num_mobile = cfg.mobile_devices
-        self._co_channel = cfg.interference == "co_channel"
 
-        self._3d = cfg.flight == "3d"
+        self._flight = make_flight(cfg)  # level (the paper's) or 3-D: flight.py
         self._learned_channels = cfg.channel_choice == "learned"
         self.action_layout = action_layout(cfg)
+        self._hovers = Hovers(cfg, self._flight, self._gain, self._rate_bps, self._harvest_w, self._p_hov_w,
+                              self.action_layout.get("channels"))  # who hovers until when: hovers.py
         self._rule = make_target_rule(cfg, self.action_layout.get("targets"))  # association: how targets are chosen
         self._learned_targets = self._rule.learned
         self._action_dim = max(part.stop for part in self.action_layout.values())
-        self._other_dim = 3 if self._3d else 2
         self.observation_layout = observation_layout(cfg)
         obs_low, obs_high = observation_bounds(cfg)
         self.observation_spaces = {a: spaces.Box(obs_low, obs_high, dtype=np.float32) for a in self.possible_agents}
@@ -299,12 +285,8 @@ class UAVNetworkEnv(ParallelEnv):
         self._move_row = 0
         self._t = 0.0
         self._next_move_s = cfg.mobility_interval_s
-        self._busy = [False] * n
-        self._hover_end_s = [0.0] * n
-        self._hover_charge_uw = [0.0] * n  # harvested power of each UAV's hover, summed over the devices it charges
+        self._hovers.reset(n, self._gain_matrix)
         self._carry_s = [0.0] * n  # hover_release 'exact': time since the upload ended, flown by the next move
-        self._channel = [i % cfg.num_channels for i in range(n)]  # channel of each UAV's (last) uplink
-        self._uplinks = Uplinks(self._gain_matrix, self._rate_bps, cfg.uplink_power_w) if self._co_channel else None
         self._n_rejected = [0] * n
         self._target = [-1] * n
         self._assign_targets(list(range(n)))
@@ -330,8 +312,8 @@ class UAVNetworkEnv(ParallelEnv):
         n = cfg.num_uavs
         dt = cfg.slot_s
         width, height = cfg.area_width_m, cfg.area_height_m
-        per_uav = self.stats.per_uav
-        busy = list(self._busy)  # who was hovering at the start of the slot
+        stats, hovering = self.stats, self._hovers
+        busy = list(hovering.busy)  # who was hovering at the start of the slot
         start = self._pos
         pos = list(start)
         n_rej = self._n_rejected
@@ -342,11 +324,10 @@ class UAVNetworkEnv(ParallelEnv):
         parsed = self._parse_actions(actions)
         if self._learned_targets:
             self._rule.choose(self._target, self._target_pos, parsed, busy, self._where())
-        carry = self._carry_s
+        carry, flight = self._carry_s, self._flight
         for i, action in enumerate(parsed):
             if busy[i]:
-                per_uav["hover_time_s"][i] += dt
-                per_uav["hover_energy_j"][i] += self._p_hov_w * dt
+                stats.hovered(i, dt, self._p_hov_w)
                 continue
             flown_s = dt + carry[i] if carry[i] else dt
             carry[i] = 0.0
@@ -358,18 +339,12 @@ class UAVNetworkEnv(ParallelEnv):
             if -_EPS_M <= x <= width + _EPS_M and -_EPS_M <= y <= height + _EPS_M:
                 pos[i] = [min(max(x, 0.0), width), min(max(y, 0.0), height)]
                 n_rej[i] = 0
-                power[i] = self._power.at_fraction(speed_frac)
-                if self._3d:
-                    h0 = self._alt[i]
-                    self._alt[i] = h = min(max(h0 + action[2] * cfg.max_climb_mps * flown_s, cfg.altitude_min_m),
-                                           cfg.altitude_max_m)
-                    power[i] += float(climb_power_w((h - h0) / flown_s, weight_n=cfg.weight_n))
+                power[i] = self._power.at_fraction(speed_frac) + flight.climb_power_w(self._alt, i, action, flown_s)
             else:
                 n_rej[i] += 1
                 power[i] = self._p_hov_w
-                per_uav["rejected_moves"][i] += 1
-            per_uav["flight_time_s"][i] += flown_s
-            per_uav["flight_energy_j"][i] += power[i] * flown_s
+                stats.rejected(i)
+            stats.flew(i, flown_s, power[i])
 
         # 2. The clock runs one slot: traffic and mobility.
         self._advance_clock(dt)
@@ -404,46 +379,47 @@ class UAVNetworkEnv(ParallelEnv):
         # 4. Near collisions at the end of the slot: counted for both UAVs of a pair (and once for the team),
         #    penalised only for the UAVs that acted in the slot (a hovering UAV cannot avoid one).
         if n > 1:
-            xy = np.column_stack([pos, self._alt]) if self._3d else np.array(pos)
+            xy = flight.points(pos, self._alt)
             diff = xy[:, None, :] - xy[None, :, :]
             close = ((diff * diff).sum(axis=2) < cfg.safety_distance_m ** 2) & self._offdiag
             counts = close.sum(axis=1).tolist()
-            self.stats.near_collision_pairs += sum(counts) // 2
+            stats.came_close(counts)
             for i, count in enumerate(counts):
-                if count:
-                    per_uav["near_collisions"][i] += count
-                    if not busy[i]:
-                        rows[i][3] -= cfg.aux_collision_coef * count
+                if count and not busy[i]:
+                    rows[i][3] -= cfg.aux_collision_coef * count
 
         # 5. UAVs whose upload ended within the slot are free at its end; hovers start.
         hovers: list[HoverStart | None] = [None] * n
-        released = [i for i in range(n) if busy[i] and self._hover_end_s[i] <= self._t + _EPS_S] if any(busy) else []
+        ends = hovering.end_s
+        released = [i for i in range(n) if busy[i] and ends[i] <= self._t + _EPS_S] if any(busy) else []
         for i in released:
-            self._busy[i] = False
-            idle_s = self._t - self._hover_end_s[i]
+            hovering.busy[i] = False
+            idle_s = self._t - ends[i]
             if cfg.hover_release == "exact" and idle_s > _EPS_S:  # its next move starts when its upload ended
                 carry[i] = idle_s
-                per_uav["hover_time_s"][i] -= idle_s
-                per_uav["hover_energy_j"][i] -= self._p_hov_w * idle_s
+                stats.hovered(i, -idle_s, self._p_hov_w)
         if arrived:
-            self._start_hovers(arrived, rows, hovers, parsed)
+            targets_list = [self._target[i] for i in arrived]
+            self._rule.hovers_started(targets_list, self._target)
+            uav_xy = np.array([pos[i] for i in arrived])
+            self._n_full -= hovering.start(self._t, arrived, targets_list, uav_xy, self._alt, self._dev_x, self._dev_y,
+                                           self._backlog, parsed, rows, hovers, stats)
         if released:
             self._assign_targets(released)
 
         # 6. Every UAV busy: jump to the earliest hover end, which frees that UAV at once.
         slot_full, jump = self._n_full, 0.0
-        if all(self._busy):
-            jump = min(self._hover_end_s) - self._t
+        if all(hovering.busy):
+            jump = min(ends) - self._t
             for i in range(n):
-                per_uav["hover_time_s"][i] += jump
-                per_uav["hover_energy_j"][i] += self._p_hov_w * jump
+                stats.hovered(i, jump, self._p_hov_w)
             self._advance_clock(jump)
-            done = [i for i in range(n) if self._hover_end_s[i] <= self._t + _EPS_S]
+            done = [i for i in range(n) if ends[i] <= self._t + _EPS_S]
             for i in done:
-                self._busy[i] = False
+                hovering.busy[i] = False
             self._assign_targets(done)
         # Overflow is N_d summed over slots of mission time: the slot, then a jump of t seconds as t / dt slots.
-        self.stats.overflow += slot_full + self._n_full * jump / dt
+        stats.overflow += slot_full + self._n_full * jump / dt
 
         # 7. Rewards, observations, truncation and infos. The overflow term -5 N_d goes to every UAV that acted
         #    (at least one did: the clock never stops with every UAV busy); the team's reward counts it once.
@@ -454,11 +430,8 @@ class UAVNetworkEnv(ParallelEnv):
                 rows[i][3] += shared
         w_dc, w_eh, w_ec, w_aux = cfg.weights
         scalars = [w_dc * r[0] + w_eh * r[1] + w_ec * r[2] + w_aux * r[3] for r in rows]  # each UAV's own w . r
-        returns = per_uav["return"]
-        for i, value in enumerate(scalars):
-            returns[i] += value
         team_scalar = sum(scalars) - w_aux * (acted - 1) * shared
-        self.stats.team_return += team_scalar
+        stats.rewarded(scalars, team_scalar)
         if cfg.team_reward:
             team_row = [sum(col) for col in zip(*rows)]
             team_row[3] -= (acted - 1) * shared
@@ -468,7 +441,7 @@ class UAVNetworkEnv(ParallelEnv):
         obs, vectors, info_vectors = self._observe(rows)
         rewards = dict(zip(agents, vectors if self.vector_reward else scalars))
         self._started_hovers = {a: h for a, h in zip(agents, hovers) if h is not None} if arrived else {}
-        targets, busy_now = self._target, self._busy
+        targets, busy_now = self._target, hovering.busy
         infos = {}
         for i, a in enumerate(agents):  # dict literals: the cheapest way to build them on every step
             hover = hovers[i]
@@ -488,8 +461,7 @@ class UAVNetworkEnv(ParallelEnv):
             self.agents = []
             for i, idle_s in enumerate(carry):  # 'exact' release: time left unflown at the end was spent hovering
                 if idle_s:
-                    per_uav["hover_time_s"][i] += idle_s
-                    per_uav["hover_energy_j"][i] += self._p_hov_w * idle_s
+                    stats.hovered(i, idle_s, self._p_hov_w)
                     carry[i] = 0.0
             if self.episode_info:
                 summary = self.episode_summary()
@@ -513,9 +485,9 @@ class UAVNetworkEnv(ParallelEnv):
             [
                 np.array(self._pos) / self._area_m,
                 np.array(self._target_pos) / self._area_m,
-                np.array(self._busy, dtype=np.float64)[:, None],
+                np.array(self._hovers.busy, dtype=np.float64)[:, None],
                 np.array(self._n_rejected, dtype=np.float64)[:, None] / REJECTED_MOVES_SCALE,
-                *([np.array(self._alt)[:, None] / cfg.altitude_max_m] if self._3d else []),
+                *self._flight.height_columns(self._alt),
             ],
             axis=1,
         )
@@ -574,7 +546,7 @@ class UAVNetworkEnv(ParallelEnv):
         if not self._learned_targets:
             return self.targets
         parsed = self._parse_actions(actions)
-        return np.array(self._rule.choice(self._target, parsed, self._busy, self._where()), dtype=np.int64)
+        return np.array(self._rule.choice(self._target, parsed, self._hovers.busy, self._where()), dtype=np.int64)
 
     @property
     def mission_time_s(self) -> float:
@@ -594,7 +566,7 @@ class UAVNetworkEnv(ParallelEnv):
     @property
     def uplink_channels(self) -> NDArray[np.int64]:
         """(N,) channel of each UAV's current (or last) uplink."""
-        return np.array(self._channel, dtype=np.int64)
+        return np.array(self._hovers.channel, dtype=np.int64)
 
     @property
     def candidates(self) -> NDArray[np.int64]:
@@ -638,7 +610,7 @@ class UAVNetworkEnv(ParallelEnv):
     @property
     def busy(self) -> NDArray[np.bool_]:
         """(N,) whether each UAV is hovering (and will ignore its next action)."""
-        return np.array(self._busy, dtype=bool)
+        return np.array(self._hovers.busy, dtype=bool)
 
     @property
     def started_hovers(self) -> dict[str, HoverStart]:
@@ -648,7 +620,7 @@ class UAVNetworkEnv(ParallelEnv):
     @property
     def hover_end_s(self) -> NDArray[np.float64]:
         """(N,) mission time at which each busy UAV's upload ends (stale for free UAVs)."""
-        return np.array(self._hover_end_s)
+        return np.array(self._hovers.end_s)
 
     # ------------------------------------------------------------------ internals
     def _show(self, infos: dict[str, dict[str, Any]], *, reset: bool) -> None:
@@ -701,12 +673,7 @@ class UAVNetworkEnv(ParallelEnv):
             if key.endswith("positions_m") and (arr > self._area_m).any():
                 raise ValueError(f"reset option {key}: positions must lie in the area {self._area_m.tolist()} m")
             if key == "uav_altitudes_m":
-                if not self._3d:
-                    raise ValueError("reset option uav_altitudes_m needs flight '3d' (in 2-D every UAV flies at altitude_m)")
-                if (arr < cfg.altitude_min_m).any() or (arr > cfg.altitude_max_m).any():
-                    raise ValueError(f"reset option uav_altitudes_m: {value!r} must lie in "
-                                     f"[{cfg.altitude_min_m}, {cfg.altitude_max_m}] m")
-                self._alt = arr.tolist()
+                self._alt = self._flight.pinned(arr)
             elif key == "uav_positions_m":
                 self._pos = arr.tolist()
             elif key == "device_positions_m":
@@ -763,8 +730,7 @@ class UAVNetworkEnv(ParallelEnv):
             arrivals = self._traffic_rng.poisson(self._lam_pps * duration_s).astype(np.float64)
         else:
             return
-        if self._uplinks is not None:
-            self._revise_hovers(self._uplinks.advance(self._t + duration_s))
+        self._hovers.advance(self._t + duration_s, self.stats)
         np.add(self._backlog, arrivals, out=self._backlog)
         self._n_full = self._count_full()
         self._t += duration_s
@@ -786,110 +752,11 @@ class UAVNetworkEnv(ParallelEnv):
         """N_d: devices whose buffer is full."""
         return int(np.count_nonzero(self._backlog >= self.config.buffer_capacity_packets))
 
-    def _heights(self, uavs: list[int]) -> tuple[Any, Any]:
-        """Squared heights of ``uavs`` and their altitudes: the config's constant in 2-D (the paper's
-        arithmetic), each UAV's own altitude, as a (k,) array, in 3-D."""
-        if not self._3d:
-            return self.config.altitude_m ** 2, self.config.altitude_m
-        h = np.array([self._alt[i] for i in uavs])
-        return h * h, h
-
     def _gain_matrix(self, uavs: list[int], devices: list[int]) -> NDArray[np.float64]:
         """[a, b]: gain from device ``devices[b]`` to UAV ``uavs[a]`` at the current positions (3-D distance)."""
-        h2, h = self._heights(uavs)
-        if self._3d:
-            h2, h = h2[:, None], h[:, None]
+        h2, h = self._flight.per_row(self._flight.heights(self._alt, uavs))
         gap = self._dev_xy[devices][None, :, :] - np.array([self._pos[i] for i in uavs])[:, None, :]
         return self._gain(np.sqrt((gap * gap).sum(axis=2) + h2), altitude_m=h)
-
-    def _start_hovers(self, uavs: list[int], rows: list[list[float]], hovers: list, actions: list[list[float]]) -> None:
-        """Start the hovers of ``uavs`` now: upload, charge, reward (fly-hover-communicate, SPEC section 1).
-
-        One gain call serves the uploads and the charging: a hover is the costliest thing a step does, and a
-        numpy call on its few numbers costs more than their arithmetic."""
-        cfg = self.config
-        k = len(uavs)
-        targets_list = [self._target[i] for i in uavs]
-        targets = np.array(targets_list)
-        self._rule.hovers_started(targets_list, self._target)
-        uav_xy = np.array([self._pos[i] for i in uavs])
-        h2, h = self._heights(uavs)
-        if self._learned_channels:
-            scores = self.action_layout["channels"]
-            for i in uavs:
-                self._channel[i] = int(np.argmax(actions[i][scores]))
-        cap = cfg.buffer_capacity_packets
-        backlog = self._backlog[targets]
-        bits = data_bits(buffer_packets(backlog, cap), cap, cfg.full_buffer_bits)
-
-        # Squared horizontal distances from each hovering UAV to every device: its target's gives the upload
-        # rate, and every other device within D_eh is charged for the hover's own duration.
-        d2 = self._dev_x - uav_xy[:, :1]
-        d2 *= d2
-        dy2 = self._dev_y - uav_xy[:, 1:]
-        dy2 *= dy2
-        d2 += dy2
-        charged = d2 <= cfg.eh_radius_m ** 2
-        for a, target in enumerate(targets_list):
-            charged[a, target] = False
-        hover_idx, devices = np.nonzero(charged)
-        links = np.concatenate((np.arange(k), hover_idx))  # the k uploads, then the charging links
-        if self._3d:
-            h2, h = h2[links], h[links]
-        gain = self._gain(np.sqrt(d2[links, np.concatenate((targets, devices))] + h2), altitude_m=h)
-        if self._uplinks is not None:  # co-channel: rated against the uplinks in progress on the same channel
-            moves = self._uplinks.start(self._t, uavs, targets_list, [self._channel[i] for i in uavs], bits.tolist())
-            self._revise_hovers({m: v for m, v in moves.items() if m not in uavs})
-            rate = np.array([self._uplinks.active[i].rate_bps for i in uavs])
-        else:
-            rate = self._rate_bps(gain[:k])
-        duration = bits / rate  # with co-channel the tracker's end is t + Q / R too: exactly Q / R for a hover alone
-        lost = lost_packets(backlog, cap)
-        self._backlog[targets] = 0.0
-        self._n_full -= int(np.count_nonzero(backlog >= cap))
-        self.stats.device_bits[targets] += bits  # targets are distinct (exclusive)
-        p_h_uw = 1e6 * self._harvest_w(received_power_w(gain[k:], cfg.downlink_power_w))
-        n_eh = np.bincount(hover_idx, minlength=k)
-        sum_p_h_uw = np.bincount(hover_idx, weights=p_h_uw, minlength=k)
-
-        per_uav = self.stats.per_uav
-        first = 0  # np.nonzero lists the charged devices hover by hover: hover k's are devices[first:first + n_k]
-        for i, device, r, t_k, q, n_k, p_uw, lost_k in zip(
-            uavs, targets.tolist(), rate.tolist(), duration.tolist(), bits.tolist(), n_eh.tolist(),
-            sum_p_h_uw.tolist(), lost.tolist(),
-        ):
-            self._busy[i] = True
-            self._hover_end_s[i] = self._t + t_k
-            self._hover_charge_uw[i] = p_uw
-            rows[i][0] = r / cfg.bandwidth_hz
-            rows[i][1] = n_k + p_uw
-            if cfg.include_hover_energy:
-                rows[i][2] -= self._p_hov_w * t_k / cfg.slot_s
-            rows[i][3] += cfg.aux_hover_bonus
-            per_uav["served"][i] += 1
-            per_uav["sum_rate"][i] += r / cfg.bandwidth_hz
-            per_uav["rate_sum_bps"][i] += r
-            per_uav["data_bits"][i] += q
-            per_uav["harvested_energy_uj"][i] += p_uw * t_k
-            per_uav["charged_devices"][i] += n_k
-            per_uav["packets_lost"][i] += lost_k
-            hovers[i] = HoverStart(device, r, t_k, devices[first:first + n_k], self._channel[i])
-            first += n_k
-
-    def _revise_hovers(self, moves: Mapping[int, tuple[Uplink, float]]) -> None:
-        """Co-channel: hovers whose end moved (from the old end to ``uplink.end_s``) as other uplinks on their
-        channel started or ended. Their charging lasts the new duration, and the rate metrics become the hover's
-        mean rate Q / duration; the reward r_dc stays the rate at the start, the only one known when it is given."""
-        per_uav, w = self.stats.per_uav, self.config.bandwidth_hz
-        for i, (uplink, old) in moves.items():
-            new, q, began = uplink.end_s, uplink.bits, uplink.start_s
-            self._hover_end_s[i] = new
-            per_uav["harvested_energy_uj"][i] += self._hover_charge_uw[i] * (new - old)
-            if q == 0.0:
-                continue  # an empty buffer's hover: no rate to revise (and a zero duration)
-            change = q / (new - began) - q / (old - began)
-            per_uav["rate_sum_bps"][i] += change
-            per_uav["sum_rate"][i] += change / w
 
     def _where(self) -> Where:
         return Where(self._pos, self._dev_xy, self._backlog, self._lam_pps)
@@ -914,20 +781,18 @@ class UAVNetworkEnv(ParallelEnv):
         ]
         packed = np.array(own, dtype=np.float32)
         obs, vectors, copies = packed[:, :6], packed[:, 6:10], packed[:, 10:]
-        parts = [obs]
-        if self._3d:
-            parts.append(np.array(self._alt)[:, None] / cfg.altitude_max_m)
+        flight = self._flight
+        parts = [obs, *flight.height_columns(self._alt)]
         if n > 1:
-            xy, scale = np.array(self._pos), self._area_m
-            if self._3d:
-                xy, scale = np.column_stack([xy, self._alt]), np.append(scale, cfg.altitude_max_m)
-            others = (xy[None, :, :] - xy[:, None, :]) / scale  # [i, j] = position of j relative to i
-            parts.append(others[self._offdiag].reshape(n, self._other_dim * (n - 1)))
+            xy = flight.points(self._pos, self._alt)
+            others = (xy[None, :, :] - xy[:, None, :]) / flight.scale(self._area_m)  # [i, j]: j relative to i
+            parts.append(others[self._offdiag].reshape(n, flight.other_dim * (n - 1)))
         if self._learned_targets:
             parts.append(self._rule.features(self._target, self._pos, self._dev_xy, self._dev_z, self._backlog,
                                              self._area_m))
         if self._learned_channels:
-            load = np.bincount([c for c, b in zip(self._channel, self._busy) if b], minlength=cfg.num_channels)
+            hovering = self._hovers
+            load = np.bincount([c for c, b in zip(hovering.channel, hovering.busy) if b], minlength=cfg.num_channels)
             parts.append(np.broadcast_to(load / n, (n, cfg.num_channels)))
         if len(parts) > 1:
             obs = np.concatenate(parts, axis=1, dtype=np.float32)
