@@ -180,3 +180,20 @@ def test_a_preset_loads_by_name_from_any_directory(tmp_path, monkeypatch):
         load_env_config(CONFIGS / "multi_uav.yaml")
     with pytest.raises(ConfigError, match="'multi_uv' not found: neither a file nor a preset.*multi_uav_static"):
         resolve_env_config("multi_uv")
+
+
+def test_a_config_written_before_the_moves_were_the_envs_loads_into_the_same_experiment(tmp_path):
+    from marl_uav.envs import MovesConfig
+    from marl_uav.experiment import load_experiment
+
+    # An old run directory's config.yaml: the moves were algo fields, the target frame a yaw encoding.
+    old = write(tmp_path, "algo:\n  yaw_encoding: target\n  fit_slots: true\n  stay_in_area: true\n"
+                          "  heading_limit_deg: 0\n  gamma: 0.95\n", "old.yaml")
+    experiment = load_experiment(old)
+    assert experiment.moves == MovesConfig(frame="target", heading_limit_deg=0.0, fit_slots=True, stay_in_area=True)
+    assert experiment.algo.yaw_encoding == "vector" and experiment.algo.gamma == 0.95
+    new = write(tmp_path, "moves:\n  frame: target\n  heading_limit_deg: 0\n  fit_slots: true\n  stay_in_area: true\n"
+                          "algo:\n  yaw_encoding: vector\n  gamma: 0.95\n", "new.yaml")
+    assert load_experiment(new) == experiment
+    with pytest.raises(ConfigError, match=r"'fit_slots' is not a field of algo; did you mean moves.fit_slots"):
+        load_experiment(new, ["algo.fit_slots=false"])
