@@ -45,6 +45,15 @@ The settings (changed from BenchMARL's yaml defaults) and why
       per env), 1000 optimizer steps of 128 a batch (the defaults).
     - evaluation, loggers, checkpoints and rendering off (we evaluate on our own seeds); torch threads 1.
     The action box stays [0, 1]: BenchMARL's TanhNormal / TanhDelta take the box's bounds from the spec.
+
+What it reached (MASAC, these settings, 12 min each on a shared 2-core CPU, seeds 0-4; runs.json, tag
+"final: masac A"; ``--summarize "final: masac A"`` prints the table and bootstrap intervals)
+    Evaluation episodes 10000..10009: mean speed flown 17.1 m/s [16.3, 18.0] (95 % bootstrap over seeds), never
+    still, 124 served [117, 132], team return -1.005e6 [-1.030e6, -0.982e6]; the line at 10 m/s: -1.025e6, 78.9
+    served; at 13.5 m/s (best on validation): -0.983e6, 104.9 served. Its speed keeps rising with training:
+    the runs that got 54k frames (the CPU was shared) fly 15.9-16.5 m/s and tie the 13.5 m/s line
+    (-0.979e6 to -0.986e6), the two that got 96k fly 18.2-18.5 m/s and fall below the 10 m/s line (-1.03e6 to
+    -1.05e6: 151-154 W of flight power against the line's 132 W).
 """
 
 from __future__ import annotations
@@ -54,6 +63,7 @@ import json
 import math
 import os
 import sys
+import tempfile
 import time
 from datetime import datetime, timezone
 from pathlib import Path
@@ -369,7 +379,7 @@ def main() -> None:
         import fcntl
 
         RESULTS.parent.mkdir(parents=True, exist_ok=True)
-        with open(RESULTS.with_suffix(".lock"), "w") as lock:  # two runs may end together
+        with open(Path(tempfile.gettempdir()) / "outside_learners_runs.lock", "w") as lock:  # two runs may end together
             fcntl.flock(lock, fcntl.LOCK_EX)
             runs = json.loads(RESULTS.read_text()) if RESULTS.exists() else []
             runs.append(record)

@@ -1,18 +1,18 @@
-# BenchMARL's MASAC on the 3-UAV env through its speed-only moves (venv: see benchmarks/outside_learners.py).
+# BenchMARL's MASAC on the 3-UAV env through its speed-only moves: the few lines of docs/usage.md, run as they are
+# (from a scratch directory: BenchMARL writes its run folder into the current one; venv: benchmarks/outside_learners.py).
 from benchmarl.algorithms import MasacConfig
 from benchmarl.environments.pettingzoo.common import PettingZooClass
 from benchmarl.experiment import Experiment, ExperimentConfig
 from benchmarl.models.mlp import MlpConfig
 from torchrl.envs import PettingZooWrapper, RewardScaling
 
-from marl_uav.config import load_env_config
 from marl_uav.envs import Moves, MovesConfig, UAVNetworkEnv
 
 
 class UAVMoves(PettingZooClass):
     def get_env_fun(self, num_envs, continuous_actions, seed, device):
         return lambda: PettingZooWrapper(
-            Moves(UAVNetworkEnv(load_env_config("configs/multi_uav_static.yaml")),
+            Moves(UAVNetworkEnv("multi_uav_static"),
                   MovesConfig(frame="target", heading_limit_deg=0.0, fit_slots=True, stay_in_area=True)),
             return_state=True, use_mask=False, seed=seed, device=device)
 
