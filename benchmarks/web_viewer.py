@@ -17,10 +17,12 @@ from __future__ import annotations
 
 import argparse
 import io
+import shutil
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -56,13 +58,16 @@ def class_pixels(png: bytes) -> list[int]:
     return close.sum(axis=0).tolist()
 
 
-def browser(chromium: str, driver: str):
+def browser(chromium: str, driver: str, profile: Path):
+    """Headless Chromium under chromedriver, with a profile of its own in ``profile``: a browser left behind by an
+    earlier run (one whose quit went unanswered on a busy machine) holds the default profile, and a new one started
+    on that profile would hand its pages to the old one."""
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
     options = webdriver.ChromeOptions()
     options.binary_location = chromium
-    for flag in CHROMIUM_FLAGS:
+    for flag in (*CHROMIUM_FLAGS, f"--user-data-dir={profile}"):
         options.add_argument(flag)
     return webdriver.Chrome(service=Service(driver), options=options)
 
@@ -91,7 +96,8 @@ def watch(out: Path, episodes: int, timeout_s: float, chromium: str, driver: str
         from selenium.common.exceptions import WebDriverException
         from urllib3.exceptions import HTTPError
 
-        page = browser(chromium, driver)
+        profile = Path(tempfile.mkdtemp(prefix="web_viewer_chromium_"))
+        page = browser(chromium, driver, profile)
         try:
             began = time.monotonic()
             page.set_page_load_timeout(timeout_s)
@@ -114,6 +120,9 @@ def watch(out: Path, episodes: int, timeout_s: float, chromium: str, driver: str
                 return f"the map did not show the recording within {timeout_s:g} s (class pixels {counts})"
         finally:
             page.quit()
+            # A browser that did not answer the quit would live on: every process of this profile is ended.
+            subprocess.run(["pkill", "-f", f"--user-data-dir={profile}"], check=False)
+            shutil.rmtree(profile, ignore_errors=True)
         if run.poll() is not None:
             return f"the run stopped serving by itself (exit status {run.returncode})"
         run.send_signal(signal.SIGINT)
