@@ -121,7 +121,7 @@ def watch(out: Path, episodes: int, timeout_s: float, chromium: str, driver: str
         finally:
             page.quit()
             # A browser that did not answer the quit would live on: every process of this profile is ended.
-            subprocess.run(["pkill", "-f", f"--user-data-dir={profile}"], check=False)
+            subprocess.run(["pkill", "-f", f"user-data-dir={profile}"], check=False)
             shutil.rmtree(profile, ignore_errors=True)
         if run.poll() is not None:
             return f"the run stopped serving by itself (exit status {run.returncode})"

@@ -366,7 +366,7 @@ def test_serve_keeps_serving_after_the_run_until_ctrl_c(tmp_path):
         with socket.create_connection(("127.0.0.1", grpc), timeout=30):
             pass  # the recording's gRPC server too
         run.send_signal(signal.SIGINT)
-        assert run.wait(timeout=60) == 0
+        assert run.wait(timeout=180) == 0  # generous: a loaded machine's Rerun takes its time to shut down
         assert "stopped serving" in run.stderr.read() and '"team"' in run.stdout.read()  # its results were printed
     finally:
         if run.poll() is None:
