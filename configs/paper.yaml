@@ -62,6 +62,8 @@ env:
   aux_overflow_coef: 5.0                # r_aux -= coef N_d
   aux_hover_bonus: 500.0                # r_aux += bonus on a step where a hover starts
   aux_collision_coef: 100.0             # r_aux -= coef per near collision of a UAV that acted (N > 1)
+  objective: paper                      # 'paper': the thesis' reward (SPEC section 2); 'data': Mbit, uJ, -kJ, -collisions a step
+  data_weights: [1.0, 0.01, 1.0, 1.0]   # [Mbit per Mbit, per uJ, per kJ, per near collision] of the 'data' objective
   # --- N UAVs (SPEC section 3); these defaults keep num_uavs = 1 the paper's system
   arrival_check: endpoint               # 'endpoint': slot ends within D_dc (paper); 'segment': path passes within it
   interference: none                    # 'none': orthogonal uplinks; 'co_channel': SINR over concurrent uplinks

@@ -35,6 +35,7 @@ Association = Literal["priority", "nearest", "learned"]
 ChannelChoice = Literal["fixed", "learned"]
 DeviceLayout = Literal["uniform", "clustered"]
 HoverRelease = Literal["slot", "exact"]
+Objective = Literal["paper", "data"]
 
 
 class ConfigError(ValueError):
@@ -187,6 +188,14 @@ class EnvConfig(Validated):
     aux_overflow_coef: float = param(5.0, "", "r_aux -= coef N_d")
     aux_hover_bonus: float = param(500.0, "", "r_aux += bonus on a step where a hover starts")
     aux_collision_coef: float = param(100.0, "", "r_aux -= coef per near collision of a UAV that acted (N > 1)")
+    objective: Objective = param(
+        "paper", "", "'paper': the thesis' reward [r_dc, r_eh, r_ec, r_aux]; 'data': each step's [Mbit uploaded, "
+        "uJ harvested, -kJ spent, -near collisions], scored with data_weights"
+    )
+    data_weights: tuple[float, float, float, float] = param(
+        (1.0, 0.01, 1.0, 1.0), "Mbit per unit", "objective 'data': weights of [Mbit, uJ, kJ, near collision] in its "
+        "w . r: the data, less 1 Mbit a kJ spent and a near collision, plus 0.01 Mbit a uJ harvested"
+    )
     # --- N UAVs (SPEC section 3) ------------------------------------------------------------
     arrival_check: ArrivalCheck = param(
         "endpoint", "", "'endpoint': hover if the slot ends within D_dc (paper); "
@@ -262,8 +271,14 @@ class EnvConfig(Validated):
             ("candidates_k", self.association != "learned" or self.candidates_k <= self.num_devices,
              f"must be <= num_devices ({self.num_devices}) with association 'learned'"),
             ("num_channels", self.num_channels >= 1, "must be >= 1"),
+            ("data_weights", all(w >= 0 for w in self.data_weights), "must be 4 weights >= 0"),
         ]
         return rules
+
+    def with_reward_weights(self, weights: tuple[float, float, float, float]) -> Self:
+        """This config scoring its scalar reward with ``weights``: the objective's own (``weights``, or
+        ``data_weights`` under objective 'data')."""
+        return self.replace(**{"data_weights" if self.objective == "data" else "weights": tuple(weights)})
 
     @property
     def hover_power_w(self) -> float:

@@ -55,6 +55,7 @@ class Hovers:
         self.busy = [False] * n
         self.end_s = [0.0] * n
         self.charge_uw = [0.0] * n  # harvested power of each UAV's hover, summed over the devices it charges
+        self.rate_bps = [0.0] * n  # upload rate of each UAV's (last) hover at its start
         self.channel = [i % self.config.num_channels for i in range(n)]  # channel of each UAV's (last) uplink
         self.uplinks = (Uplinks(gain_matrix, self._rate_bps, self.config.uplink_power_w)
                         if self._co_channel and gain_matrix is not None else None)
@@ -121,6 +122,7 @@ class Hovers:
             self.busy[i] = True
             self.end_s[i] = t_s + t_k
             self.charge_uw[i] = p_uw
+            self.rate_bps[i] = r
             rows[i][0] = r / cfg.bandwidth_hz
             rows[i][1] = n_k + p_uw
             if cfg.include_hover_energy:
@@ -130,6 +132,19 @@ class Hovers:
             hovers[i] = HoverStart(device, r, t_k, devices[first:first + n_k], self.channel[i])
             first += n_k
         return int(np.count_nonzero(waiting >= cap))
+
+    def ahead(self, i: int, t_s: float) -> tuple[float, float]:
+        """Of UAV i's hover, the bits still to upload and the uJ still to harvest after ``t_s`` (0 once it ended):
+        at the rate of the moment under co-channel interference, else at the hover's own rate."""
+        left_s = self.end_s[i] - t_s
+        if left_s <= 0.0:
+            return 0.0, 0.0
+        if self.uplinks is not None:
+            uplink = self.uplinks.active.get(i)
+            bits = 0.0 if uplink is None else max(uplink.bits_left - uplink.rate_bps * (t_s - uplink.since_s), 0.0)
+        else:
+            bits = self.rate_bps[i] * left_s
+        return bits, self.charge_uw[i] * left_s
 
     def revise(self, moves: Mapping[int, tuple[Uplink, float]], stats: EpisodeStats) -> None:
         """Co-channel: hovers whose end moved (from the old end to ``uplink.end_s``) as other uplinks on their

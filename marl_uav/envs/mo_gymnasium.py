@@ -42,13 +42,14 @@ class MOUAVNetworkEnv(gymnasium.Env):
 
     def __init__(self, config: EnvConfig | str | None = None, *, scale: float = 1.0, render_mode: str | None = None,
                  moves: MovesConfig | None = None, **overrides: Any) -> None:
-        self._env = Moves(UAVNetworkEnv(config, render_mode=render_mode, **overrides), moves)
+        env = UAVNetworkEnv(config, render_mode=render_mode, **overrides)
+        self._env = Moves(env, moves)
         if self._env.config.num_uavs != 1:
             raise ValueError(f"num_uavs = {self._env.config.num_uavs}: the MO-Gymnasium adapter is single-agent (1)")
         if not scale > 0:
             raise ValueError(f"scale = {scale}: must be > 0")
         self._agent = self._env.possible_agents[0]
-        w = np.asarray(self._env.config.weights, dtype=np.float64)
+        w = np.asarray(env.reward_weights, dtype=np.float64)
         #: reward = r @ fold: column i is scale * (3 w_i e_i + w_aux e_aux).
         self._fold = np.zeros((NUM_OBJECTIVES + 1, NUM_OBJECTIVES))
         self._fold[np.arange(NUM_OBJECTIVES), np.arange(NUM_OBJECTIVES)] = NUM_OBJECTIVES * w[:NUM_OBJECTIVES]

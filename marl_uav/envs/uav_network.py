@@ -47,8 +47,15 @@ Options (docs/model.md gives each with its source; defaults keep N = 1 the paper
     the other uplinks on its channel over its whole duration), ``device_layout: clustered``, and
     ``hover_release: exact`` (a UAV freed mid-slot flies its next action from that moment).
 
-Reward
-    Each UAV gets a vector ``r = [r_dc, r_eh, r_ec, r_aux]``:
+Reward (``objective``; :mod:`marl_uav.envs.rewards`)
+    ``objective: paper`` (the default) is the thesis' reward below. ``objective: data`` pays each UAV, on every
+    step, ``r = [Mbit uploaded in the step, uJ its hovers' devices harvested in it, -kJ it spent in it (flight and
+    hover), -its near collisions]`` (the last only on a step it acted), scored with ``data_weights`` (default
+    ``[1, 0.01, 1, 1]``: the return reads as Mbit collected less 1 Mbit a kJ); an upload pays as it proceeds,
+    so a hover that straddles slots pays each its part and a hover over an empty buffer pays nothing.
+    ``env.reward_weights`` is the w in use.
+
+    Under ``objective: paper`` each UAV gets a vector ``r = [r_dc, r_eh, r_ec, r_aux]``:
 
     - ``r_dc = R/W`` (bit/s/Hz) on a step on which its hover starts, else 0;
     - ``r_eh = n_eh + sum_i P_h,i [uW]`` over the ``n_eh`` devices that hover charges, else 0;
@@ -57,7 +64,8 @@ Reward
     - ``r_aux = -100 (|dx/X| + |dy/Y|) - 10 N_f - 5 N_d + 500 [hover started]
       - 100 (near collisions)``, where ``(dx, dy)`` is measured to the target of this slot.
 
-    A UAV that was hovering throughout the step acted on nothing and gets the zero vector. With
+    A UAV that was hovering throughout the step acted on nothing and gets the zero vector (under 'data' it is
+    paid what its upload sent and its charging harvested, less its hover energy). With
     ``team_reward`` every UAV gets the team's vector: the sum of the vectors, in which the shared
     ``-5 N_d`` counts once. The reward returned is the scalar ``w . r`` (``weights``), or the float32
     vector itself with ``vector_reward=True`` (MOMAland convention, with ``reward_spaces`` /
@@ -126,6 +134,7 @@ from marl_uav.envs.layouts import (
 )
 from marl_uav.envs.targets import Where, make_target_rule
 from marl_uav.envs.hovers import HoverStart, Hovers
+from marl_uav.envs.rewards import make_reward
 from marl_uav.metrics import EpisodeStats
 from marl_uav.physics import (
     PowerCurve,
@@ -218,6 +227,7 @@ class UAVNetworkEnv(ParallelEnv):
         self._hovers = Hovers(cfg, self._flight, self._gain, self._rate_bps, self._harvest_w, self._p_hov_w,
                               self.action_layout.get("channels"))  # who hovers until when: hovers.py
         self._rule = make_target_rule(cfg, self.action_layout.get("targets"))  # association: how targets are chosen
+        self._reward = make_reward(cfg)  # the objective: what a step pays (rewards.py)
         self._learned_targets = self._rule.learned
         self._action_dim = max(part.stop for part in self.action_layout.values())
         self.observation_layout = observation_layout(cfg)
@@ -286,6 +296,7 @@ class UAVNetworkEnv(ParallelEnv):
         self._t = 0.0
         self._next_move_s = cfg.mobility_interval_s
         self._hovers.reset(n, self._gain_matrix)
+        self._reward.reset(n)
         self._carry_s = [0.0] * n  # hover_release 'exact': time since the upload ended, flown by the next move
         self._n_rejected = [0] * n
         self._target = [-1] * n
@@ -378,11 +389,12 @@ class UAVNetworkEnv(ParallelEnv):
 
         # 4. Near collisions at the end of the slot: counted for both UAVs of a pair (and once for the team),
         #    penalised only for the UAVs that acted in the slot (a hovering UAV cannot avoid one).
+        close_counts = None
         if n > 1:
             xy = flight.points(pos, self._alt)
             diff = xy[:, None, :] - xy[None, :, :]
             close = ((diff * diff).sum(axis=2) < cfg.safety_distance_m ** 2) & self._offdiag
-            counts = close.sum(axis=1).tolist()
+            close_counts = counts = close.sum(axis=1).tolist()
             stats.came_close(counts)
             for i, count in enumerate(counts):
                 if count and not busy[i]:
@@ -421,22 +433,17 @@ class UAVNetworkEnv(ParallelEnv):
         # Overflow is N_d summed over slots of mission time: the slot, then a jump of t seconds as t / dt slots.
         stats.overflow += slot_full + self._n_full * jump / dt
 
-        # 7. Rewards, observations, truncation and infos. The overflow term -5 N_d goes to every UAV that acted
-        #    (at least one did: the clock never stops with every UAV busy); the team's reward counts it once.
-        shared = -cfg.aux_overflow_coef * self._n_full
-        acted = n - sum(busy)
-        for i in range(n):
-            if not busy[i]:
-                rows[i][3] += shared
-        w_dc, w_eh, w_ec, w_aux = cfg.weights
-        scalars = [w_dc * r[0] + w_eh * r[1] + w_ec * r[2] + w_aux * r[3] for r in rows]  # each UAV's own w . r
-        team_scalar = sum(scalars) - w_aux * (acted - 1) * shared
-        stats.rewarded(scalars, team_scalar)
-        if cfg.team_reward:
-            team_row = [sum(col) for col in zip(*rows)]
-            team_row[3] -= (acted - 1) * shared
-            rows = [team_row] * n
-            scalars = [team_scalar] * n
+        # 7. Truncation, rewards (the objective's: rewards.py), observations and infos.
+        self._cycles += 1
+        over = self._t >= cfg.mission_s - _EPS_S or (cfg.max_cycles is not None and self._cycles >= cfg.max_cycles)
+        if over:
+            for i, idle_s in enumerate(carry):  # 'exact' release: time left unflown at the end was spent hovering
+                if idle_s:
+                    stats.hovered(i, idle_s, self._p_hov_w)
+                    carry[i] = 0.0
+        rows, scalars, own, team = self._reward.finish(rows, busy, self._n_full, close_counts, self._t, hovering,
+                                                       stats)
+        stats.rewarded(own, team)
         agents = self.agents
         obs, vectors, info_vectors = self._observe(rows)
         rewards = dict(zip(agents, vectors if self.vector_reward else scalars))
@@ -453,16 +460,10 @@ class UAVNetworkEnv(ParallelEnv):
                 infos[a] = {"reward_vector": info_vectors[i], "target": targets[i], "busy": busy_now[i],
                             "hover_device": hover.device, "hover_rate_bps": hover.rate_bps,
                             "hover_duration_s": hover.duration_s, "hover_charged_devices": len(hover.charged)}
-        self._cycles += 1
-        over = self._t >= cfg.mission_s - _EPS_S or (cfg.max_cycles is not None and self._cycles >= cfg.max_cycles)
         terminations = dict.fromkeys(agents, False)
         truncations = dict.fromkeys(agents, over)
         if over:
             self.agents = []
-            for i, idle_s in enumerate(carry):  # 'exact' release: time left unflown at the end was spent hovering
-                if idle_s:
-                    stats.hovered(i, idle_s, self._p_hov_w)
-                    carry[i] = 0.0
             if self.episode_info:
                 summary = self.episode_summary()
                 for info in infos.values():
@@ -547,6 +548,11 @@ class UAVNetworkEnv(ParallelEnv):
             return self.targets
         parsed = self._parse_actions(actions)
         return np.array(self._rule.choice(self._target, parsed, self._hovers.busy, self._where()), dtype=np.int64)
+
+    @property
+    def reward_weights(self) -> tuple[float, float, float, float]:
+        """The weights w of the scalar reward ``w . r``: ``weights`` (objective 'paper') or ``data_weights``."""
+        return self._reward.weights
 
     @property
     def mission_time_s(self) -> float:

@@ -178,7 +178,9 @@ def main(argv: list[str] | None = None) -> int:
         weights = parse_weights(args.weights) if args.weights is not None else None
         if args.baseline:
             overrides = {"num_uavs": args.uavs} if args.uavs is not None else {}
-            config = resolve_env_config(args.config, **overrides, **({"weights": weights} if weights else {}))
+            config = resolve_env_config(args.config, **overrides)
+            if weights is not None:
+                config = config.with_reward_weights(weights)
             env = UAVNetworkEnv(config)
             policy = make_baseline(args.baseline, config, args.seed, env)  # 'assign' plans on the env's state
             title = f"baseline {args.baseline} on {args.config or 'paper defaults'}"
@@ -188,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
             experiment, learner, checkpoint = load_trained(args.run_dir, args.checkpoint)
             config = experiment.env
             if weights is not None:
-                config = config.replace(weights=weights)
+                config = config.with_reward_weights(weights)
                 if learner.conditioned:
                     learner.set_preference(weights)
                 else:
