@@ -7,7 +7,9 @@
   ('learned' association: it flies at the best untargeted one) and uses channel i mod C.
 - :class:`AssignmentPolicy` ('learned' association) is a centralised planner: on every step it assigns
   all free UAVs at once to candidate devices by a minimum-cost assignment
-  (``scipy.optimize.linear_sum_assignment``) and flies each straight at its device.
+  (``scipy.optimize.linear_sum_assignment``) on the upload priority each earns per second, and flies each
+  straight at its device. :class:`DataGreedyPolicy` is the same matching on the bits each can expect to upload
+  per second of its time, flight included.
 - :class:`RandomPolicy` samples uniformly from the action box.
 - :func:`speed_sweep` runs the straight line at many cruise speeds and keeps each speed's summed
   reward vector, so its return under any weights follows without running it again.
@@ -31,7 +33,7 @@ from marl_uav.metrics import mean_std
 from marl_uav.physics import channel_gain, max_endurance_speed_mps, max_range_speed_mps, uplink_rate_bps
 
 Policy = Callable[[Mapping[str, NDArray[np.float32]]], dict[str, NDArray[np.float64]]]
-BASELINES = ("vmax", "vme", "vmr", "random", "assign")
+BASELINES = ("vmax", "vme", "vmr", "random", "assign", "greedy")
 _STOP_SHORT_M = 1e-3
 
 
@@ -112,24 +114,33 @@ class AssignmentPolicy:
     """Centralised assignment ('learned' association): all free UAVs matched to candidate devices at once.
 
     On every step the free UAVs and the devices in their candidate lists that no hovering UAV holds form a
-    cost matrix, cost = -q_j / (d_ij / V + Q_j / R_top + dt): minus the upload priority q_j = lambda_j L_j / L_max
-    earned per second of UAV time (flight at the cruise speed V, upload at the best rate R_top, directly
-    overhead, and the slot in which the hover starts). ``scipy.optimize.linear_sum_assignment`` minimises its
-    sum; a pair outside a UAV's candidates is not allowed. Each UAV scores its assigned candidate highest and
-    flies straight at it. A planner with the whole picture: it reads the env's state, not the observations.
+    matrix of what each pair earns per second of UAV time (:meth:`earned_per_s`); ``scipy.optimize.
+    linear_sum_assignment`` maximises its sum, a pair outside a UAV's candidates not allowed. Each UAV scores its
+    assigned candidate highest and flies straight at it at ``speed_mps``. Here the earning is the upload priority
+    q_j = lambda_j L_j / L_max over the time d_ij / V + Q_j / R_top + dt (flight at the cruise speed, upload at the
+    best rate R_top, directly overhead, and the slot in which the hover starts). A planner with the whole picture:
+    it reads the env's state, not the observations.
     """
 
     def __init__(self, env: UAVNetworkEnv, speed_mps: float) -> None:
         cfg = env.config
         if cfg.association != "learned":
-            raise ConfigError(f"association = {cfg.association!r}: the assignment baseline needs association "
-                              "'learned' (the env takes targets from the action's scores)")
+            raise ConfigError(f"association = {cfg.association!r}: the planners need association 'learned' (the env "
+                              "takes targets from the action's scores)")
         if not 0 < speed_mps <= cfg.max_speed_mps:
             raise ValueError(f"speed_mps = {speed_mps}: must be in (0, {cfg.max_speed_mps}]")
         self.env, self.speed_mps = env, speed_mps
         self._scores = action_layout(cfg)["targets"]
         self._top_rate_bps = overhead_rate_bps(cfg)
         self._straight = StraightLinePolicy(speed_mps, cfg)
+
+    def earned_per_s(self, distance_m: NDArray[np.float64], devices: NDArray[np.int64]) -> NDArray[np.float64]:
+        """[free UAV, device]: what the pair earns per second of the UAV's time (the upload priority here)."""
+        cfg, env = self.env.config, self.env
+        fill = env.buffers_packets[devices] / cfg.buffer_capacity_packets
+        priority = env.arrival_rates_pps[devices] * fill
+        seconds = distance_m / self.speed_mps + fill * cfg.full_buffer_bits / self._top_rate_bps + cfg.slot_s
+        return priority[None, :] / seconds
 
     def __call__(self, observations: Mapping[str, NDArray[np.float32]]) -> dict[str, NDArray[np.float64]]:
         env, cfg = self.env, self.env.config
@@ -144,13 +155,8 @@ class AssignmentPolicy:
             return actions
         uav_xy, dev_xy = env.uav_positions_m[free], env.device_positions_m[devices]
         distance_m = np.linalg.norm(dev_xy[None, :, :] - uav_xy[:, None, :], axis=2)
-        cap = cfg.buffer_capacity_packets
-        fill = env.buffers_packets[devices] / cap
-        priority = env.arrival_rates_pps[devices] * fill
-        seconds = distance_m / self.speed_mps + fill * cfg.full_buffer_bits / self._top_rate_bps + cfg.slot_s
-        cost = -priority[None, :] / seconds
         allowed = (devices[None, :, None] == candidates[free][:, None, :]).any(axis=2)  # [free UAV, device]
-        cost = np.where(allowed, cost, 1e9)
+        cost = np.where(allowed, -self.earned_per_s(distance_m, devices), 1e9)
         rows, cols = linear_sum_assignment(cost)
         for r, c in zip(rows.tolist(), cols.tolist()):
             if not allowed[r, c]:
@@ -165,6 +171,24 @@ class AssignmentPolicy:
         return actions
 
 
+class DataGreedyPolicy(AssignmentPolicy):
+    """The data-greedy planner: :class:`AssignmentPolicy`'s joint matching on the bits each UAV can expect to upload
+    per second of its time, flight included. A device reached after t_f = ceil(d / (V dt)) dt seconds of flight
+    holds min(L_j + lambda_j t_f, L_max) packets then, which upload at the best rate R_top in Q / R_top seconds;
+    the hover's last slot is counted half (the UAV is freed at the slot's end). It maximises data collected with
+    the time it spends, not the priority rule's urgency."""
+
+    def earned_per_s(self, distance_m: NDArray[np.float64], devices: NDArray[np.int64]) -> NDArray[np.float64]:
+        cfg, env = self.env.config, self.env
+        cap = cfg.buffer_capacity_packets
+        flight_s = np.ceil(distance_m / (self.speed_mps * cfg.slot_s) - 1e-9) * cfg.slot_s
+        packets = np.minimum(env.buffers_packets[devices][None, :] + env.arrival_rates_pps[devices][None, :] * flight_s,
+                             cap)
+        bits = packets / cap * cfg.full_buffer_bits
+        seconds = flight_s + bits / self._top_rate_bps + 0.5 * cfg.slot_s
+        return bits / seconds
+
+
 class RandomPolicy:
     """Uniform actions in the box of ``config``'s env, from its own seeded generator."""
 
@@ -177,14 +201,16 @@ class RandomPolicy:
 
 
 def make_baseline(name: str, config: EnvConfig, seed: int = 0, env: UAVNetworkEnv | None = None) -> Policy:
-    """The baseline policy called ``name`` (one of :data:`BASELINES`); 'assign' (the centralised assignment at
-    V_MR, 'learned' association) plans on ``env``'s state."""
+    """The baseline policy called ``name`` (one of :data:`BASELINES`); the planners 'assign' (the centralised
+    assignment) and 'greedy' (the data-greedy planner), at V_MR with 'learned' association, plan on ``env``'s
+    state."""
     if name == "random":
         return RandomPolicy(seed, config)
-    if name == "assign":
+    if name in ("assign", "greedy"):
         if env is None:
-            raise ValueError("the 'assign' baseline plans on the env's state: pass env=")
-        return AssignmentPolicy(env, baseline_speed_mps("vmr", config))
+            raise ValueError(f"the {name!r} baseline plans on the env's state: pass env=")
+        planner = AssignmentPolicy if name == "assign" else DataGreedyPolicy
+        return planner(env, baseline_speed_mps("vmr", config))
     return StraightLinePolicy(baseline_speed_mps(name, config), config)
 
 

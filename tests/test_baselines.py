@@ -146,3 +146,22 @@ def test_evaluate_flight_shows_the_straight_line_at_its_speed_with_no_heading_er
     assert flight["heading_error_deg"] == pytest.approx(0.0, abs=1e-6) and flight["off_30_deg"] == 0.0
     assert evaluate_cli.main(["--baseline", "vmr", "--episodes", "1", "--flight"]) == 0
     assert "flight, steps begun more than 20 m from the target: speed_mps" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("far_m", "chosen"), [(100.0, 1), (300.0, 0)])
+def test_the_data_greedy_planner_goes_where_the_bits_per_second_are_highest(far_m, chosen):
+    # At V_MR = 18.3 m/s: device 0, 10 m away with 500 of 5000 packets (1 Mbit), takes 1 slot of flight, 1e6 / R_top =
+    # 0.176 s of upload and half a slot: 0.60 Mbit/s. Device 1 holds a full buffer (10 Mbit, 1.762 s): 100 m away
+    # it is 6 slots off, 10 / 8.26 s = 1.21 Mbit/s, and the planner goes there; 300 m away it is 17 slots off,
+    # 10 / 19.26 s = 0.52 Mbit/s, and it takes the near one.
+    from marl_uav.baselines import DataGreedyPolicy
+
+    env = UAVNetworkEnv(num_devices=2, mobile_devices=0, association="learned", candidates_k=2, objective="data")
+    speed = baseline_speed_mps("vmr", env.config)
+    assert speed == pytest.approx(18.3, abs=0.05)
+    obs, _ = env.reset(seed=0, options={"uav_positions_m": [[50.0, 100.0]],
+                                         "device_positions_m": [[60.0, 100.0], [50.0 + far_m, 100.0]],
+                                         "buffers_packets": [500.0, 5000.0], "arrival_rates_pps": [0.0, 0.0]})
+    planner = DataGreedyPolicy(env, speed)
+    assert env.chosen_targets(planner(obs)).tolist() == [chosen]
+    assert env.chosen_targets(make_baseline("greedy", env.config, env=env)(obs)).tolist() == [chosen]
