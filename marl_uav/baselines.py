@@ -29,6 +29,7 @@ from scipy.optimize import linear_sum_assignment
 
 from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.envs import UAVNetworkEnv, action_bounds, action_layout, candidate_features, target_offset_m
+from marl_uav.envs.choices import bits_a_second
 from marl_uav.metrics import mean_std
 from marl_uav.physics import channel_gain, max_endurance_speed_mps, max_range_speed_mps, uplink_rate_bps
 
@@ -173,20 +174,18 @@ class AssignmentPolicy:
 
 class DataGreedyPolicy(AssignmentPolicy):
     """The data-greedy planner: :class:`AssignmentPolicy`'s joint matching on the bits each UAV can expect to upload
-    per second of its time, flight included. A device reached after t_f = ceil(d / (V dt)) dt seconds of flight
-    holds min(L_j + lambda_j t_f, L_max) packets then, which upload at the best rate R_top in Q / R_top seconds;
-    the hover's last slot is counted half (the UAV is freed at the slot's end). It maximises data collected with
-    the time it spends, not the priority rule's urgency."""
+    per second of its time, flight included (:func:`~marl_uav.envs.choices.bits_a_second`): a UAV flying straight
+    at a device hovers at the end of the first slot that ends within D_dc of it, its buffer grown meanwhile
+    (capped at L_max), and uploads at the rate of that point; the hover's last slot is counted half (the UAV is
+    freed at the slot's end). It maximises the data collected with the time spent, not the priority rule's
+    urgency."""
 
     def earned_per_s(self, distance_m: NDArray[np.float64], devices: NDArray[np.int64]) -> NDArray[np.float64]:
         cfg, env = self.env.config, self.env
-        cap = cfg.buffer_capacity_packets
-        flight_s = np.ceil(distance_m / (self.speed_mps * cfg.slot_s) - 1e-9) * cfg.slot_s
-        packets = np.minimum(env.buffers_packets[devices][None, :] + env.arrival_rates_pps[devices][None, :] * flight_s,
-                             cap)
-        bits = packets / cap * cfg.full_buffer_bits
-        seconds = flight_s + bits / self._top_rate_bps + 0.5 * cfg.slot_s
-        return bits / seconds
+        fill = np.minimum(env.buffers_packets[devices], cfg.buffer_capacity_packets) / cfg.buffer_capacity_packets
+        earned, _ = bits_a_second(distance_m, fill[None, :], env.arrival_rates_pps[devices][None, :], self.speed_mps,
+                                  cfg)
+        return earned
 
 
 class RandomPolicy:

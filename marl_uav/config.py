@@ -359,7 +359,7 @@ _Loader.add_implicit_resolver(
 )
 
 #: Sections a YAML file may hold: the env here, the learner and the run in marl_uav.experiment.
-SECTIONS = ("env", "moves", "algo", "train")
+SECTIONS = ("env", "moves", "choices", "algo", "train")
 
 
 def parse_value(text: str) -> Any:

@@ -150,10 +150,12 @@ def test_evaluate_flight_shows_the_straight_line_at_its_speed_with_no_heading_er
 
 @pytest.mark.parametrize(("far_m", "chosen"), [(100.0, 1), (300.0, 0)])
 def test_the_data_greedy_planner_goes_where_the_bits_per_second_are_highest(far_m, chosen):
-    # At V_MR = 18.3 m/s: device 0, 10 m away with 500 of 5000 packets (1 Mbit), takes 1 slot of flight, 1e6 / R_top =
-    # 0.176 s of upload and half a slot: 0.60 Mbit/s. Device 1 holds a full buffer (10 Mbit, 1.762 s): 100 m away
-    # it is 6 slots off, 10 / 8.26 s = 1.21 Mbit/s, and the planner goes there; 300 m away it is 17 slots off,
-    # 10 / 19.26 s = 0.52 Mbit/s, and it takes the near one.
+    # At V_MR = 18.3 m/s: device 0, 10 m away (on the D_dc disc) with 500 of 5000 packets (1 Mbit), is reached in one
+    # slot and stopped over: 1 + 1e6 / R_top (0.176 s) + half a slot = 1.676 s, 0.60 Mbit/s. Device 1 holds a full
+    # buffer (10 Mbit). 100 m away, the slot that ends within 10 m of it is the 5th (ceil(90 / 18.3)), 8.5 m off:
+    # at 13.1 m slant R = 4.79 Mbit/s, 2.09 s of upload, 10 / 7.59 s = 1.32 Mbit/s, and the planner goes there.
+    # 300 m away it is 16 slots off (ceil(290 / 18.3)), 7.2 m off, 2.0 s of upload: 0.54 Mbit/s, and it takes the
+    # near one.
     from marl_uav.baselines import DataGreedyPolicy
 
     env = UAVNetworkEnv(num_devices=2, mobile_devices=0, association="learned", candidates_k=2, objective="data")

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from marl_uav.config import ConfigError, EnvConfig, fields_markdown, load_env_config, resolve_env_config
+from marl_uav.config import ConfigError, EnvConfig, fields_markdown, load_env_config, read_sections, resolve_env_config
 from marl_uav.envs import UAVNetworkEnv
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
@@ -46,8 +46,14 @@ def test_presets_extend_the_paper(name, checks):
                          ids=lambda p: p.relative_to(CONFIGS).as_posix())
 def test_every_committed_config_loads_as_an_experiment(path):
     from marl_uav.experiment import load_experiment
+    from marl_uav.experiment.choice_train import load_choice_experiment
 
-    load_experiment(path)  # each section validated, every extends: found
+    if read_sections(path)["choices"]:  # the choice learner's (configs/association*.yaml)
+        load_choice_experiment(path)
+        with pytest.raises(ConfigError, match="choices"):
+            load_experiment(path)
+    else:
+        load_experiment(path)  # each section validated, every extends: found
 
 
 def test_yaml_reads_exponent_floats(tmp_path):

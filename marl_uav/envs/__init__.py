@@ -3,7 +3,8 @@
 The env (uav_network.py) keeps the API, the spaces, reset and step; each subsystem beside it has a module of its
 own: layouts.py (where each part of an action and an observation sits), targets.py (the association's target
 rules), uplinks.py (co-channel uplinks over a hover), mo_gymnasium.py (the MO-Gymnasium adapter); wrappers.py holds
-the moves (:class:`Moves`), the wrapper that decides what an action means for every client.
+the moves (:class:`Moves`), the wrapper that decides what an action means for every client; rewards.py the
+objectives; choices.py the wrapper in which each UAV chooses its next device (:class:`Choices`).
 """
 
 from marl_uav.envs.layouts import (
@@ -12,7 +13,8 @@ from marl_uav.envs.layouts import (
 )
 from marl_uav.envs.uav_network import HoverStart, UAVNetworkEnv, env, parallel_env
 from marl_uav.envs.wrappers import Moves, MovesConfig
+from marl_uav.envs.choices import Choices, ChoicesConfig
 
-__all__ = ["REJECTED_MOVES_SCALE", "HoverStart", "Moves", "MovesConfig", "UAVNetworkEnv", "action_bounds", "action_layout",
+__all__ = ["REJECTED_MOVES_SCALE", "Choices", "ChoicesConfig", "HoverStart", "Moves", "MovesConfig", "UAVNetworkEnv", "action_bounds", "action_layout",
            "candidate_features", "env", "observation_bounds", "observation_layout", "parallel_env", "position_m",
            "state_bounds", "target_offset_m"]

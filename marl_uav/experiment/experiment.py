@@ -110,6 +110,9 @@ def experiment_from_sections(
 ) -> Experiment:
     """Validate the ``env``, ``moves``, ``algo`` and ``train`` mappings into an :class:`Experiment`; errors name
     ``source``."""
+    if sections.get("choices"):
+        raise ConfigError(f"{source}: a 'choices' section configures the device-choosing learner "
+                          "(marl_uav.experiment.choice_train), not a DDPG run")
     sections = moved_to_moves(sections)
     return Experiment(**{name: from_mapping(cls, sections.get(name, {}), source, name, (origins or {}).get(name))
                          for name, cls in SECTION_TYPES.items()})

@@ -1,0 +1,298 @@
+"""Choices: a PettingZoo ``ParallelEnv`` wrapper in which each UAV chooses its next device and its speed, once a leg.
+
+Choices
+=======
+
+``Choices(env, ChoicesConfig(...))`` wraps a :class:`~marl_uav.envs.UAVNetworkEnv` with association 'learned'.
+A UAV *decides* when it is free and has no device to fly to: at reset, and when its hover ends. It then chooses
+one of its K candidates (the env's K nearest devices) and one of the ``speeds_mps``; the wrapper flies it straight
+at that device at that speed, stopping on it, slot after slot, until it hovers there, and the UAV decides again
+when the hover ends. One ``step`` runs the env's slots until some UAV decides (or the mission ends), so a step
+is a decision epoch of a semi-Markov decision process: ``infos[agent]["elapsed_s"]`` is the mission time it took.
+
+Action space (per agent)
+    ``Discrete(K S)``: action ``k S + s`` flies to candidate k (nearest first) at ``speeds_mps[s]``. Only the
+    agents that decide on a step act on it (``infos[agent]["deciding"]``, and the observation's mask); the
+    others' actions are ignored. A candidate another UAV holds, or one an agent earlier in agent order chose on
+    the same step, is passed over for the nearest free candidate; ``infos[agent]["choice"]`` is the action
+    flown (-1 when no candidate was free and the env's fallback, the nearest untargeted device, was flown to).
+
+Observation space (per agent)
+    ``Dict(observation=Box, action_mask=Box(0, 1, (K S,), int8))`` (PettingZoo's masking convention): the mask
+    is 0 for the candidates another UAV holds (all 1 when every candidate is held). The observation is
+    ``[own (3), candidates (K x 9), other UAVs ((N - 1) x 6)]``, flat; ``wrapper.observation_shapes`` gives the
+    three parts' shapes, so a policy can read them as sets:
+
+    - own: ``[x/X, y/Y, time left / T]``;
+    - each candidate, nearest first: ``[dx/X, dy/Y, d/diagonal, L/L_max, lambda/lambda_max, fill on arrival,
+      bits a second, slots to its disc / 10, held]``: the fill it will have when a UAV at V_max arrives (arrivals
+      during the flight, capped at L_max), the data-greedy planner's bits per second of UAV time for it at V_max
+      (:func:`bits_a_second`) over the overhead rate, (d - D_dc) / (V_max dt), and 1 if another UAV holds it;
+    - each other UAV, in agent order: ``[dx/X, dy/Y, its target's dx/X, dy/Y (from this UAV), busy, hover
+      time left / full-buffer upload time]``.
+
+Rewards
+    Each agent's env rewards summed over the slots of the step (``infos[agent]["reward_vector"]``: the vectors'
+    sum). Train on the env's ``objective: data``: the paper's reward pays hovers, which a chooser farms.
+
+Everything else (the state, ``episode_summary``, the env's attributes) is the env's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+from pettingzoo.utils import BaseParallelWrapper
+
+from marl_uav.config import ConfigError, EnvConfig, Validated, param
+from marl_uav.envs.uav_network import UAVNetworkEnv
+from marl_uav.physics import channel_gain, uplink_rate_bps
+
+OWN_FEATURES = 3
+CANDIDATE_FEATURES = 9
+#: Where the data-greedy planner's score sits among a candidate's features.
+GREEDY_SCORE = 6
+OTHER_FEATURES = 6
+_STOP_SHORT_M = 1e-3
+
+
+def straight_arrival(distance_m: NDArray, speed_mps: float, slot_s: float, dc_radius_m: float) -> tuple[NDArray, NDArray]:
+    """(flight seconds, horizontal offset in m at which the hover starts) of a UAV flying straight at a device
+    ``distance_m`` away at ``speed_mps``, stopping on it: it hovers at the end of the first slot that ends within
+    D_dc of the device (SPEC section 1), so a device up to D_dc + V dt away is reached in one slot, at the disc's
+    edge rather than overhead."""
+    slots = np.maximum(np.ceil((distance_m - dc_radius_m) / (speed_mps * slot_s) - 1e-9), 1.0)
+    return slots * slot_s, np.maximum(distance_m - speed_mps * slots * slot_s, 0.0)
+
+
+def upload_rate_bps(offset_m: NDArray, config: EnvConfig) -> NDArray:
+    """The uplink rate (eq 3.12, no interference) to a UAV at ``altitude_m`` hovering ``offset_m`` off its device."""
+    gain = channel_gain(np.sqrt(offset_m * offset_m + config.altitude_m ** 2), **config.channel_kwargs())
+    return uplink_rate_bps(gain, **config.rate_kwargs())
+
+
+def bits_a_second(distance_m: NDArray, fill: NDArray, rate_pps: NDArray, speed_mps: float,
+                  config: EnvConfig) -> tuple[NDArray, NDArray]:
+    """(bits a second of UAV time, buffer fill on arrival) of flying to devices ``distance_m`` away whose buffers
+    hold ``fill`` (of L_max) and grow at ``rate_pps``: the bits on arrival over the flight (:func:`straight_arrival`),
+    the upload at the rate of the arrival point and half a slot (a UAV is freed at a slot's end). The data-greedy
+    planner's score."""
+    cap = config.buffer_capacity_packets
+    flight_s, offset_m = straight_arrival(distance_m, speed_mps, config.slot_s, config.dc_radius_m)
+    arrival_fill = np.minimum(fill + rate_pps * flight_s / cap, 1.0)
+    bits = arrival_fill * config.full_buffer_bits
+    return bits / (flight_s + bits / upload_rate_bps(offset_m, config) + 0.5 * config.slot_s), arrival_fill
+
+
+@dataclass(frozen=True)
+class ChoicesConfig(Validated):
+    """The speeds a UAV may choose for a leg (:class:`Choices`)."""
+
+    speeds_mps: tuple[float, ...] = param((14.0, 18.0, 20.0), "m/s", "the cruise speeds a UAV chooses among for "
+                                          "its flight to the next device (each in (0, max_speed_mps])")
+
+    def _rules(self) -> list[tuple[str, bool, str]]:
+        return [("speeds_mps", len(self.speeds_mps) >= 1 and all(v > 0 for v in self.speeds_mps),
+                 "must be one or more speeds > 0")]
+
+
+class Choices(BaseParallelWrapper):
+    """Each UAV chooses its next device among its candidates, and its speed; the module docstring is the manual."""
+
+    def __init__(self, env: UAVNetworkEnv, config: ChoicesConfig | None = None) -> None:
+        super().__init__(env)
+        cfg = env.config
+        self.choices = config = config or ChoicesConfig()
+        if cfg.association != "learned":
+            raise ConfigError(f"association = {cfg.association!r}: Choices needs association 'learned' (the env "
+                              "takes each UAV's device from the action's candidate scores)", "association")
+        too_fast = [v for v in config.speeds_mps if v > cfg.max_speed_mps]
+        if too_fast:
+            raise ConfigError(f"speeds_mps = {list(config.speeds_mps)}: {too_fast} exceed max_speed_mps "
+                              f"({cfg.max_speed_mps})", "speeds_mps")
+        self.config = cfg
+        n, k, s = cfg.num_uavs, cfg.candidates_k, len(config.speeds_mps)
+        self._k, self._s = k, s
+        self._layout = env.action_layout
+        self._dim = max(part.stop for part in self._layout.values())
+        self.observation_shapes = {"own": (OWN_FEATURES,), "candidates": (k, CANDIDATE_FEATURES),
+                                   "others": (n - 1, OTHER_FEATURES)}
+        size = OWN_FEATURES + k * CANDIDATE_FEATURES + (n - 1) * OTHER_FEATURES
+        box = spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float32)
+        mask = spaces.Box(0, 1, shape=(k * s,), dtype=np.int8)
+        self.observation_spaces = {a: spaces.Dict({"observation": box, "action_mask": mask})
+                                   for a in env.possible_agents}
+        self.action_spaces = {a: spaces.Discrete(k * s) for a in env.possible_agents}
+        self._top_rate_bps = float(uplink_rate_bps(channel_gain(cfg.altitude_m, **cfg.channel_kwargs()),
+                                                   **cfg.rate_kwargs()))
+        self._max_rate_pps = max(max(cfg.arrival_rates_pps), 1e-12)
+        self.slots_stepped = 0  # env steps run since construction: the env's sample throughput counts these
+
+    def observation_space(self, agent: str) -> spaces.Dict:
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Discrete:
+        return self.action_spaces[agent]
+
+    def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
+        self.env.reset(seed=seed, options=options)
+        n = self.config.num_uavs
+        self._device = [-1] * n  # the device each UAV flies to (-1: it decides; -2: it hovers)
+        self._fallback = [False] * n  # flying to the env's fallback device, which need not be a candidate
+        self._speed = [0.0] * n
+        self._t = 0.0
+        deciding = [True] * n
+        infos = {a: self._info(deciding[i], -1, 0.0, np.zeros(4)) for i, a in enumerate(self.possible_agents)}
+        return self._observe(deciding), infos
+
+    def step(self, actions: Mapping[str, Any]):
+        env, cfg = self.env, self.config
+        agents = self.possible_agents
+        n = cfg.num_uavs
+        flown = self._commit(actions)
+        rewards = np.zeros(n)
+        vectors = np.zeros((n, 4))
+        t0 = env.mission_time_s
+        while True:
+            deciding = self._deciding()
+            if any(deciding):
+                break
+            _, step_rewards, _, _, infos = env.step(self._env_actions())
+            self.slots_stepped += 1
+            for i, a in enumerate(agents):
+                rewards[i] += step_rewards[a]
+                vectors[i] += infos[a]["reward_vector"]
+                if infos[a]["hover_device"] >= 0:
+                    self._device[i] = -2  # hovering: it decides once its hover ends
+            if not env.agents:
+                deciding = [False] * n
+                break
+        elapsed = env.mission_time_s - t0
+        over = not env.agents
+        obs = self._observe(deciding)
+        infos = {a: self._info(deciding[i], flown[i], elapsed, vectors[i]) for i, a in enumerate(agents)}
+        return (obs, dict(zip(agents, rewards.tolist())), dict.fromkeys(agents, False), dict.fromkeys(agents, over),
+                infos)
+
+    # ------------------------------------------------------------------ internals
+    def _info(self, deciding: bool, choice: int, elapsed_s: float, vector: NDArray) -> dict[str, Any]:
+        return {"deciding": deciding, "choice": choice, "elapsed_s": elapsed_s,
+                "reward_vector": np.asarray(vector, dtype=np.float32)}
+
+    def _deciding(self) -> list[bool]:
+        """Which UAVs decide now: free, with no device to fly to (or one that left their candidates)."""
+        env = self.env
+        busy = env.busy.tolist()
+        candidates = env.candidates
+        out = []
+        for i, device in enumerate(self._device):
+            if busy[i]:
+                out.append(False)
+            elif device < 0:
+                out.append(True)
+            else:
+                out.append(not self._fallback[i] and device not in candidates[i])
+        return out
+
+    def _commit(self, actions: Mapping[str, Any]) -> list[int]:
+        """Take each deciding agent's choice, in agent order; returns each agent's action flown (-1: none)."""
+        env = self.env
+        deciding = self._deciding()
+        candidates = env.candidates
+        targets = env.targets.tolist()
+        held = {t for i, t in enumerate(targets) if not deciding[i]}
+        flown = [-1] * len(deciding)
+        for i, agent in enumerate(self.possible_agents):
+            if not deciding[i]:
+                continue
+            if agent not in actions:
+                raise ValueError(f"{agent} decides on this step: actions must hold its choice")
+            action = int(actions[agent])
+            if not 0 <= action < self._k * self._s:
+                raise ValueError(f"action of {agent} = {action}: must be in [0, {self._k * self._s})")
+            k, s = divmod(action, self._s)
+            row = candidates[i].tolist()
+            if row[k] in held:
+                k = next((j for j, d in enumerate(row) if d not in held), -1)
+            if k < 0:  # every candidate held: the env's fallback, the nearest untargeted device
+                free = np.ones(self.config.num_devices, dtype=bool)
+                free[list(held)] = False
+                gap = env.device_positions_m - env.uav_positions_m[i]
+                d2 = np.where(free, (gap * gap).sum(axis=1), np.inf)
+                self._device[i] = int(np.argmin(d2))
+            else:
+                self._device[i] = row[k]
+                flown[i] = k * self._s + s
+            self._fallback[i] = k < 0
+            held.add(self._device[i])
+            self._speed[i] = self.choices.speeds_mps[s]
+        return flown
+
+    def _env_actions(self) -> dict[str, NDArray[np.float64]]:
+        """Each free UAV flies straight at its device at its speed, stopping on it, its scores choosing it."""
+        env, cfg = self.env, self.config
+        pos, dev = env.uav_positions_m, env.device_positions_m
+        candidates = env.candidates
+        scores = self._layout["targets"]
+        channels = self._layout.get("channels")
+        actions = {}
+        for i, agent in enumerate(self.possible_agents):
+            action = np.zeros(self._dim)
+            device = self._device[i]
+            if device >= 0:
+                dx, dy = (dev[device] - pos[i]).tolist()
+                speed = min(self._speed[i], max(math.hypot(dx, dy) - _STOP_SHORT_M, 0.0) / cfg.slot_s)
+                action[0] = speed / cfg.max_speed_mps
+                action[1] = math.atan2(dy, dx) / math.pi
+                action[scores] = np.where(candidates[i] == device, 1.0, -1.0)
+            if channels is not None:
+                action[channels.start + i % cfg.num_channels] = 1.0
+            actions[agent] = action
+        return actions
+
+    def _observe(self, deciding: list[bool]) -> dict[str, dict[str, NDArray]]:
+        """Every agent's observation and mask (module docstring), from the env's state."""
+        env, cfg = self.env, self.config
+        n = cfg.num_uavs
+        area = np.array([cfg.area_width_m, cfg.area_height_m])
+        pos = env.uav_positions_m
+        dev = env.device_positions_m
+        cap = cfg.buffer_capacity_packets
+        candidates = env.candidates  # (N, K)
+        targets = env.targets
+        busy = env.busy
+        t = env.mission_time_s
+        gap = dev[candidates] - pos[:, None, :]  # (N, K, 2)
+        distance_m = np.sqrt((gap * gap).sum(axis=2))
+        fill = np.minimum(env.buffers_packets, cap)[candidates] / cap
+        rate = env.arrival_rates_pps[candidates]
+        earned_bps, arrival_fill = bits_a_second(distance_m, fill, rate, cfg.max_speed_mps, cfg)
+        slots_to_disc = np.maximum(distance_m - cfg.dc_radius_m, 0.0) / (cfg.max_speed_mps * cfg.slot_s)
+        others_targets = np.array([[t_ for j, t_ in enumerate(targets) if j != i] for i in range(n)]).reshape(n, n - 1)
+        held = (candidates[:, :, None] == others_targets[:, None, :]).any(axis=2)
+        candidate_part = np.stack([gap[..., 0] / area[0], gap[..., 1] / area[1],
+                                   distance_m / math.hypot(*area), fill, rate / self._max_rate_pps, arrival_fill,
+                                   earned_bps / self._top_rate_bps, slots_to_disc / 10.0, held.astype(np.float64)],
+                                  axis=2)
+        own = np.column_stack([pos / area, np.full(n, max(1.0 - t / cfg.mission_s, 0.0))])
+        parts = [own, candidate_part.reshape(n, -1)]
+        if n > 1:
+            full_upload_s = cfg.full_buffer_bits / self._top_rate_bps
+            left_s = np.where(busy, np.maximum(env.hover_end_s - t, 0.0), 0.0) / full_upload_s
+            target_xy = dev[targets]
+            rows = []
+            for i in range(n):
+                others = [j for j in range(n) if j != i]
+                rows.append(np.column_stack([(pos[others] - pos[i]) / area, (target_xy[others] - pos[i]) / area,
+                                             busy[others].astype(np.float64), left_s[others]]).ravel())
+            parts.append(np.array(rows))
+        flat = np.concatenate(parts, axis=1).astype(np.float32)
+        free = ~held
+        free[~free.any(axis=1)] = True  # every candidate held: any choice falls back alike
+        masks = np.repeat(free, self._s, axis=1).astype(np.int8)
+        return {a: {"observation": flat[i], "action_mask": masks[i]} for i, a in enumerate(self.possible_agents)}
