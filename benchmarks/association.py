@@ -33,8 +33,9 @@ from marl_uav.baselines import DataGreedyPolicy, AssignmentPolicy, StraightLineP
 from marl_uav.config import EnvConfig
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.envs.choices import Choices
+from marl_uav.config import ConfigError
 from marl_uav.experiment.choice_train import (
-    ChoiceExperiment, load_choice_experiment, load_net, read_curve, train_choices,
+    ChoiceExperiment, experiment_from_sections, load_choice_experiment, load_net, read_curve, train_choices,
 )
 from marl_uav.experiment.evaluate import EVALUATION_SEED
 from marl_uav.experiment.sweep_report import interval_estimates, mean_interval
@@ -196,13 +197,12 @@ def trial_name(kind: str, n: int, layout: str, seed: int) -> str:
 
 def run_trial(args: tuple) -> tuple[str, dict[str, Any]]:
     """Train (or resume) one run, then evaluate it: the record of the trial."""
-    kind, config_path, n, layout, seed, out, sets = args
+    kind, n, layout, seed, out, sets = args
     import torch
 
     torch.set_num_threads(1)
     name = trial_name(kind, n, layout, seed)
-    experiment = load_choice_experiment(config_path, [*sets, f"env.num_uavs={n}", f"env.device_layout={layout}",
-                                                      f"train.seed={seed}"])
+    experiment = trial_experiment(kind, n, layout, seed, sets)
     run_dir = Path(out) / name
     log = run_dir.parent / f"{name}.log"
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -224,6 +224,25 @@ def run_trial(args: tuple) -> tuple[str, dict[str, Any]]:
             rows, choices = evaluate_learner(experiment, run_dir, cell_env(experiment, m, at_layout, j), evaluation)
             record["at"][label(m, at_layout, j)] = {"episodes": rows, "choices": choices}
     return name, record
+
+
+def trial_experiment(kind: str, n: int, layout: str, seed: int, sets: tuple[str, ...] = ()) -> ChoiceExperiment:
+    """The experiment of a trial as the configs make it now."""
+    return load_choice_experiment(CONFIG if kind == "main" else GENERAL_CONFIG,
+                                  [*sets, f"env.num_uavs={n}", f"env.device_layout={layout}", f"train.seed={seed}"])
+
+
+def current(trials: dict[str, dict[str, Any]], sets: tuple[str, ...] = ()) -> dict[str, dict[str, Any]]:
+    """The records of trials trained on the configs as they are now: one trained on other values (a preset changed
+    since) is left out of the report, and runs again."""
+    def recorded(t: dict[str, Any]) -> dict[str, Any] | None:  # as today's config types make it (a new field at
+        try:                                                       # its default), None where it no longer loads
+            return experiment_from_sections(t["config"], "a record").to_dict()
+        except ConfigError:
+            return None
+
+    return {name: t for name, t in trials.items()
+            if recorded(t) == trial_experiment(t["kind"], t["num_uavs"], t["layout"], t["seed"], sets).to_dict()}
 
 
 def read_json(path: Path) -> dict[str, Any]:
@@ -267,12 +286,13 @@ def run_all(out: Path, records: Path, workers: int, kinds: tuple[str, ...], seed
                          if name not in held["heuristics"] and wanted(name)]
     for seed in seeds:  # the seed is the outer axis: a sweep cut short has every cell at its first seeds
         if "main" in kinds:
-            todo += [("main", str(CONFIG), n, layout, seed, str(out), sets) for n, layout in CELLS
+            todo += [("main", n, layout, seed, str(out), sets) for n, layout in CELLS
                      if wanted(label(n, layout))]
         if "general" in kinds:
-            todo += [("general", str(GENERAL_CONFIG), 4, layout, seed, str(out), sets)
+            todo += [("general", 4, layout, seed, str(out), sets)
                      for layout in ("uniform", "clustered") if cells is None or f"general-{layout}" in cells]
-    todo = [t for t in todo if t[0] == "heuristics" or trial_name(t[0], t[2], t[3], t[4]) not in held["trials"]]
+    done = current(held["trials"], sets)
+    todo = [t for t in todo if t[0] == "heuristics" or trial_name(*t[:4]) not in done]
     print(f"{len(todo)} pieces to run, {workers} at once; logs in {out}", flush=True)
     out.mkdir(parents=True, exist_ok=True)
     with multiprocessing.get_context("spawn").Pool(workers) as pool:
@@ -324,11 +344,12 @@ def verdict(trials: list[dict], heur: dict[str, Any], cell: str | None = None) -
 
 def report(records: Path, path: Path) -> str:
     heur = read_json(records / "heuristics.json")
-    trials = read_json(records / "trials.json")
+    trials = current(read_json(records / "trials.json"))
     lines = ["# Learners that choose their devices (issue 49)", "",
              "Written by `python benchmarks/association.py` (`--report-only` rebuilds it from the records in "
              "`benchmarks/results/association/`). The env is `configs/association.yaml`: the main table's "
-             "(docs/results/multi-uav.md) with association `learned` over K = 16 candidates and the data objective "
+             f"(docs/results/multi-uav.md) with association `learned` over K = {load_choice_experiment(CONFIG).env.candidates_k} "
+             "candidates and the data objective "
              "(docs/model.md, *Objective*). Learner: the choice learner (docs/learning.md), its final greedy policy, "
              "the IQM over seeds of each seed's mean over the 30 evaluation episodes (seeds 10000+), with its 95 % "
              "stratified-bootstrap interval (rliable); heuristics: the mean over the same episodes with its 95 % "

@@ -75,9 +75,10 @@ def test_choices_needs_learned_association_and_speeds_it_can_fly():
         env.step({"uav_0": 6})
 
 
+@pytest.mark.parametrize("heads", [0, 2])
 @pytest.mark.parametrize(("n", "k"), [(1, 3), (2, 4), (4, 8)])
-def test_one_policy_runs_unchanged_at_any_number_of_uavs_and_candidates(n, k):
-    net = make_net(2, ChoicePPOConfig(hidden=8), seed=0)
+def test_one_policy_runs_unchanged_at_any_number_of_uavs_and_candidates(n, k, heads):
+    net = make_net(2, ChoicePPOConfig(hidden=8, attention_heads=heads), seed=0)
     env = Choices(UAVNetworkEnv("multi_uav", num_uavs=n, association="learned", candidates_k=k, objective="data",
                                 mission_s=30.0), SPEEDS)
     summary = evaluate_policy(net, lambda: env, [3])[0]

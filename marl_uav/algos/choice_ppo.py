@@ -47,6 +47,9 @@ class ChoicePPOConfig(Validated):
     value_coef: float = param(0.5, "", "weight of the value loss")
     max_grad_norm: float = param(0.5, "", "gradient clipping norm")
     reward_scale: float = param(0.1, "", "rewards (Mbit under the data objective) are multiplied by this")
+    attention_heads: int = param(0, "", "heads of a self-attention layer over the candidates' embeddings, so that "
+                                 "each candidate sees its neighbours (the devices a next leg reaches); 0: none, a "
+                                 "pure deep set")
     greedy_prior: float = param(0.0, "", "initial weight (learned) of the data-greedy score in each candidate's "
                                 "logits, as a share of the best candidate's: the policy starts near the data-greedy "
                                 "planner and learns what to do otherwise; 0: no prior")
@@ -56,7 +59,9 @@ class ChoicePPOConfig(Validated):
         rules = [(n, getattr(self, n) > 0, "must be > 0") for n in positive]
         rules += [(n, 0 < getattr(self, n) <= 1, "must be in (0, 1]") for n in ("gamma_per_s", "gae_lambda")]
         rules += [(n, getattr(self, n) >= 0, "must be >= 0") for n in ("entropy_coef", "value_coef", "max_grad_norm",
-                                                                        "greedy_prior")]
+                                                                        "greedy_prior", "attention_heads")]
+        rules.append(("attention_heads", self.attention_heads == 0 or self.hidden % self.attention_heads == 0,
+                      f"must divide hidden ({self.hidden})"))
         return rules
 
 
@@ -70,10 +75,11 @@ def _mlp(sizes: Sequence[int]) -> nn.Sequential:
 class ChooserNet(nn.Module):
     """Deep-set policy and value over a UAV's candidates and the other UAVs (the module docstring)."""
 
-    def __init__(self, speeds: int, hidden: int, greedy_prior: float = 0.0) -> None:
+    def __init__(self, speeds: int, hidden: int, greedy_prior: float = 0.0, attention_heads: int = 0) -> None:
         super().__init__()
         h = hidden
         self.speeds = speeds
+        self.attention = nn.MultiheadAttention(h, attention_heads, batch_first=True) if attention_heads else None
         self.greedy_prior = nn.Parameter(torch.tensor(float(greedy_prior)), requires_grad=greedy_prior > 0)
         self.candidate = _mlp([CANDIDATE_FEATURES, h, h])
         self.other = _mlp([OTHER_FEATURES, h, h])
@@ -86,6 +92,8 @@ class ChooserNet(nn.Module):
         """(B, K S) masked logits and (B,) values, from own (B, 3), candidates (B, K, 8), others (B, M, 6) with
         others_mask (B, M) (1 where an other UAV is, M >= 0) and action_mask (B, K S)."""
         c = torch.relu(self.candidate(candidates))
+        if self.attention is not None:
+            c = c + self.attention(c, c, c, need_weights=False)[0]
         o = torch.relu(self.other(others)) * others_mask[..., None]
         pooled = o.sum(1) / others_mask.sum(1, keepdim=True).clamp(min=1.0)
         ctx = torch.relu(self.context(torch.cat([own, pooled, c.max(1).values], dim=1)))
@@ -287,7 +295,7 @@ def make_net(speeds: int, config: ChoicePPOConfig, seed: int) -> ChooserNet:
     """The network, initialised from ``seed`` alone (torch's global generator is left as it was)."""
     with torch.random.fork_rng():
         torch.manual_seed(seed)
-        return ChooserNet(speeds, config.hidden, config.greedy_prior)
+        return ChooserNet(speeds, config.hidden, config.greedy_prior, config.attention_heads)
 
 
 def evaluate_policy(net: ChooserNet, make_env: Callable[[], Choices], seeds: Sequence[int]) -> list[dict]:
