@@ -24,7 +24,7 @@ import multiprocessing
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from pettingzoo.utils import BaseParallelWrapper
@@ -297,9 +297,9 @@ def run_all(out: Path, records: Path, workers: int, kinds: tuple[str, ...], seed
     out.mkdir(parents=True, exist_ok=True)
     with multiprocessing.get_context("spawn").Pool(workers) as pool:
         for kind, name, record in pool.imap_unordered(run_task, todo):
-            current = read_json(files[kind])
-            current[name] = record
-            write_json(files[kind], current)
+            latest = read_json(files[kind])
+            latest[name] = record
+            write_json(files[kind], latest)
             print(f"recorded {kind} {name}", flush=True)
 
 
