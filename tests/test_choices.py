@@ -58,8 +58,8 @@ def test_a_candidate_another_uav_holds_is_masked_and_passed_over():
     assert infos["uav_1"]["choice"] != 0
     mask = obs["uav_1"]["action_mask"].reshape(3, 2)
     candidates = env.unwrapped.candidates[1].tolist()
-    if 0 in candidates and not env.unwrapped.busy[0]:
-        assert mask[candidates.index(0)].tolist() == [0, 0]
+    assert 0 in candidates  # 10 m away: uav_1's nearest device, held by uav_0 (hovering over it now)
+    assert mask[candidates.index(0)].tolist() == [0, 0]
     held = obs["uav_1"]["observation"][OWN_FEATURES:OWN_FEATURES + 3 * CANDIDATE_FEATURES].reshape(3, -1)[:, -1]
     assert held.tolist() == [0.0 if m else 1.0 for m in mask[:, 0].tolist()]
 

@@ -128,8 +128,7 @@ class Choices(BaseParallelWrapper):
         self.observation_spaces = {a: spaces.Dict({"observation": box, "action_mask": mask})
                                    for a in env.possible_agents}
         self.action_spaces = {a: spaces.Discrete(k * s) for a in env.possible_agents}
-        self._top_rate_bps = float(uplink_rate_bps(channel_gain(cfg.altitude_m, **cfg.channel_kwargs()),
-                                                   **cfg.rate_kwargs()))
+        self._top_rate_bps = float(upload_rate_bps(np.zeros(()), cfg))  # overhead: the best any hover gets
         self._max_rate_pps = max(max(cfg.arrival_rates_pps), 1e-12)
         self.slots_stepped = 0  # env steps run since construction: the env's sample throughput counts these
 
@@ -159,10 +158,11 @@ class Choices(BaseParallelWrapper):
         vectors = np.zeros((n, 4))
         t0 = env.mission_time_s
         while True:
-            deciding = self._deciding()
+            candidates = env.candidates
+            deciding = self._deciding(candidates)
             if any(deciding):
                 break
-            _, step_rewards, _, _, infos = env.step(self._env_actions())
+            _, step_rewards, _, _, infos = env.step(self._env_actions(candidates))
             self.slots_stepped += 1
             for i, a in enumerate(agents):
                 rewards[i] += step_rewards[a]
@@ -184,11 +184,9 @@ class Choices(BaseParallelWrapper):
         return {"deciding": deciding, "choice": choice, "elapsed_s": elapsed_s,
                 "reward_vector": np.asarray(vector, dtype=np.float32)}
 
-    def _deciding(self) -> list[bool]:
-        """Which UAVs decide now: free, with no device to fly to (or one that left their candidates)."""
-        env = self.env
-        busy = env.busy.tolist()
-        candidates = env.candidates
+    def _deciding(self, candidates: NDArray[np.int64]) -> list[bool]:
+        """Which UAVs decide now: free, with no device to fly to (or one that left their ``candidates``)."""
+        busy = self.env.busy.tolist()
         out = []
         for i, device in enumerate(self._device):
             if busy[i]:
@@ -202,8 +200,8 @@ class Choices(BaseParallelWrapper):
     def _commit(self, actions: Mapping[str, Any]) -> list[int]:
         """Take each deciding agent's choice, in agent order; returns each agent's action flown (-1: none)."""
         env = self.env
-        deciding = self._deciding()
         candidates = env.candidates
+        deciding = self._deciding(candidates)
         targets = env.targets.tolist()
         held = {t for i, t in enumerate(targets) if not deciding[i]}
         flown = [-1] * len(deciding)
@@ -233,11 +231,11 @@ class Choices(BaseParallelWrapper):
             self._speed[i] = self.choices.speeds_mps[s]
         return flown
 
-    def _env_actions(self) -> dict[str, NDArray[np.float64]]:
-        """Each free UAV flies straight at its device at its speed, stopping on it, its scores choosing it."""
+    def _env_actions(self, candidates: NDArray[np.int64]) -> dict[str, NDArray[np.float64]]:
+        """Each free UAV flies straight at its device at its speed, stopping on it, its scores choosing it among
+        its ``candidates``."""
         env, cfg = self.env, self.config
         pos, dev = env.uav_positions_m, env.device_positions_m
-        candidates = env.candidates
         scores = self._layout["targets"]
         channels = self._layout.get("channels")
         actions = {}
