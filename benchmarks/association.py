@@ -445,9 +445,41 @@ def report(records: Path, path: Path) -> str:
                 rows = heur[name]["evaluation"][method]
                 lines.append(f"| {name} | {method} | " + " | ".join(f"{np.mean([r[k] for r in rows]):.3g}" for k in
                              ("hovers", "mbit_a_hover", "speed_mps", "leg_m")) + " | |")
+    lines += headroom_section(read_json(records / "headroom.json"), heur)
     text = "\n".join(lines) + "\n"
     path.write_text(text)
     return text
+
+
+def headroom_section(headroom: dict[str, Any], heur: dict[str, Any]) -> list[str]:
+    """The report's account of the N = 1 cells from ``benchmarks/association_headroom.py``'s record: where the
+    offered data goes under two unrelated planners, and the flight a visit that 1.10x the best heuristic asks."""
+    if not headroom:
+        return []
+    lines = ["", "## Headroom at N = 1", "",
+             "Written from `python benchmarks/association_headroom.py` (the same 30 evaluation episodes): the offered "
+             "data split into what a planner collected, what the buffers still hold when the mission ends and what "
+             "overflowed, for the data-greedy planner and for a cyclic tour (every device once in the order of a "
+             "2-opt tour of their positions at reset, over and over, blind to the buffers), both at V_max; and the "
+             "seconds each visit costs. *1.10x asks*: the flight a visit left when the planner's Mbit a visit and "
+             "hover seconds a visit are kept and the visits are as many as 1.10x the best heuristic's data needs.", "",
+             "| cell | planner | data (Mbit) | held at the end | overflowed | offered | visits | flight s a visit "
+             "| hover s a visit | Mbit a visit | 1.10x asks (flight s a visit) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, cell in headroom.items():
+        best = heur[name]["evaluation"][best_heuristic(heur[name])] if name in heur else None
+        target_mbit = MARGIN * np.mean([r["data_collected_mbit"] for r in best]) if best else math.nan
+        for planner, rows in cell.items():
+            if planner == "offered_mbit":
+                continue
+            m = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
+            per_visit = m["data_collected_mbit"] / m["visits"]
+            visits = target_mbit / per_visit
+            hover_s = m["hover_time_s"] / m["visits"]
+            asks = (m["flight_time_s"] + m["hover_time_s"] - visits * hover_s) / visits
+            lines.append(f"| {name} | {planner} | {m['data_collected_mbit']:.0f} | {m['held_at_end_mbit']:.0f} | "
+                         f"{m['overflow_mbit']:.0f} | {np.mean(cell['offered_mbit']):.0f} | {m['visits']:.0f} | "
+                         f"{m['flight_time_s'] / m['visits']:.2f} | {hover_s:.2f} | {per_visit:.2f} | {asks:.2f} |")
+    return lines
 
 
 def plot_curves(main: list[dict], heur: dict[str, Any], picture: Path) -> bool:

@@ -29,9 +29,9 @@ from scipy.optimize import linear_sum_assignment
 
 from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.envs import UAVNetworkEnv, action_bounds, action_layout, candidate_features, target_offset_m
-from marl_uav.envs.choices import bits_a_second
+from marl_uav.envs.choices import bits_a_second, upload_rate_bps
 from marl_uav.metrics import mean_std
-from marl_uav.physics import channel_gain, max_endurance_speed_mps, max_range_speed_mps, uplink_rate_bps
+from marl_uav.physics import max_endurance_speed_mps, max_range_speed_mps
 
 Policy = Callable[[Mapping[str, NDArray[np.float32]]], dict[str, NDArray[np.float64]]]
 BASELINES = ("vmax", "vme", "vmr", "random", "assign", "greedy")
@@ -48,7 +48,7 @@ class EpisodeObserver(Protocol):
 
 def overhead_rate_bps(config: EnvConfig) -> float:
     """The uplink rate from directly below the UAV at ``altitude_m``: the best any hover can get (SPEC section 1)."""
-    return float(uplink_rate_bps(channel_gain(config.altitude_m, **config.channel_kwargs()), **config.rate_kwargs()))
+    return float(upload_rate_bps(np.zeros(()), config))
 
 
 def baseline_speed_mps(name: str, config: EnvConfig) -> float:

@@ -51,3 +51,25 @@ def test_a_choice_run_resumes_where_it_stopped(tmp_path):
     assert [row["update"] for row in curve] == list(np.arange(1, second["updates"] + 1, dtype=float))
     with pytest.raises(Exception, match="another config"):
         train_choices(load_choice_experiment("association", [*sets, "algo.lr=0.1"]), tmp_path, progress=print)
+
+
+def test_the_headroom_tour_visits_every_device_once_and_unties_a_crossed_square():
+    import association_headroom
+
+    # The corners of a 10 m square in crossed order (0 -> 2 -> 1 -> 3 is 2 diagonals + 2 sides = 48.3 m); from
+    # (0, 0) the nearest-neighbour start is corner 0 and 2-opt leaves the perimeter, 40 m.
+    square = np.array([[0.0, 0.0], [10.0, 10.0], [10.0, 0.0], [0.0, 10.0]])
+    order = association_headroom.tour_order(square, np.zeros(2))
+    assert sorted(order) == [0, 1, 2, 3] and order[0] == 0
+    closed = order + order[:1]
+    assert sum(np.hypot(*(square[a] - square[b])) for a, b in zip(closed, closed[1:])) == pytest.approx(40.0)
+
+
+def test_the_report_says_what_flight_a_visit_the_margin_asks(tmp_path):
+    # 200 visits of 5 Mbit in 400 s of flight and 200 s of hover; the best heuristic collects 1000 Mbit, so 1.10x
+    # is 1100 Mbit = 220 visits of 5 Mbit, which leave 600 - 220 x 1 = 380 s of flight: 1.73 s a visit.
+    visit = {"data_collected_mbit": 1000.0, "held_at_end_mbit": 400.0, "overflow_mbit": 20.0, "visits": 200.0,
+             "flight_time_s": 400.0, "hover_time_s": 200.0}
+    headroom = {"N1-uniform": {"offered_mbit": [1420.0], "data-greedy at V_max": [visit]}}
+    lines = association.headroom_section(headroom, {"N1-uniform": heuristics(1000.0, 1420.0)})
+    assert lines[-1].split(" | ")[-1] == "1.73 |"

@@ -271,7 +271,9 @@ class Choices(BaseParallelWrapper):
         rate = env.arrival_rates_pps[candidates]
         earned_bps, arrival_fill = bits_a_second(distance_m, fill, rate, cfg.max_speed_mps, cfg)
         slots_to_disc = np.maximum(distance_m - cfg.dc_radius_m, 0.0) / (cfg.max_speed_mps * cfg.slot_s)
-        others_targets = np.array([[t_ for j, t_ in enumerate(targets) if j != i] for i in range(n)]).reshape(n, n - 1)
+        slot = np.arange(n - 1)
+        others = slot[None, :] + (slot[None, :] >= np.arange(n)[:, None])  # (N, N - 1): row i skips i
+        others_targets = targets[others]
         held = (candidates[:, :, None] == others_targets[:, None, :]).any(axis=2)
         candidate_part = np.stack([gap[..., 0] / area[0], gap[..., 1] / area[1],
                                    distance_m / math.hypot(*area), fill, rate / self._max_rate_pps, arrival_fill,
@@ -282,13 +284,10 @@ class Choices(BaseParallelWrapper):
         if n > 1:
             full_upload_s = cfg.full_buffer_bits / self._top_rate_bps
             left_s = np.where(busy, np.maximum(env.hover_end_s - t, 0.0), 0.0) / full_upload_s
-            target_xy = dev[targets]
-            rows = []
-            for i in range(n):
-                others = [j for j in range(n) if j != i]
-                rows.append(np.column_stack([(pos[others] - pos[i]) / area, (target_xy[others] - pos[i]) / area,
-                                             busy[others].astype(np.float64), left_s[others]]).ravel())
-            parts.append(np.array(rows))
+            other_part = np.concatenate([(pos[others] - pos[:, None, :]) / area,
+                                         (dev[others_targets] - pos[:, None, :]) / area,
+                                         busy[others].astype(np.float64)[..., None], left_s[others][..., None]], axis=2)
+            parts.append(other_part.reshape(n, -1))
         flat = np.concatenate(parts, axis=1).astype(np.float32)
         free = ~held
         free[~free.any(axis=1)] = True  # every candidate held: any choice falls back alike
