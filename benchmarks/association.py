@@ -436,19 +436,19 @@ def report(records: Path, path: Path) -> str:
             mine = [t for t in main if t["num_uavs"] == n and t["layout"] == layout]
             if not mine or name not in heur:
                 continue
-            rows = [r for t in mine for r in t["episodes"]]
             choice = {k: np.mean([t["choices"][k] for t in mine]) for k in mine[0]["choices"]}
-            lines.append(f"| {name} | learner | " + " | ".join(f"{np.mean([r[k] for r in rows]):.3g}" for k in
-                         ("hovers", "mbit_a_hover", "speed_mps", "leg_m")) + " | " +
+            lines.append(f"| {name} | learner | {_behaviour_cells([r for t in mine for r in t['episodes']])} | " +
                          ", ".join(f"{k} {v:.0%}" for k, v in choice.items()) + " |")
-            for method in HEURISTICS:
-                rows = heur[name]["evaluation"][method]
-                lines.append(f"| {name} | {method} | " + " | ".join(f"{np.mean([r[k] for r in rows]):.3g}" for k in
-                             ("hovers", "mbit_a_hover", "speed_mps", "leg_m")) + " | |")
+            lines += [f"| {name} | {method} | {_behaviour_cells(heur[name]['evaluation'][method])} | |"
+                      for method in HEURISTICS]
     lines += headroom_section(read_json(records / "headroom.json"), heur)
     text = "\n".join(lines) + "\n"
     path.write_text(text)
     return text
+
+
+def _behaviour_cells(rows: list[dict[str, float]]) -> str:
+    return " | ".join(f"{np.mean([r[k] for r in rows]):.3g}" for k in ("hovers", "mbit_a_hover", "speed_mps", "leg_m"))
 
 
 def headroom_section(headroom: dict[str, Any], heur: dict[str, Any]) -> list[str]:
