@@ -44,7 +44,8 @@ def test_a_choice_run_resumes_where_it_stopped(tmp_path):
             "algo.hidden=8", "train.eval_every=1", "train.eval_episodes=1", "train.minutes=0.02"]
     experiment = load_choice_experiment("association", sets)
     first = train_choices(experiment, tmp_path, progress=lambda line: None)
-    longer = load_choice_experiment("association", [*sets[:-1], "train.minutes=0.04"])
+    # A budget past what the first call spent (its one update can outlast 0.02 min on a busy machine) buys more.
+    longer = load_choice_experiment("association", [*sets[:-1], f"train.minutes={first['wall_s'] / 60 + 0.02}"])
     second = train_choices(longer, tmp_path, progress=lambda line: None)
     assert second["updates"] > first["updates"] >= 1
     curve = read_curve(tmp_path)
