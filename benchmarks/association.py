@@ -30,10 +30,9 @@ import numpy as np
 from pettingzoo.utils import BaseParallelWrapper
 
 from marl_uav.baselines import DataGreedyPolicy, AssignmentPolicy, StraightLinePolicy, baseline_speed_mps
-from marl_uav.config import EnvConfig
+from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.envs.choices import Choices
-from marl_uav.config import ConfigError
 from marl_uav.experiment.choice_train import (
     ChoiceExperiment, experiment_from_sections, load_choice_experiment, load_net, read_curve, train_choices,
 )

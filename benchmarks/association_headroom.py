@@ -29,19 +29,28 @@ from marl_uav.envs import UAVNetworkEnv  # noqa: E402
 from marl_uav.envs.choices import Choices, ChoicesConfig  # noqa: E402
 from marl_uav.experiment.choice_train import load_choice_experiment  # noqa: E402
 from marl_uav.experiment.evaluate import EVALUATION_SEED  # noqa: E402
+from marl_uav.physics import data_bits  # noqa: E402
 
 LAYOUTS = ("uniform", "clustered")
 POLICIES = ("data-greedy at V_max", "cyclic tour at V_max")
 
 
 def tour_order(points_m: np.ndarray, start_m: np.ndarray) -> list[int]:
-    """A closed tour of ``points_m`` (J, 2): nearest neighbour from the point nearest ``start_m``, then 2-opt until
-    no exchange of two edges shortens it."""
+    """A closed tour of ``points_m`` (J, 2): nearest neighbour from the point nearest ``start_m``, then
+    :func:`two_opt`."""
     left = list(range(len(points_m)))
     order = [left.pop(int(np.argmin(((points_m - start_m) ** 2).sum(axis=1))))]
     while left:
         gap = points_m[left] - points_m[order[-1]]
         order.append(left.pop(int(np.argmin((gap * gap).sum(axis=1)))))
+    return two_opt(points_m, order)
+
+
+def two_opt(points_m: np.ndarray, order: list[int]) -> list[int]:
+    """The closed tour ``order`` of ``points_m`` with two of its edges exchanged (a stretch reversed) until no
+    exchange shortens it; its first point stays first."""
+    order = list(order)
+
     def length(a: int, b: int) -> float:
         return float(np.hypot(*(points_m[a] - points_m[b])))
 
@@ -77,10 +86,10 @@ def play(policy: str, config: EnvConfig, seed: int) -> dict[str, float]:
             env.step({raw.possible_agents[0]: row.index(order[visit % len(order)])})
             visit += 1
     team = raw.episode_summary()["team"]
-    cap = config.buffer_capacity_packets
-    held_mbit = float(np.minimum(raw.buffers_packets, cap).sum()) * config.full_buffer_bits / cap / 1e6
-    return {"data_collected_mbit": team["data_collected_mbit"], "held_at_end_mbit": held_mbit,
-            "overflow_mbit": team["packets_lost"] * config.full_buffer_bits / cap / 1e6,
+    cap, full = config.buffer_capacity_packets, config.full_buffer_bits
+    return {"data_collected_mbit": team["data_collected_mbit"],
+            "held_at_end_mbit": float(data_bits(raw.buffers_packets, cap, full).sum()) / 1e6,
+            "overflow_mbit": float(data_bits(np.asarray(team["packets_lost"]), cap, full)) / 1e6,
             "visits": team["served"], "flight_time_s": team["flight_time_s"], "hover_time_s": team["hover_time_s"]}
 
 
@@ -94,6 +103,9 @@ def main(argv: list[str] | None = None) -> int:
     record: dict[str, Any] = {}
     for layout in LAYOUTS:
         config = cell_env(experiment, 1, layout)
+        if config.candidates_k < config.num_devices:
+            raise SystemExit(f"candidates_k = {config.candidates_k}: the tour flies to any of the "
+                             f"{config.num_devices} devices, so every device must be a candidate")
         cell: dict[str, Any] = {"offered_mbit": offered(config, seeds)}
         for policy in POLICIES:
             start = time.perf_counter()

@@ -29,7 +29,7 @@ from scipy.optimize import linear_sum_assignment
 
 from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.envs import UAVNetworkEnv, action_bounds, action_layout, candidate_features, target_offset_m
-from marl_uav.envs.choices import bits_a_second, upload_rate_bps
+from marl_uav.envs.choices import bits_a_second, overhead_rate_bps
 from marl_uav.metrics import mean_std
 from marl_uav.physics import max_endurance_speed_mps, max_range_speed_mps
 
@@ -44,11 +44,6 @@ class EpisodeObserver(Protocol):
     def reset(self, env: UAVNetworkEnv, infos: dict[str, dict[str, Any]], episode: int) -> None: ...
 
     def step(self, env: UAVNetworkEnv, infos: dict[str, dict[str, Any]]) -> None: ...
-
-
-def overhead_rate_bps(config: EnvConfig) -> float:
-    """The uplink rate from directly below the UAV at ``altitude_m``: the best any hover can get (SPEC section 1)."""
-    return float(upload_rate_bps(np.zeros(()), config))
 
 
 def baseline_speed_mps(name: str, config: EnvConfig) -> float:

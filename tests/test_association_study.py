@@ -57,13 +57,19 @@ def test_a_choice_run_resumes_where_it_stopped(tmp_path):
 def test_the_headroom_tour_visits_every_device_once_and_unties_a_crossed_square():
     import association_headroom
 
-    # The corners of a 10 m square in crossed order (0 -> 2 -> 1 -> 3 is 2 diagonals + 2 sides = 48.3 m); from
-    # (0, 0) the nearest-neighbour start is corner 0 and 2-opt leaves the perimeter, 40 m.
+    # The corners of a 10 m square in the order 0 -> 1 -> 2 -> 3 cross: two diagonals and two sides, 48.3 m; 2-opt
+    # reverses one stretch and leaves the perimeter, 40 m, with corner 0 still first.
     square = np.array([[0.0, 0.0], [10.0, 10.0], [10.0, 0.0], [0.0, 10.0]])
-    order = association_headroom.tour_order(square, np.zeros(2))
-    assert sorted(order) == [0, 1, 2, 3] and order[0] == 0
-    closed = order + order[:1]
-    assert sum(np.hypot(*(square[a] - square[b])) for a, b in zip(closed, closed[1:])) == pytest.approx(40.0)
+
+    def length(order):
+        closed = [*order, order[0]]
+        return sum(np.hypot(*(square[a] - square[b])) for a, b in zip(closed, closed[1:]))
+
+    assert length([0, 1, 2, 3]) == pytest.approx(20.0 + 20.0 * np.sqrt(2.0))
+    order = association_headroom.two_opt(square, [0, 1, 2, 3])
+    assert sorted(order) == [0, 1, 2, 3] and order[0] == 0 and length(order) == pytest.approx(40.0)
+    tour = association_headroom.tour_order(square, np.zeros(2))
+    assert sorted(tour) == [0, 1, 2, 3] and tour[0] == 0 and length(tour) == pytest.approx(40.0)
 
 
 def test_the_report_says_what_flight_a_visit_the_margin_asks(tmp_path):

@@ -76,6 +76,11 @@ def upload_rate_bps(offset_m: NDArray, config: EnvConfig) -> NDArray:
     return uplink_rate_bps(gain, **config.rate_kwargs())
 
 
+def overhead_rate_bps(config: EnvConfig) -> float:
+    """The uplink rate from directly below the UAV at ``altitude_m``: the best any hover can get (SPEC section 1)."""
+    return float(upload_rate_bps(np.zeros(()), config))
+
+
 def bits_a_second(distance_m: NDArray, fill: NDArray, rate_pps: NDArray, speed_mps: float,
                   config: EnvConfig) -> tuple[NDArray, NDArray]:
     """(bits a second of UAV time, buffer fill on arrival) of flying to devices ``distance_m`` away whose buffers
@@ -128,7 +133,7 @@ class Choices(BaseParallelWrapper):
         self.observation_spaces = {a: spaces.Dict({"observation": box, "action_mask": mask})
                                    for a in env.possible_agents}
         self.action_spaces = {a: spaces.Discrete(k * s) for a in env.possible_agents}
-        self._top_rate_bps = float(upload_rate_bps(np.zeros(()), cfg))  # overhead: the best any hover gets
+        self._top_rate_bps = overhead_rate_bps(cfg)
         self._max_rate_pps = max(max(cfg.arrival_rates_pps), 1e-12)
         self.slots_stepped = 0  # env steps run since construction: the env's sample throughput counts these
 
@@ -267,7 +272,7 @@ class Choices(BaseParallelWrapper):
         t = env.mission_time_s
         gap = dev[candidates] - pos[:, None, :]  # (N, K, 2)
         distance_m = np.sqrt((gap * gap).sum(axis=2))
-        fill = np.minimum(env.buffers_packets, cap)[candidates] / cap
+        fill = env.buffers_packets[candidates] / cap  # buffers_packets is already capped at L_max
         rate = env.arrival_rates_pps[candidates]
         earned_bps, arrival_fill = bits_a_second(distance_m, fill, rate, cfg.max_speed_mps, cfg)
         slots_to_disc = np.maximum(distance_m - cfg.dc_radius_m, 0.0) / (cfg.max_speed_mps * cfg.slot_s)

@@ -26,7 +26,8 @@ from typing import Callable
 
 import numpy as np
 
-from marl_uav.baselines import BASELINES, evaluate, make_baseline, overhead_rate_bps
+from marl_uav.baselines import BASELINES, evaluate, make_baseline
+from marl_uav.envs.choices import overhead_rate_bps
 from marl_uav.config import ConfigError, EnvConfig, resolve_env_config
 from marl_uav.envs import UAVNetworkEnv, target_offset_m
 from marl_uav.envs.wrappers import Moves, aim_at
