@@ -42,6 +42,7 @@ OPTIONS: dict[str, dict[str, Any]] = {
     "co_channel C=N learned": {"interference": "co_channel", "channel_choice": "learned", "num_channels": "N"},
     "clustered": {"device_layout": "clustered"},
     "exact release": {"hover_release": "exact"},
+    "batteries + ages": {"battery_j": 200_000.0, "ages": True},
 }
 
 

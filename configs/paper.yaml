@@ -79,3 +79,14 @@ env:
   candidates_k: 8                       # 'learned' association: each UAV observes and scores its K nearest devices
   num_channels: 1                       # orthogonal uplink channels C, each of bandwidth W
   channel_choice: fixed                 # 'fixed': UAV i uses channel i mod C; 'learned': the action scores channels
+  # --- Persistent missions (docs/model.md): batteries, charging bases, the age of the data
+  battery_j: null                       # [J] each UAV's battery; null: unlimited (paper): energy is a price, never a limit
+  bases_m: []                           # [m] the charging bases' (x, y); []: num_bases on a grid of the area
+  num_bases: 1                          # with bases_m empty: bases at the centres of a near-square grid (1: the centre)
+  base_radius_m: 5.0                    # [m] a UAV lands when it ends a slot at speed 0 this close to a base
+  recharge: charge                      # 'charge': to full at charge_power_w; 'swap': a full battery in swap_s
+  charge_power_w: 1000.0                # [W] 'charge': a base's charging power
+  swap_s: 60.0                          # [s] 'swap': how long a swap keeps the UAV on the base
+  lost_uav_penalty: 1000.0              # taken from r[3] of a UAV on the step its battery empties away from a base
+  ages: false                           # track each device's age of information and buffer age
+  age_price: 0.0                        # [Mbit/s^2] 'data' with ages: r[3] pays -this x mean age (s) x the step's s

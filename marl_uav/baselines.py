@@ -10,6 +10,8 @@
   (``scipy.optimize.linear_sum_assignment``) on the upload priority each earns per second, and flies each
   straight at its device. :class:`DataGreedyPolicy` is the same matching on the bits each can expect to upload
   per second of its time, flight included.
+- :class:`ReturnHome` adds the return rule to any of them on an env with batteries: a UAV flies to its nearest
+  base once the energy to reach it meets what its battery holds, lands, and resumes once recharged.
 - :class:`RandomPolicy` samples uniformly from the action box.
 - :func:`speed_sweep` runs the straight line at many cruise speeds and keeps each speed's summed
   reward vector, so its return under any weights follows without running it again.
@@ -31,6 +33,8 @@ from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.envs import UAVNetworkEnv, action_bounds, action_layout, candidate_features, target_offset_m
 from marl_uav.envs.choices import bits_a_second, overhead_rate_bps
 from marl_uav.metrics import mean_std
+from marl_uav.envs import observation_layout
+from marl_uav.envs.batteries import RETURN_MARGIN_S, WayHome
 from marl_uav.physics import max_endurance_speed_mps, max_range_speed_mps
 
 Policy = Callable[[Mapping[str, NDArray[np.float32]]], dict[str, NDArray[np.float64]]]
@@ -181,6 +185,40 @@ class DataGreedyPolicy(AssignmentPolicy):
         earned, _ = bits_a_second(distance_m, fill[None, :], env.arrival_rates_pps[devices][None, :], self.speed_mps,
                                   cfg)
         return earned
+
+
+class ReturnHome:
+    """The return rule around ``policy`` on an env with batteries (``battery_j``).
+
+    From each UAV's observation (its battery part: the level and the offset to its nearest base) a UAV *returns*
+    once the energy left meets the energy of its way home (:class:`~marl_uav.envs.batteries.WayHome`): it flies straight to the base at V_MR,
+    stopping on it, and then stands still (speed 0) so that it lands; it follows ``policy`` again once its battery is
+    full (after the recharge or swap). Every other part of the action is ``policy``'s. It reads the observations only,
+    so it wraps the straight lines, the tour and the planners alike.
+    """
+
+    def __init__(self, policy: Policy, config: EnvConfig, margin_s: float = RETURN_MARGIN_S) -> None:
+        if not config.batteries:
+            raise ConfigError("battery_j = None: the return rule needs batteries (battery_j)", "battery_j")
+        self.policy, self.config = policy, config
+        self.way_home = WayHome(config, margin_s)
+        self._battery = observation_layout(config)["battery"]
+        self.returning: dict[str, bool] = {}
+
+    def __call__(self, observations: Mapping[str, NDArray[np.float32]]) -> dict[str, NDArray[np.float64]]:
+        cfg = self.config
+        actions = self.policy(observations)
+        for agent, obs in observations.items():
+            fraction, bx, by = obs[self._battery].astype(np.float64).tolist()
+            dx, dy = bx * cfg.area_width_m, by * cfg.area_height_m
+            if fraction >= 1.0:
+                self.returning[agent] = False  # recharged (or never away)
+            if not self.returning.get(agent, False):
+                if fraction * cfg.battery_j > self.way_home.energy_j(math.hypot(dx, dy)):
+                    continue
+                self.returning[agent] = True
+            actions[agent][:2] = _towards(dx, dy, self.way_home.speed_mps, cfg)
+        return actions
 
 
 class RandomPolicy:

@@ -36,6 +36,7 @@ ChannelChoice = Literal["fixed", "learned"]
 DeviceLayout = Literal["uniform", "clustered"]
 HoverRelease = Literal["slot", "exact"]
 Objective = Literal["paper", "data"]
+Recharge = Literal["charge", "swap"]
 
 
 class ConfigError(ValueError):
@@ -224,6 +225,36 @@ class EnvConfig(Validated):
         "fixed", "", "'fixed': UAV i uses channel i mod C; 'learned': the action scores the C channels"
     )
 
+    # --- batteries, bases and the age of data (docs/model.md, "Persistent missions") ---------------
+    battery_j: float | None = param(
+        None, "J", "each UAV's battery, drawn by its flight, hover and climb energy; a UAV that empties it away "
+        "from a base is lost; null: unlimited (the paper's)"
+    )
+    bases_m: tuple[tuple[float, float], ...] = param(
+        (), "m", "the charging bases' (x, y); empty: num_bases bases at the centres of a near-square grid of the area"
+    )
+    num_bases: int = param(1, "", "with bases_m empty: this many bases, laid out on the area's grid")
+    base_radius_m: float = param(
+        5.0, "m", "a UAV lands on a base when it ends a slot at speed 0 within this horizontal distance of it"
+    )
+    recharge: Recharge = param(
+        "charge", "", "a landed UAV 'charge's its battery full at charge_power_w, or 'swap's in a full one in swap_s"
+    )
+    charge_power_w: float = param(1000.0, "W", "'charge': the power a base charges a landed UAV's battery at")
+    swap_s: float = param(60.0, "s", "'swap': how long a battery swap keeps a landed UAV busy")
+    lost_uav_penalty: float = param(
+        1000.0, "", "with batteries: taken from r[3] of a UAV on the step it is lost (r_aux under 'paper', Mbit "
+        "under 'data'); with team_reward the team pays it"
+    )
+    ages: bool = param(
+        False, "", "track each device's age of information (since its last completed upload) and the age of the "
+        "oldest packet in its buffer: the metrics' ages and the age price"
+    )
+    age_price: float = param(
+        0.0, "Mbit/s^2", "objective 'data' with ages: r[3] also pays -this x the devices' mean age of information "
+        "(s) x the step's seconds, shared equally by the UAVs (0: no price)"
+    )
+
     def _rules(self) -> list[tuple[str, bool, str]]:
         positive = [
             "area_width_m", "area_height_m", "altitude_m", "max_speed_mps", "slot_s", "mission_s",
@@ -233,12 +264,12 @@ class EnvConfig(Validated):
             "eh_steepness_per_w", "eh_offset_w", "blade_power_w", "induced_power_w",
             "tip_speed_mps", "induced_velocity_mps", "fuselage_drag_ratio", "air_density_kgpm3",
             "rotor_solidity", "rotor_area_m2", "cluster_spread_m", "max_climb_mps", "altitude_min_m",
-            "altitude_max_m", "weight_n",
+            "altitude_max_m", "weight_n", "base_radius_m", "charge_power_w", "swap_s",
         ]
         non_negative = [
             "mobility_step_x_m", "mobility_step_y_m", "device_margin_m", "aux_distance_coef",
             "aux_rejected_coef", "aux_overflow_coef", "aux_hover_bonus", "aux_collision_coef",
-            "safety_distance_m", "initial_buffer_max_packets", "mobile_devices",
+            "safety_distance_m", "initial_buffer_max_packets", "mobile_devices", "lost_uav_penalty",
         ]
         lo, hi = self.start_box_m
         rules = [(n, getattr(self, n) > 0, "must be > 0") for n in positive]
@@ -272,6 +303,13 @@ class EnvConfig(Validated):
              f"must be <= num_devices ({self.num_devices}) with association 'learned'"),
             ("num_channels", self.num_channels >= 1, "must be >= 1"),
             ("data_weights", all(w >= 0 for w in self.data_weights), "must be 4 weights >= 0"),
+            ("battery_j", self.battery_j is None or self.battery_j > 0, "must be > 0, or null for no battery"),
+            ("num_bases", self.num_bases >= 1, "must be >= 1"),
+            ("bases_m", all(0 <= x <= self.area_width_m and 0 <= y <= self.area_height_m for x, y in self.bases_m),
+             f"every base must lie in the {self.area_width_m} x {self.area_height_m} m area"),
+            ("age_price", self.age_price >= 0, "must be >= 0"),
+            ("age_price", self.age_price == 0 or (self.ages and self.objective == "data"),
+             "must be 0 unless ages is true and objective is 'data' (the price is on the data objective's ages)"),
         ]
         return rules
 
@@ -279,6 +317,11 @@ class EnvConfig(Validated):
         """This config scoring its scalar reward with ``weights``: the objective's own (``weights``, or
         ``data_weights`` under objective 'data')."""
         return self.replace(**{"data_weights" if self.objective == "data" else "weights": tuple(weights)})
+
+    @property
+    def batteries(self) -> bool:
+        """Whether the UAVs fly on batteries (``battery_j`` set)."""
+        return self.battery_j is not None
 
     @property
     def hover_power_w(self) -> float:
@@ -456,13 +499,17 @@ def resolve_env_config(config: EnvConfig | Mapping[str, Any] | str | Path | None
 
 def to_plain(config: Any) -> dict[str, Any]:
     """A config dataclass as a YAML-ready dict (tuples become lists)."""
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(config).items()}
+    return {k: _plain(v) for k, v in dataclasses.asdict(config).items()}
+
+
+def _plain(value: Any) -> Any:
+    return [_plain(v) for v in value] if isinstance(value, tuple) else value
 
 
 def fields_markdown(cls: type = EnvConfig) -> str:
     """The table of every field of a config dataclass (name, default, unit, meaning) in Markdown."""
     lines = ["| field | default | unit | meaning |", "|---|---|---|---|"]
     for f in dataclasses.fields(cls):
-        default = list(f.default) if isinstance(f.default, tuple) else f.default
+        default = _plain(f.default)
         lines.append(f"| `{f.name}` | `{default}` | {f.metadata['unit']} | {f.metadata['doc']} |")
     return "\n".join(lines) + "\n"

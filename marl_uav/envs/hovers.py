@@ -11,6 +11,7 @@ uplink channel.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
@@ -133,11 +134,20 @@ class Hovers:
             first += n_k
         return int(np.count_nonzero(waiting >= cap))
 
+    def ground(self, i: int, until_s: float, t_s: float, stats: EpisodeStats) -> None:
+        """UAV i is on the ground from ``t_s`` until ``until_s`` (on a base; ``math.inf``: lost, batteries.py): busy,
+        uploading and charging nothing; an uplink it had in progress stops (co-channel: its channel is re-rated)."""
+        self.busy[i] = True
+        self.end_s[i] = until_s
+        self.rate_bps[i] = self.charge_uw[i] = 0.0
+        if self.uplinks is not None:
+            self.revise(self.uplinks.drop(i, t_s), stats)
+
     def ahead(self, i: int, t_s: float) -> tuple[float, float]:
-        """Of UAV i's hover, the bits still to upload and the uJ still to harvest after ``t_s`` (0 once it ended):
-        at the rate of the moment under co-channel interference, else at the hover's own rate."""
+        """Of UAV i's hover, the bits still to upload and the uJ still to harvest after ``t_s`` (0 once it ended, and
+        on the ground): at the rate of the moment under co-channel interference, else at the hover's own rate."""
         left_s = self.end_s[i] - t_s
-        if left_s <= 0.0:
+        if left_s <= 0.0 or left_s == math.inf:
             return 0.0, 0.0
         if self.uplinks is not None:
             uplink = self.uplinks.active.get(i)

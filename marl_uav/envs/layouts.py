@@ -50,11 +50,13 @@ def action_bounds(config: EnvConfig) -> tuple[NDArray[np.float64], NDArray[np.fl
 
 def observation_layout(config: EnvConfig) -> dict[str, slice]:
     """Where each part of an observation sits: ``own`` (6 floats, 7 in 3-D), ``others`` (2 or 3 per other UAV),
-    ``candidates`` (5 per candidate) and ``channel_load`` (C), each only where it applies."""
+    ``candidates`` (5 per candidate), ``channel_load`` (C) and ``battery`` (the level's fraction and the offset to
+    the nearest base, as fractions of (X, Y)), each only where it applies."""
     flight_3d = config.flight == "3d"
     return _stack([("own", 7 if flight_3d else 6), ("others", (3 if flight_3d else 2) * (config.num_uavs - 1)),
                    ("candidates", 5 * config.candidates_k * (config.association == "learned")),
-                   ("channel_load", config.num_channels * (config.channel_choice == "learned"))])
+                   ("channel_load", config.num_channels * (config.channel_choice == "learned")),
+                   ("battery", 3 * config.batteries)])
 
 
 def observation_bounds(config: EnvConfig) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
@@ -72,15 +74,19 @@ def observation_bounds(config: EnvConfig) -> tuple[NDArray[np.float32], NDArray[
         low[block][np.arange(block.stop - block.start) % len(CANDIDATE_FIELDS) >= 2] = 0.0
     if "channel_load" in layout:
         low[layout["channel_load"]] = 0.0
+    if "battery" in layout:
+        low[layout["battery"].start] = 0.0
     return low, high
 
 
 def state_bounds(config: EnvConfig) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
     """The global state's box: for each UAV [x/X, y/Y, target_x/X, target_y/Y, busy, N_f/400] (and h / h_max in
-    3-D), then N_d / J, every device's L_j / L_max and min(t / T, 1)."""
-    per_uav_high = [1, 1, 1, 1, 1, _most_rejected(config)] + [1] * (config.flight == "3d")
+    3-D, and with batteries the battery part of the observations), then N_d / J, every device's L_j / L_max and
+    min(t / T, 1)."""
+    per_uav_high = [1, 1, 1, 1, 1, _most_rejected(config)] + [1] * (config.flight == "3d") + [1, 1, 1] * config.batteries
+    per_uav_low = [0] * (len(per_uav_high) - 2) + [-1, -1] if config.batteries else [0] * len(per_uav_high)
     n, j = config.num_uavs, config.num_devices
-    return (np.zeros(len(per_uav_high) * n + j + 2, np.float32),
+    return (np.array(per_uav_low * n + [0] * (j + 2), np.float32),
             np.array(per_uav_high * n + [1] * (j + 2), np.float32))
 
 

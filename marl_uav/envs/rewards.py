@@ -48,10 +48,11 @@ class PaperReward:
         """A new episode starts."""
 
     def finish(self, rows: Rows, busy: Sequence[bool], n_full: int, close: Sequence[int] | None, t_s: float,
-               hovers: Hovers, stats: EpisodeStats) -> Paid:
+               hovers: Hovers, stats: EpisodeStats, extra: Sequence[float] | None = None) -> Paid:
         """The step's rows and scalars as handed out, each UAV's own ``w . r`` and the team's. The overflow term ``-5 N_d`` goes to every
-        UAV that acted (at least one did: the clock never stops with every UAV busy); the team's counts it once,
-        and with ``team_reward`` every UAV gets the team's row."""
+        UAV that acted (at least one did: the clock never stops with every UAV busy, unless every UAV is on the
+        ground); the team's counts it once, and with ``team_reward`` every UAV gets the team's row. ``extra`` is
+        added to each UAV's r[3] (a lost UAV's penalty, batteries.py)."""
         cfg = self.config
         n = len(rows)
         shared = -cfg.aux_overflow_coef * n_full
@@ -59,12 +60,15 @@ class PaperReward:
         for i in range(n):
             if not busy[i]:
                 rows[i][3] += shared
+        if extra is not None:
+            for i, value in enumerate(extra):
+                rows[i][3] += value
         w_dc, w_eh, w_ec, w_aux = self.weights
         scalars = [w_dc * r[0] + w_eh * r[1] + w_ec * r[2] + w_aux * r[3] for r in rows]  # each UAV's own w . r
-        team_scalar = sum(scalars) - w_aux * (acted - 1) * shared
+        team_scalar = sum(scalars) - w_aux * (max(acted, 1) - 1) * shared
         if cfg.team_reward:
             team_row = [sum(col) for col in zip(*rows)]
-            team_row[3] -= (acted - 1) * shared
+            team_row[3] -= (max(acted, 1) - 1) * shared
             return Paid([team_row] * n, [team_scalar] * n, scalars, team_scalar)
         return Paid(rows, scalars, scalars, team_scalar)
 
@@ -81,9 +85,10 @@ class DataReward:
         self._paid = [(0.0, 0.0, 0.0)] * num_uavs  # each UAV's [bits, uJ, J] paid so far
 
     def finish(self, rows: Rows, busy: Sequence[bool], n_full: int, close: Sequence[int] | None, t_s: float,
-               hovers: Hovers, stats: EpisodeStats) -> Paid:
+               hovers: Hovers, stats: EpisodeStats, extra: Sequence[float] | None = None) -> Paid:
         """The step's rows and scalars as handed out (the paper's ``rows`` are not read), each UAV's own ``w . r``
-        and the team's (their sum; with ``team_reward`` every UAV gets the team's row)."""
+        and the team's (their sum; with ``team_reward`` every UAV gets the team's row). ``extra`` is added to each
+        UAV's r[3] (a lost UAV's penalty, the age price)."""
         totals = stats.per_uav
         data, harvest = totals["data_bits"], totals["harvested_energy_uj"]
         flight, hover = totals["flight_energy_j"], totals["hover_energy_j"]
@@ -94,6 +99,9 @@ class DataReward:
             collisions = close[i] if close is not None and not busy[i] else 0
             new_rows.append([(bits - bits_paid) * 1e-6, uj - uj_paid, (j_paid - joules) * 1e-3, -float(collisions)])
             paid.append((bits, uj, joules))
+        if extra is not None:
+            for row, value in zip(new_rows, extra):
+                row[3] += value
         self._paid = paid
         w_mbit, w_uj, w_kj, w_close = self.weights
         scalars = [w_mbit * r[0] + w_uj * r[1] + w_kj * r[2] + w_close * r[3] for r in new_rows]

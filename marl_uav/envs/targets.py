@@ -165,7 +165,7 @@ class LearnedTargets(TargetRule):
         fill /= cap
         targeted = table[:, 4]
         targeted.fill(0.0)
-        targeted[targets] = 1.0
+        targeted[[t for t in targets if t >= 0]] = 1.0  # a grounded UAV holds none (-1)
         features = table.take(near, axis=0)
         relative = features[:, :, :2]
         relative -= xy[:, None, :]

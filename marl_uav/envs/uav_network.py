@@ -32,11 +32,13 @@ Observation space (per agent), ``float32`` of length ``6 + 2 (N - 1)`` by defaul
     (``env.observation_layout``): in 3-D the UAV's ``h / altitude_max_m`` after ``N_d/J`` and each other
     UAV's height difference over ``altitude_max_m`` after its (dx, dy); with learned association
     ``[dx/X, dy/Y, L/L_max, lambda/lambda_max, targeted by another UAV]`` for each of its K nearest
-    devices (nearest first); with learned channels each channel's hovering UAVs / N.
+    devices (nearest first); with learned channels each channel's hovering UAVs / N; with batteries
+    ``[level / battery_j, (base_x - x)/X, (base_y - y)/Y]`` to the nearest base, last.
 
 Global state (``state()``, ``state_space``), ``float32``
     For each UAV ``[x/X, y/Y, target_x/X, target_y/Y, busy, N_f/400]`` (and ``h / altitude_max_m`` in
-    3-D), then ``N_d/J``, every device's ``L_j/L_max`` and ``min(t/T, 1)``: what a centralised critic needs.
+    3-D, and its observation's battery part with batteries), then ``N_d/J``, every device's ``L_j/L_max`` and
+    ``min(t/T, 1)``: what a centralised critic needs.
 
 Options (docs/model.md gives each with its source; defaults keep N = 1 the paper's MDP)
     ``flight: 3d`` (climb within altitude bounds; 3-D channel distance and elevation; climbing costs
@@ -46,6 +48,19 @@ Options (docs/model.md gives each with its source; defaults keep N = 1 the paper
     ``num_channels`` / ``channel_choice`` with ``interference: co_channel`` (a hover's rate follows
     the other uplinks on its channel over its whole duration), ``device_layout: clustered``, and
     ``hover_release: exact`` (a UAV freed mid-slot flies its next action from that moment).
+
+Persistent missions (:mod:`.batteries`, :mod:`.ages`; off by default)
+    ``battery_j``: each UAV's battery is drawn by its flight, hover and climb energy. A free UAV that ends a slot
+    at speed 0 within ``base_radius_m`` of a base (``bases_m``, or ``num_bases`` on a grid) lands: it is busy,
+    drawing nothing and holding no target, while it charges to full at ``charge_power_w`` (or swaps in
+    ``swap_s``), and takes off full. A UAV whose battery is empty at the end of a slot away from a base is lost:
+    it stops where it is, busy for good with no target, and its r[3] on that step pays ``lost_uav_penalty``;
+    what it collected stays. Grounded UAVs come close to no one. ``ages``: each device's age of information and
+    buffer age (``env.device_ages()``); ``age_price`` adds ``-age_price x mean age x the step's seconds``,
+    shared by the UAVs, to r[3] under ``objective: data``. Infos then also hold ``battery_fraction``, ``landed``
+    and ``lost``; the summary adds each UAV's ``lost``, ``landed_at_end``, ``recharges``, ``base_energy_j``,
+    ``battery_left_j`` and the team's sums (``uavs_lost``, ...) and ages (``mean_age_s``, ``peak_age_s``,
+    ``age_fairness``, ``mean_buffer_age_s``, ``peak_buffer_age_s``).
 
 Reward (``objective``; :mod:`marl_uav.envs.rewards`)
     ``objective: paper`` (the default) is the thesis' reward below. ``objective: data`` pays each UAV, on every
@@ -128,6 +143,8 @@ from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from marl_uav.config import EnvConfig, resolve_env_config
+from marl_uav.envs.ages import make_ages
+from marl_uav.envs.batteries import make_batteries
 from marl_uav.envs.flight import make_flight
 from marl_uav.envs.layouts import (
     REJECTED_MOVES_SCALE, action_bounds, action_layout, observation_bounds, observation_layout, state_bounds,
@@ -228,6 +245,8 @@ class UAVNetworkEnv(ParallelEnv):
                               self.action_layout.get("channels"))  # who hovers until when: hovers.py
         self._rule = make_target_rule(cfg, self.action_layout.get("targets"))  # association: how targets are chosen
         self._reward = make_reward(cfg)  # the objective: what a step pays (rewards.py)
+        self._batteries = make_batteries(cfg)  # unlimited (the paper's) or batteries and bases: batteries.py
+        self._ages = make_ages(cfg.ages)  # the devices' ages of information, or none: ages.py
         self._learned_targets = self._rule.learned
         self._action_dim = max(part.stop for part in self.action_layout.values())
         self.observation_layout = observation_layout(cfg)
@@ -283,6 +302,9 @@ class UAVNetworkEnv(ParallelEnv):
             self._apply_scenario(options)
         np.minimum(self._backlog, cfg.buffer_capacity_packets, out=self._backlog)
         self._rule.reset(n, self._lam_pps)
+        self._batteries.reset(n)
+        self._ages.reset(self._backlog, n)
+        self._age_integral_s2 = 0.0
         # Views that follow the devices' moves: the coordinates, and the positions as complex numbers x + iy.
         self._dev_x, self._dev_y = self._dev_xy[:, 0], self._dev_xy[:, 1]
         self._dev_z = self._dev_xy.view(np.complex128)[:, 0]
@@ -310,6 +332,8 @@ class UAVNetworkEnv(ParallelEnv):
         obs, _, vectors = self._observe([[0.0] * 4] * n)
         infos = {a: {"reward_vector": vectors[i], "target": self._target[i], "busy": False, **_NO_HOVER}
                  for i, a in enumerate(self.agents)}
+        if self._batteries.on:
+            self._battery_infos(infos, self._battery_part)
         if self.render_mode == "human":
             self._show(infos, reset=True)
         return obs, infos
@@ -336,9 +360,12 @@ class UAVNetworkEnv(ParallelEnv):
         if self._learned_targets:
             self._rule.choose(self._target, self._target_pos, parsed, busy, self._where())
         carry, flight = self._carry_s, self._flight
+        batteries, ages = self._batteries, self._ages
+        grounded = batteries.grounded  # on a base or lost (batteries.py): busy, drawing nothing
         for i, action in enumerate(parsed):
             if busy[i]:
-                stats.hovered(i, dt, self._p_hov_w)
+                if not grounded[i]:
+                    stats.hovered(i, dt, self._p_hov_w)
                 continue
             flown_s = dt + carry[i] if carry[i] else dt
             carry[i] = 0.0
@@ -361,10 +388,12 @@ class UAVNetworkEnv(ParallelEnv):
         self._advance_clock(dt)
 
         # 3. Arrival: a free UAV within D_dc of its target hovers (segment: anywhere on its path).
-        #    rows[i] is UAV i's reward vector [r_dc, r_eh, r_ec, r_aux], completed below.
+        #    rows[i] is UAV i's reward vector [r_dc, r_eh, r_ec, r_aux], completed below. With batteries, a free UAV
+        #    that ends the slot at speed 0 on a base lands instead.
         radius2 = cfg.dc_radius_m ** 2
         segment = cfg.arrival_check == "segment"
         arrived = []
+        landing = []
         rows = []
         for i in range(n):
             if busy[i]:
@@ -381,7 +410,9 @@ class UAVNetworkEnv(ParallelEnv):
                     pos[i] = [cx, cy]
                     x, y = cx, cy
             gx, gy = tx - x, ty - y
-            if gx * gx + gy * gy <= radius2:
+            if batteries.on and parsed[i][0] == 0.0 and batteries.on_base(pos[i]):
+                landing.append(i)
+            elif gx * gx + gy * gy <= radius2:
                 arrived.append(i)
             aux = -cfg.aux_distance_coef * (abs(gx) / width + abs(gy) / height) - cfg.aux_rejected_coef * n_rej[i]
             rows.append([0.0, 0.0, -power[i], aux])
@@ -394,6 +425,9 @@ class UAVNetworkEnv(ParallelEnv):
             xy = flight.points(pos, self._alt)
             diff = xy[:, None, :] - xy[None, :, :]
             close = ((diff * diff).sum(axis=2) < cfg.safety_distance_m ** 2) & self._offdiag
+            if batteries.any_grounded:  # a UAV on the ground comes close to no one
+                down = np.array(grounded)
+                close[down, :] = close[:, down] = False
             close_counts = counts = close.sum(axis=1).tolist()
             stats.came_close(counts)
             for i, count in enumerate(counts):
@@ -405,30 +439,41 @@ class UAVNetworkEnv(ParallelEnv):
         ends = hovering.end_s
         released = [i for i in range(n) if busy[i] and ends[i] <= self._t + _EPS_S] if any(busy) else []
         for i in released:
-            hovering.busy[i] = False
+            on_base = self._release(i)
             idle_s = self._t - ends[i]
             if cfg.hover_release == "exact" and idle_s > _EPS_S:  # its next move starts when its upload ended
                 carry[i] = idle_s
-                stats.hovered(i, -idle_s, self._p_hov_w)
+                if not on_base:
+                    stats.hovered(i, -idle_s, self._p_hov_w)
         if arrived:
             targets_list = [self._target[i] for i in arrived]
             self._rule.hovers_started(targets_list, self._target)
             uav_xy = np.array([pos[i] for i in arrived])
             self._n_full -= hovering.start(self._t, arrived, targets_list, uav_xy, self._alt, self._dev_x, self._dev_y,
                                            self._backlog, parsed, rows, hovers, stats)
+            if ages.on:
+                ages.emptied(arrived, targets_list, self._t)
+        if landing:
+            for i in landing:
+                hovering.ground(i, self._t + batteries.landing(i, self._t, stats), self._t, stats)
+            self._drop_targets(landing)
         if released:
             self._assign_targets(released)
+        lost = self._lose(batteries.emptied(stats, self._t)) if batteries.on else []
 
         # 6. Every UAV busy: jump to the earliest hover end, which frees that UAV at once.
+        #    (Every UAV lost: to the mission's end. A battery that empties in a jump is found at the next slot's end.)
         slot_full, jump = self._n_full, 0.0
         if all(hovering.busy):
-            jump = min(ends) - self._t
+            first_end = min(ends)
+            jump = (first_end if first_end != math.inf else cfg.mission_s) - self._t
             for i in range(n):
-                stats.hovered(i, jump, self._p_hov_w)
+                if not grounded[i]:
+                    stats.hovered(i, jump, self._p_hov_w)
             self._advance_clock(jump)
             done = [i for i in range(n) if ends[i] <= self._t + _EPS_S]
             for i in done:
-                hovering.busy[i] = False
+                self._release(i)
             self._assign_targets(done)
         # Overflow is N_d summed over slots of mission time: the slot, then a jump of t seconds as t / dt slots.
         stats.overflow += slot_full + self._n_full * jump / dt
@@ -441,8 +486,9 @@ class UAVNetworkEnv(ParallelEnv):
                 if idle_s:
                     stats.hovered(i, idle_s, self._p_hov_w)
                     carry[i] = 0.0
+        extra = self._extra_r3(lost) if lost or cfg.age_price else None
         rows, scalars, own, team = self._reward.finish(rows, busy, self._n_full, close_counts, self._t, hovering,
-                                                       stats)
+                                                       stats, extra)
         stats.rewarded(own, team)
         agents = self.agents
         obs, vectors, info_vectors = self._observe(rows)
@@ -460,6 +506,8 @@ class UAVNetworkEnv(ParallelEnv):
                 infos[a] = {"reward_vector": info_vectors[i], "target": targets[i], "busy": busy_now[i],
                             "hover_device": hover.device, "hover_rate_bps": hover.rate_bps,
                             "hover_duration_s": hover.duration_s, "hover_charged_devices": len(hover.charged)}
+        if batteries.on:
+            self._battery_infos(infos, self._battery_part)
         terminations = dict.fromkeys(agents, False)
         truncations = dict.fromkeys(agents, over)
         if over:
@@ -478,7 +526,15 @@ class UAVNetworkEnv(ParallelEnv):
         if not self._has_reset:
             raise ValueError("episode_summary() called before reset()")
         lost_now = float(lost_packets(self._backlog, self.config.buffer_capacity_packets).sum())
-        return self.stats.summary(self.possible_agents, self._t, lost_now)
+        summary = self.stats.summary(self.possible_agents, self._t, lost_now)
+        if self._batteries.on:
+            per_uav, team = self._batteries.summary(self.stats, self._t)
+            for agent, row in zip(self.possible_agents, per_uav):
+                summary["per_uav"][agent].update(row)
+            summary["team"].update(team)
+        if self._ages.on:
+            summary["team"].update(self._ages.summary(self._t))
+        return summary
 
     def state(self) -> NDArray[np.float32]:
         cfg = self.config
@@ -489,6 +545,7 @@ class UAVNetworkEnv(ParallelEnv):
                 np.array(self._hovers.busy, dtype=np.float64)[:, None],
                 np.array(self._n_rejected, dtype=np.float64)[:, None] / REJECTED_MOVES_SCALE,
                 *self._flight.height_columns(self._alt),
+                *([self._battery_columns()] if self._batteries.on else []),
             ],
             axis=1,
         )
@@ -587,6 +644,35 @@ class UAVNetworkEnv(ParallelEnv):
         if not self._learned_targets:
             raise AttributeError("candidate scores exist only with association 'learned'")
         return np.array(self._rule.scores)
+
+    @property
+    def battery_fractions(self) -> NDArray[np.float64]:
+        """(N,) each UAV's battery level as a fraction of ``battery_j`` (all 1 without batteries)."""
+        if not self._batteries.on:
+            return np.ones(self.config.num_uavs)
+        return np.array(self._batteries.levels_j(self.stats, self._t)) / self._batteries.capacity_j
+
+    @property
+    def base_positions_m(self) -> NDArray[np.float64]:
+        """(B, 2) the charging bases (none without batteries)."""
+        return self._batteries.bases_m.copy() if self._batteries.on else np.empty((0, 2))
+
+    @property
+    def landed(self) -> NDArray[np.bool_]:
+        """(N,) whether each UAV is on a base, charging (False without batteries)."""
+        return np.array(self._batteries.landed if self._batteries.on else [False] * self.config.num_uavs)
+
+    @property
+    def lost(self) -> NDArray[np.bool_]:
+        """(N,) whether each UAV is lost (its battery emptied away from a base; False without batteries)."""
+        return np.array(self._batteries.lost if self._batteries.on else [False] * self.config.num_uavs)
+
+    def device_ages(self) -> dict[str, NDArray[np.float64]]:
+        """With ``ages``: per device (J,), its age of information now, its time-average and peak so far, and the
+        same of its buffer age, in s (:mod:`marl_uav.envs.ages`)."""
+        if not self._ages.on:
+            raise AttributeError("device ages exist only with ages: true")
+        return self._ages.per_device(self._t)
 
     @property
     def device_positions_m(self) -> NDArray[np.float64]:
@@ -736,6 +822,8 @@ class UAVNetworkEnv(ParallelEnv):
             arrivals = self._traffic_rng.poisson(self._lam_pps * duration_s).astype(np.float64)
         else:
             return
+        if self._ages.on and self._ages.awaiting:
+            self._ages.arrived(self._t, arrivals)
         self._hovers.advance(self._t + duration_s, self.stats)
         np.add(self._backlog, arrivals, out=self._backlog)
         self._n_full = self._count_full()
@@ -751,7 +839,7 @@ class UAVNetworkEnv(ParallelEnv):
                 m = self._num_mobile
                 self._dev_xy[:m] = walk_m(self._dev_xy[:m], self._moves_m[self._move_row], self._area_m)
                 self._move_row += 1
-                self._target_pos = self._dev_xy[self._target].tolist()
+                self._locate_targets()
             self._next_move_s += cfg.mobility_interval_s
 
     def _count_full(self) -> int:
@@ -764,13 +852,82 @@ class UAVNetworkEnv(ParallelEnv):
         gap = self._dev_xy[devices][None, :, :] - np.array([self._pos[i] for i in uavs])[:, None, :]
         return self._gain(np.sqrt((gap * gap).sum(axis=2) + h2), altitude_m=h)
 
+    def _locate_targets(self) -> None:
+        """Each UAV's target position; a grounded UAV (on a base, or lost) holds no target (-1) and sees its own
+        position as its target's (an offset of 0)."""
+        self._target_pos = self._dev_xy[self._target].tolist()
+        if self._batteries.any_grounded:
+            for i, down in enumerate(self._batteries.grounded):
+                if down:
+                    self._target_pos[i] = list(self._pos[i])
+
+    def _drop_targets(self, uavs: list[int]) -> None:
+        """``uavs`` are grounded: they give up their targets (other UAVs may take them)."""
+        for i in uavs:
+            self._target[i] = -1
+        self._locate_targets()
+
+    def _release(self, i: int) -> bool:
+        """UAV i's hover, or its stay on a base, is over: it is free. Returns whether it was on a base (its battery
+        full again) rather than hovering (its device's upload completed, for the ages)."""
+        self._hovers.busy[i] = False
+        if self._batteries.on and self._batteries.landed[i]:
+            self._batteries.takeoff(i, self.stats)
+            return True
+        if self._ages.on:
+            self._ages.uploaded(i, self._hovers.end_s[i])
+        return False
+
+    def _lose(self, lost: list[int]) -> list[int]:
+        """``lost`` UAVs (their batteries empty away from a base) stop for good: they give up their targets and
+        any upload in progress (what it uploaded stays uploaded). Returns them."""
+        for i in lost:
+            if self._ages.on:
+                self._ages.uploaded(i, min(self._hovers.end_s[i], self._t))
+            self._hovers.ground(i, math.inf, self._t, self.stats)
+        if lost:
+            self._drop_targets(lost)
+        return lost
+
+    def _extra_r3(self, lost: list[int]) -> list[float]:
+        """What this step adds to each UAV's r[3] beyond its objective's terms: ``-lost_uav_penalty`` for each UAV
+        lost on it, and the age price's share."""
+        cfg = self.config
+        n = cfg.num_uavs
+        extra = [0.0] * n
+        for i in lost:
+            extra[i] -= cfg.lost_uav_penalty
+        if cfg.age_price:
+            integral = self._ages.integral_s2(self._t)
+            share = cfg.age_price * (integral - self._age_integral_s2) / cfg.num_devices / n
+            self._age_integral_s2 = integral
+            extra = [value - share for value in extra]
+        return extra
+
+    def _battery_columns(self) -> NDArray[np.float64]:
+        """(N, 3) each UAV's battery level as a fraction of its capacity and its offset to the nearest base, as
+        fractions of (X, Y): the observations' and the state's battery part (batteries.py)."""
+        cfg = self.config
+        return np.array(self._batteries.columns(self._pos, (cfg.area_width_m, cfg.area_height_m), self.stats, self._t))
+
+    def _battery_infos(self, infos: dict[str, dict[str, Any]], columns: NDArray[np.float32]) -> None:
+        """Add each UAV's battery fraction (``columns``: the observations' battery part) and whether it is landed or
+        lost to its info."""
+        batteries = self._batteries
+        for agent, fraction, landed, lost in zip(self.possible_agents, columns[:, 0].tolist(), batteries.landed,
+                                                 batteries.lost):
+            info = infos[agent]
+            info["battery_fraction"] = fraction
+            info["landed"] = landed
+            info["lost"] = lost
+
     def _where(self) -> Where:
         return Where(self._pos, self._dev_xy, self._backlog, self._lam_pps)
 
     def _assign_targets(self, uavs: list[int]) -> None:
         """Give each UAV in ``uavs`` a target by the association's rule (targets.py)."""
         self._rule.assign(self._target, uavs, self._where())
-        self._target_pos = self._dev_xy[self._target].tolist()
+        self._locate_targets()
 
     def _observe(
         self, reward_rows: list[list[float]]
@@ -785,8 +942,13 @@ class UAVNetworkEnv(ParallelEnv):
             [(tx - x) * sx, (ty - y) * sy, x * sx, y * sy, nf / REJECTED_MOVES_SCALE, nd, *r, *r]
             for (x, y), (tx, ty), nf, r in zip(self._pos, self._target_pos, self._n_rejected, reward_rows)
         ]
+        batteries = self._batteries.on
+        if batteries:  # the battery part rides in the same array, after the reward copies
+            for row, part in zip(own, self._batteries.columns(self._pos, (cfg.area_width_m, cfg.area_height_m),
+                                                              self.stats, self._t)):
+                row += part
         packed = np.array(own, dtype=np.float32)
-        obs, vectors, copies = packed[:, :6], packed[:, 6:10], packed[:, 10:]
+        obs, vectors, copies = packed[:, :6], packed[:, 6:10], packed[:, 10:14]
         flight = self._flight
         parts = [obs, *flight.height_columns(self._alt)]
         if n > 1:
@@ -800,6 +962,9 @@ class UAVNetworkEnv(ParallelEnv):
             hovering = self._hovers
             load = np.bincount([c for c, b in zip(hovering.channel, hovering.busy) if b], minlength=cfg.num_channels)
             parts.append(np.broadcast_to(load / n, (n, cfg.num_channels)))
+        if batteries:
+            self._battery_part = packed[:, 14:]
+            parts.append(self._battery_part)
         if len(parts) > 1:
             obs = np.concatenate(parts, axis=1, dtype=np.float32)
         return dict(zip(self.possible_agents, obs)), vectors, copies

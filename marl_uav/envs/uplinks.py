@@ -73,6 +73,12 @@ class Uplinks:
                 moves.setdefault(uav, (uplink, old))
         return moves
 
+    def drop(self, uav: int, now_s: float) -> dict[int, tuple[Uplink, float]]:
+        """The uplink of ``uav`` (if any) stops at ``now_s`` (its UAV is lost); its channel is re-rated. Returns the
+        moves as :meth:`advance` does."""
+        uplink = self.active.pop(uav, None)
+        return {} if uplink is None else self._rerate(now_s, {uplink.channel})
+
     def load(self, num_channels: int) -> list[int]:
         """Uplinks in progress on each channel."""
         counts = [0] * num_channels

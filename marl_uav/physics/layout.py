@@ -27,3 +27,13 @@ def clustered_positions_m(rng: np.random.Generator, num_devices: int, low_m: NDA
     members = rng.integers(0, clusters, size=num_devices)
     offsets = rng.normal(0.0, spread_m, size=(num_devices, 2))
     return np.clip(centres[members] + offsets, low_m, high_m)
+
+
+def grid_centres_m(count: int, width_m: float, height_m: float) -> NDArray[np.float64]:
+    """(count, 2) the centres of the first ``count`` cells, row by row, of a near-square grid over the area: ceil(sqrt
+    count) columns and as many rows as the count needs, each cell 1 / columns of the width and 1 / rows of the
+    height. One point is the area's centre; four are the centres of its quarters. The charging bases' layout rule."""
+    columns = int(np.ceil(np.sqrt(count)))
+    rows = int(np.ceil(count / columns))
+    cell = np.arange(count)
+    return np.column_stack([(cell % columns + 0.5) * width_m / columns, (cell // columns + 0.5) * height_m / rows])

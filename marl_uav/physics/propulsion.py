@@ -85,3 +85,9 @@ def max_range_speed_mps(max_speed_mps: float, **rotor: float) -> float:
     """Speed in (0, max_speed_mps] that minimises energy per metre P(V)/V: the longest range (V_MR)."""
     v = _speed_grid(max_speed_mps)[1:]
     return float(v[np.argmin(propulsion_power_w(v, **rotor) / v)])
+
+
+def flight_energy_j(distance_m: ArrayLike, speed_mps: float, **rotor: float) -> NDArray[np.float64]:
+    """Energy of flying ``distance_m`` straight at a constant ``speed_mps`` > 0: P(V) d / V (eq 3.4). At V_MR it is
+    the least energy that covers the distance (the way home of a UAV on a battery)."""
+    return propulsion_power_w(speed_mps, **rotor) * np.asarray(distance_m, dtype=np.float64) / speed_mps
