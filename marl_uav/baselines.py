@@ -204,6 +204,7 @@ class ReturnHome:
         self.way_home = WayHome(config, margin_s)
         self._battery = observation_layout(config)["battery"]
         self.returning: dict[str, bool] = {}
+        self.triggers: list[float] = []  # the battery's fraction each time a UAV turned home
 
     def __call__(self, observations: Mapping[str, NDArray[np.float32]]) -> dict[str, NDArray[np.float64]]:
         cfg = self.config
@@ -217,7 +218,9 @@ class ReturnHome:
                 if fraction * cfg.battery_j > self.way_home.energy_j(math.hypot(dx, dy)):
                     continue
                 self.returning[agent] = True
-            actions[agent][:2] = _towards(dx, dy, self.way_home.speed_mps, cfg)
+                self.triggers.append(fraction)
+            on_base = math.hypot(dx, dy) <= cfg.base_radius_m / 2  # stand still there (exactly 0): it lands
+            actions[agent][:2] = (0.0, 0.0) if on_base else _towards(dx, dy, self.way_home.speed_mps, cfg)
         return actions
 
 

@@ -229,3 +229,70 @@ def test_the_way_home_costs_the_flight_at_v_mr_a_landing_slot_and_the_margin():
     v_mr = max_range_speed_mps(20.0, **ROTOR)  # 18.30 m/s at 161.53 W: 8.829 J a metre
     assert way.speed_mps == v_mr
     assert way.energy_j(100.0) == pytest.approx(float(propulsion_power_w(v_mr, **ROTOR)) * 100.0 / v_mr + P_HOV * 11)
+
+
+def choice_env(**overrides):
+    from marl_uav.envs.choices import Choices
+
+    return Choices(UAVNetworkEnv(association="learned", candidates_k=4, objective="data", num_devices=6,
+                                 mobile_devices=0, **overrides))
+
+
+def test_choices_gain_a_home_action_and_the_battery_in_the_own_features():
+    env = choice_env(battery_j=10_000.0)
+    obs, _ = env.reset(seed=0)
+    assert env.action_space("uav_0").n == 4 * 3 + 1 and env.observation_shapes["own"] == (6,)
+    own = obs["uav_0"]["observation"][:6]
+    assert own[3] == 1.0  # a full battery; home is masked while it is full
+    assert obs["uav_0"]["action_mask"][-1] == 0 and obs["uav_0"]["action_mask"][:-1].all()
+
+
+def test_the_mask_keeps_only_legs_the_battery_can_fly_and_still_get_home():
+    from marl_uav.envs.batteries import WayHome
+    from marl_uav.envs.choices import straight_arrival, upload_rate_bps
+
+    config = EnvConfig(association="learned", candidates_k=4, objective="data", num_devices=6, mobile_devices=0,
+                       battery_j=5000.0)
+    env = choice_env(battery_j=5000.0)
+    devices = [[200.0, 230.0], [200.0, 300.0], [380.0, 380.0], [20.0, 20.0], [390.0, 10.0], [10.0, 390.0]]
+    obs, _ = env.reset(seed=0, options={"uav_positions_m": [[200.0, 200.0]], "device_positions_m": devices})
+    mask = obs["uav_0"]["action_mask"][:-1].reshape(4, 3)
+    # 5000 J: the nearest device (30 m; back 30 m: 4.6 kJ with the way home's 3.5 kJ of landing slot and margin)
+    # fits at every speed, the next (100 m, and back: 5.9 kJ) at none.
+    way = WayHome(config)
+    for k, (d_m, back_m) in enumerate([(30.0, 30.0), (100.0, 100.0)]):
+        for s, v in enumerate((14.0, 18.0, 20.0)):
+            flight_s, offset_m = straight_arrival(np.array(d_m), v, 1.0, 10.0)
+            slot_j = max(float(propulsion_power_w(v, **ROTOR)), P_HOV)
+            need = (flight_s * slot_j + (10e6 / float(upload_rate_bps(offset_m, config)) + 1.0) * P_HOV
+                    + way.energy_j(back_m))
+            assert mask[k, s] == (need <= 5000.0), (k, s, need)
+    assert mask[0].all() and not mask[1].any()
+
+
+def test_home_flies_to_the_base_lands_and_decides_again_full():
+    env = choice_env(battery_j=5000.0, charge_power_w=100.0)
+    obs, infos = env.reset(seed=0, options={"uav_positions_m": [[150.0, 200.0]]})
+    env.step({"uav_0": 0})  # a first leg, so that the battery is no longer full
+    obs, _, _, _, infos = env.step({"uav_0": env.action_space("uav_0").n - 1})  # home: 50 m at V_MR, land, charge
+    assert infos["uav_0"]["deciding"] and obs["uav_0"]["observation"][3] == 1.0
+    assert env.episode_summary()["team"]["recharges"] == 1
+    assert np.hypot(*(env.uav_positions_m[0] - [200.0, 200.0])) <= 2.5
+
+
+def test_the_choice_learner_runs_with_batteries():
+    from marl_uav.algos.choice_ppo import ChoicePolicy, ChoicePPOConfig, make_net
+
+    env = choice_env(battery_j=20_000.0, num_uavs=2, mission_s=200.0)
+    net = make_net(3, ChoicePPOConfig(hidden=8), seed=0, env=env.config)
+    policy = ChoicePolicy(net, env, greedy=False)
+    obs, _ = env.reset(seed=0)
+    while env.agents:
+        obs, *_ = env.step(policy(obs))
+    assert env.episode_summary()["team"]["uavs_lost"] == 0  # the mask sends it home in time
+
+
+def test_choices_with_batteries_pass_pettingzoos_parallel_api_test():
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="reset ignores unknown option")
+        parallel_api_test(choice_env(battery_j=8000.0, num_uavs=2, mission_s=120.0), num_cycles=200)

@@ -580,3 +580,30 @@ def test_the_env_options_show_altitude_uplink_channels_and_candidate_scores(tmp_
     step = max(candidates)
     assert candidates[step] == [f"{v:+.2f}" for v in scores[step]]
     assert any("on channel 1" in line for line in event_lines(path))  # uav_1 uses channel 1 (fixed: i mod C)
+
+
+def test_batteries_show_bases_battery_bars_and_timelines_landings_losses_and_ages(tmp_path):
+    from marl_uav.baselines import ReturnHome
+
+    path = tmp_path / "missions.rrd"
+    # uav_0 flies home by the return rule and lands; uav_1 stands still away from the base until it is lost.
+    env = UAVNetworkEnv({**SMALL, "battery_j": 1500.0, "ages": True, "bases_m": [[60.0, 50.0]], "mobile_devices": 0})
+    home = ReturnHome(make_baseline("vmr", env.config), env.config)
+    policy = lambda obs: {**home(obs), "uav_1": np.array([0.0, 0.0])}  # noqa: E731
+    log_episodes(env, path, policy, seeds=(0,), options={"uav_positions_m": [[40.0, 50.0], [100.0, 90.0]]})
+    entities = read_entities(path)
+    battery = by_step(entities["/uav/battery"], "Scalars:scalars")
+    bars = entities["/batteries"]
+    assert len(bars) == len(battery) + 1  # the bars from the reset on, the series from the first step
+    assert 1.0 in [fractions[0] for fractions in battery.values()][2:]  # uav_0 recharged
+    assert battery[max(battery)][1] == 0.0  # uav_1 emptied
+    labels = by_step(entities["/map/uavs"], "Points2D:labels")
+    assert any("uav_1 lost" in step for step in labels.values())
+    assert any("uav_0 landed" in label for step in labels.values() for label in step)
+    lines = event_lines(path)
+    assert any("uav_0 lands on a base" in t for t in lines) and any("uav_0 takes off" in t for t in lines)
+    assert sum("uav_1 is lost" in t for t in lines) == 1
+    ages = by_step(entities["/ages"], "BarChart:values")
+    assert len(ages) == len(bars) and "/team/mean_age_s" in entities
+    static = {chunk.entity_path for chunk in RrdReader(str(path)).stream().to_chunks() if chunk.is_static}
+    assert "/map/bases" in static

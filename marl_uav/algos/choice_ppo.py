@@ -8,7 +8,9 @@ of the mission seconds in between.
 The network is a deep set, so the same weights run at any N and K: each candidate's features and each other UAV's
 are embedded by an MLP shared across them; the other UAVs are mean-pooled and the candidates max-pooled into a
 context with the UAV's own features; each candidate's logits (one per speed) come from its embedding beside the
-context, masked where the candidate is held; the value reads the context and the candidates' mean. A choice is
+context, masked where the candidate is held (and, with batteries, where the leg cannot be flown and still get home);
+with batteries one more logit, *home*, reads the context alone; the value reads the context and the candidates' mean. A
+choice is
 sampled from the masked categorical. Learning is PPO's clipped objective on advantages from TorchRL's
 generalised advantage estimator (with the per-decision discount), on lock-stepped rollouts of several episodes.
 
@@ -26,7 +28,8 @@ import torch
 from torch import nn
 
 from marl_uav.config import Validated, param
-from marl_uav.envs.choices import CANDIDATE_FEATURES, GREEDY_SCORE, OTHER_FEATURES, OWN_FEATURES, Choices
+from marl_uav.config import EnvConfig
+from marl_uav.envs.choices import CANDIDATE_FEATURES, GREEDY_SCORE, OTHER_FEATURES, OWN_FEATURES, Choices, own_features
 
 _MASKED = -1e9  # a masked logit: finite, so that the entropy of a masked categorical stays a number
 
@@ -75,7 +78,8 @@ def _mlp(sizes: Sequence[int]) -> nn.Sequential:
 class ChooserNet(nn.Module):
     """Deep-set policy and value over a UAV's candidates and the other UAVs (the module docstring)."""
 
-    def __init__(self, speeds: int, hidden: int, greedy_prior: float = 0.0, attention_heads: int = 0) -> None:
+    def __init__(self, speeds: int, hidden: int, greedy_prior: float = 0.0, attention_heads: int = 0,
+                 own: int = OWN_FEATURES, home: bool = False) -> None:
         super().__init__()
         h = hidden
         self.speeds = speeds
@@ -83,14 +87,15 @@ class ChooserNet(nn.Module):
         self.greedy_prior = nn.Parameter(torch.tensor(float(greedy_prior)), requires_grad=greedy_prior > 0)
         self.candidate = _mlp([CANDIDATE_FEATURES, h, h])
         self.other = _mlp([OTHER_FEATURES, h, h])
-        self.context = _mlp([OWN_FEATURES + 2 * h, h, h])
+        self.context = _mlp([own + 2 * h, h, h])
         self.logits = _mlp([2 * h, h, speeds])
+        self.home = _mlp([h, h, 1]) if home else None
         self.value = _mlp([2 * h, h, 1])
 
     def forward(self, own: torch.Tensor, candidates: torch.Tensor, others: torch.Tensor, others_mask: torch.Tensor,
                 action_mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(B, K S) masked logits and (B,) values, from own (B, 3), candidates (B, K, 8), others (B, M, 6) with
-        others_mask (B, M) (1 where an other UAV is, M >= 0) and action_mask (B, K S)."""
+        """(B, K S (+ 1 home)) masked logits and (B,) values, from own (B, 3 or 6), candidates (B, K, 9), others
+        (B, M, 6) with others_mask (B, M) (1 where an other UAV is, M >= 0) and action_mask (B, K S (+ 1))."""
         c = torch.relu(self.candidate(candidates))
         if self.attention is not None:
             c = c + self.attention(c, c, c, need_weights=False)[0]
@@ -102,7 +107,10 @@ class ChooserNet(nn.Module):
         if self.greedy_prior.requires_grad:
             score = candidates[..., GREEDY_SCORE]
             logits = logits + (self.greedy_prior * score / score.max(1, keepdim=True).values.clamp(min=1e-6))[..., None]
-        logits = logits.reshape(len(own), -1).masked_fill(action_mask == 0, _MASKED)
+        logits = logits.reshape(len(own), -1)
+        if self.home is not None:
+            logits = torch.cat([logits, self.home(ctx)], dim=1)
+        logits = logits.masked_fill(action_mask == 0, _MASKED)
         value = self.value(torch.cat([ctx, c.mean(1)], dim=1))[:, 0]
         return logits, value
 
@@ -138,9 +146,10 @@ def observation_parts(observations: Sequence[dict], shapes: Sequence[dict], max_
         flat = obs["observation"]
         k = shape["candidates"][0]
         m = shape["others"][0]
-        c_end = OWN_FEATURES + k * CANDIDATE_FEATURES
-        own.append(flat[:OWN_FEATURES])
-        cands.append(flat[OWN_FEATURES:c_end].reshape(k, CANDIDATE_FEATURES))
+        o_end = shape["own"][0]
+        c_end = o_end + k * CANDIDATE_FEATURES
+        own.append(flat[:o_end])
+        cands.append(flat[o_end:c_end].reshape(k, CANDIDATE_FEATURES))
         pad = np.zeros((max_others, OTHER_FEATURES), dtype=np.float32)
         pad[:m] = flat[c_end:].reshape(m, OTHER_FEATURES)
         others.append(pad)
@@ -291,11 +300,14 @@ def update(net: ChooserNet, optimizer: torch.optim.Optimizer, batch: Batch, conf
     return {k: v / max(steps, 1) for k, v in stats.items()}
 
 
-def make_net(speeds: int, config: ChoicePPOConfig, seed: int) -> ChooserNet:
-    """The network, initialised from ``seed`` alone (torch's global generator is left as it was)."""
+def make_net(speeds: int, config: ChoicePPOConfig, seed: int, env: EnvConfig | None = None) -> ChooserNet:
+    """The network for ``env``'s choices (its own features, and the home action with batteries; None: the paper's
+    env), initialised from ``seed`` alone (torch's global generator is left as it was)."""
+    env = env or EnvConfig()
     with torch.random.fork_rng():
         torch.manual_seed(seed)
-        return ChooserNet(speeds, config.hidden, config.greedy_prior, config.attention_heads)
+        return ChooserNet(speeds, config.hidden, config.greedy_prior, config.attention_heads, own_features(env),
+                          env.batteries)
 
 
 def evaluate_policy(net: ChooserNet, make_env: Callable[[], Choices], seeds: Sequence[int]) -> list[dict]:

@@ -11,7 +11,9 @@ when the hover ends. One ``step`` runs the env's slots until some UAV decides (o
 is a decision epoch of a semi-Markov decision process: ``infos[agent]["elapsed_s"]`` is the mission time it took.
 
 Action space (per agent)
-    ``Discrete(K S)``: action ``k S + s`` flies to candidate k (nearest first) at ``speeds_mps[s]``. Only the
+    ``Discrete(K S)``: action ``k S + s`` flies to candidate k (nearest first) at ``speeds_mps[s]``; with batteries
+    (``battery_j``) one more, ``K S`` (*home*), flies straight to the nearest base at V_MR and lands there, and the UAV
+    decides again once it has taken off full. Only the
     agents that decide on a step act on it (``infos[agent]["deciding"]``, and the observation's mask); the
     others' actions are ignored. A candidate another UAV holds, or one an agent earlier in agent order chose on
     the same step, is passed over for the nearest free candidate; ``infos[agent]["choice"]`` is the action
@@ -19,11 +21,14 @@ Action space (per agent)
 
 Observation space (per agent)
     ``Dict(observation=Box, action_mask=Box(0, 1, (K S,), int8))`` (PettingZoo's masking convention): the mask
-    is 0 for the candidates another UAV holds (all 1 when every candidate is held). The observation is
-    ``[own (3), candidates (K x 9), other UAVs ((N - 1) x 6)]``, flat; ``wrapper.observation_shapes`` gives the
-    three parts' shapes, so a policy can read them as sets:
+    is 0 for the candidates another UAV holds (all 1 when every candidate is held) and, with batteries, for every
+    leg the battery cannot fly and still get home: the leg at its speed, a full buffer's hover and the way home
+    from the device (:class:`~marl_uav.envs.batteries.WayHome`, its margin included) must fit in what it holds; home is
+    masked only while the battery is full. The observation is ``[own (3, 6 with batteries), candidates (K x 9), other UAVs ((N - 1) x 6)]``,
+    flat; ``wrapper.observation_shapes`` gives the three parts' shapes, so a policy can read them as sets:
 
-    - own: ``[x/X, y/Y, time left / T]``;
+    - own: ``[x/X, y/Y, time left / T]``, then with batteries ``[level / battery_j, (base_x - x)/X, (base_y - y)/Y]``
+      to the nearest base;
     - each candidate, nearest first: ``[dx/X, dy/Y, d/diagonal, L/L_max, lambda/lambda_max, fill on arrival,
       bits a second, slots to its disc / 10, held]``: the fill it will have when a UAV at V_max arrives (arrivals
       during the flight, capped at L_max), the data-greedy planner's bits per second of UAV time for it at V_max
@@ -50,15 +55,25 @@ from numpy.typing import NDArray
 from pettingzoo.utils import BaseParallelWrapper
 
 from marl_uav.config import ConfigError, EnvConfig, Validated, param
+from marl_uav.envs.batteries import WayHome, nearest_base_offset_m
 from marl_uav.envs.uav_network import UAVNetworkEnv
-from marl_uav.physics import channel_gain, uplink_rate_bps
+from marl_uav.physics import PowerCurve, channel_gain, uplink_rate_bps
 
 OWN_FEATURES = 3
 CANDIDATE_FEATURES = 9
 #: Where the data-greedy planner's score sits among a candidate's features.
 GREEDY_SCORE = 6
 OTHER_FEATURES = 6
+#: The own features a battery adds: its level's fraction and the offset to the nearest base.
+BATTERY_FEATURES = 3
 _STOP_SHORT_M = 1e-3
+#: What a UAV is doing, where ``_device`` holds no device: deciding, hovering (it decides once free), flying home.
+_DECIDE, _HOVERING, _HOME = -1, -2, -3
+
+
+def own_features(config: EnvConfig) -> int:
+    """How many own features a :class:`Choices` observation starts with under ``config``."""
+    return OWN_FEATURES + BATTERY_FEATURES * config.batteries
 
 
 def straight_arrival(distance_m: NDArray, speed_mps: float, slot_s: float, dc_radius_m: float) -> tuple[NDArray, NDArray]:
@@ -125,14 +140,23 @@ class Choices(BaseParallelWrapper):
         self._k, self._s = k, s
         self._layout = env.action_layout
         self._dim = max(part.stop for part in self._layout.values())
-        self.observation_shapes = {"own": (OWN_FEATURES,), "candidates": (k, CANDIDATE_FEATURES),
+        self.home = cfg.batteries  # the home action exists
+        own = own_features(cfg)
+        self.observation_shapes = {"own": (own,), "candidates": (k, CANDIDATE_FEATURES),
                                    "others": (n - 1, OTHER_FEATURES)}
-        size = OWN_FEATURES + k * CANDIDATE_FEATURES + (n - 1) * OTHER_FEATURES
+        size = own + k * CANDIDATE_FEATURES + (n - 1) * OTHER_FEATURES
+        actions = k * s + self.home
         box = spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float32)
-        mask = spaces.Box(0, 1, shape=(k * s,), dtype=np.int8)
+        mask = spaces.Box(0, 1, shape=(actions,), dtype=np.int8)
         self.observation_spaces = {a: spaces.Dict({"observation": box, "action_mask": mask})
                                    for a in env.possible_agents}
-        self.action_spaces = {a: spaces.Discrete(k * s) for a in env.possible_agents}
+        self.action_spaces = {a: spaces.Discrete(actions) for a in env.possible_agents}
+        if self.home:
+            self.way_home = WayHome(cfg)
+            curve = PowerCurve(cfg.max_speed_mps, **cfg.rotor_kwargs())
+            # A leg's slots cost at most max(P(v), P_hov) each: its last, shorter, slot flies slower than v.
+            self._slot_j = np.array([max(curve.at_fraction(v / cfg.max_speed_mps), cfg.hover_power_w) * cfg.slot_s
+                                     for v in config.speeds_mps])
         self._top_rate_bps = overhead_rate_bps(cfg)
         self._max_rate_pps = max(max(cfg.arrival_rates_pps), 1e-12)
         self.slots_stepped = 0  # env steps run since construction: the env's sample throughput counts these
@@ -146,7 +170,7 @@ class Choices(BaseParallelWrapper):
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
         self.env.reset(seed=seed, options=options)
         n = self.config.num_uavs
-        self._device = [-1] * n  # the device each UAV flies to (-1: it decides; -2: it hovers)
+        self._device = [_DECIDE] * n  # the device each UAV flies to, or _DECIDE, _HOVERING, _HOME
         self._fallback = [False] * n  # flying to the env's fallback device, which need not be a candidate
         self._speed = [0.0] * n
         self._t = 0.0
@@ -173,7 +197,9 @@ class Choices(BaseParallelWrapper):
                 rewards[i] += step_rewards[a]
                 vectors[i] += infos[a]["reward_vector"]
                 if infos[a]["hover_device"] >= 0:
-                    self._device[i] = -2  # hovering: it decides once its hover ends
+                    self._device[i] = _HOVERING  # it decides once its hover ends
+                elif self._device[i] == _HOME and (infos[a]["landed"] or infos[a]["battery_fraction"] >= 1.0):
+                    self._device[i] = _DECIDE  # landed (or already off again, full): it decides once free
             if not env.agents:
                 deciding = [False] * n
                 break
@@ -194,7 +220,7 @@ class Choices(BaseParallelWrapper):
         busy = self.env.busy.tolist()
         out = []
         for i, device in enumerate(self._device):
-            if busy[i]:
+            if busy[i] or device == _HOME:
                 out.append(False)
             elif device < 0:
                 out.append(True)
@@ -216,8 +242,12 @@ class Choices(BaseParallelWrapper):
             if agent not in actions:
                 raise ValueError(f"{agent} decides on this step: actions must hold its choice")
             action = int(actions[agent])
-            if not 0 <= action < self._k * self._s:
-                raise ValueError(f"action of {agent} = {action}: must be in [0, {self._k * self._s})")
+            if not 0 <= action < self._k * self._s + self.home:
+                raise ValueError(f"action of {agent} = {action}: must be in [0, {self._k * self._s + self.home})")
+            if action == self._k * self._s:  # home
+                self._device[i], self._fallback[i], flown[i] = _HOME, False, action
+                self._speed[i] = self.way_home.speed_mps
+                continue
             k, s = divmod(action, self._s)
             row = candidates[i].tolist()
             if row[k] in held:
@@ -244,10 +274,19 @@ class Choices(BaseParallelWrapper):
         scores = self._layout["targets"]
         channels = self._layout.get("channels")
         actions = {}
+        home = nearest_base_offset_m(pos, env.base_positions_m) if self.home else None
         for i, agent in enumerate(self.possible_agents):
             action = np.zeros(self._dim)
             device = self._device[i]
-            if device >= 0:
+            if device == _HOME:  # to the base, stopping on it, then at speed 0 it lands
+                dx, dy = home[i].tolist()
+                distance = math.hypot(dx, dy)
+                speed = 0.0 if distance <= cfg.base_radius_m / 2 else min(self._speed[i], distance / cfg.slot_s)
+                action[0] = speed / cfg.max_speed_mps
+                action[1] = math.atan2(dy, dx) / math.pi
+                action[scores] = -1.0
+                action[scores.stop - 1] = 1.0  # the farthest candidate as the env's target: none is met on the way
+            elif device >= 0:
                 dx, dy = (dev[device] - pos[i]).tolist()
                 speed = min(self._speed[i], max(math.hypot(dx, dy) - _STOP_SHORT_M, 0.0) / cfg.slot_s)
                 action[0] = speed / cfg.max_speed_mps
@@ -284,17 +323,39 @@ class Choices(BaseParallelWrapper):
                                    distance_m / math.hypot(*area), fill, rate / self._max_rate_pps, arrival_fill,
                                    earned_bps / self._top_rate_bps, slots_to_disc / 10.0, held.astype(np.float64)],
                                   axis=2)
-        own = np.column_stack([pos / area, np.full(n, max(1.0 - t / cfg.mission_s, 0.0))])
-        parts = [own, candidate_part.reshape(n, -1)]
+        own = [pos / area, np.full((n, 1), max(1.0 - t / cfg.mission_s, 0.0))]
+        if self.home:
+            fractions = env.battery_fractions
+            own += [fractions[:, None], nearest_base_offset_m(pos, env.base_positions_m) / area]
+        parts = [np.concatenate(own, axis=1), candidate_part.reshape(n, -1)]
         if n > 1:
             full_upload_s = cfg.full_buffer_bits / self._top_rate_bps
             left_s = np.where(busy, np.maximum(env.hover_end_s - t, 0.0), 0.0) / full_upload_s
+            target_xy = np.where(others_targets[..., None] >= 0, dev[others_targets], pos[others])  # grounded: none
             other_part = np.concatenate([(pos[others] - pos[:, None, :]) / area,
-                                         (dev[others_targets] - pos[:, None, :]) / area,
+                                         (target_xy - pos[:, None, :]) / area,
                                          busy[others].astype(np.float64)[..., None], left_s[others][..., None]], axis=2)
             parts.append(other_part.reshape(n, -1))
         flat = np.concatenate(parts, axis=1).astype(np.float32)
         free = ~held
         free[~free.any(axis=1)] = True  # every candidate held: any choice falls back alike
-        masks = np.repeat(free, self._s, axis=1).astype(np.int8)
+        masks = np.repeat(free, self._s, axis=1)
+        if self.home:
+            masks &= self._affordable(distance_m, dev[candidates], fractions * cfg.battery_j)
+            masks = np.concatenate([masks, (fractions < 1.0)[:, None]], axis=1)  # a full battery has no need of home
+        masks = masks.astype(np.int8)
         return {a: {"observation": flat[i], "action_mask": masks[i]} for i, a in enumerate(self.possible_agents)}
+
+    def _affordable(self, distance_m: NDArray, device_xy_m: NDArray, level_j: NDArray) -> NDArray[np.bool_]:
+        """(N, K S): whether each UAV's battery (``level_j`` (N,)) holds each leg to its candidates (``distance_m``,
+        ``device_xy_m`` (N, K, ...)) at each speed, a full buffer's hover there and the way home from the device."""
+        cfg = self.config
+        bases = self.env.base_positions_m
+        gap = device_xy_m[:, :, None, :] - bases[None, None, :, :]
+        home_j = self.way_home.energy_j(np.sqrt((gap * gap).sum(axis=3)).min(axis=2))  # (N, K)
+        need = []
+        for v, slot_j in zip(self.choices.speeds_mps, self._slot_j.tolist()):
+            flight_s, offset_m = straight_arrival(distance_m, v, cfg.slot_s, cfg.dc_radius_m)
+            hover_s = cfg.full_buffer_bits / upload_rate_bps(offset_m, cfg) + cfg.slot_s
+            need.append(flight_s / cfg.slot_s * slot_j + hover_s * cfg.hover_power_w + home_j)
+        return np.stack(need, axis=2).reshape(len(level_j), -1) <= level_j[:, None]

@@ -593,6 +593,9 @@ class UAVNetworkEnv(ParallelEnv):
             ended=not self.agents, dc_radius_m=cfg.dc_radius_m, eh_radius_m=cfg.eh_radius_m,
             candidates=self.candidates if self._learned_targets else None,
             candidate_scores=self.candidate_scores if self._learned_targets else None,
+            **(dict(bases_m=self.base_positions_m, battery_fraction=self.battery_fractions, landed=self.landed,
+                    lost=self.lost, base_radius_m=cfg.base_radius_m) if self._batteries.on else {}),
+            device_age_s=self._ages.per_device(self._t)["age_s"] if self._ages.on else None,
         )
 
     def chosen_targets(self, actions: Mapping[str, Any]) -> NDArray[np.int64]:

@@ -30,6 +30,8 @@ from marl_uav.envs.choices import Choices, ChoicesConfig
 VALIDATION_SEED = 20_000
 CURVE_FIELDS = ("update", "wall_s", "env_steps", "decisions", "episodes", "val_data_mbit", "val_return",
                 "val_energy_per_mbit_j", "val_near_collisions", "train_data_mbit", "entropy")
+#: The curve's columns on an env with batteries (and ages): the UAVs lost and the mean age on validation.
+MISSION_FIELDS = ("val_uavs_lost", "val_mean_age_s", "train_uavs_lost")
 
 
 @dataclass(frozen=True)
@@ -101,7 +103,7 @@ def _env_sizes(experiment: ChoiceExperiment) -> list[int]:
 def load_net(run_dir: Path, experiment: ChoiceExperiment | None = None) -> ChooserNet:
     """The policy a run wrote last (``latest.pt``)."""
     experiment = experiment or read_experiment(run_dir)
-    net = make_net(len(experiment.choices.speeds_mps), experiment.algo, experiment.train.seed)
+    net = make_net(len(experiment.choices.speeds_mps), experiment.algo, experiment.train.seed, experiment.env)
     net.load_state_dict(torch.load(run_dir / "latest.pt", weights_only=True)["net"])
     return net
 
@@ -126,7 +128,7 @@ def train_choices(experiment: ChoiceExperiment, run_dir: Path, progress: Callabl
     else:
         config_file.write_text(yaml.safe_dump(experiment.to_dict(), sort_keys=False))
     torch.set_num_threads(train.torch_threads)
-    net = make_net(len(experiment.choices.speeds_mps), cfg, train.seed)
+    net = make_net(len(experiment.choices.speeds_mps), cfg, train.seed, experiment.env)
     optimizer = torch.optim.Adam(net.parameters(), lr=cfg.lr)
     generator = torch.Generator().manual_seed(train.seed)
     seeds = np.random.default_rng(train.seed)
@@ -144,9 +146,10 @@ def train_choices(experiment: ChoiceExperiment, run_dir: Path, progress: Callabl
     envs = [experiment.make_env(sizes[i % len(sizes)]) for i in range(cfg.episodes_per_update)]
     validation = range(VALIDATION_SEED, VALIDATION_SEED + train.eval_episodes)
     curve = run_dir / "curve.csv"
+    fields = CURVE_FIELDS + MISSION_FIELDS * experiment.env.batteries
     if not curve.exists():
         with curve.open("w", newline="") as fh:
-            csv.writer(fh).writerow(CURVE_FIELDS)
+            csv.writer(fh).writerow(fields)
     start = time.perf_counter() - book["wall_s"]
     while book["wall_s"] < train.minutes * 60:
         rollout = collect(net, envs, seeds.integers(0, 2**31, size=len(envs)).tolist(), cfg, generator)
@@ -164,10 +167,16 @@ def train_choices(experiment: ChoiceExperiment, run_dir: Path, progress: Callabl
                    "val_energy_per_mbit_j": _mean(val, "energy_per_mbit_j"),
                    "val_near_collisions": _mean(val, "near_collisions"),
                    "train_data_mbit": _mean(rollout.summaries, "data_collected_mbit"), "entropy": stats["entropy"]}
+            lost = ""
+            if experiment.env.batteries:
+                row |= {"val_uavs_lost": _mean(val, "uavs_lost"), "train_uavs_lost": _mean(rollout.summaries, "uavs_lost"),
+                        "val_mean_age_s": _mean(val, "mean_age_s") if experiment.env.ages else float("nan")}
+                lost = f", UAVs lost {row['val_uavs_lost']:.2f} (training {row['train_uavs_lost']:.2f})"
             with curve.open("a", newline="") as fh:
-                csv.writer(fh).writerow([row["updates" if k == "update" else k] for k in CURVE_FIELDS])
+                csv.writer(fh).writerow([row["updates" if k == "update" else k] for k in fields])
             progress(f"{run_dir.name}: update {book['updates']}, {book['wall_s'] / 60:.1f} min, validation "
-                     f"{row['val_data_mbit']:.0f} Mbit, return {row['val_return']:.0f}, entropy {stats['entropy']:.2f}")
+                     f"{row['val_data_mbit']:.0f} Mbit, return {row['val_return']:.0f}, entropy {stats['entropy']:.2f}"
+                     + lost)
         _save(checkpoint, {"net": net.state_dict(), "optimizer": optimizer.state_dict(),
                            "generator": generator.get_state(), "seeds": seeds.bit_generator.state, "book": book})
     return book

@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from marl_uav.viz.scene import FULL_COLOR, Scene, rate_class_colors, uav_colors
+from marl_uav.viz.scene import BASE_COLOR, FULL_COLOR, LOST_COLOR, Scene, rate_class_colors, uav_colors
 
 MARGIN_PX = 8
 BACKGROUND = np.array([255, 255, 255], np.uint8)
@@ -54,6 +54,10 @@ def draw_frame(scene: Scene, size_px: int = 512) -> NDArray[np.uint8]:
     img[y0 : y1 + 1, [x0, x1]] = BORDER
     img[[y0, y1], x0 : x1 + 1] = BORDER
 
+    if scene.bases_m is not None:  # the charging bases: grey squares of the landing radius
+        for cx, cy in world_to_pixel(scene.bases_m, scene.area_m, size_px):
+            _square(img, cx, cy, max(scene.base_radius_m * scale, 3.0), BASE_COLOR)
+
     uav_px = world_to_pixel(scene.uav_xy_m, scene.area_m, size_px)
     target_px = world_to_pixel(scene.target_xy_m, scene.area_m, size_px)
     colors = uav_colors(len(uav_px))
@@ -72,11 +76,12 @@ def draw_frame(scene: Scene, size_px: int = 512) -> NDArray[np.uint8]:
             _ring(img, cx, cy, r + 2.0, FULL_COLOR, width=1.5)
         (_square if mobile else _disc)(img, cx, cy, r, color)
 
-    for (cx, cy), color, busy in zip(uav_px, colors, scene.busy):
-        if busy:
+    lost = scene.lost if scene.lost is not None else np.zeros(len(uav_px), dtype=bool)
+    for (cx, cy), color, busy, down in zip(uav_px, colors, scene.busy, lost):
+        if busy and not down:
             _ring(img, cx, cy, HOVER_RING_PX, BLACK, width=1.5)
         _disc(img, cx, cy, UAV_RADIUS_PX + 1, BLACK)
-        _disc(img, cx, cy, UAV_RADIUS_PX, color)
+        _disc(img, cx, cy, UAV_RADIUS_PX, LOST_COLOR if down else color)
     return img
 
 

@@ -28,6 +28,12 @@ Entities (coordinates are the env's metres; Rerun's 2D view draws y downwards)::
                              propulsion power over the step; served and harvested energy: totals so
                              far; altitude: constant in 2-D, and in 3-D also in each UAV's label)
     team/full_buffers, team/overflow         N_d now, and its sum over the slots of mission time so far
+    map/bases                (batteries) the charging bases, a square of the landing radius each (static)
+    uav/battery              (batteries) each UAV's battery level as a fraction, one series per UAV (its
+                             timeline); batteries: the same as a bar chart over the UAVs; UAV labels say
+                             "landed" or "lost", a lost UAV is drawn dark grey, and events log each
+                             landing, take-off and loss
+    ages, team/mean_age_s    (ages) bar chart of each device's age of information (s), and its mean
     events                   text log: hover start and end, near collisions, rejected moves
     episodes/{return,served,mean_flight_power_w}   one point per finished episode (the team's
                              metrics of env.episode_summary(), as the trainer reports them)
@@ -56,7 +62,9 @@ import rerun.blueprint as rrb
 
 from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.viz.cli import RerunSink
-from marl_uav.viz.scene import FULL_COLOR, OTHER_RATE_COLOR, RATE_CLASS_COLORS, Scene, uav_colors
+from marl_uav.viz.scene import (
+    BASE_COLOR, FULL_COLOR, LOST_COLOR, OTHER_RATE_COLOR, RATE_CLASS_COLORS, Scene, uav_colors,
+)
 from marl_uav.viz.shutdown import ABANDONED
 
 
@@ -104,11 +112,18 @@ def blueprint(config: EnvConfig) -> rrb.Blueprint:
     series += [rrb.TimeSeriesView(origin="team/full_buffers", name="full buffers (N_d)"),
                rrb.TimeSeriesView(origin="team/overflow", name="overflow"),
                rrb.TimeSeriesView(origin="episodes", name="episodes")]
+    bars = [rrb.BarChartView(origin="buffers", name="buffers L_j / L_max")]
+    if config.batteries:
+        series.insert(0, rrb.TimeSeriesView(origin="uav/battery", name="battery"))
+        bars.append(rrb.BarChartView(origin="batteries", name="batteries (fraction)"))
+    if config.ages:
+        series.insert(0, rrb.TimeSeriesView(origin="team/mean_age_s", name="mean age"))
+        bars.append(rrb.BarChartView(origin="ages", name="ages of information (s)"))
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial2DView(origin="map", name="map", visual_bounds=bounds),
             rrb.Vertical(
-                rrb.BarChartView(origin="buffers", name="buffers L_j / L_max"),
+                rrb.Tabs(*bars, name="bars") if len(bars) > 1 else bars[0],
                 rrb.Tabs(*series, name="time series"),
                 rrb.TextLogView(origin="events", name="events"),
                 row_shares=[1, 2, 1],
@@ -357,6 +372,10 @@ class RerunLogger:
         self._learned_targets = config.association == "learned"
         if self._learned_targets:
             archetypes["map/candidates"] = rr.Points2D
+        if config.batteries:
+            archetypes |= {"uav/battery": rr.Scalars, "batteries": rr.BarChart}
+        if config.ages:
+            archetypes |= {"ages": rr.BarChart, "team/mean_age_s": rr.Scalars}
         for path in (*(f"reward/{n}" for n in (*REWARD_COMPONENTS, "weighted")), *(f"uav/{n}" for n in UAV_SERIES),
                      "team/full_buffers", "team/overflow", *(f"episodes/{n}" for n in EPISODE_SERIES)):
             archetypes[path] = rr.Scalars
@@ -383,6 +402,10 @@ class RerunLogger:
         rec.log("team/overflow", rr.SeriesLines(names="overflow (sum of N_d)"), static=True)
         for name in EPISODE_SERIES:
             rec.log(f"episodes/{name}", rr.SeriesPoints(names=name, marker_sizes=3.0), static=True)
+        if cfg.batteries:
+            rec.log("uav/battery", rr.SeriesLines(names=self.agents, colors=colors), static=True)
+        if cfg.ages:
+            rec.log("team/mean_age_s", rr.SeriesLines(names="devices' mean age of information (s)"), static=True)
 
     # ------------------------------------------------------------------ per episode and step
     def reset(self, env: SceneSource, infos: Infos, episode: int) -> None:
@@ -400,6 +423,11 @@ class RerunLogger:
         self._hovering: list[int | None] = [None] * n  # device of each UAV's hover in progress
         self._charging = [np.empty(0, np.int64)] * n
         self._counts = self._uav_counts(scene)
+        if scene.bases_m is not None:
+            side = np.full((len(scene.bases_m), 2), 2 * scene.base_radius_m)
+            self.rec.log("map/bases", rr.Boxes2D(centers=scene.bases_m, sizes=side, colors=BASE_COLOR,
+                                                 labels=[f"base {b}" for b in range(len(scene.bases_m))]), static=True)
+            self._landed, self._lost = scene.landed.copy(), scene.lost.copy()
         self._log_map(scene)
         self._log_text(f"episode {episode} starts", "INFO")
 
@@ -458,6 +486,11 @@ class RerunLogger:
                                        radii=0.35 * radius_m[mobile])
         uav_xy, colors = scene.uav_xy_m, self._colors
         labels = [f"{a} hovering" if b else a for a, b in zip(self.agents, scene.busy)]
+        if scene.bases_m is not None:
+            labels = [f"{a} lost" if lost else f"{a} landed {f:.0%}" if landed else f"{label} {f:.0%}"
+                      for a, label, f, landed, lost in zip(self.agents, labels, scene.battery_fraction, scene.landed,
+                                                           scene.lost)]
+            colors = np.where(scene.lost[:, None], LOST_COLOR, colors)
         if self.config.flight == "3d":
             labels = [f"{label} {h:.0f} m" for label, h in zip(labels, scene.altitude_m)]
         rows["map/uavs"].add(when, n, positions=uav_xy, colors=colors, labels=labels,
@@ -482,6 +515,10 @@ class RerunLogger:
                                        colors=np.repeat(colors, scene.candidates.shape[1], axis=0),
                                        radii=0.004 * max(scene.area_m) * (1.5 + scores))
         rows["buffers"].add(when, 1, values=scene.buffer_fill[None, :])
+        if scene.battery_fraction is not None:
+            rows["batteries"].add(when, 1, values=scene.battery_fraction[None, :])
+        if scene.device_age_s is not None:
+            rows["ages"].add(when, 1, values=scene.device_age_s[None, :])
 
     def _log_events(self, scene: Scene, counts: dict[str, np.ndarray]) -> None:
         t = self._when[1]
@@ -507,6 +544,14 @@ class RerunLogger:
             near = int(counts["near_collisions"][i] - self._counts["near_collisions"][i])
             if near:  # the env counts a near collision for each UAV of the pair, and so does this log
                 self._log_text(f"t={t:.1f} s {agent} within the safety distance of {near} other UAV(s)", "WARN")
+            if scene.bases_m is not None:
+                if scene.lost[i] and not self._lost[i]:
+                    self._log_text(f"t={t:.1f} s {agent} is lost: its battery emptied away from a base", "ERROR")
+                elif scene.landed[i] != self._landed[i]:
+                    self._log_text(f"t={t:.1f} s {agent} " + ("lands on a base" if scene.landed[i] else
+                                                              "takes off with a full battery"), "INFO")
+        if scene.bases_m is not None:
+            self._landed, self._lost = scene.landed.copy(), scene.lost.copy()
 
     def _log_text(self, text: str, level: str) -> None:
         self._rows["events"].add(self._when, 1, text=[text], level=[level])
@@ -528,6 +573,10 @@ class RerunLogger:
         rows["uav/altitude_m"].add(when, n, scalars=scene.altitude_m)
         rows["team/full_buffers"].add(when, 1, scalars=np.array([float(scene.full.sum())]))
         rows["team/overflow"].add(when, 1, scalars=np.array([scene.overflow]))
+        if scene.battery_fraction is not None:
+            rows["uav/battery"].add(when, n, scalars=scene.battery_fraction)
+        if scene.device_age_s is not None:
+            rows["team/mean_age_s"].add(when, 1, scalars=np.array([scene.device_age_s.mean()]))
 
     def _log_episode_end(self, scene: Scene, team: dict[str, float]) -> None:
         hover_end = scene.hover_end_s.tolist()

@@ -29,6 +29,9 @@ UAV_COLORS = np.array(
 )
 #: RGB of the marks of a full buffer.
 FULL_COLOR = np.array([220, 20, 20], np.uint8)
+#: RGB of a charging base, and of a lost UAV.
+BASE_COLOR = np.array([120, 120, 120], np.uint8)
+LOST_COLOR = np.array([40, 40, 40], np.uint8)
 
 
 def uav_colors(num_uavs: int) -> NDArray[np.uint8]:
@@ -80,6 +83,15 @@ class Scene:
     #: it last gave them; None otherwise.
     candidates: NDArray[np.int64] | None = None
     candidate_scores: NDArray[np.float64] | None = None
+    #: (batteries) the charging bases (B, 2), each UAV's battery level as a fraction (N,), whether it is landed on
+    #: a base or lost (N,), and the radius a UAV lands within; None otherwise.
+    bases_m: NDArray[np.float64] | None = None
+    battery_fraction: NDArray[np.float64] | None = None
+    landed: NDArray[np.bool_] | None = None
+    lost: NDArray[np.bool_] | None = None
+    base_radius_m: float = 0.0
+    #: (ages) each device's age of information now (J,), in s; None otherwise.
+    device_age_s: NDArray[np.float64] | None = None
 
     @property
     def full(self) -> NDArray[np.bool_]:
@@ -88,8 +100,8 @@ class Scene:
 
     @property
     def target_xy_m(self) -> NDArray[np.float64]:
-        """(N, 2) position of each UAV's target."""
-        return self.device_xy_m[self.target]
+        """(N, 2) position of each UAV's target; a UAV without one (grounded, target -1) its own."""
+        return np.where(self.target[:, None] >= 0, self.device_xy_m[self.target], self.uav_xy_m)
 
 
 def rate_classes(rates_pps: NDArray[np.float64], classes_pps: tuple[float, ...]) -> NDArray[np.int64]:

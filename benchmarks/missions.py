@@ -1,0 +1,392 @@
+"""Issue 50: hour-long missions on batteries, the heuristics with the return rule and the choice learner with its home
+action, on the data they collect, the UAVs they lose and the age of the data.
+
+    python benchmarks/missions.py --out ~/sweeps/missions          # play and train what is missing, then report
+    python benchmarks/missions.py --report-only                     # rebuild the report from the records
+
+The cells are N = 1, 2, 4 x uniform, clustered on ``configs/missions.yaml`` (the choice learner's env flown for 3600 s
+on 200 kJ batteries, a third of the energy a UAV draws there, with one base at the centre and the ages tracked). In
+each cell it plays every heuristic of :data:`HEURISTICS` with the return rule (``marl_uav.baselines.ReturnHome``) on
+the 30 evaluation episodes (seeds 10000+) and on the validation episodes (20000+), and the data-greedy planner without
+it, to show what the rule buys; it trains the choice learner for each of 5 seeds (``marl_uav.experiment.choice_train``,
+its run directory under ``--out``, resumed if interrupted) and evaluates its final greedy policy on the same 30
+episodes. Each finished piece is a record in benchmarks/results/missions/ (``heuristics.json``, ``trials.json``),
+written as it ends; the report, docs/results/missions.md, is built from the records alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from association import Odometer, _ci, read_json, write_json  # noqa: E402
+
+from marl_uav.baselines import (  # noqa: E402
+    AssignmentPolicy, DataGreedyPolicy, ReturnHome, StraightLinePolicy, baseline_speed_mps,
+)
+from marl_uav.config import ConfigError, EnvConfig  # noqa: E402
+from marl_uav.envs import UAVNetworkEnv  # noqa: E402
+from marl_uav.envs.choices import Choices  # noqa: E402
+from marl_uav.experiment.choice_train import (  # noqa: E402
+    ChoiceExperiment, experiment_from_sections, load_choice_experiment, load_net, read_curve, train_choices,
+)
+from marl_uav.experiment.evaluate import EVALUATION_SEED  # noqa: E402
+from marl_uav.experiment.sweep_report import interval_estimates, mean_interval  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+CONFIG = ROOT / "configs" / "missions.yaml"
+RECORDS = ROOT / "benchmarks" / "results" / "missions"
+REPORT = ROOT / "docs" / "results" / "missions.md"
+IMAGES = ROOT / "docs" / "img"
+EPISODES = 30
+VALIDATION_SEED = 20_000
+VALIDATION_EPISODES = 5
+SEEDS = (1, 2, 3, 4, 5)
+CELLS = tuple((n, layout) for n in (1, 2, 4) for layout in ("uniform", "clustered"))
+#: The heuristics, each with the return rule: the straight lines (the paper's priority rule), the nearest tour and
+#: the two planners, at V_MR and at V_max.
+PLANNERS = ("straight line", "nearest tour", "assignment", "data-greedy")
+HEURISTICS = tuple(f"{planner} at {speed}" for planner in PLANNERS for speed in ("V_MR", "V_max"))
+#: Played too, without the return rule: what it buys.
+UNGUIDED = "data-greedy at V_max, no return rule"
+METRICS = ("data_collected_mbit", "energy_per_mbit_j", "mean_age_s", "peak_age_s", "age_fairness",
+           "mean_buffer_age_s", "uavs_lost", "recharges", "base_energy_j", "uavs_landed_at_end", "near_collisions",
+           "return", "served")
+#: Point 5's bar: no UAV lost on at least this share of the evaluation episodes (Bayerlein et al. landed 99.4 %).
+NO_LOSS_SHARE = 0.995
+
+
+def label(n: int, layout: str) -> str:
+    return f"N{n}-{layout}"
+
+
+def cell_env(experiment: ChoiceExperiment, n: int, layout: str) -> EnvConfig:
+    return experiment.env.replace(num_uavs=n, device_layout=layout)
+
+
+def episode_row(team: dict[str, float], homes: list[float]) -> dict[str, float]:
+    """An episode's record: its team metrics and the mean battery fraction at which a UAV turned home."""
+    return {**{m: team[m] for m in METRICS}, "home_level": float(np.mean(homes)) if homes else float("nan"),
+            "homes": float(len(homes))}
+
+
+def play_heuristic(name: str, config: EnvConfig, seeds: range) -> list[dict[str, float]]:
+    """One of :data:`HEURISTICS` (or :data:`UNGUIDED`) on ``config``, one row per seed."""
+    planner, _, rest = name.partition(" at ")
+    speed = baseline_speed_mps("vmr" if rest.startswith("V_MR") else "vmax", config)
+    if planner == "nearest tour":
+        config = config.replace(association="nearest")
+    elif planner == "straight line":
+        config = config.replace(association="priority")
+    env = UAVNetworkEnv(config)
+    if planner in ("straight line", "nearest tour"):
+        inner = StraightLinePolicy(speed, config)
+    else:
+        inner = (AssignmentPolicy if planner == "assignment" else DataGreedyPolicy)(env, speed)
+    rows = []
+    for seed in seeds:
+        policy = inner if name == UNGUIDED else ReturnHome(inner, config)
+        obs, _ = env.reset(seed=seed)
+        while env.agents:
+            obs, *_ = env.step(policy(obs))
+        rows.append(episode_row(env.episode_summary()["team"], getattr(policy, "triggers", [])))
+    return rows
+
+
+def heuristics_record(config: EnvConfig) -> dict[str, Any]:
+    start = time.perf_counter()
+    evaluation = range(EVALUATION_SEED, EVALUATION_SEED + EPISODES)
+    validation = range(VALIDATION_SEED, VALIDATION_SEED + VALIDATION_EPISODES)
+    return {"evaluation": {name: play_heuristic(name, config, evaluation) for name in (*HEURISTICS, UNGUIDED)},
+            "validation": {name: play_heuristic(name, config, validation) for name in HEURISTICS},
+            "minutes": (time.perf_counter() - start) / 60}
+
+
+def evaluate_learner(experiment: ChoiceExperiment, run_dir: Path, config: EnvConfig, seeds: range,
+                     observers: tuple = ()) -> tuple[list[dict[str, float]], dict[str, float]]:
+    """The run's final greedy policy on ``config``, one row per seed, and how it goes home: the share of its home
+    choices it made while some device was still affordable (not forced by the mask)."""
+    from marl_uav.algos.choice_ppo import ChoicePolicy
+
+    net = load_net(run_dir, experiment)
+    env = Choices(Odometer(UAVNetworkEnv(config), observers), experiment.choices)
+    policy = ChoicePolicy(net, env)
+    home = config.candidates_k * len(experiment.choices.speeds_mps)
+    rows, forced, chosen = [], 0, 0
+    for seed in seeds:
+        obs, infos = env.reset(seed=seed)
+        homes = []
+        while env.agents:
+            actions = policy(obs)
+            for agent, action in actions.items():
+                if infos[agent]["deciding"] and action == home:
+                    homes.append(float(obs[agent]["observation"][3]))
+                    chosen += 1
+                    forced += int(obs[agent]["action_mask"][:-1].sum() == 0)
+            obs, _, _, _, infos = env.step(actions)
+        rows.append(episode_row(env.episode_summary()["team"], homes))
+    return rows, {"home choices": float(chosen), "forced by the mask": forced / max(chosen, 1)}
+
+
+def record_rerun(experiment: ChoiceExperiment, run_dir: Path, config: EnvConfig, path: Path) -> None:
+    """A Rerun recording (``path``, outside git) of the run's final policy on the first evaluation episode."""
+    from marl_uav.viz.cli import RerunSink
+    from marl_uav.viz.rerun_logger import RerunLogger, open_recording
+
+    recording = open_recording(RerunSink("save", str(path)), config, name=path.stem, who="benchmarks/missions.py")
+    if recording is None:
+        return
+    logger = RerunLogger(recording, config)
+    evaluate_learner(experiment, run_dir, config, range(EVALUATION_SEED, EVALUATION_SEED + 1), (logger,))
+    logger.close()
+
+
+# ------------------------------------------------------------------------------------------ trials
+def trial_name(n: int, layout: str, seed: int) -> str:
+    return f"{label(n, layout)}-seed{seed}"
+
+
+def trial_experiment(n: int, layout: str, seed: int, sets: tuple[str, ...] = ()) -> ChoiceExperiment:
+    return load_choice_experiment(CONFIG, [*sets, f"env.num_uavs={n}", f"env.device_layout={layout}",
+                                           f"train.seed={seed}"])
+
+
+def run_trial(args: tuple) -> tuple[str, dict[str, Any]]:
+    """Train (or resume) one run, then evaluate it: the record of the trial."""
+    n, layout, seed, out, sets = args
+    import torch
+
+    torch.set_num_threads(1)
+    name = trial_name(n, layout, seed)
+    experiment = trial_experiment(n, layout, seed, sets)
+    run_dir = Path(out) / name
+    run_dir.mkdir(parents=True, exist_ok=True)
+    with (run_dir.parent / f"{name}.log").open("a") as fh:
+        book = train_choices(experiment, run_dir, progress=lambda line: print(line, file=fh, flush=True))
+    config = cell_env(experiment, n, layout)
+    rows, homes = evaluate_learner(experiment, run_dir, config, range(EVALUATION_SEED, EVALUATION_SEED + EPISODES))
+    if seed == SEEDS[0]:
+        record_rerun(experiment, run_dir, config, run_dir.parent / f"{name}.rrd")
+    return name, {"num_uavs": n, "layout": layout, "seed": seed, "config": experiment.to_dict(), "book": book,
+                  "curve": read_curve(run_dir), "episodes": rows, "homes": homes}
+
+
+def current(trials: dict[str, dict[str, Any]], sets: tuple[str, ...] = ()) -> dict[str, dict[str, Any]]:
+    """The records of trials trained on the configs as they are now (one trained on other values runs again)."""
+    def recorded(t: dict[str, Any]) -> dict[str, Any] | None:
+        try:
+            return experiment_from_sections(t["config"], "a record").to_dict()
+        except ConfigError:
+            return None
+
+    return {name: t for name, t in trials.items()
+            if recorded(t) == trial_experiment(t["num_uavs"], t["layout"], t["seed"], sets).to_dict()}
+
+
+def run_task(task: tuple) -> tuple[str, str, dict[str, Any]]:
+    """A pool's task: the heuristics of a cell, or a trial."""
+    if task[0] == "heuristics":
+        n, layout, sets = task[1:]
+        return "heuristics", label(n, layout), heuristics_record(trial_experiment(n, layout, 0, sets).env)
+    return ("trials", *run_trial(task[1:]))
+
+
+def run_all(out: Path, records: Path, workers: int, seeds: tuple[int, ...], cells: set[str] | None,
+            sets: tuple[str, ...] = ()) -> None:
+    """The heuristics of every cell the records lack, then every trial they lack, ``workers`` at once; each record
+    written as its piece ends. The cells are the outer axis (N = 1 first), so that a sweep cut short has whole cells."""
+    files = {"heuristics": records / "heuristics.json", "trials": records / "trials.json"}
+    held = {kind: read_json(path) for kind, path in files.items()}
+    wanted = [(n, layout) for n, layout in CELLS if cells is None or label(n, layout) in cells]
+    todo: list[tuple] = [("heuristics", n, layout, sets) for n, layout in wanted
+                         if label(n, layout) not in held["heuristics"]]
+    done = current(held["trials"], sets)
+    todo += [("trial", n, layout, seed, str(out), sets) for n, layout in wanted for seed in seeds
+             if trial_name(n, layout, seed) not in done]
+    print(f"{len(todo)} pieces to run, {workers} at once; logs in {out}", flush=True)
+    out.mkdir(parents=True, exist_ok=True)
+    with multiprocessing.get_context("spawn").Pool(workers) as pool:
+        for kind, name, record in pool.imap_unordered(run_task, todo):
+            latest = read_json(files[kind])
+            latest[name] = record
+            write_json(files[kind], latest)
+            print(f"recorded {kind} {name}", flush=True)
+
+
+# ------------------------------------------------------------------------------------------ report
+def _per_seed(trials: list[dict], key: str) -> np.ndarray:
+    return np.array([np.nanmean([r[key] for r in t["episodes"]]) for t in trials])
+
+
+def _no_loss_share(rows: list[dict[str, float]]) -> float:
+    return float(np.mean([r["uavs_lost"] == 0 for r in rows]))
+
+
+def best_heuristic(heur: dict[str, Any]) -> str:
+    """The heuristic with the return rule that collects the most data in the cell."""
+    return max(HEURISTICS, key=lambda h: np.mean([r["data_collected_mbit"] for r in heur["evaluation"][h]]))
+
+
+def verdict(trials: list[dict], heur: dict[str, Any]) -> dict[str, Any]:
+    """Point 5's checks for one cell: no UAV lost on at least 99.5 % of the learner's evaluation episodes (over its
+    seeds), IQM data >= the best heuristic's mean, IQM mean age of information <= its."""
+    best = best_heuristic(heur)
+    rows = heur["evaluation"][best]
+    mean = {k: float(np.mean([r[k] for r in rows])) for k in ("data_collected_mbit", "mean_age_s")}
+    iqm = {k: interval_estimates(_per_seed(trials, k))["iqm"] for k in mean}
+    share = _no_loss_share([r for t in trials for r in t["episodes"]])
+    return {"best": best, "mean": mean, "iqm": iqm, "share": share, "seeds": len(trials),
+            "checks": {"no loss": share >= NO_LOSS_SHARE, "data": iqm["data_collected_mbit"][0] >= mean["data_collected_mbit"],
+                       "age": iqm["mean_age_s"][0] <= mean["mean_age_s"]}}
+
+
+REPORTED = ("data_collected_mbit", "mean_age_s", "peak_age_s", "energy_per_mbit_j", "recharges")
+
+
+def report(records: Path, path: Path) -> str:
+    heur = read_json(records / "heuristics.json")
+    trials = current(read_json(records / "trials.json"))
+    env = load_choice_experiment(CONFIG).env
+    lines = ["# Persistent missions: batteries, bases and the age of the data (issue 50)", "",
+             "Written by `python benchmarks/missions.py` (`--report-only` rebuilds it from the records in "
+             "`benchmarks/results/missions/`). The env is `configs/missions.yaml`: the choice learner's "
+             "(docs/results/association.md) flown for "
+             f"{env.mission_s:.0f} s on {env.battery_j / 1e3:.0f} kJ batteries (a third of the energy a UAV draws there "
+             f"in an hour), one base at the area's centre charging at {env.charge_power_w:.0f} W, the ages tracked "
+             "(docs/model.md, *Persistent missions*). Every heuristic flies with the return rule "
+             "(`marl_uav.baselines.ReturnHome`: home at V_MR once the battery meets the way home and a 20 s margin); "
+             "the data-greedy planner also flies without it. Learner: the choice learner with its home action and its "
+             "battery mask (docs/learning.md), its final greedy policy, the IQM over seeds of each seed's mean over "
+             "the 30 evaluation episodes (seeds 10000+) with its 95 % stratified-bootstrap interval (rliable); "
+             "heuristics: the mean over the same episodes with its 95 % bootstrap interval. *No loss*: the share of "
+             "episodes on which no UAV was lost (the learner's over all its seeds' episodes). *Age*: the devices' "
+             "time-average age of information (the time since each one's last completed upload), in s.", ""]
+    lines += ["## Cells", "",
+              "| cell | method | data (Mbit) | mean age (s) | peak age (s) | energy per Mbit (J) | recharges | "
+              "UAVs lost an episode | no loss |", "|---|---|---|---|---|---|---|---|---|"]
+    goals = []
+    for n, layout in CELLS:
+        name = label(n, layout)
+        mine = [t for t in trials.values() if t["num_uavs"] == n and t["layout"] == layout]
+        if mine:
+            cells = [_ci(*interval_estimates(_per_seed(mine, k))["iqm"]) for k in REPORTED]
+            episodes = [r for t in mine for r in t["episodes"]]
+            lines.append(f"| {name} | learner ({len(mine)} seeds) | " + " | ".join(cells) +
+                         f" | {np.mean([r['uavs_lost'] for r in episodes]):.3g} | {_no_loss_share(episodes):.1%} |")
+        if name not in heur:
+            continue
+        for method in (*HEURISTICS, UNGUIDED):
+            rows = heur[name]["evaluation"][method]
+            cells = [_ci(*mean_interval(np.array([r[k] for r in rows]))) for k in REPORTED]
+            lines.append(f"| {name} | {method} | " + " | ".join(cells) +
+                         f" | {np.mean([r['uavs_lost'] for r in rows]):.3g} | {_no_loss_share(rows):.1%} |")
+        if mine:
+            goals.append((name, verdict(mine, heur[name])))
+    lines += ["", "## The goal, cell by cell", "",
+              "Issue 50's point 5: no UAV lost on at least 99.5 % of the evaluation episodes, and the learner's IQM "
+              "data at least, and its IQM mean age at most, the best heuristic's (with the return rule) mean.", "",
+              "| cell | seeds | best heuristic | its data | learner's data | its mean age | learner's mean age | "
+              "no loss | data | age |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for name, v in goals:
+        c = v["checks"]
+        lines.append(f"| {name} | {v['seeds']} | {v['best']} | {v['mean']['data_collected_mbit']:.0f} | "
+                     f"{v['iqm']['data_collected_mbit'][0]:.0f} | {v['mean']['mean_age_s']:.1f} | "
+                     f"{v['iqm']['mean_age_s'][0]:.1f} | {v['share']:.1%} " +
+                     "".join(f"| {'yes' if c[k] else '**no**'} " for k in ("no loss", "data", "age")) + "|")
+    lines += going_home(heur, trials)
+    if trials:
+        picture = IMAGES / "missions-curves.png"
+        plot_curves(list(trials.values()), heur, picture)
+        lines += ["", f"![curves]({Path('../img') / picture.name})", "",
+                  "Validation data collected (5 episodes, seeds 20000+) against wall clock, one line a seed, beside "
+                  "the best heuristic's mean on the same episodes; crosses mark validations on which a UAV was lost."]
+    text = "\n".join(lines) + "\n"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    return text
+
+
+def going_home(heur: dict[str, Any], trials: dict[str, dict[str, Any]]) -> list[str]:
+    """How each method goes home: the battery's fraction when a UAV turns home (the rule's trigger; the learner's
+    home choices), how often a mission, and for the learner the share of its home choices the mask forced."""
+    lines = ["", "## Going home", "",
+             "Means over the evaluation episodes: how many times a mission a UAV turned home, the battery's fraction "
+             "left when it did, the energy the bases put back (kJ) and the UAVs that ended the mission on a base; for "
+             "the learner, the share of its home choices made when the mask left it nothing else.", "",
+             "| cell | method | turns home | battery left then | base energy (kJ) | landed at the end | forced |",
+             "|---|---|---|---|---|---|---|"]
+    for n, layout in CELLS:
+        name = label(n, layout)
+        mine = [t for t in trials.values() if t["num_uavs"] == n and t["layout"] == layout]
+        rows_of = {}
+        if mine:
+            rows_of["learner"] = [r for t in mine for r in t["episodes"]]
+        if name in heur:
+            best = best_heuristic(heur[name])
+            rows_of[best] = heur[name]["evaluation"][best]
+        for method, rows in rows_of.items():
+            forced = f"{np.mean([t['homes']['forced by the mask'] for t in mine]):.0%}" if method == "learner" else ""
+            lines.append(f"| {name} | {method} | {np.mean([r['homes'] for r in rows]):.2f} | "
+                         f"{np.nanmean([r['home_level'] for r in rows]):.1%} | "
+                         f"{np.mean([r['base_energy_j'] for r in rows]) / 1e3:.0f} | "
+                         f"{np.mean([r['uavs_landed_at_end'] for r in rows]):.2f} | {forced} |")
+    return lines
+
+
+def plot_curves(trials: list[dict], heur: dict[str, Any], picture: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7))
+    for ax, (n, layout) in zip(axes.T.ravel(), CELLS):
+        name = label(n, layout)
+        for t in sorted((t for t in trials if t["num_uavs"] == n and t["layout"] == layout), key=lambda t: t["seed"]):
+            minutes = [r["wall_s"] / 60 for r in t["curve"]]
+            line, = ax.plot(minutes, [r["val_data_mbit"] for r in t["curve"]], lw=1, label=f"seed {t['seed']}")
+            lost = [(m, r["val_data_mbit"]) for m, r in zip(minutes, t["curve"]) if r.get("val_uavs_lost", 0) > 0]
+            if lost:
+                ax.plot(*zip(*lost), "x", color=line.get_color())
+        if name in heur:
+            best = best_heuristic(heur[name])
+            ax.axhline(np.mean([r["data_collected_mbit"] for r in heur[name]["validation"][best]]), color="k", ls="--",
+                       lw=1, label=f"{best} (return rule)")
+        ax.set_title(name)
+        ax.set_xlabel("wall clock (min)")
+        ax.set_ylabel("validation data (Mbit)")
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    picture.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(picture, dpi=80)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=Path.home() / "sweeps" / "missions")
+    parser.add_argument("--records", type=Path, default=RECORDS)
+    parser.add_argument("--report", type=Path, default=REPORT)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--report-only", action="store_true")
+    parser.add_argument("--seeds", default=",".join(map(str, SEEDS)))
+    parser.add_argument("--cells", help="only these cells, by label (N1-uniform, ...), comma-separated")
+    parser.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                        help="change every trial's config (a smoke run; give it other --records)")
+    args = parser.parse_args(argv)
+    if not args.report_only:
+        run_all(args.out, args.records, args.workers, tuple(int(s) for s in args.seeds.split(",")),
+                set(args.cells.split(",")) if args.cells else None, tuple(args.sets))
+    print(report(args.records, args.report))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
