@@ -176,16 +176,18 @@ def evaluate_learner(experiment: ChoiceExperiment, run_dir: Path, config: EnvCon
     return rows, choices
 
 
-def record_rerun(experiment: ChoiceExperiment, run_dir: Path, config: EnvConfig, path: Path) -> None:
-    """A Rerun recording (``path``, outside git) of the run's final policy on the first evaluation episode."""
+def record_rerun(experiment: ChoiceExperiment, run_dir: Path, config: EnvConfig, path: Path,
+                 evaluate: Any = None, who: str = "benchmarks/association.py") -> None:
+    """A Rerun recording (``path``, outside git) of the run's final policy on the first evaluation episode, played by
+    ``evaluate`` (this study's :func:`evaluate_learner`, or another study's of the same signature)."""
     from marl_uav.viz.cli import RerunSink
     from marl_uav.viz.rerun_logger import RerunLogger, open_recording
 
-    recording = open_recording(RerunSink("save", str(path)), config, name=path.stem, who="benchmarks/association.py")
+    recording = open_recording(RerunSink("save", str(path)), config, name=path.stem, who=who)
     if recording is None:
         return
     logger = RerunLogger(recording, config)
-    evaluate_learner(experiment, run_dir, config, range(EVALUATION_SEED, EVALUATION_SEED + 1), (logger,))
+    (evaluate or evaluate_learner)(experiment, run_dir, config, range(EVALUATION_SEED, EVALUATION_SEED + 1), (logger,))
     logger.close()
 
 

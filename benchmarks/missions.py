@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from association import Odometer, _ci, read_json, write_json  # noqa: E402
+from association import Odometer, _ci, read_json, record_rerun, write_json  # noqa: E402
 
 from marl_uav.baselines import (  # noqa: E402
     AssignmentPolicy, DataGreedyPolicy, ReturnHome, StraightLinePolicy, baseline_speed_mps,
@@ -135,19 +135,6 @@ def evaluate_learner(experiment: ChoiceExperiment, run_dir: Path, config: EnvCon
     return rows, {"home choices": float(chosen), "forced by the mask": forced / max(chosen, 1)}
 
 
-def record_rerun(experiment: ChoiceExperiment, run_dir: Path, config: EnvConfig, path: Path) -> None:
-    """A Rerun recording (``path``, outside git) of the run's final policy on the first evaluation episode."""
-    from marl_uav.viz.cli import RerunSink
-    from marl_uav.viz.rerun_logger import RerunLogger, open_recording
-
-    recording = open_recording(RerunSink("save", str(path)), config, name=path.stem, who="benchmarks/missions.py")
-    if recording is None:
-        return
-    logger = RerunLogger(recording, config)
-    evaluate_learner(experiment, run_dir, config, range(EVALUATION_SEED, EVALUATION_SEED + 1), (logger,))
-    logger.close()
-
-
 # ------------------------------------------------------------------------------------------ trials
 def trial_name(n: int, layout: str, seed: int) -> str:
     return f"{label(n, layout)}-seed{seed}"
@@ -173,7 +160,8 @@ def run_trial(args: tuple) -> tuple[str, dict[str, Any]]:
     config = cell_env(experiment, n, layout)
     rows, homes = evaluate_learner(experiment, run_dir, config, range(EVALUATION_SEED, EVALUATION_SEED + EPISODES))
     if seed == SEEDS[0]:
-        record_rerun(experiment, run_dir, config, run_dir.parent / f"{name}.rrd")
+        record_rerun(experiment, run_dir, config, run_dir.parent / f"{name}.rrd", evaluate_learner,
+                     "benchmarks/missions.py")
     return name, {"num_uavs": n, "layout": layout, "seed": seed, "config": experiment.to_dict(), "book": book,
                   "curve": read_curve(run_dir), "episodes": rows, "homes": homes}
 

@@ -126,6 +126,3 @@ def make_ages(on: bool) -> NoAges:
     """The object of ``config.ages``."""
     return Ages() if on else NoAges()
 
-
-#: The team metrics the ages add to a summary.
-AGE_TEAM_METRICS = ("mean_age_s", "peak_age_s", "age_fairness", "mean_buffer_age_s", "peak_buffer_age_s")

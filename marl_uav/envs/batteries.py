@@ -181,11 +181,11 @@ class Batteries(Unlimited):
         return per_uav, team
 
     def _base_energy_at(self, i: int, stats: EpisodeStats, t_s: float) -> float:
-        """The bases' energy into UAV i's batteries by ``t_s``: its finished recharges, and the one in progress."""
+        """The bases' energy into UAV i's batteries by ``t_s``: its finished recharges, and what a charge in progress
+        has put in so far (a swap in progress counts once it is done)."""
         done = self.base_energy_j[i]
-        if self.landed[i]:
-            done += self.level_j(i, stats, t_s) - self._level_at_landing_j[i] if self.config.recharge == "charge" \
-                else 0.0
+        if self.landed[i] and self.config.recharge == "charge":
+            done += self.level_j(i, stats, t_s) - self._level_at_landing_j[i]
         return done
 
 
@@ -193,7 +193,3 @@ def make_batteries(config: EnvConfig) -> Unlimited:
     """The object of ``config.battery_j``."""
     return Batteries(config) if config.batteries else Unlimited()
 
-
-#: Battery metrics of each UAV's summary, and the team's (issue 50).
-BATTERY_UAV_METRICS = ("lost", "landed_at_end", "recharges", "base_energy_j", "battery_left_j")
-BATTERY_TEAM_METRICS = ("uavs_lost", "uavs_landed_at_end", "recharges", "base_energy_j", "battery_left_j")
