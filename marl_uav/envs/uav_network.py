@@ -439,12 +439,11 @@ class UAVNetworkEnv(ParallelEnv):
         ends = hovering.end_s
         released = [i for i in range(n) if busy[i] and ends[i] <= self._t + _EPS_S] if any(busy) else []
         for i in released:
-            on_base = self._release(i)
+            on_base = self._release(i)  # a UAV off a base flies from the slot's end: it waited on the ground
             idle_s = self._t - ends[i]
-            if cfg.hover_release == "exact" and idle_s > _EPS_S:  # its next move starts when its upload ended
-                carry[i] = idle_s
-                if not on_base:
-                    stats.hovered(i, -idle_s, self._p_hov_w)
+            if cfg.hover_release == "exact" and idle_s > _EPS_S and not on_base:  # its next move starts when its
+                carry[i] = idle_s                                                 # upload ended
+                stats.hovered(i, -idle_s, self._p_hov_w)
         if arrived:
             targets_list = [self._target[i] for i in arrived]
             self._rule.hovers_started(targets_list, self._target)
