@@ -281,7 +281,7 @@ def report(records: Path, path: Path) -> str:
               "Issue 50's point 5: no UAV lost on at least 99.5 % of the evaluation episodes, and the learner's IQM "
               "data at least, and its IQM mean age at most, the best heuristic's (with the return rule) mean.", "",
               "| cell | seeds | best heuristic | its data | learner's data | its mean age | learner's mean age | "
-              "no loss | data | age |", "|---|---|---|---|---|---|---|---|---|---|"]
+              "episodes without a loss | no loss | data | age |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, v in goals:
         c = v["checks"]
         lines.append(f"| {name} | {v['seeds']} | {v['best']} | {v['mean']['data_collected_mbit']:.0f} | "
