@@ -188,16 +188,19 @@ def run_task(task: tuple) -> tuple[str, str, dict[str, Any]]:
 
 def run_all(out: Path, records: Path, workers: int, seeds: tuple[int, ...], cells: set[str] | None,
             sets: tuple[str, ...] = ()) -> None:
-    """The heuristics of every cell the records lack, then every trial they lack, ``workers`` at once; each record
-    written as its piece ends. The cells are the outer axis (N = 1 first), so that a sweep cut short has whole cells."""
+    """Every piece the records lack, ``workers`` at once, cell by cell (N = 1 first): a cell's heuristics, then its
+    trials, so that a sweep cut short has whole cells; each record written as its piece ends."""
     files = {"heuristics": records / "heuristics.json", "trials": records / "trials.json"}
     held = {kind: read_json(path) for kind, path in files.items()}
-    wanted = [(n, layout) for n, layout in CELLS if cells is None or label(n, layout) in cells]
-    todo: list[tuple] = [("heuristics", n, layout, sets) for n, layout in wanted
-                         if label(n, layout) not in held["heuristics"]]
     done = current(held["trials"], sets)
-    todo += [("trial", n, layout, seed, str(out), sets) for n, layout in wanted for seed in seeds
-             if trial_name(n, layout, seed) not in done]
+    todo: list[tuple] = []
+    for n, layout in CELLS:
+        if cells is not None and label(n, layout) not in cells:
+            continue
+        if label(n, layout) not in held["heuristics"]:
+            todo.append(("heuristics", n, layout, sets))
+        todo += [("trial", n, layout, seed, str(out), sets) for seed in seeds
+                 if trial_name(n, layout, seed) not in done]
     print(f"{len(todo)} pieces to run, {workers} at once; logs in {out}", flush=True)
     out.mkdir(parents=True, exist_ok=True)
     with multiprocessing.get_context("spawn").Pool(workers) as pool:

@@ -87,6 +87,6 @@ env:
   recharge: charge                      # 'charge': to full at charge_power_w; 'swap': a full battery in swap_s
   charge_power_w: 1000.0                # [W] 'charge': a base's charging power
   swap_s: 60.0                          # [s] 'swap': how long a swap keeps the UAV on the base
-  lost_uav_penalty: 1000.0              # taken from r[3] of a UAV on the step its battery empties away from a base
+  lost_uav_penalty: 1000.0              # taken from r[3] of a UAV on the step it is lost (its battery empty)
   ages: false                           # track each device's age of information and buffer age
   age_price: 0.0                        # [Mbit/s^2] 'data' with ages: r[3] pays -this x mean age (s) x the step's s

@@ -227,8 +227,8 @@ class EnvConfig(Validated):
 
     # --- batteries, bases and the age of data (docs/model.md, "Persistent missions") ---------------
     battery_j: float | None = param(
-        None, "J", "each UAV's battery, drawn by its flight, hover and climb energy; a UAV that empties it away "
-        "from a base is lost; null: unlimited (the paper's)"
+        None, "J", "each UAV's battery, drawn by its flight, hover and climb energy; a UAV that empties it while not "
+        "landed on a base is lost; null: unlimited (the paper's)"
     )
     bases_m: tuple[tuple[float, float], ...] = param(
         (), "m", "the charging bases' (x, y); empty: num_bases bases at the centres of a near-square grid of the area"

@@ -73,6 +73,13 @@ class EpisodeStats:
         per_uav["charged_devices"][i] += charged
         per_uav["packets_lost"][i] += packets_lost
 
+    def cut_short(self, i: int, device: int, bits: float, harvested_uj: float) -> None:
+        """UAV i's hover over ``device`` stopped before it sent ``bits`` and charged ``harvested_uj`` of what its start
+        booked (the UAV was lost)."""
+        self.per_uav["data_bits"][i] -= bits
+        self.device_bits[device] -= bits
+        self.per_uav["harvested_energy_uj"][i] -= harvested_uj
+
     def hover_revised(self, i: int, harvested_uj: float, rate_change_bps: float | None, bandwidth_hz: float) -> None:
         """Co-channel: UAV i's hover lasts longer or shorter, charging ``harvested_uj`` more (or less), and its
         mean rate changed by ``rate_change_bps`` (None: an empty buffer's hover, which has no rate)."""

@@ -96,15 +96,29 @@ def test_a_uav_whose_battery_empties_away_from_a_base_is_lost_and_stops():
     assert team["uavs_lost"] == 1 and team["recharges"] >= 3
 
 
-def test_a_lost_uav_keeps_what_it_collected():
-    env = quiet(battery_j=300.0, objective="data", association="nearest")
+def test_a_uav_lost_mid_hover_keeps_only_what_it_sent():
+    env = quiet(battery_j=300.0, objective="data", association="nearest", ages=True)
     pin(env, [[100.0, 100.0]], devices=[[100.0, 100.0], *FAR[1:]], buffers=(5000.0, 0.0, 0.0))
-    env.step({"uav_0": [0.0, 0.0]})  # a hover of a full buffer (1.76 s) from t = 1, at 168.49 W: 300 J run out
-    assert not env.lost[0]  # ... in the jump over the hover: found at the end of the next slot
-    env.step({"uav_0": [0.0, 0.0]})
+    _, rewards, _, _, infos = env.step({"uav_0": [0.0, 0.0]})
+    # The slot at speed 0 leaves 300 - 168.49 = 131.51 J: 0.7805 s of the full buffer's 1.7619 s hover at
+    # 5.6758 Mbit/s, so the jump over the hover stops there, the UAV is lost, and 4.430 of the 10 Mbit were sent.
+    sent_s = (300.0 - P_HOV) / P_HOV
+    rate_bps = 10e6 / env.started_hovers["uav_0"].duration_s
     summary = env.episode_summary()
-    assert summary["team"]["uavs_lost"] == 1 and summary["team"]["data_collected_mbit"] == pytest.approx(10.0)
+    assert summary["team"]["uavs_lost"] == 1
+    assert summary["team"]["data_collected_mbit"] == pytest.approx(rate_bps * sent_s / 1e6)
+    assert infos["uav_0"]["reward_vector"][0] == pytest.approx(rate_bps * sent_s / 1e6)  # the data objective's Mbit
+    assert env.device_ages()["age_s"][0] == pytest.approx(env.mission_time_s)  # its upload never completed
     assert not env.agents  # the only UAV is lost: the clock runs to the mission's end
+
+
+def test_a_uav_that_arrives_with_an_empty_battery_is_lost_without_a_hover():
+    env = quiet(battery_j=2 * P_HOV, association="nearest")
+    pin(env, [[100.0, 100.0]], devices=[[125.0, 100.0], *FAR[1:]], buffers=(5000.0, 0.0, 0.0))
+    env.step({"uav_0": [0.0, 0.0]})  # P_hov: half the battery
+    _, _, _, _, infos = env.step({"uav_0": [1.0, 0.0]})  # 20 m at V_max (178.3 W) ends within D_dc: empty
+    assert infos["uav_0"]["lost"] and infos["uav_0"]["hover_device"] == -1
+    assert env.episode_summary()["team"]["served"] == 0 and env.buffers_packets[0] > 0
 
 
 def test_the_age_grows_one_slot_a_slot_and_drops_when_an_upload_ends():

@@ -7,8 +7,9 @@ keeps, per device,
   mission's start): how old the freshest data the UAVs hold from it is, at the latest (an upload ends when the
   hover's upload of Q_j / R seconds ends, its end moved by co-channel interference where that applies);
 - the **buffer age** B_j(t) = t - g_j while its buffer holds data, where g_j is the generation time of the oldest
-  packet in it: the packets of a slot are stamped with the slot's start, the initial buffers with 0, and a hover
-  empties the buffer at its start (SPEC section 1), after which the next arrival is the oldest; 0 while empty.
+  packet in it: the packets of a slot (or of a jump over hovers) are stamped with its start, the initial buffers
+  with 0, and a hover empties the buffer at its start (SPEC section 1), after which the next arrival is the oldest;
+  0 while empty. A hover over an empty buffer delivers nothing and leaves A_j as it is.
 
 Both grow by one second a second and drop at an event (an upload's end, a buffer emptied), so their time integrals
 and peaks are kept exactly at the events, and nothing is done per slot: the age price of a step is the difference
@@ -64,11 +65,13 @@ class Ages(NoAges):
             self.awaiting.discard(d)
 
     def emptied(self, uavs: list[int], devices: list[int], t_s: float) -> None:
-        """Hovers of ``uavs`` over ``devices`` start at ``t_s``: each device's buffer is emptied into its upload."""
+        """Hovers of ``uavs`` over ``devices`` start at ``t_s``: each device's buffer is emptied into its upload. A
+        hover over an empty buffer uploads nothing, so its end is no update (the device's age goes on)."""
         for i, d in zip(uavs, devices):
-            self.uploading[i] = d
             born = self._born_s[d]
+            self.uploading[i] = -1
             if born == born:  # not NaN: the buffer held data
+                self.uploading[i] = d
                 held = t_s - born
                 self._buffer_closed_s2[d] += held * held / 2
                 self._buffer_peak_s[d] = max(self._buffer_peak_s[d], held)

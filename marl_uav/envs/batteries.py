@@ -9,9 +9,10 @@ left a base and whether it is *grounded* (landed on a base, or lost); the env as
   base has put back so far;
 - :meth:`Batteries.landing`: a free UAV that ends a slot at speed 0 within ``base_radius_m`` of a base lands; it is
   busy (as in a hover) while it charges to full at ``charge_power_w`` or swaps in ``swap_s``, drawing nothing;
-- :meth:`Batteries.emptied`: a UAV that is not on a base when its battery is empty at the end of a step is lost for
-  the rest of the mission (it stops where it is, holds no target, draws and collects nothing more, and its step's
-  r[3] pays ``lost_uav_penalty``); what it collected stays collected.
+- :meth:`Batteries.emptied`: a UAV that is not on a base when its battery is empty at the end of a slot (or where a
+  jump over hovers empties it, :meth:`Batteries.hover_left_s`) is lost for the rest of the mission (it stops where it
+  is, holds no target, draws and collects nothing more, and its step's r[3] pays ``lost_uav_penalty``); what it
+  collected stays collected, a hover in progress cut short where it stopped.
 
 Grounded UAVs are on the ground, so they come close to no one (the near collisions leave them out). Bases are
 ``bases_m``, or ``num_bases`` at the centres of a grid of the area (:func:`~marl_uav.physics.grid_centres_m`).
@@ -60,6 +61,10 @@ class WayHome:
     def energy_j(self, distance_m):
         """The energy (J) to land on a base ``distance_m`` (a float or an array) away."""
         return self._j_per_m * distance_m + self._fixed_j
+
+
+#: A battery holding this little is empty (the rounding of a jump that stops where a battery empties).
+_EMPTY_J = 1e-6
 
 
 class Unlimited:
@@ -161,9 +166,16 @@ class Batteries(Unlimited):
         self._drawn_at_takeoff_j[i] = stats.per_uav["flight_energy_j"][i] + stats.per_uav["hover_energy_j"][i]
         self._start_level_j[i] = self.capacity_j
 
+    def hover_left_s(self, stats: EpisodeStats, t_s: float, hover_power_w: float) -> float:
+        """How long the UAVs not grounded can all go on hovering at ``hover_power_w``: the least of their levels' times;
+        infinite when every UAV is grounded."""
+        levels = [level for level, g in zip(self.levels_j(stats, t_s), self.grounded) if not g]
+        return min(levels) / hover_power_w if levels else float("inf")
+
     def emptied(self, stats: EpisodeStats, t_s: float) -> list[int]:
-        """The UAVs, not grounded, whose battery is empty at ``t_s``: each is lost from now on."""
-        out = [i for i, (g, level) in enumerate(zip(self.grounded, self.levels_j(stats, t_s))) if not g and level <= 0.0]
+        """The UAVs, not grounded, whose battery is empty at ``t_s`` (within a microjoule): each is lost from now on."""
+        out = [i for i, (g, level) in enumerate(zip(self.grounded, self.levels_j(stats, t_s)))
+               if not g and level <= _EMPTY_J]
         for i in out:
             self.lost[i] = self.grounded[i] = self.any_grounded = True
         return out

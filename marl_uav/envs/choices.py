@@ -23,8 +23,9 @@ Observation space (per agent)
     ``Dict(observation=Box, action_mask=Box(0, 1, (K S,), int8))`` (PettingZoo's masking convention): the mask
     is 0 for the candidates another UAV holds (all 1 when every candidate is held) and, with batteries, for every
     leg the battery cannot fly and still get home: the leg at its speed, a full buffer's hover and the way home
-    from the device (:class:`~marl_uav.envs.batteries.WayHome`, its margin included) must fit in what it holds; home is
-    masked only while the battery is full. The observation is ``[own (3, 6 with batteries), candidates (K x 9), other UAVs ((N - 1) x 6)]``,
+    from the hover's end, up to D_dc off the device (:class:`~marl_uav.envs.batteries.WayHome`, its margin included),
+    must fit in what it holds; home is masked only while the battery is full (and some leg is left). The estimate
+    ignores interference (a co-channel hover lasts longer), climbing and the devices' moves, which the margin covers. The observation is ``[own (3, 6 with batteries), candidates (K x 9), other UAVs ((N - 1) x 6)]``,
     flat; ``wrapper.observation_shapes`` gives the three parts' shapes, so a policy can read them as sets:
 
     - own: ``[x/X, y/Y, time left / T]``, then with batteries ``[level / battery_j, (base_x - x)/X, (base_y - y)/Y]``
@@ -153,6 +154,7 @@ class Choices(BaseParallelWrapper):
         self.action_spaces = {a: spaces.Discrete(actions) for a in env.possible_agents}
         if self.home:
             self.way_home = WayHome(cfg)
+            self._far_first = np.linspace(-1.0, 1.0, k)  # candidate scores that rank the farthest first
             curve = PowerCurve(cfg.max_speed_mps, **cfg.rotor_kwargs())
             # A leg's slots cost at most max(P(v), P_hov) each: its last, shorter, slot flies slower than v.
             self._slot_j = np.array([max(curve.at_fraction(v / cfg.max_speed_mps), cfg.hover_power_w) * cfg.slot_s
@@ -198,8 +200,11 @@ class Choices(BaseParallelWrapper):
                 vectors[i] += infos[a]["reward_vector"]
                 if infos[a]["hover_device"] >= 0:
                     self._device[i] = _HOVERING  # it decides once its hover ends
-                elif self._device[i] == _HOME and (infos[a]["landed"] or infos[a]["battery_fraction"] >= 1.0):
-                    self._device[i] = _DECIDE  # landed (or already off again, full): it decides once free
+            if _HOME in self._device:  # landed (or already off again, full): it decides once free
+                landed, fractions = env.landed, env.battery_fractions
+                for i, device in enumerate(self._device):
+                    if device == _HOME and (landed[i] or fractions[i] >= 1.0):
+                        self._device[i] = _DECIDE
             if not env.agents:
                 deciding = [False] * n
                 break
@@ -234,7 +239,7 @@ class Choices(BaseParallelWrapper):
         candidates = env.candidates
         deciding = self._deciding(candidates)
         targets = env.targets.tolist()
-        held = {t for i, t in enumerate(targets) if not deciding[i]}
+        held = {t for i, t in enumerate(targets) if not deciding[i] and t >= 0}  # a grounded UAV holds none (-1)
         flown = [-1] * len(deciding)
         for i, agent in enumerate(self.possible_agents):
             if not deciding[i]:
@@ -284,8 +289,7 @@ class Choices(BaseParallelWrapper):
                 speed = 0.0 if distance <= cfg.base_radius_m / 2 else min(self._speed[i], distance / cfg.slot_s)
                 action[0] = speed / cfg.max_speed_mps
                 action[1] = math.atan2(dy, dx) / math.pi
-                action[scores] = -1.0
-                action[scores.stop - 1] = 1.0  # the farthest candidate as the env's target: none is met on the way
+                action[scores] = self._far_first  # the farthest free candidate as the env's target: none met on the way
             elif device >= 0:
                 dx, dy = (dev[device] - pos[i]).tolist()
                 speed = min(self._speed[i], max(math.hypot(dx, dy) - _STOP_SHORT_M, 0.0) / cfg.slot_s)
@@ -330,7 +334,8 @@ class Choices(BaseParallelWrapper):
         parts = [np.concatenate(own, axis=1), candidate_part.reshape(n, -1)]
         if n > 1:
             full_upload_s = cfg.full_buffer_bits / self._top_rate_bps
-            left_s = np.where(busy, np.maximum(env.hover_end_s - t, 0.0), 0.0) / full_upload_s
+            hovering = busy & ~env.landed & ~env.lost if self.home else busy  # a grounded UAV has no hover left
+            left_s = np.where(hovering, np.maximum(env.hover_end_s - t, 0.0), 0.0) / full_upload_s
             target_xy = np.where(others_targets[..., None] >= 0, dev[others_targets], pos[others])  # grounded: none
             other_part = np.concatenate([(pos[others] - pos[:, None, :]) / area,
                                          (target_xy - pos[:, None, :]) / area,
@@ -342,7 +347,8 @@ class Choices(BaseParallelWrapper):
         masks = np.repeat(free, self._s, axis=1)
         if self.home:
             masks &= self._affordable(distance_m, dev[candidates], fractions * cfg.battery_j)
-            masks = np.concatenate([masks, (fractions < 1.0)[:, None]], axis=1)  # a full battery has no need of home
+            # A full battery has no need of home, unless no leg is left either (a battery too small for any).
+            masks = np.concatenate([masks, ((fractions < 1.0) | ~masks.any(axis=1))[:, None]], axis=1)
         masks = masks.astype(np.int8)
         return {a: {"observation": flat[i], "action_mask": masks[i]} for i, a in enumerate(self.possible_agents)}
 
@@ -352,7 +358,8 @@ class Choices(BaseParallelWrapper):
         cfg = self.config
         bases = self.env.base_positions_m
         gap = device_xy_m[:, :, None, :] - bases[None, None, :, :]
-        home_j = self.way_home.energy_j(np.sqrt((gap * gap).sum(axis=3)).min(axis=2))  # (N, K)
+        # From where the hover ends: up to D_dc from the device.
+        home_j = self.way_home.energy_j(np.sqrt((gap * gap).sum(axis=3)).min(axis=2) + cfg.dc_radius_m)  # (N, K)
         need = []
         for v, slot_j in zip(self.choices.speeds_mps, self._slot_j.tolist()):
             flight_s, offset_m = straight_arrival(distance_m, v, cfg.slot_s, cfg.dc_radius_m)

@@ -57,6 +57,7 @@ class Hovers:
         self.end_s = [0.0] * n
         self.charge_uw = [0.0] * n  # harvested power of each UAV's hover, summed over the devices it charges
         self.rate_bps = [0.0] * n  # upload rate of each UAV's (last) hover at its start
+        self.device = [-1] * n  # the device of each UAV's (last) hover
         self.channel = [i % self.config.num_channels for i in range(n)]  # channel of each UAV's (last) uplink
         self.uplinks = (Uplinks(gain_matrix, self._rate_bps, self.config.uplink_power_w)
                         if self._co_channel and gain_matrix is not None else None)
@@ -124,6 +125,7 @@ class Hovers:
             self.end_s[i] = t_s + t_k
             self.charge_uw[i] = p_uw
             self.rate_bps[i] = r
+            self.device[i] = device
             rows[i][0] = r / cfg.bandwidth_hz
             rows[i][1] = n_k + p_uw
             if cfg.include_hover_energy:

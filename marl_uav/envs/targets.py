@@ -182,7 +182,7 @@ class LearnedTargets(TargetRule):
         to the nearer candidate. Busy UAVs keep theirs."""
         scores = self._scores_part
         chosen = list(targets)
-        taken = [t for t, b in zip(targets, busy) if b]
+        taken = [t for t, b in zip(targets, busy) if b and t >= 0]  # a grounded UAV holds none (-1)
         for i, action in enumerate(actions):
             if busy[i]:
                 continue

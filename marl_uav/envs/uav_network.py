@@ -53,7 +53,7 @@ Persistent missions (:mod:`.batteries`, :mod:`.ages`; off by default)
     ``battery_j``: each UAV's battery is drawn by its flight, hover and climb energy. A free UAV that ends a slot
     at speed 0 within ``base_radius_m`` of a base (``bases_m``, or ``num_bases`` on a grid) lands: it is busy,
     drawing nothing and holding no target, while it charges to full at ``charge_power_w`` (or swaps in
-    ``swap_s``), and takes off full. A UAV whose battery is empty at the end of a slot away from a base is lost:
+    ``swap_s``), and takes off full. A UAV not on a base whose battery is empty at the end of a slot is lost:
     it stops where it is, busy for good with no target, and its r[3] on that step pays ``lost_uav_penalty``;
     what it collected stays. Grounded UAVs come close to no one. ``ages``: each device's age of information and
     buffer age (``env.device_ages()``); ``age_price`` adds ``-age_price x mean age x the step's seconds``,
@@ -444,6 +444,15 @@ class UAVNetworkEnv(ParallelEnv):
             if cfg.hover_release == "exact" and idle_s > _EPS_S and not on_base:  # its next move starts when its
                 carry[i] = idle_s                                                 # upload ended
                 stats.hovered(i, -idle_s, self._p_hov_w)
+        lost: list[int] = []
+        if batteries.on:  # landings, then the UAVs whose battery is empty at the slot's end are lost (not hovering)
+            for i in landing:
+                hovering.ground(i, self._t + batteries.landing(i, self._t, stats), self._t, stats)
+            self._drop_targets(landing)
+            lost = self._lose(batteries.emptied(stats, self._t))
+            if lost:
+                arrived = [i for i in arrived if i not in lost]
+                released = [i for i in released if i not in lost]
         if arrived:
             targets_list = [self._target[i] for i in arrived]
             self._rule.hovers_started(targets_list, self._target)
@@ -452,20 +461,19 @@ class UAVNetworkEnv(ParallelEnv):
                                            self._backlog, parsed, rows, hovers, stats)
             if ages.on:
                 ages.emptied(arrived, targets_list, self._t)
-        if landing:
-            for i in landing:
-                hovering.ground(i, self._t + batteries.landing(i, self._t, stats), self._t, stats)
-            self._drop_targets(landing)
         if released:
             self._assign_targets(released)
-        lost = self._lose(batteries.emptied(stats, self._t)) if batteries.on else []
 
-        # 6. Every UAV busy: jump to the earliest hover end, which frees that UAV at once.
-        #    (Every UAV lost: to the mission's end. A battery that empties in a jump is found at the next slot's end.)
-        slot_full, jump = self._n_full, 0.0
-        if all(hovering.busy):
+        # 6. Every UAV busy: jump to the earliest hover end, which frees that UAV at once. With batteries a jump
+        #    stops where a hovering UAV's battery empties (it is lost there, its hover cut short) and goes on; with
+        #    every UAV grounded, to the end of the earliest charge, or of the mission.
+        slot_full, jumped_full = self._n_full, 0.0
+        while all(hovering.busy):
             first_end = min(ends)
-            jump = (first_end if first_end != math.inf else cfg.mission_s) - self._t
+            until = first_end if first_end != math.inf else cfg.mission_s
+            if batteries.on:
+                until = min(until, self._t + batteries.hover_left_s(stats, self._t, self._p_hov_w))
+            jump = until - self._t
             for i in range(n):
                 if not grounded[i]:
                     stats.hovered(i, jump, self._p_hov_w)
@@ -474,8 +482,14 @@ class UAVNetworkEnv(ParallelEnv):
             for i in done:
                 self._release(i)
             self._assign_targets(done)
+            jumped_full += self._n_full * jump / dt
+            if not batteries.on:
+                break
+            lost += self._lose(batteries.emptied(stats, self._t))
+            if self._t >= cfg.mission_s - _EPS_S:
+                break
         # Overflow is N_d summed over slots of mission time: the slot, then a jump of t seconds as t / dt slots.
-        stats.overflow += slot_full + self._n_full * jump / dt
+        stats.overflow += slot_full + jumped_full
 
         # 7. Truncation, rewards (the objective's: rewards.py), observations and infos.
         self._cycles += 1
@@ -666,7 +680,7 @@ class UAVNetworkEnv(ParallelEnv):
 
     @property
     def lost(self) -> NDArray[np.bool_]:
-        """(N,) whether each UAV is lost (its battery emptied away from a base; False without batteries)."""
+        """(N,) whether each UAV is lost (its battery emptied while not on a base; False without batteries)."""
         return np.array(self._batteries.lost if self._batteries.on else [False] * self.config.num_uavs)
 
     def device_ages(self) -> dict[str, NDArray[np.float64]]:
@@ -881,12 +895,17 @@ class UAVNetworkEnv(ParallelEnv):
         return False
 
     def _lose(self, lost: list[int]) -> list[int]:
-        """``lost`` UAVs (their batteries empty away from a base) stop for good: they give up their targets and
-        any upload in progress (what it uploaded stays uploaded). Returns them."""
+        """``lost`` UAVs (their batteries empty, not on a base) stop for good and give up their targets; a hover in
+        progress is cut short: the bits and the charge it had not delivered yet are taken off what it collected
+        (booked whole when it started), and its upload never completes. Returns them."""
+        hovers, stats = self._hovers, self.stats
         for i in lost:
-            if self._ages.on:
-                self._ages.uploaded(i, min(self._hovers.end_s[i], self._t))
-            self._hovers.ground(i, math.inf, self._t, self.stats)
+            if hovers.busy[i]:
+                bits, uj = hovers.ahead(i, self._t)
+                stats.cut_short(i, hovers.device[i], bits, uj)
+                if self._ages.on:
+                    self._ages.uploading[i] = -1
+            hovers.ground(i, math.inf, self._t, stats)
         if lost:
             self._drop_targets(lost)
         return lost

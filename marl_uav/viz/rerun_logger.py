@@ -501,10 +501,11 @@ class RerunLogger:
         rows["map/coverage/eh"].add(when, n, strips=uav_xy[:, None, :] + scene.eh_radius_m * _UNIT_CIRCLE,
                                     colors=colors // 2 + 127)
         rows["map/targets"].add(when, n, strips=np.stack([uav_xy, scene.target_xy_m], axis=1), colors=colors)
-        beams = [np.array([xy, device]) for xy, busy, charged in zip(uav_xy, scene.busy, self._charging) if busy
+        hovering = scene.busy if scene.bases_m is None else scene.busy & ~scene.landed & ~scene.lost
+        beams = [np.array([xy, device]) for xy, busy, charged in zip(uav_xy, hovering, self._charging) if busy
                  for device in scene.device_xy_m[charged]]
         rows["map/charging"].add(when, len(beams), strips=beams)
-        uplinks = [i for i in range(n) if scene.busy[i]]
+        uplinks = [i for i in range(n) if hovering[i]]
         channel_colors = CHANNEL_COLORS[scene.channel[uplinks] % len(CHANNEL_COLORS)]
         rows["map/uplinks"].add(when, len(uplinks), strips=[np.array([uav_xy[i], scene.target_xy_m[i]]) for i in uplinks],
                                 colors=channel_colors, labels=[f"ch {c}" for c in scene.channel[uplinks].tolist()])
@@ -546,7 +547,10 @@ class RerunLogger:
                 self._log_text(f"t={t:.1f} s {agent} within the safety distance of {near} other UAV(s)", "WARN")
             if scene.bases_m is not None:
                 if scene.lost[i] and not self._lost[i]:
-                    self._log_text(f"t={t:.1f} s {agent} is lost: its battery emptied away from a base", "ERROR")
+                    hovering = self._hovering[i]
+                    cut = "" if hovering is None else f", cutting its hover over device {hovering} short"
+                    self._log_text(f"t={t:.1f} s {agent} is lost: its battery emptied{cut}", "ERROR")
+                    self._hovering[i] = None
                 elif scene.landed[i] != self._landed[i]:
                     self._log_text(f"t={t:.1f} s {agent} " + ("lands on a base" if scene.landed[i] else
                                                               "takes off with a full battery"), "INFO")
