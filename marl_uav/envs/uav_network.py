@@ -446,9 +446,10 @@ class UAVNetworkEnv(ParallelEnv):
                 stats.hovered(i, -idle_s, self._p_hov_w)
         lost: list[int] = []
         if batteries.on:  # landings, then the UAVs whose battery is empty at the slot's end are lost (not hovering)
-            for i in landing:
-                hovering.ground(i, self._t + batteries.landing(i, self._t, stats), self._t, stats)
-            self._drop_targets(landing)
+            if landing:
+                for i in landing:
+                    hovering.ground(i, self._t + batteries.landing(i, self._t, stats), self._t, stats)
+                self._drop_targets(landing)
             lost = self._lose(batteries.emptied(stats, self._t))
             if lost:
                 arrived = [i for i in arrived if i not in lost]
