@@ -99,7 +99,6 @@ class Batteries(Unlimited):
         self._landed_at_s = [0.0] * n
         self._level_at_landing_j = [0.0] * n
         self._drawn_at_takeoff_j = [0.0] * n  # the UAV's energy total when its battery was last full
-        self._start_level_j = [self.capacity_j] * n  # what the battery held at that moment
         self.recharges = [0] * n
         self.base_energy_j = [0.0] * n  # put into the UAV's batteries by the bases
 
@@ -111,13 +110,14 @@ class Batteries(Unlimited):
                        if self.config.recharge == "charge" else 0.0)
             return min(self._level_at_landing_j[i] + charged, self.capacity_j)
         drawn = stats.per_uav["flight_energy_j"][i] + stats.per_uav["hover_energy_j"][i] - self._drawn_at_takeoff_j[i]
-        return max(self._start_level_j[i] - drawn, 0.0)
+        return max(self.capacity_j - drawn, 0.0)
 
     def levels_j(self, stats: EpisodeStats, t_s: float) -> list[float]:
         """Every UAV's :meth:`level_j` (one pass over the UAVs: it runs on every step)."""
         totals = stats.per_uav
-        levels = [start - (f + h - at) for start, f, h, at in
-                  zip(self._start_level_j, totals["flight_energy_j"], totals["hover_energy_j"], self._drawn_at_takeoff_j)]
+        capacity = self.capacity_j
+        levels = [capacity - (f + h - at) for f, h, at in
+                  zip(totals["flight_energy_j"], totals["hover_energy_j"], self._drawn_at_takeoff_j)]
         if self.any_grounded:
             for i, landed in enumerate(self.landed):
                 if landed:
@@ -164,7 +164,6 @@ class Batteries(Unlimited):
         self.landed[i] = self.grounded[i] = False
         self.any_grounded = any(self.grounded)
         self._drawn_at_takeoff_j[i] = stats.per_uav["flight_energy_j"][i] + stats.per_uav["hover_energy_j"][i]
-        self._start_level_j[i] = self.capacity_j
 
     def hover_left_s(self, stats: EpisodeStats, t_s: float, hover_power_w: float) -> float:
         """How long the UAVs not grounded can all go on hovering at ``hover_power_w``: the least of their levels' times;
