@@ -18,27 +18,28 @@ docs/results/association.md, is built from the records alone.
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import multiprocessing
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pettingzoo.utils import BaseParallelWrapper
 
 from marl_uav.baselines import DataGreedyPolicy, AssignmentPolicy, StraightLinePolicy, baseline_speed_mps
-from marl_uav.config import ConfigError, EnvConfig
+from marl_uav.config import EnvConfig
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.envs.choices import Choices
 from marl_uav.experiment.choice_train import (
-    ChoiceExperiment, experiment_from_sections, load_choice_experiment, load_net, read_curve, train_choices,
+    ChoiceExperiment, load_choice_experiment, load_net, read_curve, train_choices,
 )
-from marl_uav.experiment.evaluate import EVALUATION_SEED
 from marl_uav.experiment.sweep_report import interval_estimates, mean_interval
 from marl_uav.physics import offered_bits
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from choice_study import (  # noqa: E402
+    EVALUATION, SEEDS, VALIDATION, Odometer, ci, current, read_json, record_rerun, run_pieces,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "configs" / "association.yaml"
@@ -46,10 +47,6 @@ GENERAL_CONFIG = ROOT / "configs" / "association_general.yaml"
 RECORDS = ROOT / "benchmarks" / "results" / "association"
 REPORT = ROOT / "docs" / "results" / "association.md"
 IMAGES = ROOT / "docs" / "img"
-EPISODES = 30
-VALIDATION_SEED = 20_000
-VALIDATION_EPISODES = 5
-SEEDS = (1, 2, 3, 4, 5)
 CELLS = tuple((n, layout) for layout in ("uniform", "clustered") for n in (1, 2, 4, 8))
 #: Where the generalisation policy is evaluated: (num_uavs, num_devices, layout).
 GENERAL_CELLS = tuple((n, j, layout) for layout in ("uniform", "clustered")
@@ -67,30 +64,6 @@ MARGIN_BELOW, MARGIN = 0.8, 1.10
 
 def label(n: int, layout: str, j: int = 100) -> str:
     return f"N{n}-{layout}" + (f"-J{j}" if j != 100 else "")
-
-
-class Odometer(BaseParallelWrapper):
-    """Measures how far the UAVs fly (m), step by step, and hands each step to ``observers`` (a Rerun logger)."""
-
-    def __init__(self, env: UAVNetworkEnv, observers: tuple = ()) -> None:
-        super().__init__(env)
-        self.observers = observers
-        self.distance_m = 0.0
-
-    def reset(self, seed=None, options=None):
-        out = self.env.reset(seed=seed, options=options)
-        self.distance_m = 0.0
-        for k, observer in enumerate(self.observers):
-            observer.reset(self.env, out[1], 0)
-        return out
-
-    def step(self, actions):
-        before = self.env.uav_positions_m
-        out = self.env.step(actions)
-        self.distance_m += float(np.linalg.norm(self.env.uav_positions_m - before, axis=1).sum())
-        for observer in self.observers:
-            observer.step(self.env, out[4])
-        return out
 
 
 def _behaviour(team: dict[str, float], distance_m: float) -> dict[str, float]:
@@ -140,11 +113,9 @@ def offered(config: EnvConfig, seeds: range) -> list[float]:
 
 def heuristics_record(config: EnvConfig) -> dict[str, Any]:
     start = time.perf_counter()
-    evaluation = range(EVALUATION_SEED, EVALUATION_SEED + EPISODES)
-    validation = range(VALIDATION_SEED, VALIDATION_SEED + VALIDATION_EPISODES)
-    return {"offered_mbit": offered(config, evaluation),
-            "evaluation": {name: play_heuristic(name, config, evaluation) for name in HEURISTICS},
-            "validation": {name: play_heuristic(name, config, validation) for name in HEURISTICS},
+    return {"offered_mbit": offered(config, EVALUATION),
+            "evaluation": {name: play_heuristic(name, config, EVALUATION) for name in HEURISTICS},
+            "validation": {name: play_heuristic(name, config, VALIDATION) for name in HEURISTICS},
             "minutes": (time.perf_counter() - start) / 60}
 
 
@@ -176,21 +147,6 @@ def evaluate_learner(experiment: ChoiceExperiment, run_dir: Path, config: EnvCon
     return rows, choices
 
 
-def record_rerun(experiment: ChoiceExperiment, run_dir: Path, config: EnvConfig, path: Path,
-                 evaluate: Any = None, who: str = "benchmarks/association.py") -> None:
-    """A Rerun recording (``path``, outside git) of the run's final policy on the first evaluation episode, played by
-    ``evaluate`` (this study's :func:`evaluate_learner`, or another study's of the same signature)."""
-    from marl_uav.viz.cli import RerunSink
-    from marl_uav.viz.rerun_logger import RerunLogger, open_recording
-
-    recording = open_recording(RerunSink("save", str(path)), config, name=path.stem, who=who)
-    if recording is None:
-        return
-    logger = RerunLogger(recording, config)
-    (evaluate or evaluate_learner)(experiment, run_dir, config, range(EVALUATION_SEED, EVALUATION_SEED + 1), (logger,))
-    logger.close()
-
-
 # ------------------------------------------------------------------------------------------ trials
 def trial_name(kind: str, n: int, layout: str, seed: int) -> str:
     return f"{kind}-{label(n, layout)}-seed{seed}"
@@ -209,14 +165,15 @@ def run_trial(args: tuple) -> tuple[str, dict[str, Any]]:
     run_dir.mkdir(parents=True, exist_ok=True)
     with log.open("a") as fh:
         book = train_choices(experiment, run_dir, progress=lambda line: print(line, file=fh, flush=True))
-    evaluation = range(EVALUATION_SEED, EVALUATION_SEED + EPISODES)
+    evaluation = EVALUATION
     record: dict[str, Any] = {"kind": kind, "num_uavs": n, "layout": layout, "seed": seed,
                               "config": experiment.to_dict(), "book": book, "curve": read_curve(run_dir)}
     if kind == "main":
         rows, choices = evaluate_learner(experiment, run_dir, cell_env(experiment, n, layout), evaluation)
         record |= {"episodes": rows, "choices": choices}
         if seed == SEEDS[0]:
-            record_rerun(experiment, run_dir, cell_env(experiment, n, layout), run_dir.parent / f"{name}.rrd")
+            record_rerun(experiment, run_dir, cell_env(experiment, n, layout), run_dir.parent / f"{name}.rrd",
+                         evaluate_learner, "benchmarks/association.py")
     else:
         record["at"] = {}
         for m, j, at_layout in GENERAL_CELLS:
@@ -233,28 +190,9 @@ def trial_experiment(kind: str, n: int, layout: str, seed: int, sets: tuple[str,
                                   [*sets, f"env.num_uavs={n}", f"env.device_layout={layout}", f"train.seed={seed}"])
 
 
-def current(trials: dict[str, dict[str, Any]], sets: tuple[str, ...] = ()) -> dict[str, dict[str, Any]]:
-    """The records of trials trained on the configs as they are now: one trained on other values (a preset changed
-    since) is left out of the report, and runs again."""
-    def recorded(t: dict[str, Any]) -> dict[str, Any] | None:  # as today's config types make it (a new field at
-        try:                                                       # its default), None where it no longer loads
-            return experiment_from_sections(t["config"], "a record").to_dict()
-        except ConfigError:
-            return None
-
-    return {name: t for name, t in trials.items()
-            if recorded(t) == trial_experiment(t["kind"], t["num_uavs"], t["layout"], t["seed"], sets).to_dict()}
-
-
-def read_json(path: Path) -> dict[str, Any]:
-    return json.loads(path.read_text()) if path.is_file() else {}
-
-
-def write_json(path: Path, value: dict[str, Any]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(dict(sorted(value.items())), indent=1) + "\n")
-    tmp.replace(path)
+def record_experiment(record: dict[str, Any], sets: tuple[str, ...] = ()) -> ChoiceExperiment:
+    """The experiment the configs make today for a trial's record."""
+    return trial_experiment(record["kind"], record["num_uavs"], record["layout"], record["seed"], sets)
 
 
 def heuristic_cells() -> dict[str, EnvConfig]:
@@ -280,8 +218,7 @@ def run_all(out: Path, records: Path, workers: int, kinds: tuple[str, ...], seed
     """The heuristics of every cell the records lack, then every trial they lack (of ``cells``, by label, if given),
     ``workers`` at once; each record written as its piece ends. ``sets`` (``section.key=value``) change every
     trial's config: for a smoke run into other records."""
-    files = {"heuristics": records / "heuristics.json", "trials": records / "trials.json"}
-    held = {kind: read_json(path) for kind, path in files.items()}
+    held = {kind: read_json(records / f"{kind}.json") for kind in ("heuristics", "trials")}
     wanted = (lambda name: cells is None or name in cells)
     todo: list[tuple] = [("heuristics", name) for name in heuristic_cells()
                          if name not in held["heuristics"] and wanted(name)]
@@ -292,27 +229,12 @@ def run_all(out: Path, records: Path, workers: int, kinds: tuple[str, ...], seed
         if "general" in kinds:
             todo += [("general", 4, layout, seed, str(out), sets)
                      for layout in ("uniform", "clustered") if cells is None or f"general-{layout}" in cells]
-    done = current(held["trials"], sets)
+    done = current(held["trials"], lambda t: record_experiment(t, sets))
     todo = [t for t in todo if t[0] == "heuristics" or trial_name(*t[:4]) not in done]
-    print(f"{len(todo)} pieces to run, {workers} at once; logs in {out}", flush=True)
-    out.mkdir(parents=True, exist_ok=True)
-    with multiprocessing.get_context("spawn").Pool(workers) as pool:
-        for kind, name, record in pool.imap_unordered(run_task, todo):
-            latest = read_json(files[kind])
-            latest[name] = record
-            write_json(files[kind], latest)
-            print(f"recorded {kind} {name}", flush=True)
+    run_pieces(todo, records, out, workers, run_task)
 
 
 # ------------------------------------------------------------------------------------------ report
-def _fmt(x: float) -> str:
-    return "nan" if not math.isfinite(x) else f"{x:.4g}"
-
-
-def _ci(point: float, low: float, high: float) -> str:
-    return f"{_fmt(point)} [{_fmt(low)}, {_fmt(high)}]"
-
-
 def _per_seed(trials: list[dict], key: str, cell: str | None = None) -> np.ndarray:
     rows = [t["at"][cell]["episodes"] if cell else t["episodes"] for t in trials]
     return np.array([np.nanmean([r[key] for r in episodes]) for episodes in rows])
@@ -345,7 +267,7 @@ def verdict(trials: list[dict], heur: dict[str, Any], cell: str | None = None) -
 
 def report(records: Path, path: Path) -> str:
     heur = read_json(records / "heuristics.json")
-    trials = current(read_json(records / "trials.json"))
+    trials = current(read_json(records / "trials.json"), record_experiment)
     lines = ["# Learners that choose their devices (issue 49)", "",
              "Written by `python benchmarks/association.py` (`--report-only` rebuilds it from the records in "
              "`benchmarks/results/association/`). The env is `configs/association.yaml`: the main table's "
@@ -369,12 +291,12 @@ def report(records: Path, path: Path) -> str:
         offered_mbit = float(np.mean(h["offered_mbit"]))
         mine = [t for t in trials.values() if t["kind"] == "main" and t["num_uavs"] == n and t["layout"] == layout]
         if mine:
-            cells = [_ci(*interval_estimates(_per_seed(mine, k))["iqm"]) for k in
+            cells = [ci(*interval_estimates(_per_seed(mine, k))["iqm"]) for k in
                      ("data_collected_mbit", "energy_per_mbit_j", "near_collisions", "return", "hovers")]
             lines.append(f"| {name} | learner ({len(mine)} seeds) | " + " | ".join(cells) + f" | {offered_mbit:.0f} |")
         for method in HEURISTICS:
             rows = h["evaluation"][method]
-            cells = [_ci(*mean_interval(np.array([r[k] for r in rows]))) for k in
+            cells = [ci(*mean_interval(np.array([r[k] for r in rows]))) for k in
                      ("data_collected_mbit", "energy_per_mbit_j", "near_collisions", "return", "hovers")]
             lines.append(f"| {name} | {method} | " + " | ".join(cells) + f" | {offered_mbit:.0f} |")
         if mine:
@@ -403,7 +325,7 @@ def report(records: Path, path: Path) -> str:
             if not mine or name not in heur:
                 continue
             v = verdict(mine, heur[name], cell=name)
-            lines.append(f"| {name} | {_ci(*v['iqm']['data_collected_mbit'])} | {v['best']} | "
+            lines.append(f"| {name} | {ci(*v['iqm']['data_collected_mbit'])} | {v['best']} | "
                          f"{v['mean']['data_collected_mbit']:.0f} | "
                          f"{'yes' if v['iqm']['data_collected_mbit'][0] >= v['mean']['data_collected_mbit'] else '**no**'} |")
     main = [t for t in trials.values() if t["kind"] == "main"]

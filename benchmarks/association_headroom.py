@@ -21,7 +21,8 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from association import CONFIG, EPISODES, RECORDS, cell_env, offered, write_json  # noqa: E402
+from association import CONFIG, RECORDS, cell_env, offered  # noqa: E402
+from choice_study import EPISODES, write_json  # noqa: E402
 
 from marl_uav.baselines import DataGreedyPolicy  # noqa: E402
 from marl_uav.config import EnvConfig  # noqa: E402

@@ -17,7 +17,6 @@ written as it ends; the report, docs/results/missions.md, is built from the reco
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import sys
 import time
 from pathlib import Path
@@ -26,18 +25,19 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from association import Odometer, _ci, read_json, record_rerun, write_json  # noqa: E402
+from choice_study import (  # noqa: E402
+    EVALUATION, SEEDS, VALIDATION, Odometer, ci, current, read_json, record_rerun, run_pieces,
+)
 
 from marl_uav.baselines import (  # noqa: E402
     AssignmentPolicy, DataGreedyPolicy, ReturnHome, StraightLinePolicy, baseline_speed_mps,
 )
-from marl_uav.config import ConfigError, EnvConfig  # noqa: E402
+from marl_uav.config import EnvConfig  # noqa: E402
 from marl_uav.envs import UAVNetworkEnv  # noqa: E402
 from marl_uav.envs.choices import Choices  # noqa: E402
 from marl_uav.experiment.choice_train import (  # noqa: E402
-    ChoiceExperiment, experiment_from_sections, load_choice_experiment, load_net, read_curve, train_choices,
+    ChoiceExperiment, load_choice_experiment, load_net, read_curve, train_choices,
 )
-from marl_uav.experiment.evaluate import EVALUATION_SEED  # noqa: E402
 from marl_uav.experiment.sweep_report import interval_estimates, mean_interval  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -45,10 +45,6 @@ CONFIG = ROOT / "configs" / "missions.yaml"
 RECORDS = ROOT / "benchmarks" / "results" / "missions"
 REPORT = ROOT / "docs" / "results" / "missions.md"
 IMAGES = ROOT / "docs" / "img"
-EPISODES = 30
-VALIDATION_SEED = 20_000
-VALIDATION_EPISODES = 5
-SEEDS = (1, 2, 3, 4, 5)
 CELLS = tuple((n, layout) for n in (1, 2, 4) for layout in ("uniform", "clustered"))
 #: The heuristics, each with the return rule: the straight lines (the paper's priority rule), the nearest tour and
 #: the two planners, at V_MR and at V_max.
@@ -102,10 +98,8 @@ def play_heuristic(name: str, config: EnvConfig, seeds: range) -> list[dict[str,
 
 def heuristics_record(config: EnvConfig) -> dict[str, Any]:
     start = time.perf_counter()
-    evaluation = range(EVALUATION_SEED, EVALUATION_SEED + EPISODES)
-    validation = range(VALIDATION_SEED, VALIDATION_SEED + VALIDATION_EPISODES)
-    return {"evaluation": {name: play_heuristic(name, config, evaluation) for name in (*HEURISTICS, UNGUIDED)},
-            "validation": {name: play_heuristic(name, config, validation) for name in HEURISTICS},
+    return {"evaluation": {name: play_heuristic(name, config, EVALUATION) for name in (*HEURISTICS, UNGUIDED)},
+            "validation": {name: play_heuristic(name, config, VALIDATION) for name in HEURISTICS},
             "minutes": (time.perf_counter() - start) / 60}
 
 
@@ -158,7 +152,7 @@ def run_trial(args: tuple) -> tuple[str, dict[str, Any]]:
     with (run_dir.parent / f"{name}.log").open("a") as fh:
         book = train_choices(experiment, run_dir, progress=lambda line: print(line, file=fh, flush=True))
     config = cell_env(experiment, n, layout)
-    rows, homes = evaluate_learner(experiment, run_dir, config, range(EVALUATION_SEED, EVALUATION_SEED + EPISODES))
+    rows, homes = evaluate_learner(experiment, run_dir, config, EVALUATION)
     if seed == SEEDS[0]:
         record_rerun(experiment, run_dir, config, run_dir.parent / f"{name}.rrd", evaluate_learner,
                      "benchmarks/missions.py")
@@ -166,16 +160,9 @@ def run_trial(args: tuple) -> tuple[str, dict[str, Any]]:
                   "curve": read_curve(run_dir), "episodes": rows, "homes": homes}
 
 
-def current(trials: dict[str, dict[str, Any]], sets: tuple[str, ...] = ()) -> dict[str, dict[str, Any]]:
-    """The records of trials trained on the configs as they are now (one trained on other values runs again)."""
-    def recorded(t: dict[str, Any]) -> dict[str, Any] | None:
-        try:
-            return experiment_from_sections(t["config"], "a record").to_dict()
-        except ConfigError:
-            return None
-
-    return {name: t for name, t in trials.items()
-            if recorded(t) == trial_experiment(t["num_uavs"], t["layout"], t["seed"], sets).to_dict()}
+def record_experiment(record: dict[str, Any], sets: tuple[str, ...] = ()) -> ChoiceExperiment:
+    """The experiment the configs make today for a trial's record."""
+    return trial_experiment(record["num_uavs"], record["layout"], record["seed"], sets)
 
 
 def run_task(task: tuple) -> tuple[str, str, dict[str, Any]]:
@@ -190,9 +177,8 @@ def run_all(out: Path, records: Path, workers: int, seeds: tuple[int, ...], cell
             sets: tuple[str, ...] = ()) -> None:
     """Every piece the records lack, ``workers`` at once, cell by cell (N = 1 first): a cell's heuristics, then its
     trials, so that a sweep cut short has whole cells; each record written as its piece ends."""
-    files = {"heuristics": records / "heuristics.json", "trials": records / "trials.json"}
-    held = {kind: read_json(path) for kind, path in files.items()}
-    done = current(held["trials"], sets)
+    held = {kind: read_json(records / f"{kind}.json") for kind in ("heuristics", "trials")}
+    done = current(held["trials"], lambda t: record_experiment(t, sets))
     todo: list[tuple] = []
     for n, layout in CELLS:
         if cells is not None and label(n, layout) not in cells:
@@ -201,14 +187,7 @@ def run_all(out: Path, records: Path, workers: int, seeds: tuple[int, ...], cell
             todo.append(("heuristics", n, layout, sets))
         todo += [("trial", n, layout, seed, str(out), sets) for seed in seeds
                  if trial_name(n, layout, seed) not in done]
-    print(f"{len(todo)} pieces to run, {workers} at once; logs in {out}", flush=True)
-    out.mkdir(parents=True, exist_ok=True)
-    with multiprocessing.get_context("spawn").Pool(workers) as pool:
-        for kind, name, record in pool.imap_unordered(run_task, todo):
-            latest = read_json(files[kind])
-            latest[name] = record
-            write_json(files[kind], latest)
-            print(f"recorded {kind} {name}", flush=True)
+    run_pieces(todo, records, out, workers, run_task)
 
 
 # ------------------------------------------------------------------------------------------ report
@@ -243,7 +222,7 @@ REPORTED = ("data_collected_mbit", "mean_age_s", "peak_age_s", "energy_per_mbit_
 
 def report(records: Path, path: Path) -> str:
     heur = read_json(records / "heuristics.json")
-    trials = current(read_json(records / "trials.json"))
+    trials = current(read_json(records / "trials.json"), record_experiment)
     env = load_choice_experiment(CONFIG).env
     lines = ["# Persistent missions: batteries, bases and the age of the data (issue 50)", "",
              "Written by `python benchmarks/missions.py` (`--report-only` rebuilds it from the records in "
@@ -267,7 +246,7 @@ def report(records: Path, path: Path) -> str:
         name = label(n, layout)
         mine = [t for t in trials.values() if t["num_uavs"] == n and t["layout"] == layout]
         if mine:
-            cells = [_ci(*interval_estimates(_per_seed(mine, k))["iqm"]) for k in REPORTED]
+            cells = [ci(*interval_estimates(_per_seed(mine, k))["iqm"]) for k in REPORTED]
             episodes = [r for t in mine for r in t["episodes"]]
             lines.append(f"| {name} | learner ({len(mine)} seeds) | " + " | ".join(cells) +
                          f" | {np.mean([r['uavs_lost'] for r in episodes]):.3g} | {_no_loss_share(episodes):.1%} |")
@@ -275,7 +254,7 @@ def report(records: Path, path: Path) -> str:
             continue
         for method in (*HEURISTICS, UNGUIDED):
             rows = heur[name]["evaluation"][method]
-            cells = [_ci(*mean_interval(np.array([r[k] for r in rows]))) for k in REPORTED]
+            cells = [ci(*mean_interval(np.array([r[k] for r in rows]))) for k in REPORTED]
             lines.append(f"| {name} | {method} | " + " | ".join(cells) +
                          f" | {np.mean([r['uavs_lost'] for r in rows]):.3g} | {_no_loss_share(rows):.1%} |")
         if mine:
