@@ -2,6 +2,7 @@
 action, on the data they collect, the UAVs they lose and the age of the data.
 
     python benchmarks/missions.py --out ~/sweeps/missions          # play and train what is missing, then report
+    python benchmarks/missions.py --levers --out ~/sweeps/missions # the levers tried on point 5 (LEVERS)
     python benchmarks/missions.py --report-only                     # rebuild the report from the records
 
 The cells are N = 1, 2, 4 x uniform, clustered on ``configs/missions.yaml`` (the choice learner's env flown for 3600 s
@@ -26,7 +27,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from choice_study import (  # noqa: E402
-    EVALUATION, SEEDS, VALIDATION, Odometer, ci, current, read_json, record_rerun, run_pieces,
+    EVALUATION, SEEDS, VALIDATION, VALIDATION_SEED, Odometer, ci, current, read_json, record_rerun, run_pieces,
 )
 
 from marl_uav.baselines import (  # noqa: E402
@@ -165,12 +166,63 @@ def record_experiment(record: dict[str, Any], sets: tuple[str, ...] = ()) -> Cho
     return trial_experiment(record["num_uavs"], record["layout"], record["seed"], sets)
 
 
+# ------------------------------------------------------------------------------------------ levers
+#: What was tried to lift the learner over point 5's bars: changes of its config, each trained on N1-uniform at
+#: seed 1 and judged on :data:`LEVER_EPISODES` validation episodes beside the data-greedy planner at V_max with the
+#: return rule (the best heuristic of every cell). "As configured" is the cell's seed-1 trial itself.
+LEVERS: dict[str, tuple[str, ...]] = {
+    "as configured": (),
+    "age price 5e-4 Mbit/s^2": ("env.age_price=0.0005",),
+    "age price 2e-3 Mbit/s^2": ("env.age_price=0.002",),
+    "no energy price": ("env.data_weights=[1.0,0.01,0.0,1.0]",),
+    "40 min of training": ("train.minutes=40.0",),
+}
+LEVER_CELL = (1, "uniform")
+LEVER_SEED = 1
+LEVER_EPISODES = range(VALIDATION_SEED, VALIDATION_SEED + 20)
+LEVER_PLANNER = "data-greedy at V_max"
+
+
+def lever_dir(out: Path, name: str) -> Path:
+    if not LEVERS[name]:
+        return out / trial_name(*LEVER_CELL, LEVER_SEED)
+    return out / "levers" / "".join(c if c.isalnum() else "-" for c in name)
+
+
+def run_lever(name: str, out: str) -> tuple[str, dict[str, Any]]:
+    """Train (or resume) one lever's run, then play it and the planner on the lever episodes."""
+    import torch
+
+    torch.set_num_threads(1)
+    experiment = trial_experiment(*LEVER_CELL, LEVER_SEED, LEVERS[name])
+    run_dir = lever_dir(Path(out), name)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    with (run_dir.parent / f"{run_dir.name}.log").open("a") as fh:
+        book = train_choices(experiment, run_dir, progress=lambda line: print(line, file=fh, flush=True))
+    config = cell_env(experiment, *LEVER_CELL)
+    rows, homes = evaluate_learner(experiment, run_dir, config, LEVER_EPISODES)
+    return name, {"sets": list(LEVERS[name]), "config": experiment.to_dict(), "book": book, "episodes": rows,
+                  "homes": homes, "planner": play_heuristic(LEVER_PLANNER, config, LEVER_EPISODES)}
+
+
+def lever_experiment(record: dict[str, Any]) -> ChoiceExperiment:
+    return trial_experiment(*LEVER_CELL, LEVER_SEED, tuple(record["sets"]))
+
+
 def run_task(task: tuple) -> tuple[str, str, dict[str, Any]]:
-    """A pool's task: the heuristics of a cell, or a trial."""
+    """A pool's task: the heuristics of a cell, a trial or a lever."""
     if task[0] == "heuristics":
         n, layout, sets = task[1:]
         return "heuristics", label(n, layout), heuristics_record(trial_experiment(n, layout, 0, sets).env)
+    if task[0] == "lever":
+        return ("levers", *run_lever(*task[1:]))
     return ("trials", *run_trial(task[1:]))
+
+
+def run_levers(out: Path, records: Path, workers: int) -> None:
+    """Every lever the records lack (or hold on other configs), ``workers`` at once."""
+    done = current(read_json(records / "levers.json"), lever_experiment)
+    run_pieces([("lever", name, str(out)) for name in LEVERS if name not in done], records, out, workers, run_task)
 
 
 def run_all(out: Path, records: Path, workers: int, seeds: tuple[int, ...], cells: set[str] | None,
@@ -271,6 +323,7 @@ def report(records: Path, path: Path) -> str:
                      f"{v['iqm']['mean_age_s'][0]:.1f} | {v['share']:.1%} " +
                      "".join(f"| {'yes' if c[k] else '**no**'} " for k in ("no loss", "data", "age")) + "|")
     lines += going_home(heur, trials)
+    lines += levers_section(current(read_json(records / "levers.json"), lever_experiment))
     if trials:
         picture = IMAGES / "missions-curves.png"
         plot_curves(list(trials.values()), heur, picture)
@@ -307,6 +360,31 @@ def going_home(heur: dict[str, Any], trials: dict[str, dict[str, Any]]) -> list[
                          f"{np.nanmean([r['home_level'] for r in rows]):.1%} | "
                          f"{np.mean([r['base_energy_j'] for r in rows]) / 1e3:.0f} | "
                          f"{np.mean([r['uavs_landed_at_end'] for r in rows]):.2f} | {forced} |")
+    return lines
+
+
+def levers_section(levers: dict[str, dict[str, Any]]) -> list[str]:
+    """The levers tried (:data:`LEVERS`), each beside the planner on the same validation episodes."""
+    if not levers:
+        return []
+    n, layout = LEVER_CELL
+    lines = ["", "## Levers tried", "",
+             f"Each a change of the learner's config, trained on {label(n, layout)} at seed {LEVER_SEED} and judged on "
+             f"{len(LEVER_EPISODES)} validation episodes (seeds {LEVER_EPISODES.start}+, none of the evaluation's) "
+             f"beside the {LEVER_PLANNER} planner with the return rule on the same episodes (`python "
+             "benchmarks/missions.py --levers`); means with their 95 % bootstrap intervals, and the learner's lead "
+             "(data: more is better; age: less is better).", "",
+             "| lever | learner's data | learner's mean age | planner's data | planner's mean age | data lead | "
+             "age lead |", "|---|---|---|---|---|---|---|"]
+    for name in LEVERS:
+        if name not in levers:
+            continue
+        mine, planner = levers[name]["episodes"], levers[name]["planner"]
+        data, age = ([np.array([r[k] for r in rows]) for rows in (mine, planner)]
+                     for k in ("data_collected_mbit", "mean_age_s"))
+        lines.append(f"| {name} | {ci(*mean_interval(data[0]))} | {ci(*mean_interval(age[0]))} | "
+                     f"{ci(*mean_interval(data[1]))} | {ci(*mean_interval(age[1]))} | "
+                     f"{ci(*mean_interval(data[0] - data[1]))} | {ci(*mean_interval(age[1] - age[0]))} |")
     return lines
 
 
@@ -348,10 +426,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--report-only", action="store_true")
     parser.add_argument("--seeds", default=",".join(map(str, SEEDS)))
     parser.add_argument("--cells", help="only these cells, by label (N1-uniform, ...), comma-separated")
+    parser.add_argument("--levers", action="store_true", help="run the levers of point 5 (LEVERS), not the cells")
     parser.add_argument("--set", dest="sets", action="append", default=[], metavar="SECTION.KEY=VALUE",
                         help="change every trial's config (a smoke run; give it other --records)")
     args = parser.parse_args(argv)
-    if not args.report_only:
+    if args.levers:
+        run_levers(args.out, args.records, args.workers)
+    elif not args.report_only:
         run_all(args.out, args.records, args.workers, tuple(int(s) for s in args.seeds.split(",")),
                 set(args.cells.split(",")) if args.cells else None, tuple(args.sets))
     print(report(args.records, args.report))

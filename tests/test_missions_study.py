@@ -1,5 +1,6 @@
 """benchmarks/missions.py's goal checks (issue 50, point 5) and a choice run on batteries: the verdict asks no loss
-on 99.5 % of the episodes, the data and the age, and a run's curve records the UAVs lost."""
+on 99.5 % of the episodes, the data and the age, a lever is read against the planner on the same episodes, and a
+run's curve records the UAVs lost."""
 
 import sys
 from pathlib import Path
@@ -34,6 +35,16 @@ def test_one_lost_uav_in_150_episodes_fails_the_no_loss_check(lost_episodes, pas
 def test_older_data_than_the_best_heuristic_fails_the_age_check():
     trials = [{"episodes": rows(7100.0, 250.0)} for _ in range(5)]
     assert not missions.verdict(trials, heuristics(7090.0, 238.8))["checks"]["age"]
+
+
+def test_a_lever_row_reads_the_learners_lead_over_the_planner_on_the_same_episodes():
+    learner = [{"data_collected_mbit": d, "mean_age_s": a} for d, a in ((7000.0, 240.0), (7020.0, 236.0))]
+    planner = [{"data_collected_mbit": d, "mean_age_s": a} for d, a in ((7010.0, 238.0), (7050.0, 240.0))]
+    lines = missions.levers_section({"no energy price": {"episodes": learner, "planner": planner}})
+    # data lead: 7000 - 7010 and 7020 - 7050, mean -20; age lead: 238 - 240 and 240 - 236, mean +1
+    assert lines[-1].startswith("| no energy price | 7010 [7000, 7020] | 238 [236, 240] | 7030 [7010, 7050] | "
+                                "239 [238, 240] | -20 [")
+    assert "| 1 [" in lines[-1]
 
 
 def test_the_heuristics_with_the_return_rule_lose_no_uav_on_a_short_mission():
