@@ -176,6 +176,7 @@ LEVERS: dict[str, tuple[str, ...]] = {
     "age price 2e-3 Mbit/s^2": ("env.age_price=0.002",),
     "no energy price": ("env.data_weights=[1.0,0.01,0.0,1.0]",),
     "40 min of training": ("train.minutes=40.0",),
+    "age price 1e-3 Mbit/s^2, 40 min": ("env.age_price=0.001", "train.minutes=40.0"),
 }
 LEVER_CELL = (1, "uniform")
 LEVER_SEED = 1
@@ -322,6 +323,9 @@ def report(records: Path, path: Path) -> str:
                      f"{v['iqm']['data_collected_mbit'][0]:.0f} | {v['mean']['mean_age_s']:.1f} | "
                      f"{v['iqm']['mean_age_s'][0]:.1f} | {v['share']:.1%} " +
                      "".join(f"| {'yes' if c[k] else '**no**'} " for k in ("no loss", "data", "age")) + "|")
+    untrained = [label(n, layout) for n, layout in CELLS if label(n, layout) not in dict(goals)]
+    if untrained:
+        lines += ["", f"No learner trained yet on {', '.join(untrained)} (their heuristics are above)."]
     lines += going_home(heur, trials)
     lines += levers_section(current(read_json(records / "levers.json"), lever_experiment))
     if trials:
@@ -371,7 +375,7 @@ def levers_section(levers: dict[str, dict[str, Any]]) -> list[str]:
     lines = ["", "## Levers tried", "",
              f"Each a change of the learner's config, trained on {label(n, layout)} at seed {LEVER_SEED} and judged on "
              f"{len(LEVER_EPISODES)} validation episodes (seeds {LEVER_EPISODES.start}+, none of the evaluation's) "
-             f"beside the {LEVER_PLANNER} planner with the return rule on the same episodes (`python "
+             "beside the data-greedy planner at V_max with the return rule on the same episodes (`python "
              "benchmarks/missions.py --levers`); means with their 95 % bootstrap intervals, and the learner's lead "
              "(data: more is better; age: less is better).", "",
              "| lever | learner's data | learner's mean age | planner's data | planner's mean age | data lead | "
