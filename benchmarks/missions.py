@@ -11,8 +11,10 @@ each cell it plays every heuristic of :data:`HEURISTICS` with the return rule (`
 the 30 evaluation episodes (seeds 10000+) and on the validation episodes (20000+), and the data-greedy planner without
 it, to show what the rule buys; it trains the choice learner for each of 5 seeds (``marl_uav.experiment.choice_train``,
 its run directory under ``--out``, resumed if interrupted) and evaluates its final greedy policy on the same 30
-episodes. Each finished piece is a record in benchmarks/results/missions/ (``heuristics.json``, ``trials.json``),
-written as it ends; the report, docs/results/missions.md, is built from the records alone.
+episodes. ``--levers`` trains the changes of the learner's config tried on point 5 (:data:`LEVERS`) and judges each
+on validation episodes only. Each finished piece is a record in benchmarks/results/missions/ (``heuristics.json``,
+``trials.json``, ``levers.json``), written as it ends; the report, docs/results/missions.md, is built from the
+records alone.
 """
 
 from __future__ import annotations
