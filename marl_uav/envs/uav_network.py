@@ -446,10 +446,9 @@ class UAVNetworkEnv(ParallelEnv):
                 stats.hovered(i, -idle_s, self._p_hov_w)
         lost: list[int] = []
         if batteries.on:  # landings, then the UAVs whose battery is empty at the slot's end are lost (not hovering)
-            if landing:
-                for i in landing:
-                    hovering.ground(i, self._t + batteries.landing(i, self._t, stats), self._t, stats)
-                self._drop_targets(landing)
+            for i in landing:
+                hovering.ground(i, self._t + batteries.landing(i, self._t, stats), self._t, stats)
+            self._drop_targets(landing)
             lost = self._lose(batteries.emptied(stats, self._t))
             if lost:
                 arrived = [i for i in arrived if i not in lost]
@@ -879,7 +878,10 @@ class UAVNetworkEnv(ParallelEnv):
                     self._target_pos[i] = list(self._pos[i])
 
     def _drop_targets(self, uavs: list[int]) -> None:
-        """``uavs`` are grounded: they give up their targets (other UAVs may take them)."""
+        """``uavs`` are grounded: they give up their targets (other UAVs may take them). Nothing to do when none
+        is: it runs on every step with batteries."""
+        if not uavs:
+            return
         for i in uavs:
             self._target[i] = -1
         self._locate_targets()
@@ -907,8 +909,7 @@ class UAVNetworkEnv(ParallelEnv):
                 if self._ages.on:
                     self._ages.uploading[i] = -1
             hovers.ground(i, math.inf, self._t, stats)
-        if lost:
-            self._drop_targets(lost)
+        self._drop_targets(lost)
         return lost
 
     def _extra_r3(self, lost: list[int]) -> list[float]:
