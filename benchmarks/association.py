@@ -31,7 +31,7 @@ from marl_uav.config import EnvConfig
 from marl_uav.envs import UAVNetworkEnv
 from marl_uav.envs.choices import Choices
 from marl_uav.experiment.choice_train import (
-    ChoiceExperiment, load_choice_experiment, load_net, read_curve, train_choices,
+    ChoiceExperiment, load_choice_experiment, load_net, read_curve,
 )
 from marl_uav.experiment.sweep_report import interval_estimates, mean_interval
 from marl_uav.physics import offered_bits
@@ -39,6 +39,7 @@ from marl_uav.physics import offered_bits
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from choice_study import (  # noqa: E402
     EVALUATION, SEEDS, VALIDATION, Odometer, ci, current, read_json, record_rerun, run_pieces,
+    train_logged,
 )
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -155,21 +156,14 @@ def trial_name(kind: str, n: int, layout: str, seed: int) -> str:
 def run_trial(args: tuple) -> tuple[str, dict[str, Any]]:
     """Train (or resume) one run, then evaluate it: the record of the trial."""
     kind, n, layout, seed, out, sets = args
-    import torch
-
-    torch.set_num_threads(1)
     name = trial_name(kind, n, layout, seed)
     experiment = trial_experiment(kind, n, layout, seed, sets)
     run_dir = Path(out) / name
-    log = run_dir.parent / f"{name}.log"
-    run_dir.mkdir(parents=True, exist_ok=True)
-    with log.open("a") as fh:
-        book = train_choices(experiment, run_dir, progress=lambda line: print(line, file=fh, flush=True))
-    evaluation = EVALUATION
+    book = train_logged(experiment, run_dir)
     record: dict[str, Any] = {"kind": kind, "num_uavs": n, "layout": layout, "seed": seed,
                               "config": experiment.to_dict(), "book": book, "curve": read_curve(run_dir)}
     if kind == "main":
-        rows, choices = evaluate_learner(experiment, run_dir, cell_env(experiment, n, layout), evaluation)
+        rows, choices = evaluate_learner(experiment, run_dir, cell_env(experiment, n, layout), EVALUATION)
         record |= {"episodes": rows, "choices": choices}
         if seed == SEEDS[0]:
             record_rerun(experiment, run_dir, cell_env(experiment, n, layout), run_dir.parent / f"{name}.rrd",
@@ -179,7 +173,7 @@ def run_trial(args: tuple) -> tuple[str, dict[str, Any]]:
         for m, j, at_layout in GENERAL_CELLS:
             if at_layout != layout:
                 continue
-            rows, choices = evaluate_learner(experiment, run_dir, cell_env(experiment, m, at_layout, j), evaluation)
+            rows, choices = evaluate_learner(experiment, run_dir, cell_env(experiment, m, at_layout, j), EVALUATION)
             record["at"][label(m, at_layout, j)] = {"episodes": rows, "choices": choices}
     return name, record
 

@@ -21,7 +21,7 @@ from pettingzoo.utils import BaseParallelWrapper
 
 from marl_uav.config import ConfigError, EnvConfig
 from marl_uav.envs import UAVNetworkEnv
-from marl_uav.experiment.choice_train import ChoiceExperiment, experiment_from_sections
+from marl_uav.experiment.choice_train import ChoiceExperiment, experiment_from_sections, train_choices
 from marl_uav.experiment.evaluate import EVALUATION_SEED
 
 #: The evaluation episodes (seeds 10000+) every method of a cell is measured on.
@@ -56,6 +56,17 @@ class Odometer(BaseParallelWrapper):
         for observer in self.observers:
             observer.step(self.env, out[4])
         return out
+
+
+def train_logged(experiment: ChoiceExperiment, run_dir: Path) -> dict[str, Any]:
+    """Train (or resume) the run in ``run_dir`` on one thread, its progress lines in ``<run_dir>.log`` beside it;
+    returns the run's book (:func:`~marl_uav.experiment.choice_train.train_choices`)."""
+    import torch
+
+    torch.set_num_threads(1)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    with (run_dir.parent / f"{run_dir.name}.log").open("a") as fh:
+        return train_choices(experiment, run_dir, progress=lambda line: print(line, file=fh, flush=True))
 
 
 #: A study's evaluation of a final policy: (experiment, run_dir, env config, episode seeds, observers) -> (one row

@@ -30,6 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from choice_study import (  # noqa: E402
     EVALUATION, SEEDS, VALIDATION, VALIDATION_SEED, Odometer, ci, current, read_json, record_rerun, run_pieces,
+    train_logged,
 )
 
 from marl_uav.baselines import (  # noqa: E402
@@ -39,7 +40,7 @@ from marl_uav.config import EnvConfig  # noqa: E402
 from marl_uav.envs import UAVNetworkEnv  # noqa: E402
 from marl_uav.envs.choices import Choices  # noqa: E402
 from marl_uav.experiment.choice_train import (  # noqa: E402
-    ChoiceExperiment, load_choice_experiment, load_net, read_curve, train_choices,
+    ChoiceExperiment, load_choice_experiment, load_net, read_curve,
 )
 from marl_uav.experiment.sweep_report import interval_estimates, mean_interval  # noqa: E402
 
@@ -145,15 +146,10 @@ def trial_experiment(n: int, layout: str, seed: int, sets: tuple[str, ...] = ())
 def run_trial(args: tuple) -> tuple[str, dict[str, Any]]:
     """Train (or resume) one run, then evaluate it: the record of the trial."""
     n, layout, seed, out, sets = args
-    import torch
-
-    torch.set_num_threads(1)
     name = trial_name(n, layout, seed)
     experiment = trial_experiment(n, layout, seed, sets)
     run_dir = Path(out) / name
-    run_dir.mkdir(parents=True, exist_ok=True)
-    with (run_dir.parent / f"{name}.log").open("a") as fh:
-        book = train_choices(experiment, run_dir, progress=lambda line: print(line, file=fh, flush=True))
+    book = train_logged(experiment, run_dir)
     config = cell_env(experiment, n, layout)
     rows, homes = evaluate_learner(experiment, run_dir, config, EVALUATION)
     if seed == SEEDS[0]:
@@ -187,6 +183,7 @@ LEVER_PLANNER = "data-greedy at V_max"
 
 
 def lever_dir(out: Path, name: str) -> Path:
+    """Where a lever's run lives: the seed-1 trial's own directory for "as configured", else under levers/."""
     if not LEVERS[name]:
         return out / trial_name(*LEVER_CELL, LEVER_SEED)
     return out / "levers" / "".join(c if c.isalnum() else "-" for c in name)
@@ -194,14 +191,9 @@ def lever_dir(out: Path, name: str) -> Path:
 
 def run_lever(name: str, out: str) -> tuple[str, dict[str, Any]]:
     """Train (or resume) one lever's run, then play it and the planner on the lever episodes."""
-    import torch
-
-    torch.set_num_threads(1)
     experiment = trial_experiment(*LEVER_CELL, LEVER_SEED, LEVERS[name])
     run_dir = lever_dir(Path(out), name)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    with (run_dir.parent / f"{run_dir.name}.log").open("a") as fh:
-        book = train_choices(experiment, run_dir, progress=lambda line: print(line, file=fh, flush=True))
+    book = train_logged(experiment, run_dir)
     config = cell_env(experiment, *LEVER_CELL)
     rows, homes = evaluate_learner(experiment, run_dir, config, LEVER_EPISODES)
     return name, {"sets": list(LEVERS[name]), "config": experiment.to_dict(), "book": book, "episodes": rows,

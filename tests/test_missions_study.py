@@ -7,9 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from marl_uav.experiment.choice_train import load_choice_experiment, read_curve, train_choices
+from marl_uav.experiment.choice_train import load_choice_experiment, read_curve
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+import choice_study  # noqa: E402
 import missions  # noqa: E402
 
 
@@ -58,7 +59,9 @@ def test_a_choice_run_on_batteries_records_its_losses_in_the_curve(tmp_path):
     sets = ["env.num_uavs=2", "env.mission_s=120.0", "env.battery_j=15000.0", "env.candidates_k=8",
             "algo.episodes_per_update=2", "algo.hidden=8", "train.eval_every=1", "train.eval_episodes=1",
             "train.minutes=0.02"]
-    train_choices(load_choice_experiment(missions.CONFIG, sets), tmp_path, progress=lambda line: None)
-    curve = read_curve(tmp_path)
+    run_dir = tmp_path / "run"
+    choice_study.train_logged(load_choice_experiment(missions.CONFIG, sets), run_dir)
+    assert "validation" in (tmp_path / "run.log").read_text()  # the progress lines go to the log beside the run
+    curve = read_curve(run_dir)
     assert {"val_uavs_lost", "val_mean_age_s", "train_uavs_lost"} <= set(curve[0])
     assert curve[0]["val_uavs_lost"] == 0.0
