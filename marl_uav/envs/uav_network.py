@@ -182,6 +182,23 @@ _SCENARIO_SHAPES = {"uav_positions_m": "N2", "device_positions_m": "J2", "buffer
 _NO_HOVER = {"hover_device": -1, "hover_rate_bps": 0.0, "hover_duration_s": 0.0, "hover_charged_devices": 0}
 
 
+def draw_device_map(cfg: EnvConfig, rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Device positions (J, 2) in m and rate classes (J,) in packets/s (SPEC section 1), drawn from ``rng``.
+
+    Devices are i.i.d., so the first ``mobile_devices`` of them are a uniformly random subset
+    in distribution; taking them as the mobile ones lets mobility work on a contiguous slice.
+    """
+    m = cfg.device_margin_m
+    low, high = np.array([m, m]), np.array([cfg.area_width_m - m, cfg.area_height_m - m])
+    if cfg.device_layout == "clustered":
+        xy = clustered_positions_m(rng, cfg.num_devices, low, high, clusters=cfg.clusters,
+                                   spread_m=cfg.cluster_spread_m)
+    else:
+        xy = uniform_positions_m(rng, cfg.num_devices, low, high)
+    rates = rng.choice(np.array(cfg.arrival_rates_pps), size=cfg.num_devices)
+    return xy, rates
+
+
 def _check_seed(seed: Any) -> None:
     """A reset's seed is an integer >= 0 (numpy's SeedSequence takes no other); anything else is refused here,
     naming the seed, instead of deep in numpy."""
@@ -263,7 +280,7 @@ class UAVNetworkEnv(ParallelEnv):
         self._rng: np.random.Generator | None = None
         self._slot_arrivals: SlotArrivals | None = None
         self._slot_arrivals_rates = np.empty(0)
-        self._fixed_layout = self._draw_layout(np.random.default_rng(cfg.layout_seed)) if cfg.layout == "fixed" else None
+        self._fixed_layout = draw_device_map(cfg, np.random.default_rng(cfg.layout_seed)) if cfg.layout == "fixed" else None
         self.stats = EpisodeStats(n, j)
         self._cycles = 0
         self._has_reset = False  # a reset has completed (one that raised on a bad option has not)
@@ -291,7 +308,7 @@ class UAVNetworkEnv(ParallelEnv):
         elif self._rng is None:
             self._rng = np.random.default_rng()
         layout_rng, init_rng, self._traffic_rng, self._mobility_rng = self._rng.spawn(4)
-        positions, rates = self._fixed_layout or self._draw_layout(layout_rng)
+        positions, rates = self._fixed_layout or draw_device_map(cfg, layout_rng)
         self._dev_xy = positions.copy()
         self._lam_pps = rates.copy()
         self._backlog = init_rng.integers(0, max(cfg.initial_buffer_max_packets, 1), size=cfg.num_devices).astype(np.float64)
@@ -707,7 +724,7 @@ class UAVNetworkEnv(ParallelEnv):
 
     @property
     def mobile_devices(self) -> NDArray[np.int64]:
-        """Indices of the devices that move: the first ``mobile_devices`` of them (see _draw_layout)."""
+        """Indices of the devices that move: the first ``mobile_devices`` of them (see draw_device_map)."""
         return np.arange(self._num_mobile)
 
     @property
@@ -746,23 +763,6 @@ class UAVNetworkEnv(ParallelEnv):
         if agent not in self._agent_set:
             raise ValueError(f"unknown agent {agent!r}; agents are {self.possible_agents}")
         return agent
-
-    def _draw_layout(self, rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Device positions and rate classes (SPEC section 1).
-
-        Devices are i.i.d., so the first ``mobile_devices`` of them are a uniformly random subset
-        in distribution; taking them as the mobile ones lets mobility work on a contiguous slice.
-        """
-        cfg = self.config
-        m = cfg.device_margin_m
-        low, high = np.array([m, m]), np.array([cfg.area_width_m - m, cfg.area_height_m - m])
-        if cfg.device_layout == "clustered":
-            xy = clustered_positions_m(rng, cfg.num_devices, low, high, clusters=cfg.clusters,
-                                       spread_m=cfg.cluster_spread_m)
-        else:
-            xy = uniform_positions_m(rng, cfg.num_devices, low, high)
-        rates = rng.choice(np.array(cfg.arrival_rates_pps), size=cfg.num_devices)
-        return xy, rates
 
     def _apply_scenario(self, options: Mapping[str, Any]) -> None:
         """Pin parts of the initial state from ``reset(options=...)``; see the module docstring."""

@@ -1,0 +1,652 @@
+"""B missions of the UAV network stepped at once: the array core of issue 51, and its numpy vector face.
+
+BatchedUAVNetwork
+=================
+
+``BatchedUAVNetwork(config, num_envs=B)`` runs B independent missions of :class:`~marl_uav.envs.UAVNetworkEnv`'s
+MDP (its docstring is the manual: spaces, dynamics, rewards, metrics) as arrays with a leading mission axis:
+UAVs (B, N), devices (B, J). Mission b given seed s and the action stream a_0, a_1, ... is the mission the
+PettingZoo env runs after ``reset(seed=s)`` and ``step`` with the same actions: the same observations, rewards,
+truncations, infos and episode summary, bit for bit (tests/test_batched.py), because each mission keeps its own
+numpy Generators, spawned and drawn in the PettingZoo env's order, and every number is computed by the same
+arithmetic in the same order.
+
+Where the time goes, and so how it is written: the slot (flight, traffic, arrival checks, rewards,
+observations) is plain arithmetic on every UAV and device of every mission, and runs in numba kernels, loops
+over missions and UAVs compiled once (their cache lives beside this file); the events (a hover starts, an upload
+ends, a target is chosen, the mobile devices step, the clock jumps) touch few missions a step and run as numpy
+over the missions that have them, through the physics functions of :mod:`marl_uav.physics` (so the channel,
+rate and harvesting formulas exist once, and their numpy rounding is the PettingZoo env's).
+
+API (Gymnasium's vector-env conventions, numpy arrays, agents in ``uav_0 ... uav_{N-1}`` order)
+    ``reset(seed=None)`` -> ``obs (B, N, D) float32, infos``: ``seed`` an int (mission b gets ``seed + b``), a
+    sequence of B ints, or None (fresh entropy the first time, then each mission's next episode).
+    ``step(actions (B, N, A))`` -> ``obs, rewards (B, N) float64 (or (B, N, 4) float32 with vector_reward),
+    terminations (B, N), truncations (B, N), infos``. ``infos`` is a dict of (B, N) arrays under the PettingZoo
+    env's info keys (``reward_vector`` (B, N, 4)), plus ``"episode"``: {b: summary} for the missions that ended
+    on this step, their ``episode_summary()``. Auto-reset is Gymnasium's *next step*: the step after a mission
+    ends resets it (seed None: its next episode) and returns its reset observation, zero rewards, no
+    truncation; its actions on that step are ignored.
+
+Options
+    This core covers the paper's MDP and the options built on the same events: any N and J, ``association``
+    'priority' or 'nearest', ``arrival_check``, ``device_layout``, ``layout``, mobile devices, ``num_channels``
+    with fixed channels and no interference, ``include_hover_energy``, ``team_reward`` and ``max_cycles``. A
+    config with another option (3-D flight, learned association or channels, co-channel interference, the data
+    objective, exact release, batteries, ages) is refused, naming it, until the core covers it.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import Any, Mapping, Sequence
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from marl_uav.config import EnvConfig, resolve_env_config
+from marl_uav.envs.layouts import REJECTED_MOVES_SCALE
+from marl_uav.envs.uav_network import UAVNetworkEnv, draw_device_map
+from marl_uav.metrics import PER_UAV_FIELDS, EpisodeStats
+from marl_uav.physics import (
+    PowerCurve, SlotArrivals, buffer_packets, channel_gain, data_bits, draw_steps_m, harvested_power_w,
+    lost_packets, received_power_w, upload_priority, uplink_rate_bps,
+)
+
+#: Slots of arrivals and moves of the mobile devices drawn at once: the PettingZoo env's blocks, so that each
+#: mission draws its Generators in the same order.
+ARRIVAL_BLOCK = 256
+MOVE_BLOCK = 16
+_EPS_S = 1e-9
+_EPS_M = 1e-9
+#: Columns of the per-UAV totals (B, N, F): :data:`marl_uav.metrics.PER_UAV_FIELDS` in order.
+_F = {name: k for k, name in enumerate(PER_UAV_FIELDS)}
+_FLIGHT_S, _FLIGHT_J = _F["flight_time_s"], _F["flight_energy_j"]
+_HOVER_S, _HOVER_J = _F["hover_time_s"], _F["hover_energy_j"]
+_REJECTED, _CLOSE = _F["rejected_moves"], _F["near_collisions"]
+
+#: The options this core covers: field -> the values it takes (anything else is refused, naming the field).
+COVERED = {
+    "flight": ("2d",), "association": ("priority", "nearest"), "interference": ("none",),
+    "channel_choice": ("fixed",), "objective": ("paper",), "hover_release": ("slot",), "battery_j": (None,),
+    "ages": (False,),
+}
+
+_jit = partial(numba.njit, cache=True, nogil=True)
+
+
+@_jit
+def _fly(active, busy, speed, yaw, pos, nrej, power, totals, table_w, dt, max_speed, width, height, p_hov):
+    """Step 1 of a slot: every free UAV of an active mission flies ``speed * V_max`` along ``yaw * pi`` for ``dt``,
+    or stays at hover power if that would leave the area; busy UAVs hover the slot. Writes ``pos``, ``nrej``,
+    ``power`` (W) and the flight and hover totals, as UAVNetworkEnv.step does UAV by UAV."""
+    intervals = len(table_w) - 1
+    for b in range(busy.shape[0]):
+        if not active[b]:
+            continue
+        for i in range(busy.shape[1]):
+            if busy[b, i]:
+                totals[b, i, _HOVER_S] += dt
+                totals[b, i, _HOVER_J] += p_hov * dt
+                power[b, i] = 0.0
+                continue
+            v = speed[b, i]
+            step_m = v * max_speed * dt
+            heading = yaw[b, i] * np.pi
+            x = pos[b, i, 0] + step_m * np.cos(heading)
+            y = pos[b, i, 1] + step_m * np.sin(heading)
+            if -_EPS_M <= x <= width + _EPS_M and -_EPS_M <= y <= height + _EPS_M:
+                pos[b, i, 0] = min(max(x, 0.0), width)
+                pos[b, i, 1] = min(max(y, 0.0), height)
+                nrej[b, i] = 0
+                at = v * intervals
+                k = min(int(at), intervals - 1)
+                lo = table_w[k]
+                p = lo + (at - k) * (table_w[k + 1] - lo)
+            else:
+                nrej[b, i] += 1
+                p = p_hov
+                totals[b, i, _REJECTED] += 1
+            power[b, i] = p
+            totals[b, i, _FLIGHT_S] += dt
+            totals[b, i, _FLIGHT_J] += p * dt
+
+
+@_jit
+def _add_arrivals(missions, rows, blocks, backlog, n_full, t, duration_s, capacity):
+    """The slot's traffic for ``missions``: row ``rows[b]`` of each one's block of arrivals joins its backlog; N_d
+    is counted again and the clock runs ``duration_s``."""
+    for b in missions:
+        r = rows[b]
+        count = 0
+        for j in range(backlog.shape[1]):
+            backlog[b, j] += blocks[b, r, j]
+            if backlog[b, j] >= capacity:
+                count += 1
+        rows[b] = r + 1
+        n_full[b] = count
+        t[b] += duration_s
+
+
+@_jit
+def _check_arrivals(active, busy, start, pos, target_xy, nrej, power, rows, arrived, segment, radius2, width,
+                    height, dist_coef, rej_coef):
+    """Step 3: a free UAV within D_dc of its target at the slot's end (or, ``segment``, anywhere on its path, where
+    it then stops) arrives; each free UAV's reward row gets ``-P`` and the distance and rejection terms."""
+    for b in range(busy.shape[0]):
+        if not active[b]:
+            continue
+        for i in range(busy.shape[1]):
+            arrived[b, i] = False
+            rows[b, i, 0] = rows[b, i, 1] = rows[b, i, 2] = rows[b, i, 3] = 0.0
+            if busy[b, i]:
+                continue
+            x, y = pos[b, i, 0], pos[b, i, 1]
+            tx, ty = target_xy[b, i, 0], target_xy[b, i, 1]
+            if segment:
+                x0, y0 = start[b, i, 0], start[b, i, 1]
+                px, py = x - x0, y - y0
+                length2 = px * px + py * py
+                frac = min(max(((tx - x0) * px + (ty - y0) * py) / length2, 0.0), 1.0) if length2 > 0 else 0.0
+                cx, cy = x0 + frac * px, y0 + frac * py
+                if (tx - cx) ** 2 + (ty - cy) ** 2 <= radius2:
+                    pos[b, i, 0], pos[b, i, 1] = cx, cy
+                    x, y = cx, cy
+            gx, gy = tx - x, ty - y
+            arrived[b, i] = gx * gx + gy * gy <= radius2
+            rows[b, i, 2] = -power[b, i]
+            rows[b, i, 3] = -dist_coef * (abs(gx) / width + abs(gy) / height) - rej_coef * nrej[b, i]
+
+
+@_jit
+def _near_collisions(active, busy, pos, rows, totals, pairs, safety2, coef):
+    """Step 4: near collisions at the slot's end, counted for both UAVs of a pair (the team counts pairs once) and
+    paid in r_aux by the UAVs that acted."""
+    n = busy.shape[1]
+    for b in range(busy.shape[0]):
+        if not active[b]:
+            continue
+        total = 0
+        for i in range(n):
+            count = 0
+            for k in range(n):
+                if k != i:
+                    dx = pos[b, i, 0] - pos[b, k, 0]
+                    dy = pos[b, i, 1] - pos[b, k, 1]
+                    if dx * dx + dy * dy < safety2:
+                        count += 1
+            total += count
+            if count:
+                totals[b, i, _CLOSE] += count
+                if not busy[b, i]:
+                    rows[b, i, 3] -= coef * count
+        pairs[b] += total // 2
+
+
+@_jit
+def _observe(missions, pos, target_xy, nrej, n_full, obs, sx, sy, width, height, num_devices):
+    """The observations of ``missions`` (UAVNetworkEnv's layout): ``[dx/X, dy/Y, x/X, y/Y, N_f/400, N_d/J]`` and
+    each other UAV's offset over (X, Y), in float32."""
+    n = pos.shape[1]
+    for b in missions:
+        nd = n_full[b] / num_devices
+        for i in range(n):
+            x, y = pos[b, i, 0], pos[b, i, 1]
+            obs[b, i, 0] = (target_xy[b, i, 0] - x) * sx
+            obs[b, i, 1] = (target_xy[b, i, 1] - y) * sy
+            obs[b, i, 2] = x * sx
+            obs[b, i, 3] = y * sy
+            obs[b, i, 4] = nrej[b, i] / REJECTED_MOVES_SCALE
+            obs[b, i, 5] = nd
+            c = 6
+            for k in range(n):
+                if k != i:
+                    obs[b, i, c] = (pos[b, k, 0] - x) / width
+                    obs[b, i, c + 1] = (pos[b, k, 1] - y) / height
+                    c += 2
+
+
+def _ordered_sum(columns: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Sum over the last axis, left to right (Python's ``sum`` of a list: numpy's pairwise sum rounds otherwise)."""
+    total = np.add(0.0, columns[..., 0])  # 0 + x, as sum() starts: -0.0 becomes 0.0
+    for k in range(1, columns.shape[-1]):
+        total += columns[..., k]
+    return total
+
+
+class BatchedUAVNetwork:
+    """B missions of the UAV network at once; the module docstring is the manual."""
+
+    def __init__(self, config: EnvConfig | Mapping[str, Any] | str | None = None, num_envs: int = 1, *,
+                 vector_reward: bool = False, **overrides: Any) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs={num_envs!r}: the number of missions must be an integer >= 1")
+        self.config = cfg = resolve_env_config(config, **overrides)
+        for name, values in COVERED.items():
+            if getattr(cfg, name) not in values:
+                raise ValueError(f"{name}={getattr(cfg, name)!r}: the batched env does not cover this option yet "
+                                 f"(it covers {name} in {list(values)}); use UAVNetworkEnv")
+        self.num_envs = b = int(num_envs)
+        self.vector_reward = vector_reward
+        face = UAVNetworkEnv(cfg)  # the spaces and constants, made once by the env they belong to
+        self.possible_agents = list(face.possible_agents)
+        agent = self.possible_agents[0]
+        self.single_observation_space = face.observation_space(agent)
+        self.single_action_space = face.action_space(agent)
+        self.state_space = face.state_space
+        self.reward_weights = face.reward_weights
+        n, j = cfg.num_uavs, cfg.num_devices
+        self._table_w = np.array(PowerCurve(cfg.max_speed_mps, **cfg.rotor_kwargs())._table_w)
+        self._gain = partial(channel_gain, **cfg.channel_kwargs())
+        self._rate_bps = partial(uplink_rate_bps, **cfg.rate_kwargs())
+        self._harvest_w = partial(harvested_power_w, **cfg.harvest_kwargs())
+        self._p_hov_w = cfg.hover_power_w
+        self._fixed_map = draw_device_map(cfg, np.random.default_rng(cfg.layout_seed)) if cfg.layout == "fixed" else None
+        self._area_m = np.array([cfg.area_width_m, cfg.area_height_m])
+        self._nearest = cfg.association == "nearest"
+        m = cfg.mobile_devices
+        # Each mission's state: the PettingZoo env's, with a leading mission axis.
+        self._rngs: list[np.random.Generator | None] = [None] * b
+        self._traffic: list[np.random.Generator | None] = [None] * b
+        self._mobility: list[np.random.Generator | None] = [None] * b
+        # One sampler for a fixed map (the same rates in every mission), else each mission's own.
+        shared = SlotArrivals(self._fixed_map[1] * cfg.slot_s) if self._fixed_map is not None else None
+        self._sampler: list[SlotArrivals | None] = [shared] * b
+        self._sampler_lam: list[NDArray[np.float64]] = [np.empty(0)] * b
+        self.dev_xy = np.zeros((b, j, 2))
+        self.lam_pps = np.zeros((b, j))
+        self.backlog = np.zeros((b, j))
+        self.served = np.zeros((b, j), dtype=bool)
+        top = int(max(cfg.arrival_rates_pps) * cfg.slot_s + 12 * np.sqrt(max(cfg.arrival_rates_pps) * cfg.slot_s) + 40)
+        self._block_dtype = np.uint8 if top < 256 else np.uint16 if top < 65536 else np.float64
+        self._blocks = np.zeros((b, ARRIVAL_BLOCK, j), dtype=self._block_dtype)
+        self._block_row = np.full(b, ARRIVAL_BLOCK, dtype=np.int64)
+        self._moves = np.zeros((b, MOVE_BLOCK, m, 2))
+        self._move_row = np.full(b, MOVE_BLOCK, dtype=np.int64)
+        self.pos = np.zeros((b, n, 2))
+        self.nrej = np.zeros((b, n), dtype=np.int64)
+        self.target = np.full((b, n), -1, dtype=np.int64)
+        self.target_xy = np.zeros((b, n, 2))
+        self.busy = np.zeros((b, n), dtype=bool)
+        self.end_s = np.zeros((b, n))
+        self.t = np.zeros(b)
+        self.next_move_s = np.zeros(b)
+        self.n_full = np.zeros(b, dtype=np.int64)
+        self.cycles = np.zeros(b, dtype=np.int64)
+        self.totals = np.zeros((b, n, len(PER_UAV_FIELDS)))
+        self.device_bits = np.zeros((b, j))
+        self.overflow = np.zeros(b)
+        self.pairs = np.zeros(b, dtype=np.int64)
+        self.team_return = np.zeros(b)
+        self.active = np.zeros(b, dtype=bool)  # the mission's episode is running
+        self._ended = np.zeros(b, dtype=bool)  # it ended on the last step: reset on this one
+        self._has_reset = False
+        # Per-step scratch.
+        self._power = np.zeros((b, n))
+        self._rows = np.zeros((b, n, 4))
+        self._arrived = np.zeros((b, n), dtype=bool)
+        self._obs = np.zeros((b, n) + self.single_observation_space.shape, dtype=np.float32)
+        self._hover = {"hover_device": np.full((b, n), -1, dtype=np.int64), "hover_rate_bps": np.zeros((b, n)),
+                       "hover_duration_s": np.zeros((b, n)), "hover_charged_devices": np.zeros((b, n), dtype=np.int64)}
+
+    # ------------------------------------------------------------------ API
+    def reset(self, seed: int | Sequence[int] | None = None) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Start every mission's episode; see the module docstring for ``seed``."""
+        b = self.num_envs
+        if seed is None:
+            seeds: Sequence[int | None] = [None] * b
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [int(seed) + k for k in range(b)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != b:
+                raise ValueError(f"reset(seed=...): {len(seeds)} seeds for {b} missions")
+        for k, s in enumerate(seeds):
+            if s is not None and (isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0):
+                raise ValueError(f"reset(seed=...): mission {k}'s seed {s!r} must be an integer >= 0 or None")
+        missions = np.arange(b)
+        for k in missions:
+            self._reset_mission(int(k), seeds[k])
+        self._ended[:] = False
+        self._has_reset = True
+        self._rows[:] = 0.0
+        _observe(missions, self.pos, self.target_xy, self.nrej, self.n_full, self._obs, 1.0 / self.config.area_width_m,
+                 1.0 / self.config.area_height_m, self.config.area_width_m, self.config.area_height_m,
+                 self.config.num_devices)
+        self._clear_hovers()
+        return self._obs.copy(), self._infos({})
+
+    def step(self, actions: NDArray[np.floating]) -> tuple[Any, ...]:
+        """One step of every mission; see the module docstring."""
+        if not self._has_reset:
+            raise ValueError("step() called before reset(); call reset() first")
+        cfg = self.config
+        b, n = self.num_envs, cfg.num_uavs
+        action = self._parse(actions)
+        restarting = np.flatnonzero(self._ended)
+        for k in restarting:
+            self._reset_mission(int(k), None)
+        self._ended[:] = False
+        stepping = self.active.copy()
+        stepping[restarting] = False
+        self._clear_hovers()
+        busy0 = self.busy.copy()
+        start = self.pos.copy()
+        dt = cfg.slot_s
+        # 1. Free UAVs fly one slot.
+        _fly(stepping, busy0, action[:, :, 0], action[:, :, 1], self.pos, self.nrej, self._power, self.totals,
+             self._table_w, dt, cfg.max_speed_mps, cfg.area_width_m, cfg.area_height_m, self._p_hov_w)
+        # 2. The clock runs one slot: traffic and mobility.
+        self._advance_slot(np.flatnonzero(stepping))
+        # 3. Arrivals, and 4. near collisions.
+        _check_arrivals(stepping, busy0, start, self.pos, self.target_xy, self.nrej, self._power, self._rows,
+                        self._arrived, cfg.arrival_check == "segment", cfg.dc_radius_m ** 2, cfg.area_width_m,
+                        cfg.area_height_m, cfg.aux_distance_coef, cfg.aux_rejected_coef)
+        if n > 1:
+            _near_collisions(stepping, busy0, self.pos, self._rows, self.totals, self.pairs,
+                             cfg.safety_distance_m ** 2, cfg.aux_collision_coef)
+        # 5. Uploads that ended within the slot free their UAVs at its end; hovers start; freed UAVs get targets.
+        released = busy0 & (self.end_s <= self.t[:, None] + _EPS_S) & stepping[:, None]
+        self.busy[released] = False
+        arrived = self._arrived & stepping[:, None]
+        if arrived.any():
+            self._start_hovers(arrived)
+        if released.any():
+            self._assign(released)
+        # 6. Every UAV busy: jump to the earliest hover end, which frees that UAV at once.
+        slot_full = self.n_full.astype(np.float64)
+        jumped_full = np.zeros(b)
+        jumping = np.flatnonzero(stepping & self.busy.all(axis=1))
+        for k in jumping:
+            jumped_full[k] = self._jump(int(k))
+        self.overflow[stepping] += (slot_full + jumped_full)[stepping]
+        # 7. Truncation, rewards, observations and infos.
+        self.cycles[stepping] += 1
+        over = stepping & (self.t >= cfg.mission_s - _EPS_S)
+        if cfg.max_cycles is not None:
+            over |= stepping & (self.cycles >= cfg.max_cycles)
+        rows, scalars = self._finish(stepping, busy0)
+        missions = np.flatnonzero(stepping | np.isin(np.arange(b), restarting))
+        _observe(missions, self.pos, self.target_xy, self.nrej, self.n_full, self._obs, 1.0 / cfg.area_width_m,
+                 1.0 / cfg.area_height_m, cfg.area_width_m, cfg.area_height_m, cfg.num_devices)
+        rows[restarting] = 0.0
+        scalars[restarting] = 0.0
+        episodes = {int(k): self.episode_summary(int(k)) for k in np.flatnonzero(over)}
+        self.active[over] = False
+        self._ended[over] = True
+        truncations = np.repeat(over[:, None], n, axis=1)
+        vectors = rows.astype(np.float32)
+        rewards = vectors if self.vector_reward else scalars
+        infos = self._infos(episodes, vectors.copy())
+        return self._obs.copy(), rewards, np.zeros((b, n), dtype=bool), truncations, infos
+
+    def episode_summary(self, mission: int) -> dict[str, dict]:
+        """Mission ``mission``'s SPEC section 4 metrics so far (UAVNetworkEnv.episode_summary's)."""
+        cfg = self.config
+        stats = EpisodeStats(cfg.num_uavs, cfg.num_devices)
+        stats.per_uav = {name: self.totals[mission, :, k].tolist() for name, k in _F.items()}
+        stats.device_bits = self.device_bits[mission].copy()
+        stats.overflow = float(self.overflow[mission])
+        stats.near_collision_pairs = float(self.pairs[mission])
+        stats.team_return = float(self.team_return[mission])
+        lost_now = float(lost_packets(self.backlog[mission], cfg.buffer_capacity_packets).sum())
+        return stats.summary(self.possible_agents, float(self.t[mission]), lost_now)
+
+    def close(self) -> None:
+        """Nothing to release (the PettingZoo env's signature)."""
+
+    # ------------------------------------------------------------------ internals
+    def _parse(self, actions: Any) -> NDArray[np.float64]:
+        """The joint actions (B, N, A) as float64, checked and clipped to the box."""
+        want = (self.num_envs, len(self.possible_agents)) + self.single_action_space.shape
+        try:
+            joint = np.asarray(actions, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"actions must be an array of shape {want}, got {type(actions).__name__}") from None
+        if joint.shape != want:
+            raise ValueError(f"actions must have shape {want} (missions, UAVs, action), got {joint.shape}")
+        bad = ~np.isfinite(joint).all(axis=2)
+        if bad.any():
+            b, i = np.argwhere(bad)[0]
+            raise ValueError(f"action of mission {b}, {self.possible_agents[i]} is not finite: {joint[b, i]!r}")
+        space = self.single_action_space
+        return np.minimum(np.maximum(joint, space.low), space.high)
+
+    def _reset_mission(self, b: int, seed: int | None) -> None:
+        """Mission b's new episode, drawn as UAVNetworkEnv.reset draws it."""
+        cfg = self.config
+        n = cfg.num_uavs
+        if seed is not None:
+            self._rngs[b] = np.random.default_rng(seed)
+        elif self._rngs[b] is None:
+            self._rngs[b] = np.random.default_rng()
+        layout_rng, init_rng, self._traffic[b], self._mobility[b] = self._rngs[b].spawn(4)
+        positions, rates = self._fixed_map or draw_device_map(cfg, layout_rng)
+        self.dev_xy[b] = positions
+        self.lam_pps[b] = rates
+        self.backlog[b] = init_rng.integers(0, max(cfg.initial_buffer_max_packets, 1), size=cfg.num_devices)
+        lo, hi = cfg.start_box_m
+        self.pos[b] = init_rng.uniform(lo, hi, size=(n, 2))
+        np.minimum(self.backlog[b], cfg.buffer_capacity_packets, out=self.backlog[b])
+        self.served[b] = False
+        if self._fixed_map is None and not np.array_equal(self._sampler_lam[b], rates):
+            self._sampler[b] = SlotArrivals(self.lam_pps[b] * cfg.slot_s)  # its tables depend on the rates only
+            self._sampler_lam[b] = rates.copy()
+        self._block_row[b] = ARRIVAL_BLOCK
+        self._move_row[b] = MOVE_BLOCK
+        self.t[b] = 0.0
+        self.next_move_s[b] = cfg.mobility_interval_s
+        self.busy[b] = False
+        self.end_s[b] = 0.0
+        self.nrej[b] = 0
+        self.target[b] = -1
+        self.totals[b] = 0.0
+        self.device_bits[b] = 0.0
+        self.overflow[b] = 0.0
+        self.pairs[b] = 0
+        self.team_return[b] = 0.0
+        self.cycles[b] = 0
+        mask = np.zeros((self.num_envs, n), dtype=bool)
+        mask[b] = True
+        self._assign(mask)
+        self.n_full[b] = np.count_nonzero(self.backlog[b] >= cfg.buffer_capacity_packets)
+        self.active[b] = True
+
+    def _advance_slot(self, missions: NDArray[np.int64]) -> None:
+        """Step 2 for ``missions``: one slot of traffic (a row of each one's block, drawn anew when spent), then
+        the mobile devices' steps that fall due."""
+        cfg = self.config
+        for k in missions[self._block_row[missions] == ARRIVAL_BLOCK]:
+            self._refill(int(k))
+        _add_arrivals(missions, self._block_row, self._blocks, self.backlog, self.n_full, self.t, cfg.slot_s,
+                      cfg.buffer_capacity_packets)
+        self._move_devices(missions)
+
+    def _refill(self, b: int) -> None:
+        self._blocks[b] = self._sampler[b].draw(self._traffic[b], ARRIVAL_BLOCK)
+        self._block_row[b] = 0
+
+    def _move_devices(self, missions: NDArray[np.int64]) -> None:
+        """The mobile devices of ``missions`` take the steps due by their clocks; targets follow their devices."""
+        cfg = self.config
+        m = cfg.mobile_devices
+        due = missions[self.next_move_s[missions] <= self.t[missions] + _EPS_S]
+        while len(due):
+            if m:
+                for k in due[self._move_row[due] == MOVE_BLOCK]:
+                    self._moves[k] = draw_steps_m(self._mobility[k], MOVE_BLOCK, m, step_x_m=cfg.mobility_step_x_m,
+                                                  step_y_m=cfg.mobility_step_y_m)
+                    self._move_row[k] = 0
+                steps = self._moves[due, self._move_row[due]]
+                self.dev_xy[due, :m] = np.minimum(np.maximum(self.dev_xy[due, :m] + steps, 0.0), self._area_m)
+                self._move_row[due] += 1
+                self._locate(due)
+            self.next_move_s[due] += cfg.mobility_interval_s
+            due = due[self.next_move_s[due] <= self.t[due] + _EPS_S]
+
+    def _locate(self, missions: NDArray[np.int64]) -> None:
+        """Each UAV's target position (UAVNetworkEnv._locate_targets); -1 reads the last device, as numpy does."""
+        self.target_xy[missions] = np.take_along_axis(self.dev_xy[missions], self.target[missions][:, :, None], axis=1)
+
+    def _start_hovers(self, arrived: NDArray[np.bool_]) -> None:
+        """Hovers.start for every arrived UAV of every mission at once: each uploads its target's buffer, charges the
+        devices within D_eh, completes its reward row, its info and the totals."""
+        cfg = self.config
+        missions, uavs = np.nonzero(arrived)  # mission by mission, UAVs in agent order (as the env lists them)
+        if self._nearest:
+            self._tour_served(missions, uavs)
+        k = len(uavs)
+        targets = self.target[missions, uavs]
+        cap = cfg.buffer_capacity_packets
+        waiting = self.backlog[missions, targets]
+        bits = data_bits(buffer_packets(waiting, cap), cap, cfg.full_buffer_bits)
+        uav_xy = self.pos[missions, uavs]
+        d2 = self.dev_xy[missions, :, 0] - uav_xy[:, :1]
+        d2 *= d2
+        dy2 = self.dev_xy[missions, :, 1] - uav_xy[:, 1:]
+        dy2 *= dy2
+        d2 += dy2
+        charged = d2 <= cfg.eh_radius_m ** 2
+        charged[np.arange(k), targets] = False
+        hover_idx, devices = np.nonzero(charged)
+        links = np.concatenate((np.arange(k), hover_idx))
+        h2, h = cfg.altitude_m ** 2, cfg.altitude_m
+        gain = self._gain(np.sqrt(d2[links, np.concatenate((targets, devices))] + h2), altitude_m=h)
+        rate = self._rate_bps(gain[:k])
+        duration = bits / rate
+        lost = lost_packets(waiting, cap)
+        self.backlog[missions, targets] = 0.0
+        self.device_bits[missions, targets] += bits
+        p_h_uw = 1e6 * self._harvest_w(received_power_w(gain[k:], cfg.downlink_power_w))
+        n_eh = np.bincount(hover_idx, minlength=k)
+        sum_p_h_uw = np.bincount(hover_idx, weights=p_h_uw, minlength=k)
+        self.busy[missions, uavs] = True
+        self.end_s[missions, uavs] = self.t[missions] + duration
+        rows = self._rows
+        rows[missions, uavs, 0] = rate / cfg.bandwidth_hz
+        rows[missions, uavs, 1] = n_eh + sum_p_h_uw
+        if cfg.include_hover_energy:
+            rows[missions, uavs, 2] -= self._p_hov_w * duration / cfg.slot_s
+        rows[missions, uavs, 3] += cfg.aux_hover_bonus
+        totals = self.totals
+        totals[missions, uavs, _F["served"]] += 1
+        totals[missions, uavs, _F["sum_rate"]] += rate / cfg.bandwidth_hz
+        totals[missions, uavs, _F["rate_sum_bps"]] += rate
+        totals[missions, uavs, _F["data_bits"]] += bits
+        totals[missions, uavs, _F["harvested_energy_uj"]] += sum_p_h_uw * duration
+        totals[missions, uavs, _F["charged_devices"]] += n_eh
+        totals[missions, uavs, _F["packets_lost"]] += lost
+        np.subtract.at(self.n_full, missions, (waiting >= cap).astype(np.int64))
+        hover = self._hover
+        hover["hover_device"][missions, uavs] = targets
+        hover["hover_rate_bps"][missions, uavs] = rate
+        hover["hover_duration_s"][missions, uavs] = duration
+        hover["hover_charged_devices"][missions, uavs] = n_eh
+
+    def _tour_served(self, missions: NDArray[np.int64], uavs: NDArray[np.int64]) -> None:
+        """'nearest': the devices whose hovers start are served in the round; a round complete starts the next one
+        with the devices the UAVs target (NearestTour.hovers_started)."""
+        self.served[missions, self.target[missions, uavs]] = True
+        for b in np.unique(missions):
+            if self.served[b].all():
+                self.served[b] = False
+                held = self.target[b][self.target[b] >= 0]
+                self.served[b, held] = True
+
+    def _assign(self, freed: NDArray[np.bool_]) -> None:
+        """Give the ``freed`` (B, N) UAVs untargeted devices by the association's rule, in agent order within each
+        mission (targets.py: PriorityTargets, NearestTour)."""
+        cfg = self.config
+        missions = np.flatnonzero(freed.any(axis=1))
+        self.target[freed] = -1
+        cap = cfg.buffer_capacity_packets
+        sub = self.target[missions]
+        if self._nearest:
+            gap = self.dev_xy[missions][:, None, :, :] - self.pos[missions][:, :, None, :]
+            d2 = (gap * gap).sum(axis=3)  # (M, N, J)
+        else:
+            score = upload_priority(buffer_packets(self.backlog[missions], cap), self.lam_pps[missions], cap)
+        taken = np.zeros((len(missions), cfg.num_devices), dtype=bool)
+        rows = np.arange(len(missions))
+        held = sub >= 0
+        taken[np.nonzero(held)[0], sub[held]] = True
+        for i in range(cfg.num_uavs):
+            who = np.flatnonzero(freed[missions, i])
+            if not len(who):
+                continue
+            if self._nearest:
+                dist = d2[who, i].copy()
+                dist[taken[who]] = np.inf
+                served = self.served[missions[who]]
+                narrow = ~np.all(served | np.isinf(dist), axis=1)
+                dist[narrow[:, None] & served] = np.inf
+                choice = np.argmin(dist, axis=1)
+            else:
+                pick = score[who].copy()
+                pick[taken[who]] = -np.inf
+                choice = np.argmax(pick, axis=1)
+            sub[who, i] = choice
+            taken[rows[who], choice] = True
+        self.target[missions] = sub
+        self._locate(missions)
+
+    def _jump(self, b: int) -> float:
+        """Step 6 for mission b, whose UAVs are all busy: the clock jumps to the earliest hover end, which frees that
+        UAV at once. Returns the jump's N_d in slots (N_d t / dt)."""
+        cfg = self.config
+        until = float(self.end_s[b].min())
+        jump = until - float(self.t[b])
+        totals = self.totals
+        for i in range(cfg.num_uavs):
+            totals[b, i, _HOVER_S] += jump
+            totals[b, i, _HOVER_J] += self._p_hov_w * jump
+        if jump == cfg.slot_s:
+            self._advance_slot(np.array([b]))
+        elif jump > 0:
+            arrivals = self._traffic[b].poisson(self.lam_pps[b] * jump).astype(np.float64)
+            np.add(self.backlog[b], arrivals, out=self.backlog[b])
+            self.n_full[b] = np.count_nonzero(self.backlog[b] >= cfg.buffer_capacity_packets)
+            self.t[b] += jump
+            self._move_devices(np.array([b]))
+        done = np.zeros((self.num_envs, cfg.num_uavs), dtype=bool)
+        done[b] = self.end_s[b] <= self.t[b] + _EPS_S
+        self.busy[done] = False
+        self._assign(done)
+        return self.n_full[b] * jump / cfg.slot_s
+
+    def _finish(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_]
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """PaperReward.finish for every mission: the shared ``-5 N_d`` to the UAVs that acted, the scalars ``w . r``,
+        the team's (``team_reward``: every UAV's row), and the returns."""
+        cfg = self.config
+        n = cfg.num_uavs
+        rows = self._rows
+        shared = -cfg.aux_overflow_coef * self.n_full
+        acted = (~busy0).sum(axis=1)
+        free = ~busy0 & stepping[:, None]
+        rows[..., 3][free] += np.broadcast_to(shared[:, None], free.shape)[free]
+        w_dc, w_eh, w_ec, w_aux = self.reward_weights
+        scalars = w_dc * rows[..., 0] + w_eh * rows[..., 1] + w_ec * rows[..., 2] + w_aux * rows[..., 3]
+        team_scalar = _ordered_sum(scalars) - w_aux * (np.maximum(acted, 1) - 1) * shared
+        self.totals[..., _F["return"]][stepping] += scalars[stepping]
+        self.team_return[stepping] += team_scalar[stepping]
+        if cfg.team_reward:
+            team_row = np.stack([_ordered_sum(rows[..., c]) for c in range(4)], axis=1)
+            team_row[:, 3] -= (np.maximum(acted, 1) - 1) * shared
+            return np.repeat(team_row[:, None, :], n, axis=1), np.repeat(team_scalar[:, None], n, axis=1)
+        return rows.copy(), scalars
+
+    def _clear_hovers(self) -> None:
+        """The hover infos of a step on which no hover starts (UAVNetworkEnv's ``_NO_HOVER``)."""
+        for key, value in self._hover.items():
+            value.fill(-1 if key == "hover_device" else 0)
+
+    def _infos(self, episodes: dict[int, dict], vectors: NDArray[np.float32] | None = None) -> dict[str, Any]:
+        n = self.config.num_uavs
+        return {
+            "reward_vector": np.zeros((self.num_envs, n, 4), np.float32) if vectors is None else vectors,
+            "target": self.target.copy(), "busy": self.busy.copy(),
+            **{key: value.copy() for key, value in self._hover.items()},
+            "episode": episodes,
+        }

@@ -1,0 +1,98 @@
+"""The batched env runs B missions as B PettingZoo envs would, bit for bit: same seeds and actions, same
+observations, rewards, truncations, infos and episode summaries, across auto-resets, for every option it covers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from marl_uav.envs import UAVNetworkEnv
+from marl_uav.envs.batched import BatchedUAVNetwork
+
+INFO_KEYS = ("target", "busy", "hover_device", "hover_rate_bps", "hover_duration_s", "hover_charged_devices")
+
+
+def heading_actions(obs: np.ndarray, rng: np.random.Generator, noise: float) -> np.ndarray:
+    """(B, N, 2): towards each UAV's target at a random speed, with some random moves, so that missions hover,
+    jump, release and reject moves at the area's edge."""
+    yaw = np.arctan2(obs[..., 1], obs[..., 0]) / math.pi
+    speed = rng.uniform(0.2, 1.0, size=yaw.shape)
+    wild = rng.random(yaw.shape) < noise
+    yaw = np.where(wild, rng.uniform(-1, 1, size=yaw.shape), yaw)
+    return np.stack((speed, yaw), axis=-1)
+
+
+def run_both(fields: dict, num_envs: int, steps: int, seed: int = 7, noise: float = 0.3) -> int:
+    """Step ``num_envs`` PettingZoo envs and one batched env side by side for ``steps`` steps with the same actions,
+    asserting that every output agrees exactly; returns the episodes completed."""
+    batched = BatchedUAVNetwork(num_envs=num_envs, **fields)
+    envs = [UAVNetworkEnv(**fields) for _ in range(num_envs)]
+    agents = envs[0].possible_agents
+    obs_b, infos_b = batched.reset(seed=[seed + k for k in range(num_envs)])
+    singles = [env.reset(seed=seed + k) for k, env in enumerate(envs)]
+    for k, (obs, infos) in enumerate(singles):
+        assert np.array_equal(obs_b[k], np.stack([obs[a] for a in agents]))
+        assert np.array_equal(infos_b["target"][k], [infos[a]["target"] for a in agents])
+    rng = np.random.default_rng(seed)
+    ended = [False] * num_envs
+    episodes = 0
+    for _ in range(steps):
+        actions = heading_actions(obs_b, rng, noise).astype(np.float32)
+        obs_b, rew_b, term_b, trunc_b, infos_b = batched.step(actions)
+        for k, env in enumerate(envs):
+            if ended[k]:  # next-step auto-reset: this step restarts the mission
+                obs, infos = env.reset()
+                ended[k] = False
+                assert np.array_equal(obs_b[k], np.stack([obs[a] for a in agents]))
+                assert not rew_b[k].any() and not trunc_b[k].any()
+                assert np.array_equal(infos_b["target"][k], [infos[a]["target"] for a in agents])
+                continue
+            obs, rew, term, trunc, infos = env.step(dict(zip(agents, actions[k])))
+            assert np.array_equal(obs_b[k], np.stack([obs[a] for a in agents])), (k, env.mission_time_s)
+            assert rew_b[k].tolist() == [rew[a] for a in agents], (k, env.mission_time_s)
+            assert trunc_b[k].tolist() == [trunc[a] for a in agents]
+            assert term_b[k].tolist() == [term[a] for a in agents]
+            assert np.array_equal(infos_b["reward_vector"][k], np.stack([infos[a]["reward_vector"] for a in agents]))
+            for key in INFO_KEYS:
+                assert infos_b[key][k].tolist() == [infos[a][key] for a in agents], (key, k, env.mission_time_s)
+            if not env.agents:
+                ended[k] = True
+                episodes += 1
+                assert infos_b["episode"][k] == env.episode_summary()
+            else:
+                assert k not in infos_b["episode"]
+                assert batched.episode_summary(k) == env.episode_summary()
+    return episodes
+
+
+def test_batched_missions_are_the_pettingzoo_missions_at_n1():
+    assert run_both({"mission_s": 120.0}, num_envs=3, steps=260) >= 3
+
+
+@pytest.mark.parametrize("fields", [
+    {"num_uavs": 3},
+    {"num_uavs": 3, "association": "nearest", "team_reward": True},
+    {"num_uavs": 2, "arrival_check": "segment", "device_layout": "clustered", "include_hover_energy": True},
+    {"num_uavs": 4, "layout": "per_episode", "num_channels": 2, "mobile_devices": 0, "num_devices": 30},
+    {"num_uavs": 2, "max_cycles": 40, "mobility_interval_s": 0.5},
+], ids=["n3", "nearest-team", "segment-clustered-hover-energy", "per-episode-static", "max-cycles-fast-moves"])
+def test_batched_missions_are_the_pettingzoo_missions_for_each_option(fields):
+    run_both({"mission_s": 90.0, **fields}, num_envs=3, steps=150)
+
+
+def test_batched_env_refuses_an_option_it_does_not_cover_by_name():
+    with pytest.raises(ValueError, match="flight='3d'"):
+        BatchedUAVNetwork(num_envs=2, flight="3d")
+
+
+def test_batched_env_names_a_bad_action():
+    env = BatchedUAVNetwork(num_envs=2, num_uavs=2)
+    env.reset(seed=0)
+    actions = np.zeros((2, 2, 2))
+    actions[1, 0, 1] = np.nan
+    with pytest.raises(ValueError, match="mission 1, uav_0"):
+        env.step(actions)
+    with pytest.raises(ValueError, match=r"shape \(2, 2, 2\)"):
+        env.step(np.zeros((2, 2)))
