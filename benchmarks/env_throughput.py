@@ -3,6 +3,8 @@
     python benchmarks/env_throughput.py [--seeds 3] [--rounds 4]                     # the default env
     python benchmarks/env_throughput.py --options [--seeds 3] [--rounds 4] \
         [--uavs 1,4,16] [--devices 100,1000]                                      # each option vs the default
+    python benchmarks/env_throughput.py --batched [--batches 1,64,1024,4096] \
+        [--uavs 1,4,16] [--devices 100,1000] [--seconds 1.0]                      # the batched env vs the env
 
 Each cell runs whole episodes of the paper config (with ``num_uavs`` and ``num_devices``
 overridden), ``--seeds`` episodes ``--rounds`` times each, on one core, and the cells of a table take
@@ -18,6 +20,13 @@ The envs of a cell take turns, episode by episode, and each keeps its fastest ru
 (see :func:`interleaved_us_per_step`): this machine's speed drifts by 20 % over seconds, more than
 some of the differences measured. Its last column is the option's cost per step as a multiple of
 the default's; the issue asks for at most 2x at N = 4, J = 100.
+
+``--batched`` times :class:`~marl_uav.envs.BatchedUAVNetwork` at B missions beside the PettingZoo env in the same
+process, in UAV-steps per second (steps x missions x N; a mission's auto-reset step is not counted) on one core,
+under random actions and the V_MR straight line (towards each UAV's target, from its observation). Each cell runs
+``--seconds`` of steps after a warm-up; its last columns are the batched env's UAV-steps/s as a multiple of the
+PettingZoo env's at the same N, J and policy (issue 51 asks for 30x at B = 1024, N = 4, J = 100, and no loss at
+B = 1) and the memory of a mission's arrays.
 """
 
 from __future__ import annotations
@@ -29,8 +38,8 @@ from typing import Any
 
 import numpy as np
 
-from marl_uav.baselines import make_baseline
-from marl_uav.envs import UAVNetworkEnv
+from marl_uav.baselines import baseline_speed_mps, make_baseline
+from marl_uav.envs import BatchedUAVNetwork, UAVNetworkEnv
 
 #: Each option as the config fields it sets; "channels" uses C = N channels.
 OPTIONS: dict[str, dict[str, Any]] = {
@@ -117,6 +126,72 @@ def options_table(uavs: list[int], devices: list[int], seeds: int, rounds: int) 
                           f"{hovers:.2f} | {us / base_us:.2f} |", flush=True)
 
 
+def heading(obs: np.ndarray, speed_fraction: float, area_m: tuple[float, float]) -> np.ndarray:
+    """(..., 2) actions that fly at ``speed_fraction`` of V_max towards each UAV's target, from observations."""
+    yaw = np.arctan2(obs[..., 1] * area_m[1], obs[..., 0] * area_m[0]) / np.pi
+    return np.stack((np.full(yaw.shape, speed_fraction), yaw), axis=-1)
+
+
+def uav_steps_per_s(step: Any, first_obs: np.ndarray, policy: str, pool: np.ndarray, speed: float,
+                    area_m: tuple[float, float], seconds: float, count: Any) -> float:
+    """UAV-steps per second of ``step`` (actions -> obs) over ``seconds`` of stepping after a warm-up; only the steps
+    are timed; ``count(k)`` is how many UAV-steps the k-th step made."""
+    obs, stepping, done, k = first_obs, 0.0, 0, 0
+    while stepping < seconds or k < 10:
+        actions = pool[k % len(pool)] if policy == "random" else heading(obs, speed, area_m)
+        began = time.perf_counter()
+        obs = step(actions)
+        took = time.perf_counter() - began
+        if k >= 5:  # warm-up: first calls and first blocks of draws
+            stepping += took
+            done += count(k)
+        k += 1
+    return done / stepping
+
+
+def batched_table(batches: list[int], uavs: list[int], devices: list[int], seconds: float) -> None:
+    print("| policy | N | J | env UAV-steps/s | B | batched UAV-steps/s | x env | memory/mission |")
+    print("|---|---|---|---|---|---|---|---|")
+    rng = np.random.default_rng(0)
+    for policy in ("random", "vmr"):
+        for num_uavs in uavs:
+            for num_devices in devices:
+                env = make_env(num_uavs, num_devices, {})
+                cfg = env.config
+                speed = baseline_speed_mps("vmr", cfg) / cfg.max_speed_mps
+                area = (cfg.area_width_m, cfg.area_height_m)
+                agents = env.possible_agents
+                pool = rng.uniform([0.0, -1.0], [1.0, 1.0], size=(97, num_uavs, 2))
+
+                def single(actions: np.ndarray) -> np.ndarray:
+                    if not env.agents:
+                        env.reset()
+                    obs = env.step(dict(zip(agents, actions)))[0]
+                    return np.stack([obs[a] for a in agents]) if obs else np.zeros((num_uavs, 6 + 2 * (num_uavs - 1)))
+
+                obs, _ = env.reset(seed=0)
+                base = uav_steps_per_s(single, np.stack([obs[a] for a in agents]), policy, pool, speed, area,
+                                       seconds, lambda k: num_uavs)
+                for b in batches:
+                    batched = BatchedUAVNetwork(cfg, num_envs=b)
+                    wide = rng.uniform([0.0, -1.0], [1.0, 1.0], size=(7, b, num_uavs, 2))
+                    restarting = np.zeros(b, dtype=bool)
+                    counts: list[int] = []
+
+                    def many(actions: np.ndarray) -> np.ndarray:
+                        obs, _, _, trunc, _ = batched.step(actions)
+                        counts.append(int((~restarting).sum()) * num_uavs)
+                        restarting[:] = trunc[:, 0]
+                        return obs
+
+                    first, _ = batched.reset(seed=0)
+                    rate = uav_steps_per_s(many, first, policy, wide, speed, area, seconds, lambda k: counts[k])
+                    memory_kb = batched.memory_bytes() / b / 1024
+                    print(f"| {policy} | {num_uavs} | {num_devices} | {base:,.0f} | {b} | {rate:,.0f} | "
+                          f"{rate / base:.1f} | {memory_kb:,.0f} KB |", flush=True)
+                    del batched
+
+
 def sizes(text: str) -> list[int]:
     """A comma-separated list of positive integers (``--uavs 1,4,16``)."""
     try:
@@ -133,12 +208,17 @@ def main() -> None:
     parser.add_argument("--options", action="store_true", help="time each option against the default")
     parser.add_argument("--seeds", type=int, default=3, help="episodes (seeds) per cell")
     parser.add_argument("--rounds", type=int, default=4, help="timed repeats of each episode; the fastest is kept")
-    parser.add_argument("--uavs", type=sizes, default=[1, 4, 16], help="--options: the N of the cells")
-    parser.add_argument("--devices", type=sizes, default=[100, 1000], help="--options: the J of the cells")
+    parser.add_argument("--batched", action="store_true", help="time the batched env beside the env")
+    parser.add_argument("--uavs", type=sizes, default=[1, 4, 16], help="--options, --batched: the N of the cells")
+    parser.add_argument("--devices", type=sizes, default=[100, 1000], help="--options, --batched: the J of the cells")
+    parser.add_argument("--batches", type=sizes, default=[1, 64, 1024, 4096], help="--batched: the B of the cells")
+    parser.add_argument("--seconds", type=float, default=1.0, help="--batched: seconds of stepping per cell")
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
-    if args.options:
+    if args.batched:
+        batched_table(args.batches, args.uavs, args.devices, args.seconds)
+    elif args.options:
         options_table(args.uavs, args.devices, args.seeds, args.rounds)
     else:
         default_table(args.seeds, args.rounds)

@@ -14,14 +14,15 @@ from marl_uav.envs.batched import BatchedUAVNetwork
 INFO_KEYS = ("target", "busy", "hover_device", "hover_rate_bps", "hover_duration_s", "hover_charged_devices")
 
 
-def heading_actions(obs: np.ndarray, rng: np.random.Generator, noise: float) -> np.ndarray:
-    """(B, N, 2): towards each UAV's target at a random speed, with some random moves, so that missions hover,
-    jump, release and reject moves at the area's edge."""
+def heading_actions(obs: np.ndarray, rng: np.random.Generator, noise: float, dim: int) -> np.ndarray:
+    """(B, N, dim): towards each UAV's target at a random speed, with some random moves, so that missions hover,
+    jump, release and reject moves at the area's edge; the options' parts (climb, scores) at random."""
     yaw = np.arctan2(obs[..., 1], obs[..., 0]) / math.pi
     speed = rng.uniform(0.2, 1.0, size=yaw.shape)
     wild = rng.random(yaw.shape) < noise
     yaw = np.where(wild, rng.uniform(-1, 1, size=yaw.shape), yaw)
-    return np.stack((speed, yaw), axis=-1)
+    rest = rng.uniform(-1, 1, size=yaw.shape + (dim - 2,))
+    return np.concatenate((speed[..., None], yaw[..., None], rest), axis=-1)
 
 
 def run_both(fields: dict, num_envs: int, steps: int, seed: int = 7, noise: float = 0.3) -> int:
@@ -39,7 +40,7 @@ def run_both(fields: dict, num_envs: int, steps: int, seed: int = 7, noise: floa
     ended = [False] * num_envs
     episodes = 0
     for _ in range(steps):
-        actions = heading_actions(obs_b, rng, noise).astype(np.float32)
+        actions = heading_actions(obs_b, rng, noise, batched.single_action_space.shape[0]).astype(np.float32)
         obs_b, rew_b, term_b, trunc_b, infos_b = batched.step(actions)
         for k, env in enumerate(envs):
             if ended[k]:  # next-step auto-reset: this step restarts the mission
@@ -77,14 +78,28 @@ def test_batched_missions_are_the_pettingzoo_missions_at_n1():
     {"num_uavs": 2, "arrival_check": "segment", "device_layout": "clustered", "include_hover_energy": True},
     {"num_uavs": 4, "layout": "per_episode", "num_channels": 2, "mobile_devices": 0, "num_devices": 30},
     {"num_uavs": 2, "max_cycles": 40, "mobility_interval_s": 0.5},
-], ids=["n3", "nearest-team", "segment-clustered-hover-energy", "per-episode-static", "max-cycles-fast-moves"])
+    {"num_uavs": 3, "flight": "3d", "safety_distance_m": 30.0},
+    {"num_uavs": 1, "flight": "3d"},
+    {"num_uavs": 3, "hover_release": "exact", "objective": "data"},
+    {"num_uavs": 2, "objective": "data", "team_reward": True, "safety_distance_m": 40.0},
+    {"num_uavs": 3, "num_channels": 2, "channel_choice": "learned"},
+    {"num_uavs": 4, "interference": "co_channel", "dc_radius_m": 25.0},
+    {"num_uavs": 4, "interference": "co_channel", "num_channels": 2, "channel_choice": "learned", "objective": "data",
+     "flight": "3d", "dc_radius_m": 25.0},
+    {"num_uavs": 3, "association": "learned", "candidates_k": 4},
+    {"num_uavs": 4, "association": "learned", "candidates_k": 3, "num_devices": 600, "objective": "data",
+     "dc_radius_m": 25.0},
+    {"num_uavs": 1, "association": "learned", "device_layout": "clustered"},
+], ids=["n3", "nearest-team", "segment-clustered-hover-energy", "per-episode-static", "max-cycles-fast-moves",
+        "3d-n3", "3d-n1", "exact-data", "data-team", "learned-channels", "co-channel", "co-channel-learned-data-3d",
+        "learned", "learned-j600-data", "learned-n1-clustered"])
 def test_batched_missions_are_the_pettingzoo_missions_for_each_option(fields):
     run_both({"mission_s": 90.0, **fields}, num_envs=3, steps=150)
 
 
 def test_batched_env_refuses_an_option_it_does_not_cover_by_name():
-    with pytest.raises(ValueError, match="flight='3d'"):
-        BatchedUAVNetwork(num_envs=2, flight="3d")
+    with pytest.raises(ValueError, match="ages=True"):
+        BatchedUAVNetwork(num_envs=2, ages=True)
 
 
 def test_batched_env_names_a_bad_action():
@@ -96,3 +111,56 @@ def test_batched_env_names_a_bad_action():
         env.step(actions)
     with pytest.raises(ValueError, match=r"shape \(2, 2, 2\)"):
         env.step(np.zeros((2, 2)))
+
+
+def test_a_partial_reset_restarts_only_the_masked_missions():
+    env = BatchedUAVNetwork(num_envs=3, num_uavs=2, mission_s=30.0)
+    first, _ = env.reset(seed=5)
+    moved = env.step(np.full((3, 2, 2), 0.5))[0]
+    obs, infos = env.reset(options={"reset_mask": np.array([False, True, False])})
+    assert np.array_equal(obs[[0, 2]], moved[[0, 2]])
+    single = UAVNetworkEnv(num_uavs=2, mission_s=30.0)
+    single.reset(seed=6)
+    again, _ = single.reset()  # mission 1's next episode
+    assert np.array_equal(obs[1], np.stack([again[a] for a in single.possible_agents]))
+    with pytest.raises(ValueError, match="reset_mask"):
+        env.reset(options={"reset_mask": [1, 0, 1]})
+
+
+def test_torchrl_face_passes_its_spec_check_and_is_the_core_stepped_by_hand():
+    torch = pytest.importorskip("torch")
+    from torchrl.envs.utils import check_env_specs
+
+    from marl_uav.envs.torchrl_batched import BatchedTorchRLEnv
+
+    fields = {"num_uavs": 2, "mission_s": 15.0}
+    env = BatchedTorchRLEnv(num_envs=3, **fields)
+    check_env_specs(env)
+    env.set_seed(11)
+    torch.manual_seed(0)
+    rollout = env.rollout(40, break_when_any_done=False)
+    assert rollout.batch_size == (3, 40) and rollout["next", "done"].sum() >= 3
+    core = BatchedUAVNetwork(num_envs=3, **fields)
+    obs, _ = core.reset(seed=11)
+    for t in range(40):
+        assert np.array_equal(rollout["agents", "observation"][:, t].numpy(), obs)
+        obs, rewards, _, truncations, _ = core.step(rollout["agents", "action"][:, t].numpy())
+        assert np.array_equal(rollout["next", "agents", "observation"][:, t].numpy(), obs)
+        assert np.array_equal(rollout["next", "agents", "reward"][:, t, :, 0].numpy(), rewards.astype(np.float32))
+        assert np.array_equal(rollout["next", "done"][:, t, 0].numpy(), truncations.all(axis=1))
+        if truncations.any():
+            obs, _ = core.reset(options={"reset_mask": truncations.all(axis=1)})
+
+
+def test_torchrl_collector_gathers_frames_from_the_batched_env():
+    pytest.importorskip("torch")
+    from torchrl.collectors import Collector
+
+    from marl_uav.envs.torchrl_batched import BatchedTorchRLEnv
+
+    env = BatchedTorchRLEnv(num_envs=8, num_uavs=2, mission_s=10.0)
+    collector = Collector(env, policy=None, frames_per_batch=160, total_frames=320)
+    batches = [batch for batch in collector]
+    collector.shutdown()
+    assert len(batches) == 2 and batches[0].numel() == 160
+    assert batches[0]["next", "agents", "reward"].shape[-2:] == (2, 1)

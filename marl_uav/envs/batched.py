@@ -29,11 +29,10 @@ API (Gymnasium's vector-env conventions, numpy arrays, agents in ``uav_0 ... uav
     truncation; its actions on that step are ignored.
 
 Options
-    This core covers the paper's MDP and the options built on the same events: any N and J, ``association``
-    'priority' or 'nearest', ``arrival_check``, ``device_layout``, ``layout``, mobile devices, ``num_channels``
-    with fixed channels and no interference, ``include_hover_energy``, ``team_reward`` and ``max_cycles``. A
-    config with another option (3-D flight, learned association or channels, co-channel interference, the data
-    objective, exact release, batteries, ages) is refused, naming it, until the core covers it.
+    Every option of the env but batteries and ages: 3-D flight, each association ('priority', 'nearest',
+    'learned'), channels (fixed or learned) with or without co-channel interference, each layout, mobile devices,
+    both objectives, both arrival checks and hover releases, ``include_hover_energy``, ``team_reward`` and
+    ``max_cycles``. A config with batteries or ages is refused, naming the field, until the core covers them.
 """
 
 from __future__ import annotations
@@ -43,11 +42,15 @@ from typing import Any, Mapping, Sequence
 
 import numba
 import numpy as np
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from marl_uav.config import EnvConfig, resolve_env_config
-from marl_uav.envs.layouts import REJECTED_MOVES_SCALE
+from marl_uav.envs.layouts import REJECTED_MOVES_SCALE, action_layout, observation_layout
+from marl_uav.envs.targets import nearest_free
 from marl_uav.envs.uav_network import UAVNetworkEnv, draw_device_map
+from marl_uav.envs.uplinks import Uplink, Uplinks
 from marl_uav.metrics import PER_UAV_FIELDS, EpisodeStats
 from marl_uav.physics import (
     PowerCurve, SlotArrivals, buffer_packets, channel_gain, data_bits, draw_steps_m, harvested_power_w,
@@ -67,19 +70,17 @@ _HOVER_S, _HOVER_J = _F["hover_time_s"], _F["hover_energy_j"]
 _REJECTED, _CLOSE = _F["rejected_moves"], _F["near_collisions"]
 
 #: The options this core covers: field -> the values it takes (anything else is refused, naming the field).
-COVERED = {
-    "flight": ("2d",), "association": ("priority", "nearest"), "interference": ("none",),
-    "channel_choice": ("fixed",), "objective": ("paper",), "hover_release": ("slot",), "battery_j": (None,),
-    "ages": (False,),
-}
+COVERED = {"battery_j": (None,), "ages": (False,)}
 
 _jit = partial(numba.njit, cache=True, nogil=True)
 
 
 @_jit
-def _fly(active, busy, speed, yaw, pos, nrej, power, totals, table_w, dt, max_speed, width, height, p_hov):
-    """Step 1 of a slot: every free UAV of an active mission flies ``speed * V_max`` along ``yaw * pi`` for ``dt``,
-    or stays at hover power if that would leave the area; busy UAVs hover the slot. Writes ``pos``, ``nrej``,
+def _fly(active, busy, speed, yaw, climb, carry, pos, alt, nrej, power, totals, table_w, dt, max_speed, width,
+         height, p_hov, three_d, climb_mps, low_m, high_m, weight_n):
+    """Step 1 of a slot: every free UAV of an active mission flies ``speed * V_max`` along ``yaw * pi`` for ``dt``
+    (plus its ``carry``, the time since its upload ended under 'exact' release), climbing in 3-D, or stays at
+    hover power if that would leave the area; busy UAVs hover the slot. Writes ``pos``, ``alt``, ``nrej``,
     ``power`` (W) and the flight and hover totals, as UAVNetworkEnv.step does UAV by UAV."""
     intervals = len(table_w) - 1
     for b in range(busy.shape[0]):
@@ -91,8 +92,10 @@ def _fly(active, busy, speed, yaw, pos, nrej, power, totals, table_w, dt, max_sp
                 totals[b, i, _HOVER_J] += p_hov * dt
                 power[b, i] = 0.0
                 continue
+            flown_s = dt + carry[b, i] if carry[b, i] else dt
+            carry[b, i] = 0.0
             v = speed[b, i]
-            step_m = v * max_speed * dt
+            step_m = v * max_speed * flown_s
             heading = yaw[b, i] * np.pi
             x = pos[b, i, 0] + step_m * np.cos(heading)
             y = pos[b, i, 1] + step_m * np.sin(heading)
@@ -104,13 +107,18 @@ def _fly(active, busy, speed, yaw, pos, nrej, power, totals, table_w, dt, max_sp
                 k = min(int(at), intervals - 1)
                 lo = table_w[k]
                 p = lo + (at - k) * (table_w[k + 1] - lo)
+                if three_d:  # the climb, clipped to the bounds, costs W V_z going up (flight.py)
+                    h0 = alt[b, i]
+                    h = min(max(h0 + climb[b, i] * climb_mps * flown_s, low_m), high_m)
+                    alt[b, i] = h
+                    p = p + weight_n * max((h - h0) / flown_s, 0.0)
             else:
                 nrej[b, i] += 1
                 p = p_hov
                 totals[b, i, _REJECTED] += 1
             power[b, i] = p
-            totals[b, i, _FLIGHT_S] += dt
-            totals[b, i, _FLIGHT_J] += p * dt
+            totals[b, i, _FLIGHT_S] += flown_s
+            totals[b, i, _FLIGHT_J] += p * flown_s
 
 
 @_jit
@@ -160,9 +168,9 @@ def _check_arrivals(active, busy, start, pos, target_xy, nrej, power, rows, arri
 
 
 @_jit
-def _near_collisions(active, busy, pos, rows, totals, pairs, safety2, coef):
-    """Step 4: near collisions at the slot's end, counted for both UAVs of a pair (the team counts pairs once) and
-    paid in r_aux by the UAVs that acted."""
+def _near_collisions(active, busy, pos, alt, three_d, rows, counts, totals, pairs, safety2, coef):
+    """Step 4: near collisions at the slot's end (3-D distance in 3-D), counted for both UAVs of a pair (the team
+    counts pairs once), kept in ``counts`` and paid in r_aux by the UAVs that acted."""
     n = busy.shape[1]
     for b in range(busy.shape[0]):
         if not active[b]:
@@ -174,8 +182,13 @@ def _near_collisions(active, busy, pos, rows, totals, pairs, safety2, coef):
                 if k != i:
                     dx = pos[b, i, 0] - pos[b, k, 0]
                     dy = pos[b, i, 1] - pos[b, k, 1]
-                    if dx * dx + dy * dy < safety2:
+                    d2 = dx * dx + dy * dy
+                    if three_d:
+                        dz = alt[b, i] - alt[b, k]
+                        d2 = d2 + dz * dz
+                    if d2 < safety2:
                         count += 1
+            counts[b, i] = count
             total += count
             if count:
                 totals[b, i, _CLOSE] += count
@@ -185,12 +198,21 @@ def _near_collisions(active, busy, pos, rows, totals, pairs, safety2, coef):
 
 
 @_jit
-def _observe(missions, pos, target_xy, nrej, n_full, obs, sx, sy, width, height, num_devices):
-    """The observations of ``missions`` (UAVNetworkEnv's layout): ``[dx/X, dy/Y, x/X, y/Y, N_f/400, N_d/J]`` and
-    each other UAV's offset over (X, Y), in float32."""
+def _observe(missions, pos, alt, target_xy, nrej, n_full, busy, channel, obs, sx, sy, width, height, num_devices,
+             three_d, high_m, channel_load, load_at, num_channels):
+    """The observations of ``missions`` (UAVNetworkEnv's layout, layouts.py): ``[dx/X, dy/Y, x/X, y/Y, N_f/400,
+    N_d/J]`` (and ``h / altitude_max_m`` in 3-D), each other UAV's offset over (X, Y) (and its height difference
+    over ``altitude_max_m``), and with learned channels each channel's hovering UAVs / N from ``load_at``; in
+    float32. The candidates' features ('learned' association) are written apart (:meth:`_candidate_features`)."""
     n = pos.shape[1]
+    load = np.zeros(num_channels, dtype=np.int64)
     for b in missions:
         nd = n_full[b] / num_devices
+        if channel_load:
+            load[:] = 0
+            for k in range(n):
+                if busy[b, k]:
+                    load[channel[b, k]] += 1
         for i in range(n):
             x, y = pos[b, i, 0], pos[b, i, 1]
             obs[b, i, 0] = (target_xy[b, i, 0] - x) * sx
@@ -200,11 +222,20 @@ def _observe(missions, pos, target_xy, nrej, n_full, obs, sx, sy, width, height,
             obs[b, i, 4] = nrej[b, i] / REJECTED_MOVES_SCALE
             obs[b, i, 5] = nd
             c = 6
+            if three_d:
+                obs[b, i, 6] = alt[b, i] / high_m
+                c = 7
             for k in range(n):
                 if k != i:
                     obs[b, i, c] = (pos[b, k, 0] - x) / width
                     obs[b, i, c + 1] = (pos[b, k, 1] - y) / height
                     c += 2
+                    if three_d:
+                        obs[b, i, c] = (alt[b, k] - alt[b, i]) / high_m
+                        c += 1
+            if channel_load:
+                for ch in range(num_channels):
+                    obs[b, i, load_at + ch] = load[ch] / n
 
 
 def _ordered_sum(columns: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -217,6 +248,8 @@ def _ordered_sum(columns: NDArray[np.float64]) -> NDArray[np.float64]:
 
 class BatchedUAVNetwork:
     """B missions of the UAV network at once; the module docstring is the manual."""
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, config: EnvConfig | Mapping[str, Any] | str | None = None, num_envs: int = 1, *,
                  vector_reward: bool = False, **overrides: Any) -> None:
@@ -235,6 +268,8 @@ class BatchedUAVNetwork:
         self.single_observation_space = face.observation_space(agent)
         self.single_action_space = face.action_space(agent)
         self.state_space = face.state_space
+        self.observation_space = batch_space(self.single_observation_space, b)  # (B, N, D)
+        self.action_space = batch_space(self.single_action_space, b)  # (B, N, A)
         self.reward_weights = face.reward_weights
         n, j = cfg.num_uavs, cfg.num_devices
         self._table_w = np.array(PowerCurve(cfg.max_speed_mps, **cfg.rotor_kwargs())._table_w)
@@ -245,6 +280,21 @@ class BatchedUAVNetwork:
         self._fixed_map = draw_device_map(cfg, np.random.default_rng(cfg.layout_seed)) if cfg.layout == "fixed" else None
         self._area_m = np.array([cfg.area_width_m, cfg.area_height_m])
         self._nearest = cfg.association == "nearest"
+        self._learned = cfg.association == "learned"
+        self._target_scores = action_layout(cfg).get("targets")
+        self._k = cfg.candidates_k
+        self._max_rate_pps = max(max(cfg.arrival_rates_pps), 1e-12)
+        obs_layout = observation_layout(cfg)
+        self._candidates_part = obs_layout.get("candidates")
+        self._load_at = obs_layout["channel_load"].start if "channel_load" in obs_layout else 0
+        self._three_d = cfg.flight == "3d"
+        self._exact = cfg.hover_release == "exact"
+        self._data = cfg.objective == "data"
+        self._co_channel = cfg.interference == "co_channel"
+        self._uplinks: list[Uplinks | None] = [None] * b  # co-channel: each mission's uplinks in progress (uplinks.py)
+        layout = action_layout(cfg)
+        self._climb = layout.get("climb")
+        self._channel_scores = layout.get("channels")
         m = cfg.mobile_devices
         # Each mission's state: the PettingZoo env's, with a leading mission axis.
         self._rngs: list[np.random.Generator | None] = [None] * b
@@ -265,6 +315,15 @@ class BatchedUAVNetwork:
         self._moves = np.zeros((b, MOVE_BLOCK, m, 2))
         self._move_row = np.full(b, MOVE_BLOCK, dtype=np.int64)
         self.pos = np.zeros((b, n, 2))
+        self.alt = np.full((b, n), cfg.altitude_m)
+        self.carry_s = np.zeros((b, n))  # 'exact' release: time since the upload ended, flown by the next move
+        self.channel = np.zeros((b, n), dtype=np.int64)
+        self.rate_bps = np.zeros((b, n))  # of each UAV's (last) hover, at its start
+        self.charge_uw = np.zeros((b, n))  # harvested power of each UAV's hover, summed over the devices it charges
+        self.paid = np.zeros((b, n, 3))  # objective 'data': each UAV's [bits, uJ, J] paid so far
+        k = cfg.candidates_k
+        self.candidates = np.zeros((b, n, k), dtype=np.int64)  # 'learned': each UAV's K nearest devices, observed
+        self.scores = np.zeros((b, n, k))  # 'learned': the scores each UAV last gave its candidates
         self.nrej = np.zeros((b, n), dtype=np.int64)
         self.target = np.full((b, n), -1, dtype=np.int64)
         self.target_xy = np.zeros((b, n, 2))
@@ -286,14 +345,26 @@ class BatchedUAVNetwork:
         self._power = np.zeros((b, n))
         self._rows = np.zeros((b, n, 4))
         self._arrived = np.zeros((b, n), dtype=bool)
+        self._close = np.zeros((b, n), dtype=np.int64)
+        self._no_climb = np.zeros((b, n))
         self._obs = np.zeros((b, n) + self.single_observation_space.shape, dtype=np.float32)
         self._hover = {"hover_device": np.full((b, n), -1, dtype=np.int64), "hover_rate_bps": np.zeros((b, n)),
                        "hover_duration_s": np.zeros((b, n)), "hover_charged_devices": np.zeros((b, n), dtype=np.int64)}
 
     # ------------------------------------------------------------------ API
-    def reset(self, seed: int | Sequence[int] | None = None) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        """Start every mission's episode; see the module docstring for ``seed``."""
+    def reset(self, seed: int | Sequence[int] | None = None, options: Mapping[str, Any] | None = None
+              ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Start the missions' episodes: all of them, or those of ``options["reset_mask"]`` ((B,) bool, Gymnasium's
+        partial reset; the others go on). See the module docstring for ``seed``. Returns every mission's
+        observation (the others' as their last step left them) and infos."""
         b = self.num_envs
+        mask = np.ones(b, dtype=bool)
+        if options and "reset_mask" in options:
+            mask = np.asarray(options["reset_mask"])
+            if mask.shape != (b,) or mask.dtype != np.bool_:
+                raise ValueError(f"reset(options={{'reset_mask': ...}}): a ({b},) bool array, got {options['reset_mask']!r}")
+        if not self._has_reset and not mask.all():
+            raise ValueError("the first reset() starts every mission: reset_mask must be all True")
         if seed is None:
             seeds: Sequence[int | None] = [None] * b
         elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
@@ -305,15 +376,13 @@ class BatchedUAVNetwork:
         for k, s in enumerate(seeds):
             if s is not None and (isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0):
                 raise ValueError(f"reset(seed=...): mission {k}'s seed {s!r} must be an integer >= 0 or None")
-        missions = np.arange(b)
+        missions = np.flatnonzero(mask)
         for k in missions:
             self._reset_mission(int(k), seeds[k])
-        self._ended[:] = False
+        self._ended[missions] = False
         self._has_reset = True
-        self._rows[:] = 0.0
-        _observe(missions, self.pos, self.target_xy, self.nrej, self.n_full, self._obs, 1.0 / self.config.area_width_m,
-                 1.0 / self.config.area_height_m, self.config.area_width_m, self.config.area_height_m,
-                 self.config.num_devices)
+        self._rows[missions] = 0.0
+        self._observe(missions)
         self._clear_hovers()
         return self._obs.copy(), self._infos({})
 
@@ -332,11 +401,15 @@ class BatchedUAVNetwork:
         stepping[restarting] = False
         self._clear_hovers()
         busy0 = self.busy.copy()
+        if self._learned:
+            self._choose(stepping, busy0, action)
         start = self.pos.copy()
         dt = cfg.slot_s
         # 1. Free UAVs fly one slot.
-        _fly(stepping, busy0, action[:, :, 0], action[:, :, 1], self.pos, self.nrej, self._power, self.totals,
-             self._table_w, dt, cfg.max_speed_mps, cfg.area_width_m, cfg.area_height_m, self._p_hov_w)
+        climb = action[:, :, self._climb.start] if self._three_d else self._no_climb
+        _fly(stepping, busy0, action[:, :, 0], action[:, :, 1], climb, self.carry_s, self.pos, self.alt, self.nrej,
+             self._power, self.totals, self._table_w, dt, cfg.max_speed_mps, cfg.area_width_m, cfg.area_height_m,
+             self._p_hov_w, self._three_d, cfg.max_climb_mps, cfg.altitude_min_m, cfg.altitude_max_m, cfg.weight_n)
         # 2. The clock runs one slot: traffic and mobility.
         self._advance_slot(np.flatnonzero(stepping))
         # 3. Arrivals, and 4. near collisions.
@@ -344,14 +417,20 @@ class BatchedUAVNetwork:
                         self._arrived, cfg.arrival_check == "segment", cfg.dc_radius_m ** 2, cfg.area_width_m,
                         cfg.area_height_m, cfg.aux_distance_coef, cfg.aux_rejected_coef)
         if n > 1:
-            _near_collisions(stepping, busy0, self.pos, self._rows, self.totals, self.pairs,
-                             cfg.safety_distance_m ** 2, cfg.aux_collision_coef)
+            _near_collisions(stepping, busy0, self.pos, self.alt, self._three_d, self._rows, self._close, self.totals,
+                             self.pairs, cfg.safety_distance_m ** 2, cfg.aux_collision_coef)
         # 5. Uploads that ended within the slot free their UAVs at its end; hovers start; freed UAVs get targets.
         released = busy0 & (self.end_s <= self.t[:, None] + _EPS_S) & stepping[:, None]
         self.busy[released] = False
+        if self._exact and released.any():  # its next move starts when its upload ended
+            idle_s = np.where(released, self.t[:, None] - self.end_s, 0.0)
+            waited = idle_s > _EPS_S
+            self.carry_s[waited] = idle_s[waited]
+            self.totals[..., _HOVER_S][waited] += -idle_s[waited]
+            self.totals[..., _HOVER_J][waited] += self._p_hov_w * -idle_s[waited]
         arrived = self._arrived & stepping[:, None]
         if arrived.any():
-            self._start_hovers(arrived)
+            self._start_hovers(arrived, action)
         if released.any():
             self._assign(released)
         # 6. Every UAV busy: jump to the earliest hover end, which frees that UAV at once.
@@ -366,10 +445,13 @@ class BatchedUAVNetwork:
         over = stepping & (self.t >= cfg.mission_s - _EPS_S)
         if cfg.max_cycles is not None:
             over |= stepping & (self.cycles >= cfg.max_cycles)
+        if self._exact and over.any():  # time left unflown at the end was spent hovering
+            left = over[:, None] & (self.carry_s != 0.0)
+            self.totals[..., _HOVER_S][left] += self.carry_s[left]
+            self.totals[..., _HOVER_J][left] += self._p_hov_w * self.carry_s[left]
+            self.carry_s[left] = 0.0
         rows, scalars = self._finish(stepping, busy0)
-        missions = np.flatnonzero(stepping | np.isin(np.arange(b), restarting))
-        _observe(missions, self.pos, self.target_xy, self.nrej, self.n_full, self._obs, 1.0 / cfg.area_width_m,
-                 1.0 / cfg.area_height_m, cfg.area_width_m, cfg.area_height_m, cfg.num_devices)
+        self._observe(np.flatnonzero(stepping | np.isin(np.arange(b), restarting)))
         rows[restarting] = 0.0
         scalars[restarting] = 0.0
         episodes = {int(k): self.episode_summary(int(k)) for k in np.flatnonzero(over)}
@@ -392,6 +474,12 @@ class BatchedUAVNetwork:
         stats.team_return = float(self.team_return[mission])
         lost_now = float(lost_packets(self.backlog[mission], cfg.buffer_capacity_packets).sum())
         return stats.summary(self.possible_agents, float(self.t[mission]), lost_now)
+
+    def memory_bytes(self) -> int:
+        """Bytes held by the missions' arrays (the state, the blocks of draws ahead and the step's scratch), without
+        what all missions share (the power table, a fixed map)."""
+        arrays = [v for v in (*vars(self).values(), *self._hover.values()) if isinstance(v, np.ndarray)]
+        return sum(v.nbytes for v in arrays if v.shape[:1] == (self.num_envs,))
 
     def close(self) -> None:
         """Nothing to release (the PettingZoo env's signature)."""
@@ -439,6 +527,14 @@ class BatchedUAVNetwork:
         self.next_move_s[b] = cfg.mobility_interval_s
         self.busy[b] = False
         self.end_s[b] = 0.0
+        self.alt[b] = cfg.altitude_m
+        self.carry_s[b] = 0.0
+        self.channel[b] = np.arange(n) % cfg.num_channels
+        self.rate_bps[b] = self.charge_uw[b] = 0.0
+        self.paid[b] = 0.0
+        self.scores[b] = 0.0
+        if self._co_channel:
+            self._uplinks[b] = Uplinks(partial(self._gain_matrix, b), self._rate_bps, cfg.uplink_power_w)
         self.nrej[b] = 0
         self.target[b] = -1
         self.totals[b] = 0.0
@@ -457,6 +553,9 @@ class BatchedUAVNetwork:
         """Step 2 for ``missions``: one slot of traffic (a row of each one's block, drawn anew when spent), then
         the mobile devices' steps that fall due."""
         cfg = self.config
+        if self._co_channel:
+            for k in missions:
+                self._revise(int(k), self._uplinks[k].advance(self.t[k] + cfg.slot_s))
         for k in missions[self._block_row[missions] == ARRIVAL_BLOCK]:
             self._refill(int(k))
         _add_arrivals(missions, self._block_row, self._blocks, self.backlog, self.n_full, self.t, cfg.slot_s,
@@ -489,7 +588,7 @@ class BatchedUAVNetwork:
         """Each UAV's target position (UAVNetworkEnv._locate_targets); -1 reads the last device, as numpy does."""
         self.target_xy[missions] = np.take_along_axis(self.dev_xy[missions], self.target[missions][:, :, None], axis=1)
 
-    def _start_hovers(self, arrived: NDArray[np.bool_]) -> None:
+    def _start_hovers(self, arrived: NDArray[np.bool_], action: NDArray[np.float64]) -> None:
         """Hovers.start for every arrived UAV of every mission at once: each uploads its target's buffer, charges the
         devices within D_eh, completes its reward row, its info and the totals."""
         cfg = self.config
@@ -511,9 +610,25 @@ class BatchedUAVNetwork:
         charged[np.arange(k), targets] = False
         hover_idx, devices = np.nonzero(charged)
         links = np.concatenate((np.arange(k), hover_idx))
-        h2, h = cfg.altitude_m ** 2, cfg.altitude_m
+        if self._three_d:  # each UAV's own altitude (flight.py: ClimbingFlight.heights, per_link)
+            h = self.alt[missions, uavs]
+            h2, h = (h * h)[links], h[links]
+        else:  # the config's constant, as LevelFlight gives it
+            h2, h = cfg.altitude_m ** 2, cfg.altitude_m
+        if self._channel_scores is not None:
+            self.channel[missions, uavs] = np.argmax(action[missions, uavs, self._channel_scores], axis=1)
         gain = self._gain(np.sqrt(d2[links, np.concatenate((targets, devices))] + h2), altitude_m=h)
-        rate = self._rate_bps(gain[:k])
+        if self._co_channel:  # rated against the uplinks in progress on the same channel, mission by mission
+            rate = np.empty(k)
+            for b in np.unique(missions):
+                mine = np.flatnonzero(missions == b)
+                who = uavs[mine].tolist()
+                moves = self._uplinks[b].start(float(self.t[b]), who, targets[mine].tolist(),
+                                               self.channel[b, who].tolist(), bits[mine].tolist())
+                self._revise(int(b), {m: v for m, v in moves.items() if m not in who})
+                rate[mine] = [self._uplinks[b].active[i].rate_bps for i in who]
+        else:
+            rate = self._rate_bps(gain[:k])
         duration = bits / rate
         lost = lost_packets(waiting, cap)
         self.backlog[missions, targets] = 0.0
@@ -523,6 +638,8 @@ class BatchedUAVNetwork:
         sum_p_h_uw = np.bincount(hover_idx, weights=p_h_uw, minlength=k)
         self.busy[missions, uavs] = True
         self.end_s[missions, uavs] = self.t[missions] + duration
+        self.rate_bps[missions, uavs] = rate
+        self.charge_uw[missions, uavs] = sum_p_h_uw
         rows = self._rows
         rows[missions, uavs, 0] = rate / cfg.bandwidth_hz
         rows[missions, uavs, 1] = n_eh + sum_p_h_uw
@@ -544,6 +661,31 @@ class BatchedUAVNetwork:
         hover["hover_duration_s"][missions, uavs] = duration
         hover["hover_charged_devices"][missions, uavs] = n_eh
 
+    def _gain_matrix(self, b: int, uavs: list[int], devices: list[int]) -> NDArray[np.float64]:
+        """Mission b's [a, c]: gain from device ``devices[c]`` to UAV ``uavs[a]`` at the current positions (3-D
+        distance; UAVNetworkEnv._gain_matrix)."""
+        cfg = self.config
+        if self._three_d:
+            h = self.alt[b, uavs]
+            h2, h = (h * h)[:, None], h[:, None]
+        else:
+            h2, h = cfg.altitude_m ** 2, cfg.altitude_m
+        gap = self.dev_xy[b, devices][None, :, :] - self.pos[b, uavs][:, None, :]
+        return self._gain(np.sqrt((gap * gap).sum(axis=2) + h2), altitude_m=h)
+
+    def _revise(self, b: int, moves: Mapping[int, tuple[Uplink, float]]) -> None:
+        """Co-channel: mission b's hovers whose end moved as other uplinks on their channel started or ended
+        (Hovers.revise): their charging lasts the new duration; their mean rate is Q / duration."""
+        cfg = self.config
+        for i, (uplink, old) in moves.items():
+            new, q, began = uplink.end_s, uplink.bits, uplink.start_s
+            self.end_s[b, i] = new
+            self.totals[b, i, _F["harvested_energy_uj"]] += self.charge_uw[b, i] * (new - old)
+            if q != 0.0:  # an empty buffer's hover has no rate to revise
+                change = q / (new - began) - q / (old - began)
+                self.totals[b, i, _F["rate_sum_bps"]] += change
+                self.totals[b, i, _F["sum_rate"]] += change / cfg.bandwidth_hz
+
     def _tour_served(self, missions: NDArray[np.int64], uavs: NDArray[np.int64]) -> None:
         """'nearest': the devices whose hovers start are served in the round; a round complete starts the next one
         with the devices the UAVs target (NearestTour.hovers_started)."""
@@ -558,11 +700,15 @@ class BatchedUAVNetwork:
         """Give the ``freed`` (B, N) UAVs untargeted devices by the association's rule, in agent order within each
         mission (targets.py: PriorityTargets, NearestTour)."""
         cfg = self.config
+        if self._learned:  # a UAV released from a hover keeps its served device until its next action chooses
+            freed = freed & (self.target < 0)
         missions = np.flatnonzero(freed.any(axis=1))
+        if not len(missions):
+            return
         self.target[freed] = -1
         cap = cfg.buffer_capacity_packets
         sub = self.target[missions]
-        if self._nearest:
+        if self._nearest or self._learned:
             gap = self.dev_xy[missions][:, None, :, :] - self.pos[missions][:, :, None, :]
             d2 = (gap * gap).sum(axis=3)  # (M, N, J)
         else:
@@ -575,12 +721,13 @@ class BatchedUAVNetwork:
             who = np.flatnonzero(freed[missions, i])
             if not len(who):
                 continue
-            if self._nearest:
+            if self._nearest or self._learned:  # nearest_free: the tour also passes over the served devices
                 dist = d2[who, i].copy()
                 dist[taken[who]] = np.inf
-                served = self.served[missions[who]]
-                narrow = ~np.all(served | np.isinf(dist), axis=1)
-                dist[narrow[:, None] & served] = np.inf
+                if self._nearest:
+                    served = self.served[missions[who]]
+                    narrow = ~np.all(served | np.isinf(dist), axis=1)
+                    dist[narrow[:, None] & served] = np.inf
                 choice = np.argmin(dist, axis=1)
             else:
                 pick = score[who].copy()
@@ -604,6 +751,8 @@ class BatchedUAVNetwork:
         if jump == cfg.slot_s:
             self._advance_slot(np.array([b]))
         elif jump > 0:
+            if self._co_channel:
+                self._revise(b, self._uplinks[b].advance(self.t[b] + jump))
             arrivals = self._traffic[b].poisson(self.lam_pps[b] * jump).astype(np.float64)
             np.add(self.backlog[b], arrivals, out=self.backlog[b])
             self.n_full[b] = np.count_nonzero(self.backlog[b] >= cfg.buffer_capacity_packets)
@@ -617,6 +766,44 @@ class BatchedUAVNetwork:
 
     def _finish(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_]
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        return self._finish_data(stepping, busy0) if self._data else self._finish_paper(stepping, busy0)
+
+    def _finish_data(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_]
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """DataReward.finish for every mission: each UAV is paid the bits its uploads sent, the uJ its hovers' devices
+        harvested and the J it spent since the last step, less its near collisions on a step it acted."""
+        cfg = self.config
+        n = cfg.num_uavs
+        totals = self.totals
+        left_s = self.end_s - self.t[:, None]  # of the hover in progress (Hovers.ahead): not sent, harvested yet
+        going = (left_s > 0.0) & (left_s != np.inf)
+        if self._co_channel:  # the bits still to send at the rate of the moment
+            ahead = np.zeros_like(left_s)
+            for b, i in zip(*np.nonzero(going & stepping[:, None])):
+                uplink = self._uplinks[b].active.get(int(i))
+                if uplink is not None:
+                    ahead[b, i] = max(uplink.bits_left - uplink.rate_bps * (self.t[b] - uplink.since_s), 0.0)
+        else:
+            ahead = np.where(going, self.rate_bps * left_s, 0.0)
+        bits = totals[..., _F["data_bits"]] - ahead
+        uj = totals[..., _F["harvested_energy_uj"]] - np.where(going, self.charge_uw * left_s, 0.0)
+        joules = totals[..., _FLIGHT_J] + totals[..., _HOVER_J]
+        collisions = np.where(busy0, 0, self._close) if n > 1 else np.zeros_like(self._close)
+        rows = np.stack(((bits - self.paid[..., 0]) * 1e-6, uj - self.paid[..., 1], (self.paid[..., 2] - joules) * 1e-3,
+                         -collisions.astype(np.float64)), axis=-1)
+        self.paid[stepping] = np.stack((bits, uj, joules), axis=-1)[stepping]
+        w_mbit, w_uj, w_kj, w_close = self.reward_weights
+        scalars = w_mbit * rows[..., 0] + w_uj * rows[..., 1] + w_kj * rows[..., 2] + w_close * rows[..., 3]
+        team_scalar = _ordered_sum(scalars)
+        self.totals[..., _F["return"]][stepping] += scalars[stepping]
+        self.team_return[stepping] += team_scalar[stepping]
+        if cfg.team_reward:
+            team_row = np.stack([_ordered_sum(rows[..., c]) for c in range(4)], axis=1)
+            return np.repeat(team_row[:, None, :], n, axis=1), np.repeat(team_scalar[:, None], n, axis=1)
+        return rows, scalars
+
+    def _finish_paper(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_]
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """PaperReward.finish for every mission: the shared ``-5 N_d`` to the UAVs that acted, the scalars ``w . r``,
         the team's (``team_reward``: every UAV's row), and the returns."""
         cfg = self.config
@@ -636,6 +823,79 @@ class BatchedUAVNetwork:
             team_row[:, 3] -= (np.maximum(acted, 1) - 1) * shared
             return np.repeat(team_row[:, None, :], n, axis=1), np.repeat(team_scalar[:, None], n, axis=1)
         return rows.copy(), scalars
+
+    def _observe(self, missions: NDArray[np.int64]) -> None:
+        cfg = self.config
+        _observe(missions, self.pos, self.alt, self.target_xy, self.nrej, self.n_full, self.busy, self.channel,
+                 self._obs, 1.0 / cfg.area_width_m, 1.0 / cfg.area_height_m, cfg.area_width_m, cfg.area_height_m,
+                 cfg.num_devices, self._three_d, cfg.altitude_max_m, self._channel_scores is not None, self._load_at,
+                 cfg.num_channels)
+        if self._learned and len(missions):
+            self._obs[missions, :, self._candidates_part] = self._candidate_features(missions)
+
+    def _candidate_features(self, missions: NDArray[np.int64]) -> NDArray[np.float64]:
+        """'learned': each UAV's K nearest devices (horizontally, nearest first), kept for the next step's choice, as
+        (M, N, 5 K) features [dx/X, dy/Y, L/L_max, lambda/lambda_max, targeted by another UAV]
+        (LearnedTargets.features, the same numpy operations mission by mission)."""
+        cfg, k = self.config, self._k
+        cap = cfg.buffer_capacity_packets
+        xy = self.pos[missions]
+        device_z = self.dev_xy[missions].view(np.complex128)[..., 0]  # (M, J): x + iy
+        distance_m = np.abs(device_z[:, None, :] - xy.view(np.complex128))  # (M, N, J)
+        if cfg.num_devices <= 512:
+            near = distance_m.argsort(axis=2)[..., :k]
+        else:  # a partial sort, then the K in order
+            near = np.argpartition(distance_m, k - 1, axis=2)[..., :k]
+            near = np.take_along_axis(near, np.take_along_axis(distance_m, near, 2).argsort(axis=2), 2)
+        self.candidates[missions] = near
+        table = np.empty((len(missions), cfg.num_devices, 5))
+        table[..., :2] = self.dev_xy[missions]
+        fill = table[..., 2]
+        np.minimum(self.backlog[missions], cap, out=fill)
+        fill /= cap
+        table[..., 3] = self.lam_pps[missions] / self._max_rate_pps
+        targets = self.target[missions]
+        targeted = table[..., 4]
+        targeted.fill(0.0)
+        rows, uavs = np.nonzero(targets >= 0)  # a grounded UAV holds none (-1)
+        targeted[rows, targets[rows, uavs]] = 1.0
+        features = np.take_along_axis(table[:, None, :, :], near[..., None], axis=2)  # (M, N, K, 5)
+        relative = features[..., :2]
+        relative -= xy[:, :, None, :]
+        relative /= self._area_m
+        own = near == targets[:, :, None]  # a UAV's own target is not "targeted by another UAV"
+        features[..., 4][own] = 0.0
+        return features.reshape(len(missions), cfg.num_uavs, 5 * k)
+
+    def _choose(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_], action: NDArray[np.float64]) -> None:
+        """'learned': each free UAV, in agent order, takes the highest-scoring of the candidates it observed that no
+        other UAV targets (a hovering UAV's, or one taken earlier on this step); if all are taken, the nearest
+        untargeted device; a tie goes to the nearer candidate (LearnedTargets.choose)."""
+        free = ~busy0 & stepping[:, None]
+        if not free.any():
+            return
+        taken = np.zeros(self.backlog.shape, dtype=bool)
+        holding = busy0 & (self.target >= 0)
+        rows, uavs = np.nonzero(holding)
+        taken[rows, self.target[rows, uavs]] = True
+        for i in range(self.config.num_uavs):
+            who = np.flatnonzero(free[:, i])
+            if not len(who):
+                continue
+            mine = action[who, i, self._target_scores]
+            near = self.candidates[who, i]
+            choice = near[np.arange(len(who)), np.argmax(mine, axis=1)]
+            for r in np.flatnonzero(taken[who, choice]):  # rarely: rank them all, ties nearer first
+                b = who[r]
+                ranked = near[r][np.argsort(-mine[r], kind="stable")]
+                open_ = ranked[~taken[b, ranked]]
+                choice[r] = open_[0] if len(open_) else nearest_free(self.pos[b, i], self.dev_xy[b],
+                                                                     np.flatnonzero(taken[b]).tolist())
+            self.scores[who, i] = mine
+            moved = choice != self.target[who, i]
+            self.target[who, i] = choice
+            self.target_xy[who[moved], i] = self.dev_xy[who[moved], choice[moved]]
+            taken[who, choice] = True
 
     def _clear_hovers(self) -> None:
         """The hover infos of a step on which no hover starts (UAVNetworkEnv's ``_NO_HOVER``)."""
