@@ -189,7 +189,6 @@ def batched_table(batches: list[int], uavs: list[int], devices: list[int], secon
                     memory_kb = batched.memory_bytes() / b / 1024
                     print(f"| {policy} | {num_uavs} | {num_devices} | {base:,.0f} | {b} | {rate:,.0f} | "
                           f"{rate / base:.1f} | {memory_kb:,.0f} KB |", flush=True)
-                    del batched
 
 
 def sizes(text: str) -> list[int]:

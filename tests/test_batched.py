@@ -12,13 +12,15 @@ from marl_uav.envs import UAVNetworkEnv
 from marl_uav.envs.batched import BatchedUAVNetwork
 
 INFO_KEYS = ("target", "busy", "hover_device", "hover_rate_bps", "hover_duration_s", "hover_charged_devices")
+BATTERY_KEYS = ("battery_fraction", "landed", "lost")
 
 
 def heading_actions(obs: np.ndarray, rng: np.random.Generator, noise: float, dim: int) -> np.ndarray:
-    """(B, N, dim): towards each UAV's target at a random speed, with some random moves, so that missions hover,
-    jump, release and reject moves at the area's edge; the options' parts (climb, scores) at random."""
+    """(B, N, dim): towards each UAV's target at a random speed (0 now and then, which lands a UAV on a base), with
+    some random moves, so that missions hover, jump, release, land and reject moves at the area's edge; the
+    options' parts (climb, scores) at random."""
     yaw = np.arctan2(obs[..., 1], obs[..., 0]) / math.pi
-    speed = rng.uniform(0.2, 1.0, size=yaw.shape)
+    speed = np.where(rng.random(yaw.shape) < 0.1, 0.0, rng.uniform(0.2, 1.0, size=yaw.shape))  # 0: may land
     wild = rng.random(yaw.shape) < noise
     yaw = np.where(wild, rng.uniform(-1, 1, size=yaw.shape), yaw)
     rest = rng.uniform(-1, 1, size=yaw.shape + (dim - 2,))
@@ -56,7 +58,7 @@ def run_both(fields: dict, num_envs: int, steps: int, seed: int = 7, noise: floa
             assert trunc_b[k].tolist() == [trunc[a] for a in agents]
             assert term_b[k].tolist() == [term[a] for a in agents]
             assert np.array_equal(infos_b["reward_vector"][k], np.stack([infos[a]["reward_vector"] for a in agents]))
-            for key in INFO_KEYS:
+            for key in INFO_KEYS + (BATTERY_KEYS if "battery_fraction" in infos[agents[0]] else ()):
                 assert infos_b[key][k].tolist() == [infos[a][key] for a in agents], (key, k, env.mission_time_s)
             if not env.agents:
                 ended[k] = True
@@ -90,16 +92,20 @@ def test_batched_missions_are_the_pettingzoo_missions_at_n1():
     {"num_uavs": 4, "association": "learned", "candidates_k": 3, "num_devices": 600, "objective": "data",
      "dc_radius_m": 25.0},
     {"num_uavs": 1, "association": "learned", "device_layout": "clustered"},
+    {"num_uavs": 3, "battery_j": 8_000.0, "num_bases": 2, "base_radius_m": 60.0, "ages": True, "age_price": 1e-3,
+     "objective": "data"},
+    {"num_uavs": 2, "battery_j": 9_000.0, "recharge": "swap", "swap_s": 5.0, "base_radius_m": 150.0,
+     "hover_release": "exact", "interference": "co_channel", "dc_radius_m": 25.0},
+    {"num_uavs": 1, "battery_j": 6_000.0, "ages": True, "base_radius_m": 200.0},
+    {"num_uavs": 1, "battery_j": 4_000.0, "age_price": 1e-3, "ages": True, "objective": "data",
+     "lost_uav_penalty": 77.0},
+    {"num_uavs": 2, "ages": True, "association": "learned", "flight": "3d"},
 ], ids=["n3", "nearest-team", "segment-clustered-hover-energy", "per-episode-static", "max-cycles-fast-moves",
         "3d-n3", "3d-n1", "exact-data", "data-team", "learned-channels", "co-channel", "co-channel-learned-data-3d",
-        "learned", "learned-j600-data", "learned-n1-clustered"])
+        "learned", "learned-j600-data", "learned-n1-clustered", "batteries-ages-price-data",
+        "batteries-swap-exact-co-channel", "batteries-ages-n1", "lost-n1", "ages-learned-3d"])
 def test_batched_missions_are_the_pettingzoo_missions_for_each_option(fields):
     run_both({"mission_s": 90.0, **fields}, num_envs=3, steps=150)
-
-
-def test_batched_env_refuses_an_option_it_does_not_cover_by_name():
-    with pytest.raises(ValueError, match="ages=True"):
-        BatchedUAVNetwork(num_envs=2, ages=True)
 
 
 def test_batched_env_names_a_bad_action():

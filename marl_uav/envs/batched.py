@@ -29,10 +29,11 @@ API (Gymnasium's vector-env conventions, numpy arrays, agents in ``uav_0 ... uav
     truncation; its actions on that step are ignored.
 
 Options
-    Every option of the env but batteries and ages: 3-D flight, each association ('priority', 'nearest',
-    'learned'), channels (fixed or learned) with or without co-channel interference, each layout, mobile devices,
-    both objectives, both arrival checks and hover releases, ``include_hover_energy``, ``team_reward`` and
-    ``max_cycles``. A config with batteries or ages is refused, naming the field, until the core covers them.
+    Every option of the env: 3-D flight, each association ('priority', 'nearest', 'learned'), channels (fixed or
+    learned) with or without co-channel interference, each layout, mobile devices, both objectives, both arrival
+    checks and hover releases, batteries and bases, ages and the age price. Batteries, ages and co-channel uplinks
+    are each mission's own objects (:mod:`.batteries`, :mod:`.ages`, :mod:`.uplinks`), stepped mission by mission:
+    their rules exist once, at a cost per mission that the throughput benchmark shows.
 """
 
 from __future__ import annotations
@@ -50,6 +51,8 @@ from marl_uav.config import EnvConfig, resolve_env_config
 from marl_uav.envs.layouts import REJECTED_MOVES_SCALE, action_layout, observation_layout
 from marl_uav.envs.targets import nearest_free
 from marl_uav.envs.uav_network import UAVNetworkEnv, draw_device_map
+from marl_uav.envs.ages import Ages
+from marl_uav.envs.batteries import Batteries, base_positions_m
 from marl_uav.envs.uplinks import Uplink, Uplinks
 from marl_uav.metrics import PER_UAV_FIELDS, EpisodeStats
 from marl_uav.physics import (
@@ -70,17 +73,16 @@ _HOVER_S, _HOVER_J = _F["hover_time_s"], _F["hover_energy_j"]
 _REJECTED, _CLOSE = _F["rejected_moves"], _F["near_collisions"]
 
 #: The options this core covers: field -> the values it takes (anything else is refused, naming the field).
-COVERED = {"battery_j": (None,), "ages": (False,)}
 
 _jit = partial(numba.njit, cache=True, nogil=True)
 
 
 @_jit
-def _fly(active, busy, speed, yaw, climb, carry, pos, alt, nrej, power, totals, table_w, dt, max_speed, width,
-         height, p_hov, three_d, climb_mps, low_m, high_m, weight_n):
+def _fly(active, busy, grounded, speed, yaw, climb, carry, pos, alt, nrej, power, totals, table_w, dt, max_speed,
+         width, height, p_hov, three_d, climb_mps, low_m, high_m, weight_n):
     """Step 1 of a slot: every free UAV of an active mission flies ``speed * V_max`` along ``yaw * pi`` for ``dt``
     (plus its ``carry``, the time since its upload ended under 'exact' release), climbing in 3-D, or stays at
-    hover power if that would leave the area; busy UAVs hover the slot. Writes ``pos``, ``alt``, ``nrej``,
+    hover power if that would leave the area; busy UAVs hover the slot (grounded ones draw nothing). Writes ``pos``, ``alt``, ``nrej``,
     ``power`` (W) and the flight and hover totals, as UAVNetworkEnv.step does UAV by UAV."""
     intervals = len(table_w) - 1
     for b in range(busy.shape[0]):
@@ -88,8 +90,9 @@ def _fly(active, busy, speed, yaw, climb, carry, pos, alt, nrej, power, totals, 
             continue
         for i in range(busy.shape[1]):
             if busy[b, i]:
-                totals[b, i, _HOVER_S] += dt
-                totals[b, i, _HOVER_J] += p_hov * dt
+                if not grounded[b, i]:
+                    totals[b, i, _HOVER_S] += dt
+                    totals[b, i, _HOVER_J] += p_hov * dt
                 power[b, i] = 0.0
                 continue
             flown_s = dt + carry[b, i] if carry[b, i] else dt
@@ -138,15 +141,17 @@ def _add_arrivals(missions, rows, blocks, backlog, n_full, t, duration_s, capaci
 
 
 @_jit
-def _check_arrivals(active, busy, start, pos, target_xy, nrej, power, rows, arrived, segment, radius2, width,
-                    height, dist_coef, rej_coef):
+def _check_arrivals(active, busy, start, pos, target_xy, nrej, power, rows, arrived, landing, speed, bases, base_r2,
+                    segment, radius2, width, height, dist_coef, rej_coef):
     """Step 3: a free UAV within D_dc of its target at the slot's end (or, ``segment``, anywhere on its path, where
-    it then stops) arrives; each free UAV's reward row gets ``-P`` and the distance and rejection terms."""
+    it then stops) arrives, unless it ended the slot at speed 0 within ``base_r2`` of one of ``bases`` (none
+    without batteries): then it lands. Each free UAV's reward row gets ``-P`` and the distance and rejection
+    terms."""
     for b in range(busy.shape[0]):
         if not active[b]:
             continue
         for i in range(busy.shape[1]):
-            arrived[b, i] = False
+            arrived[b, i] = landing[b, i] = False
             rows[b, i, 0] = rows[b, i, 1] = rows[b, i, 2] = rows[b, i, 3] = 0.0
             if busy[b, i]:
                 continue
@@ -162,15 +167,25 @@ def _check_arrivals(active, busy, start, pos, target_xy, nrej, power, rows, arri
                     pos[b, i, 0], pos[b, i, 1] = cx, cy
                     x, y = cx, cy
             gx, gy = tx - x, ty - y
-            arrived[b, i] = gx * gx + gy * gy <= radius2
+            on_base = False
+            if speed[b, i] == 0.0:
+                for c in range(bases.shape[0]):
+                    bx, by = bases[c, 0] - x, bases[c, 1] - y
+                    if bx * bx + by * by <= base_r2:
+                        on_base = True
+            if on_base:
+                landing[b, i] = True
+            else:
+                arrived[b, i] = gx * gx + gy * gy <= radius2
             rows[b, i, 2] = -power[b, i]
             rows[b, i, 3] = -dist_coef * (abs(gx) / width + abs(gy) / height) - rej_coef * nrej[b, i]
 
 
 @_jit
-def _near_collisions(active, busy, pos, alt, three_d, rows, counts, totals, pairs, safety2, coef):
-    """Step 4: near collisions at the slot's end (3-D distance in 3-D), counted for both UAVs of a pair (the team
-    counts pairs once), kept in ``counts`` and paid in r_aux by the UAVs that acted."""
+def _near_collisions(active, busy, grounded, pos, alt, three_d, rows, counts, totals, pairs, safety2, coef):
+    """Step 4: near collisions at the slot's end (3-D distance in 3-D) between UAVs not on the ground, counted for
+    both UAVs of a pair (the team counts pairs once), kept in ``counts`` and paid in r_aux by the UAVs that
+    acted."""
     n = busy.shape[1]
     for b in range(busy.shape[0]):
         if not active[b]:
@@ -179,7 +194,7 @@ def _near_collisions(active, busy, pos, alt, three_d, rows, counts, totals, pair
         for i in range(n):
             count = 0
             for k in range(n):
-                if k != i:
+                if k != i and not grounded[b, i] and not grounded[b, k]:
                     dx = pos[b, i, 0] - pos[b, k, 0]
                     dy = pos[b, i, 1] - pos[b, k, 1]
                     d2 = dx * dx + dy * dy
@@ -246,6 +261,14 @@ def _ordered_sum(columns: NDArray[np.float64]) -> NDArray[np.float64]:
     return total
 
 
+class _Totals:
+    """One mission's totals as :class:`~marl_uav.metrics.EpisodeStats` shows them (``per_uav[name][i]``): what the
+    batteries read (views into the mission's rows of the core's array)."""
+
+    def __init__(self, totals: NDArray[np.float64]) -> None:
+        self.per_uav = {name: totals[:, k] for name, k in _F.items()}
+
+
 class BatchedUAVNetwork:
     """B missions of the UAV network at once; the module docstring is the manual."""
 
@@ -256,10 +279,6 @@ class BatchedUAVNetwork:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs={num_envs!r}: the number of missions must be an integer >= 1")
         self.config = cfg = resolve_env_config(config, **overrides)
-        for name, values in COVERED.items():
-            if getattr(cfg, name) not in values:
-                raise ValueError(f"{name}={getattr(cfg, name)!r}: the batched env does not cover this option yet "
-                                 f"(it covers {name} in {list(values)}); use UAVNetworkEnv")
         self.num_envs = b = int(num_envs)
         self.vector_reward = vector_reward
         face = UAVNetworkEnv(cfg)  # the spaces and constants, made once by the env they belong to
@@ -291,6 +310,15 @@ class BatchedUAVNetwork:
         self._exact = cfg.hover_release == "exact"
         self._data = cfg.objective == "data"
         self._co_channel = cfg.interference == "co_channel"
+        self._with_batteries = cfg.batteries
+        self._with_ages = cfg.ages
+        self._bases_m = base_positions_m(cfg) if cfg.batteries else np.empty((0, 2))
+        # Batteries and ages are each mission's own objects (batteries.py, ages.py), reading the totals through
+        # _Totals: their rules exist once.
+        self._batteries: list[Batteries | None] = [None] * b
+        self._ages: list[Ages | None] = [None] * b
+        self._age_integral_s2 = np.zeros(b)
+        self._battery_part = observation_layout(cfg).get("battery")
         self._uplinks: list[Uplinks | None] = [None] * b  # co-channel: each mission's uplinks in progress (uplinks.py)
         layout = action_layout(cfg)
         self._climb = layout.get("climb")
@@ -334,6 +362,9 @@ class BatchedUAVNetwork:
         self.n_full = np.zeros(b, dtype=np.int64)
         self.cycles = np.zeros(b, dtype=np.int64)
         self.totals = np.zeros((b, n, len(PER_UAV_FIELDS)))
+        self._views = [_Totals(self.totals[k]) for k in range(b)]
+        self.grounded = np.zeros((b, n), dtype=bool)  # on a base or lost (batteries): busy, drawing nothing
+        self.device = np.full((b, n), -1, dtype=np.int64)  # the device of each UAV's (last) hover
         self.device_bits = np.zeros((b, j))
         self.overflow = np.zeros(b)
         self.pairs = np.zeros(b, dtype=np.int64)
@@ -345,6 +376,8 @@ class BatchedUAVNetwork:
         self._power = np.zeros((b, n))
         self._rows = np.zeros((b, n, 4))
         self._arrived = np.zeros((b, n), dtype=bool)
+        self._landing = np.zeros((b, n), dtype=bool)
+        self._lost_now = np.zeros((b, n), dtype=bool)
         self._close = np.zeros((b, n), dtype=np.int64)
         self._no_climb = np.zeros((b, n))
         self._obs = np.zeros((b, n) + self.single_observation_space.shape, dtype=np.float32)
@@ -407,33 +440,41 @@ class BatchedUAVNetwork:
         dt = cfg.slot_s
         # 1. Free UAVs fly one slot.
         climb = action[:, :, self._climb.start] if self._three_d else self._no_climb
-        _fly(stepping, busy0, action[:, :, 0], action[:, :, 1], climb, self.carry_s, self.pos, self.alt, self.nrej,
+        _fly(stepping, busy0, self.grounded, action[:, :, 0], action[:, :, 1], climb, self.carry_s, self.pos, self.alt, self.nrej,
              self._power, self.totals, self._table_w, dt, cfg.max_speed_mps, cfg.area_width_m, cfg.area_height_m,
              self._p_hov_w, self._three_d, cfg.max_climb_mps, cfg.altitude_min_m, cfg.altitude_max_m, cfg.weight_n)
         # 2. The clock runs one slot: traffic and mobility.
         self._advance_slot(np.flatnonzero(stepping))
         # 3. Arrivals, and 4. near collisions.
         _check_arrivals(stepping, busy0, start, self.pos, self.target_xy, self.nrej, self._power, self._rows,
-                        self._arrived, cfg.arrival_check == "segment", cfg.dc_radius_m ** 2, cfg.area_width_m,
+                        self._arrived, self._landing, action[:, :, 0], self._bases_m, cfg.base_radius_m ** 2,
+                        cfg.arrival_check == "segment", cfg.dc_radius_m ** 2, cfg.area_width_m,
                         cfg.area_height_m, cfg.aux_distance_coef, cfg.aux_rejected_coef)
         if n > 1:
-            _near_collisions(stepping, busy0, self.pos, self.alt, self._three_d, self._rows, self._close, self.totals,
+            _near_collisions(stepping, busy0, self.grounded, self.pos, self.alt, self._three_d, self._rows, self._close, self.totals,
                              self.pairs, cfg.safety_distance_m ** 2, cfg.aux_collision_coef)
         # 5. Uploads that ended within the slot free their UAVs at its end; hovers start; freed UAVs get targets.
         released = busy0 & (self.end_s <= self.t[:, None] + _EPS_S) & stepping[:, None]
-        self.busy[released] = False
-        if self._exact and released.any():  # its next move starts when its upload ended
-            idle_s = np.where(released, self.t[:, None] - self.end_s, 0.0)
+        on_base = self._release(released)
+        if self._exact and released.any():  # its next move starts when its upload ended (a UAV off a base)
+            idle_s = np.where(released & ~on_base, self.t[:, None] - self.end_s, 0.0)
             waited = idle_s > _EPS_S
             self.carry_s[waited] = idle_s[waited]
             self.totals[..., _HOVER_S][waited] += -idle_s[waited]
             self.totals[..., _HOVER_J][waited] += self._p_hov_w * -idle_s[waited]
         arrived = self._arrived & stepping[:, None]
+        self._lost_now[:] = False
+        if self._with_batteries:  # landings, then the UAVs whose battery is empty at the slot's end are lost
+            for k in np.flatnonzero(stepping):
+                self._land_and_lose(int(k))
+            arrived &= ~self._lost_now
+            released &= ~self._lost_now
         if arrived.any():
             self._start_hovers(arrived, action)
         if released.any():
             self._assign(released)
-        # 6. Every UAV busy: jump to the earliest hover end, which frees that UAV at once.
+        # 6. Every UAV busy: jump to the earliest hover end, which frees that UAV at once (with batteries, on
+        #    until one is free, a battery empties or the mission ends).
         slot_full = self.n_full.astype(np.float64)
         jumped_full = np.zeros(b)
         jumping = np.flatnonzero(stepping & self.busy.all(axis=1))
@@ -450,7 +491,7 @@ class BatchedUAVNetwork:
             self.totals[..., _HOVER_S][left] += self.carry_s[left]
             self.totals[..., _HOVER_J][left] += self._p_hov_w * self.carry_s[left]
             self.carry_s[left] = 0.0
-        rows, scalars = self._finish(stepping, busy0)
+        rows, scalars = self._finish(stepping, busy0, self._extra_r3(stepping))
         self._observe(np.flatnonzero(stepping | np.isin(np.arange(b), restarting)))
         rows[restarting] = 0.0
         scalars[restarting] = 0.0
@@ -473,7 +514,16 @@ class BatchedUAVNetwork:
         stats.near_collision_pairs = float(self.pairs[mission])
         stats.team_return = float(self.team_return[mission])
         lost_now = float(lost_packets(self.backlog[mission], cfg.buffer_capacity_packets).sum())
-        return stats.summary(self.possible_agents, float(self.t[mission]), lost_now)
+        t = float(self.t[mission])
+        summary = stats.summary(self.possible_agents, t, lost_now)
+        if self._with_batteries:
+            per_uav, team = self._batteries[mission].summary(self._views[mission], t)
+            for agent, row in zip(self.possible_agents, per_uav):
+                summary["per_uav"][agent].update(row)
+            summary["team"].update(team)
+        if self._with_ages:
+            summary["team"].update(self._ages[mission].summary(t))
+        return summary
 
     def memory_bytes(self) -> int:
         """Bytes held by the missions' arrays (the state, the blocks of draws ahead and the step's scratch), without
@@ -535,6 +585,15 @@ class BatchedUAVNetwork:
         self.scores[b] = 0.0
         if self._co_channel:
             self._uplinks[b] = Uplinks(partial(self._gain_matrix, b), self._rate_bps, cfg.uplink_power_w)
+        self.grounded[b] = False
+        self.device[b] = -1
+        if self._with_batteries:
+            self._batteries[b] = Batteries(cfg) if self._batteries[b] is None else self._batteries[b]
+            self._batteries[b].reset(n)
+        if self._with_ages:
+            self._ages[b] = Ages()
+            self._ages[b].reset(self.backlog[b], n)
+            self._age_integral_s2[b] = 0.0
         self.nrej[b] = 0
         self.target[b] = -1
         self.totals[b] = 0.0
@@ -558,6 +617,10 @@ class BatchedUAVNetwork:
                 self._revise(int(k), self._uplinks[k].advance(self.t[k] + cfg.slot_s))
         for k in missions[self._block_row[missions] == ARRIVAL_BLOCK]:
             self._refill(int(k))
+        if self._with_ages:  # an empty buffer's first packet is stamped with the slot's start
+            for k in missions:
+                if self._ages[k].awaiting:
+                    self._ages[k].arrived(float(self.t[k]), self._blocks[k, self._block_row[k]])
         _add_arrivals(missions, self._block_row, self._blocks, self.backlog, self.n_full, self.t, cfg.slot_s,
                       cfg.buffer_capacity_packets)
         self._move_devices(missions)
@@ -587,6 +650,12 @@ class BatchedUAVNetwork:
     def _locate(self, missions: NDArray[np.int64]) -> None:
         """Each UAV's target position (UAVNetworkEnv._locate_targets); -1 reads the last device, as numpy does."""
         self.target_xy[missions] = np.take_along_axis(self.dev_xy[missions], self.target[missions][:, :, None], axis=1)
+        if self._with_batteries:  # a grounded UAV holds no target and sees its own position as its target's
+            down = self.grounded[missions]
+            if down.any():
+                xy = self.target_xy[missions]
+                xy[down] = self.pos[missions][down]
+                self.target_xy[missions] = xy
 
     def _start_hovers(self, arrived: NDArray[np.bool_], action: NDArray[np.float64]) -> None:
         """Hovers.start for every arrived UAV of every mission at once: each uploads its target's buffer, charges the
@@ -640,6 +709,7 @@ class BatchedUAVNetwork:
         self.end_s[missions, uavs] = self.t[missions] + duration
         self.rate_bps[missions, uavs] = rate
         self.charge_uw[missions, uavs] = sum_p_h_uw
+        self.device[missions, uavs] = targets
         rows = self._rows
         rows[missions, uavs, 0] = rate / cfg.bandwidth_hz
         rows[missions, uavs, 1] = n_eh + sum_p_h_uw
@@ -660,6 +730,10 @@ class BatchedUAVNetwork:
         hover["hover_rate_bps"][missions, uavs] = rate
         hover["hover_duration_s"][missions, uavs] = duration
         hover["hover_charged_devices"][missions, uavs] = n_eh
+        if self._with_ages:
+            for b in np.unique(missions):
+                mine = missions == b
+                self._ages[b].emptied(uavs[mine].tolist(), targets[mine].tolist(), float(self.t[b]))
 
     def _gain_matrix(self, b: int, uavs: list[int], devices: list[int]) -> NDArray[np.float64]:
         """Mission b's [a, c]: gain from device ``devices[c]`` to UAV ``uavs[a]`` at the current positions (3-D
@@ -738,37 +812,149 @@ class BatchedUAVNetwork:
         self.target[missions] = sub
         self._locate(missions)
 
+    def _release(self, freed: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        """The ``freed`` (B, N) UAVs' hovers, or stays on a base, are over: they are free. A UAV on a base takes off
+        full; an upload that ended updates its device's age. Returns which were on a base (UAVNetworkEnv._release)."""
+        self.busy[freed] = False
+        on_base = np.zeros(freed.shape, dtype=bool)
+        if self._with_batteries or self._with_ages:
+            for b, i in zip(*np.nonzero(freed)):
+                batteries = self._batteries[b]
+                if batteries is not None and batteries.landed[i]:
+                    batteries.takeoff(int(i), self._views[b])
+                    self.grounded[b, i] = False
+                    on_base[b, i] = True
+                elif self._ages[b] is not None:
+                    self._ages[b].uploaded(int(i), float(self.end_s[b, i]))
+        return on_base
+
+    def _land_and_lose(self, b: int) -> None:
+        """Batteries, step 5 of mission b: its landing UAVs go down on their bases, then those whose battery is empty
+        at the slot's end are lost (kept in ``_lost_now``)."""
+        batteries, t = self._batteries[b], float(self.t[b])
+        landing = np.flatnonzero(self._landing[b]).tolist()
+        for i in landing:
+            self._ground(b, i, t + batteries.landing(i, t, self._views[b]))
+            self.grounded[b, i] = True
+        self._drop_targets(b, landing)
+        self._lose(b, batteries.emptied(self._views[b], t))
+
+    def _ground(self, b: int, i: int, until_s: float) -> None:
+        """Mission b's UAV i is on the ground until ``until_s`` (inf: lost; Hovers.ground): busy, uploading and
+        charging nothing; an uplink it had in progress stops (co-channel: its channel is re-rated)."""
+        self.busy[b, i] = True
+        self.end_s[b, i] = until_s
+        self.rate_bps[b, i] = self.charge_uw[b, i] = 0.0
+        if self._co_channel:
+            self._revise(b, self._uplinks[b].drop(i, float(self.t[b])))
+
+    def _drop_targets(self, b: int, uavs: list[int]) -> None:
+        """Mission b's ``uavs`` are grounded: they give up their targets."""
+        if uavs:
+            self.target[b, uavs] = -1
+            self._locate(np.array([b]))
+
+    def _lose(self, b: int, lost: list[int]) -> None:
+        """Mission b's ``lost`` UAVs stop for good and give up their targets; a hover in progress is cut short: what
+        it had not sent or charged yet is taken off what it collected (UAVNetworkEnv._lose)."""
+        t = float(self.t[b])
+        for i in lost:
+            if self.busy[b, i]:
+                bits, uj = self._ahead(b, i, t)
+                self.totals[b, i, _F["data_bits"]] -= bits
+                self.device_bits[b, self.device[b, i]] -= bits
+                self.totals[b, i, _F["harvested_energy_uj"]] -= uj
+                if self._ages[b] is not None:
+                    self._ages[b].uploading[i] = -1
+            self._ground(b, i, np.inf)
+            self.grounded[b, i] = True
+            self._lost_now[b, i] = True
+        self._drop_targets(b, lost)
+
+    def _ahead(self, b: int, i: int, t_s: float) -> tuple[float, float]:
+        """Of mission b's UAV i's hover, the bits still to upload and the uJ still to harvest after ``t_s``
+        (Hovers.ahead)."""
+        left_s = float(self.end_s[b, i]) - t_s
+        if left_s <= 0.0 or left_s == np.inf:
+            return 0.0, 0.0
+        if self._co_channel:
+            uplink = self._uplinks[b].active.get(i)
+            bits = 0.0 if uplink is None else max(uplink.bits_left - uplink.rate_bps * (t_s - uplink.since_s), 0.0)
+        else:
+            bits = self.rate_bps[b, i] * left_s
+        return bits, self.charge_uw[b, i] * left_s
+
     def _jump(self, b: int) -> float:
         """Step 6 for mission b, whose UAVs are all busy: the clock jumps to the earliest hover end, which frees that
-        UAV at once. Returns the jump's N_d in slots (N_d t / dt)."""
+        UAV at once; with batteries it stops where a hovering UAV's battery empties (lost there) and goes on, and with
+        every UAV grounded it runs to the end of the earliest charge or of the mission. Returns the jumps' N_d in
+        slots (N_d t / dt)."""
         cfg = self.config
-        until = float(self.end_s[b].min())
-        jump = until - float(self.t[b])
-        totals = self.totals
-        for i in range(cfg.num_uavs):
-            totals[b, i, _HOVER_S] += jump
-            totals[b, i, _HOVER_J] += self._p_hov_w * jump
-        if jump == cfg.slot_s:
-            self._advance_slot(np.array([b]))
-        elif jump > 0:
-            if self._co_channel:
-                self._revise(b, self._uplinks[b].advance(self.t[b] + jump))
-            arrivals = self._traffic[b].poisson(self.lam_pps[b] * jump).astype(np.float64)
-            np.add(self.backlog[b], arrivals, out=self.backlog[b])
-            self.n_full[b] = np.count_nonzero(self.backlog[b] >= cfg.buffer_capacity_packets)
-            self.t[b] += jump
-            self._move_devices(np.array([b]))
-        done = np.zeros((self.num_envs, cfg.num_uavs), dtype=bool)
-        done[b] = self.end_s[b] <= self.t[b] + _EPS_S
-        self.busy[done] = False
-        self._assign(done)
-        return self.n_full[b] * jump / cfg.slot_s
+        batteries = self._batteries[b]
+        jumped_full = 0.0
+        while self.busy[b].all():
+            first_end = float(self.end_s[b].min())
+            until = first_end if first_end != np.inf else cfg.mission_s
+            t = float(self.t[b])
+            if batteries is not None:
+                until = min(until, t + batteries.hover_left_s(self._views[b], t, self._p_hov_w))
+            jump = until - t
+            for i in range(cfg.num_uavs):
+                if not self.grounded[b, i]:
+                    self.totals[b, i, _HOVER_S] += jump
+                    self.totals[b, i, _HOVER_J] += self._p_hov_w * jump
+            if jump == cfg.slot_s:
+                self._advance_slot(np.array([b]))
+            elif jump > 0:
+                arrivals = self._traffic[b].poisson(self.lam_pps[b] * jump).astype(np.float64)
+                if self._ages[b] is not None and self._ages[b].awaiting:
+                    self._ages[b].arrived(t, arrivals)
+                if self._co_channel:
+                    self._revise(b, self._uplinks[b].advance(t + jump))
+                np.add(self.backlog[b], arrivals, out=self.backlog[b])
+                self.n_full[b] = np.count_nonzero(self.backlog[b] >= cfg.buffer_capacity_packets)
+                self.t[b] += jump
+                self._move_devices(np.array([b]))
+            done = np.zeros(self.busy.shape, dtype=bool)
+            done[b] = self.end_s[b] <= self.t[b] + _EPS_S
+            self._release(done)
+            self._assign(done)
+            jumped_full += self.n_full[b] * jump / cfg.slot_s
+            if batteries is None:
+                break
+            self._lose(b, batteries.emptied(self._views[b], float(self.t[b])))
+            if self.t[b] >= cfg.mission_s - _EPS_S:
+                break
+        return jumped_full
 
-    def _finish(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_]
+    def _finish(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_], extra: NDArray[np.float64] | None
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        return self._finish_data(stepping, busy0) if self._data else self._finish_paper(stepping, busy0)
+        if self._data:
+            return self._finish_data(stepping, busy0, extra)
+        return self._finish_paper(stepping, busy0, extra)
 
-    def _finish_data(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_]
+    def _extra_r3(self, stepping: NDArray[np.bool_]) -> tuple[NDArray[np.float64], NDArray[np.bool_]] | None:
+        """What this step adds to each UAV's r[3] beyond its objective's terms (UAVNetworkEnv._extra_r3):
+        ``-lost_uav_penalty`` for each UAV lost on it, and the age price's share; and the missions it is added in
+        (those with a loss, or all with an age price)."""
+        cfg = self.config
+        lost = self._lost_now & stepping[:, None]
+        where = lost.any(axis=1)
+        if cfg.age_price:
+            where = stepping.copy()
+        if not where.any():
+            return None
+        extra = np.zeros(self.busy.shape)
+        extra[lost] -= cfg.lost_uav_penalty
+        if cfg.age_price:
+            for k in np.flatnonzero(stepping):
+                integral = self._ages[k].integral_s2(float(self.t[k]))
+                share = cfg.age_price * (integral - self._age_integral_s2[k]) / cfg.num_devices / cfg.num_uavs
+                self._age_integral_s2[k] = integral
+                extra[k] = extra[k] - share
+        return extra, where
+
+    def _finish_data(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_], extra: Any
                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """DataReward.finish for every mission: each UAV is paid the bits its uploads sent, the uJ its hovers' devices
         harvested and the J it spent since the last step, less its near collisions on a step it acted."""
@@ -784,13 +970,17 @@ class BatchedUAVNetwork:
                 if uplink is not None:
                     ahead[b, i] = max(uplink.bits_left - uplink.rate_bps * (self.t[b] - uplink.since_s), 0.0)
         else:
-            ahead = np.where(going, self.rate_bps * left_s, 0.0)
+            ahead = np.multiply(self.rate_bps, left_s, out=np.zeros_like(left_s), where=going)
         bits = totals[..., _F["data_bits"]] - ahead
-        uj = totals[..., _F["harvested_energy_uj"]] - np.where(going, self.charge_uw * left_s, 0.0)
+        uj = totals[..., _F["harvested_energy_uj"]] - np.multiply(self.charge_uw, left_s, out=np.zeros_like(left_s),
+                                                                  where=going)
         joules = totals[..., _FLIGHT_J] + totals[..., _HOVER_J]
         collisions = np.where(busy0, 0, self._close) if n > 1 else np.zeros_like(self._close)
         rows = np.stack(((bits - self.paid[..., 0]) * 1e-6, uj - self.paid[..., 1], (self.paid[..., 2] - joules) * 1e-3,
                          -collisions.astype(np.float64)), axis=-1)
+        if extra is not None:
+            values, where = extra
+            rows[where, :, 3] += values[where]
         self.paid[stepping] = np.stack((bits, uj, joules), axis=-1)[stepping]
         w_mbit, w_uj, w_kj, w_close = self.reward_weights
         scalars = w_mbit * rows[..., 0] + w_uj * rows[..., 1] + w_kj * rows[..., 2] + w_close * rows[..., 3]
@@ -802,7 +992,7 @@ class BatchedUAVNetwork:
             return np.repeat(team_row[:, None, :], n, axis=1), np.repeat(team_scalar[:, None], n, axis=1)
         return rows, scalars
 
-    def _finish_paper(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_]
+    def _finish_paper(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_], extra: Any
                       ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """PaperReward.finish for every mission: the shared ``-5 N_d`` to the UAVs that acted, the scalars ``w . r``,
         the team's (``team_reward``: every UAV's row), and the returns."""
@@ -813,6 +1003,9 @@ class BatchedUAVNetwork:
         acted = (~busy0).sum(axis=1)
         free = ~busy0 & stepping[:, None]
         rows[..., 3][free] += np.broadcast_to(shared[:, None], free.shape)[free]
+        if extra is not None:
+            values, where = extra
+            rows[where, :, 3] += values[where]
         w_dc, w_eh, w_ec, w_aux = self.reward_weights
         scalars = w_dc * rows[..., 0] + w_eh * rows[..., 1] + w_ec * rows[..., 2] + w_aux * rows[..., 3]
         team_scalar = _ordered_sum(scalars) - w_aux * (np.maximum(acted, 1) - 1) * shared
@@ -832,6 +1025,11 @@ class BatchedUAVNetwork:
                  cfg.num_channels)
         if self._learned and len(missions):
             self._obs[missions, :, self._candidates_part] = self._candidate_features(missions)
+        if self._with_batteries:  # [level / capacity, offset to the nearest base / (X, Y)] (batteries.py)
+            area = (cfg.area_width_m, cfg.area_height_m)
+            for k in missions:
+                self._obs[k, :, self._battery_part] = self._batteries[k].columns(
+                    self.pos[k].tolist(), area, self._views[k], float(self.t[k]))
 
     def _candidate_features(self, missions: NDArray[np.int64]) -> NDArray[np.float64]:
         """'learned': each UAV's K nearest devices (horizontally, nearest first), kept for the next step's choice, as
@@ -904,7 +1102,13 @@ class BatchedUAVNetwork:
 
     def _infos(self, episodes: dict[int, dict], vectors: NDArray[np.float32] | None = None) -> dict[str, Any]:
         n = self.config.num_uavs
+        persistent = {}
+        if self._with_batteries:
+            persistent = {"battery_fraction": self._obs[:, :, self._battery_part.start].astype(np.float64),
+                          "landed": np.array([m.landed for m in self._batteries]),
+                          "lost": np.array([m.lost for m in self._batteries])}
         return {
+            **persistent,
             "reward_vector": np.zeros((self.num_envs, n, 4), np.float32) if vectors is None else vectors,
             "target": self.target.copy(), "busy": self.busy.copy(),
             **{key: value.copy() for key, value in self._hover.items()},
