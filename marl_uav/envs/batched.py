@@ -626,7 +626,7 @@ class BatchedUAVNetwork:
         self._move_devices(missions)
 
     def _refill(self, b: int) -> None:
-        self._blocks[b] = self._sampler[b].draw(self._traffic[b], ARRIVAL_BLOCK)
+        self._sampler[b].draw(self._traffic[b], ARRIVAL_BLOCK, out=self._blocks[b])
         self._block_row[b] = 0
 
     def _move_devices(self, missions: NDArray[np.int64]) -> None:

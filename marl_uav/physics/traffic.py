@@ -7,6 +7,7 @@ keeps each device's unclipped *backlog* and reads the buffer as min(backlog, L_m
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -78,13 +79,23 @@ class SlotArrivals:
         flat = (np.minimum(cdf, 1.5) + rows).ravel()
         self._guide = np.searchsorted(flat, (k[None, :] / support + rows).ravel(), side="right")
 
-    def draw(self, rng: np.random.Generator, num_slots: int) -> NDArray[np.float64]:
-        """Arrivals of shape (num_slots, J), each row one slot's Poisson counts."""
+    def draw(self, rng: np.random.Generator, num_slots: int, out: NDArray | None = None) -> NDArray:
+        """Arrivals of shape (num_slots, J), each row one slot's Poisson counts: float64, or written into ``out``
+        (any numeric dtype that holds the counts) and returned."""
         u = rng.random((num_slots, len(self._base)))
-        index = self._guide[(u * self._support).astype(np.intp) + self._base]
-        flat_u, flat_index = u.ravel(), index.ravel()
-        pending = np.flatnonzero(flat_u >= self._cdf[flat_index])
-        while len(pending):
-            flat_index[pending] += 1
-            pending = pending[flat_u[pending] >= self._cdf[flat_index[pending]]]
-        return np.subtract(index, self._base, dtype=np.float64)
+        if out is None:
+            out = np.empty(u.shape)
+        _invert(u, self._guide, self._cdf, self._base, self._support, out)
+        return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _invert(u, guide, cdf, base, support, out):
+    """The guide-table search of each uniform ``u[s, j]`` in device j's CDF: the first k with u < cdf[j, k]."""
+    for s in range(u.shape[0]):
+        for j in range(u.shape[1]):
+            x = u[s, j]
+            index = guide[int(x * support) + base[j]]
+            while x >= cdf[index]:
+                index += 1
+            out[s, j] = index - base[j]
