@@ -478,8 +478,11 @@ class BatchedUAVNetwork:
         slot_full = self.n_full.astype(np.float64)
         jumped_full = np.zeros(b)
         jumping = np.flatnonzero(stepping & self.busy.all(axis=1))
-        for k in jumping:
-            jumped_full[k] = self._jump(int(k))
+        if len(jumping) and self._with_batteries:
+            for k in jumping:
+                jumped_full[k] = self._jump(int(k))
+        elif len(jumping):
+            jumped_full[jumping] = self._jump_once(jumping)
         self.overflow[stepping] += (slot_full + jumped_full)[stepping]
         # 7. Truncation, rewards, observations and infos.
         self.cycles[stepping] += 1
@@ -883,6 +886,40 @@ class BatchedUAVNetwork:
         else:
             bits = self.rate_bps[b, i] * left_s
         return bits, self.charge_uw[b, i] * left_s
+
+    def _jump_once(self, missions: NDArray[np.int64]) -> NDArray[np.float64]:
+        """Step 6 without batteries for ``missions``, whose UAVs are all busy: the clock jumps to each one's earliest
+        hover end, which frees that UAV at once (one jump each: :meth:`_jump`'s first round, over the missions at
+        once). Returns each jump's N_d in slots (N_d t / dt)."""
+        cfg = self.config
+        t0 = self.t[missions]
+        jump = self.end_s[missions].min(axis=1) - t0
+        self.totals[missions, :, _HOVER_S] += jump[:, None]
+        self.totals[missions, :, _HOVER_J] += self._p_hov_w * jump[:, None]
+        slot = jump == cfg.slot_s
+        if slot.any():
+            self._advance_slot(missions[slot])
+        drawn = ~slot & (jump > 0)
+        if drawn.any():
+            some, spans = missions[drawn], jump[drawn]
+            means = self.lam_pps[some] * spans[:, None]
+            arrivals = np.empty(means.shape)
+            for r, k in enumerate(some):
+                arrivals[r] = self._traffic[k].poisson(means[r])
+                if self._with_ages and self._ages[k].awaiting:
+                    self._ages[k].arrived(float(self.t[k]), arrivals[r])
+                if self._co_channel:
+                    self._revise(int(k), self._uplinks[k].advance(self.t[k] + spans[r]))
+            backlog = self.backlog[some] + arrivals
+            self.backlog[some] = backlog
+            self.n_full[some] = np.count_nonzero(backlog >= cfg.buffer_capacity_packets, axis=1)
+            self.t[some] += spans
+            self._move_devices(some)
+        done = np.zeros(self.busy.shape, dtype=bool)
+        done[missions] = self.end_s[missions] <= self.t[missions, None] + _EPS_S
+        self._release(done)
+        self._assign(done)
+        return self.n_full[missions] * jump / cfg.slot_s
 
     def _jump(self, b: int) -> float:
         """Step 6 for mission b, whose UAVs are all busy: the clock jumps to the earliest hover end, which frees that
