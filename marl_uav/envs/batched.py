@@ -39,7 +39,7 @@ Options
 from __future__ import annotations
 
 from functools import partial
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping, NamedTuple, Sequence
 
 import numba
 import numpy as np
@@ -71,194 +71,379 @@ _F = {name: k for k, name in enumerate(PER_UAV_FIELDS)}
 _FLIGHT_S, _FLIGHT_J = _F["flight_time_s"], _F["flight_energy_j"]
 _HOVER_S, _HOVER_J = _F["hover_time_s"], _F["hover_energy_j"]
 _REJECTED, _CLOSE = _F["rejected_moves"], _F["near_collisions"]
+_DATA_BITS, _HARVESTED, _RETURN = _F["data_bits"], _F["harvested_energy_uj"], _F["return"]
 
-#: The options this core covers: field -> the values it takes (anything else is refused, naming the field).
 
 _jit = partial(numba.njit, cache=True, nogil=True)
 
+# Columns of the packed per-UAV arrays (B, N, .): the class names each as a view (``self.pos``, ``self.busy``, ...),
+# and the kernels take the packed arrays, so that a call passes a few arrays rather than dozens.
+_X, _Y, _ALT, _TX, _TY, _X0, _Y0, _END, _CARRY, _POWER, _RATE, _CHARGE, _HRATE, _HDUR = range(14)
+_NREJ, _TARGET, _CHANNEL, _DEVICE, _NEAR, _HDEV, _HCHARGED = range(7)
+_BUSY, _BUSY0, _GROUNDED, _ARRIVED, _LANDING, _LOST = range(6)
+# Columns of the packed per-mission arrays (B, .).
+_T, _NEXT_MOVE, _OVERFLOW, _TEAM_RETURN = range(4)
+_NFULL, _CYCLES, _PAIRS, _BLOCK_ROW, _STAGE, _OVER = range(6)
+#: What the slot kernel did with a mission (``_STAGE``): to be flown, flown (its clock not yet run), run to the
+#: point where its mobile devices step, checked with events left to the step's Python, or finished.
+_TO_FLY, _FLOWN, _TO_MOVE, _EVENTS, _FINISHED = range(5)
+
+
+class _Slot(NamedTuple):
+    """The config's constants the slot kernels read (units as in EnvConfig)."""
+
+    dt: float
+    max_speed: float
+    width: float
+    height: float
+    p_hov: float
+    three_d: bool
+    climb_mps: float
+    low_m: float
+    high_m: float
+    weight_n: float
+    segment: bool
+    dc_r2: float
+    base_r2: float
+    dist_coef: float
+    rej_coef: float
+    safety2: float
+    collision_coef: float
+    capacity: float
+    interval_s: float
+    mission_s: float
+    max_cycles: int  # 0: none
+    overflow_coef: float
+    team_reward: bool
+    data: bool
+    w0: float
+    w1: float
+    w2: float
+    w3: float
+    num_devices: int
+    high_for_obs: float
+    channel_load: bool
+    load_at: int
+    num_channels: int
+    stop_after_fly: bool  # co-channel uplinks or ages: the step's Python runs between the flight and the traffic
+    finishable: bool  # a mission without events may be paid and observed in the kernel
+
 
 @_jit
-def _fly(active, busy, grounded, speed, yaw, climb, carry, pos, alt, nrej, power, totals, table_w, dt, max_speed,
-         width, height, p_hov, three_d, climb_mps, low_m, high_m, weight_n):
-    """Step 1 of a slot: every free UAV of an active mission flies ``speed * V_max`` along ``yaw * pi`` for ``dt``
-    (plus its ``carry``, the time since its upload ended under 'exact' release), climbing in 3-D, or stays at
-    hover power if that would leave the area; busy UAVs hover the slot (grounded ones draw nothing). Writes ``pos``, ``alt``, ``nrej``,
-    ``power`` (W) and the flight and hover totals, as UAVNetworkEnv.step does UAV by UAV."""
+def _fly_mission(b, uf, ui, ub, totals, action, table_w, c):
+    """Step 1 for mission b: every free UAV flies ``speed * V_max`` along ``yaw * pi`` for ``dt`` (plus its carry,
+    the time since its upload ended under 'exact' release), climbing in 3-D (action[2]), or stays at hover power if
+    that would leave the area; busy UAVs hover the slot (grounded ones draw nothing). Writes the positions, N_f,
+    the power (W) and the flight and hover totals, as UAVNetworkEnv.step did UAV by UAV."""
     intervals = len(table_w) - 1
-    for b in range(busy.shape[0]):
-        if not active[b]:
+    for i in range(ub.shape[1]):
+        ub[b, i, _BUSY0] = ub[b, i, _BUSY]
+        uf[b, i, _X0] = uf[b, i, _X]
+        uf[b, i, _Y0] = uf[b, i, _Y]
+        ui[b, i, _HDEV] = -1
+        ui[b, i, _HCHARGED] = 0
+        uf[b, i, _HRATE] = uf[b, i, _HDUR] = 0.0
+        if ub[b, i, _BUSY]:
+            if not ub[b, i, _GROUNDED]:
+                totals[b, i, _HOVER_S] += c.dt
+                totals[b, i, _HOVER_J] += c.p_hov * c.dt
+            uf[b, i, _POWER] = 0.0
             continue
-        for i in range(busy.shape[1]):
-            if busy[b, i]:
-                if not grounded[b, i]:
-                    totals[b, i, _HOVER_S] += dt
-                    totals[b, i, _HOVER_J] += p_hov * dt
-                power[b, i] = 0.0
-                continue
-            flown_s = dt + carry[b, i] if carry[b, i] else dt
-            carry[b, i] = 0.0
-            v = speed[b, i]
-            step_m = v * max_speed * flown_s
-            heading = yaw[b, i] * np.pi
-            x = pos[b, i, 0] + step_m * np.cos(heading)
-            y = pos[b, i, 1] + step_m * np.sin(heading)
-            if -_EPS_M <= x <= width + _EPS_M and -_EPS_M <= y <= height + _EPS_M:
-                pos[b, i, 0] = min(max(x, 0.0), width)
-                pos[b, i, 1] = min(max(y, 0.0), height)
-                nrej[b, i] = 0
-                at = v * intervals
-                k = min(int(at), intervals - 1)
-                lo = table_w[k]
-                p = lo + (at - k) * (table_w[k + 1] - lo)
-                if three_d:  # the climb, clipped to the bounds, costs W V_z going up (flight.py)
-                    h0 = alt[b, i]
-                    h = min(max(h0 + climb[b, i] * climb_mps * flown_s, low_m), high_m)
-                    alt[b, i] = h
-                    p = p + weight_n * max((h - h0) / flown_s, 0.0)
-            else:
-                nrej[b, i] += 1
-                p = p_hov
-                totals[b, i, _REJECTED] += 1
-            power[b, i] = p
-            totals[b, i, _FLIGHT_S] += flown_s
-            totals[b, i, _FLIGHT_J] += p * flown_s
+        carry = uf[b, i, _CARRY]
+        flown_s = c.dt + carry if carry else c.dt
+        uf[b, i, _CARRY] = 0.0
+        v = action[b, i, 0]
+        step_m = v * c.max_speed * flown_s
+        heading = action[b, i, 1] * np.pi
+        x = uf[b, i, _X] + step_m * np.cos(heading)
+        y = uf[b, i, _Y] + step_m * np.sin(heading)
+        if -_EPS_M <= x <= c.width + _EPS_M and -_EPS_M <= y <= c.height + _EPS_M:
+            uf[b, i, _X] = min(max(x, 0.0), c.width)
+            uf[b, i, _Y] = min(max(y, 0.0), c.height)
+            ui[b, i, _NREJ] = 0
+            at = v * intervals
+            k = min(int(at), intervals - 1)
+            lo = table_w[k]
+            p = lo + (at - k) * (table_w[k + 1] - lo)
+            if c.three_d:  # the climb, clipped to the bounds, costs W V_z going up (flight.py)
+                h0 = uf[b, i, _ALT]
+                h = min(max(h0 + action[b, i, 2] * c.climb_mps * flown_s, c.low_m), c.high_m)
+                uf[b, i, _ALT] = h
+                p = p + c.weight_n * max((h - h0) / flown_s, 0.0)
+        else:
+            ui[b, i, _NREJ] += 1
+            p = c.p_hov
+            totals[b, i, _REJECTED] += 1
+        uf[b, i, _POWER] = p
+        totals[b, i, _FLIGHT_S] += flown_s
+        totals[b, i, _FLIGHT_J] += p * flown_s
 
 
 @_jit
-def _add_arrivals(missions, rows, blocks, backlog, n_full, t, duration_s, capacity):
-    """The slot's traffic for ``missions``: row ``rows[b]`` of each one's block of arrivals joins its backlog; N_d
-    is counted again and the clock runs ``duration_s``."""
-    for b in missions:
-        r = rows[b]
-        count = 0
-        for j in range(backlog.shape[1]):
-            backlog[b, j] += blocks[b, r, j]
-            if backlog[b, j] >= capacity:
-                count += 1
-        rows[b] = r + 1
-        n_full[b] = count
-        t[b] += duration_s
+def _arrivals_mission(b, mf, mi, blocks, backlog, duration_s, capacity):
+    """Mission b's slot of traffic: the next row of its block of arrivals joins its backlog; N_d is counted again and
+    the clock runs ``duration_s``."""
+    r = mi[b, _BLOCK_ROW]
+    count = 0
+    for j in range(backlog.shape[1]):
+        backlog[b, j] += blocks[b, r, j]
+        if backlog[b, j] >= capacity:
+            count += 1
+    mi[b, _BLOCK_ROW] = r + 1
+    mi[b, _NFULL] = count
+    mf[b, _T] += duration_s
 
 
 @_jit
-def _check_arrivals(active, busy, start, pos, target_xy, nrej, power, rows, arrived, landing, speed, bases, base_r2,
-                    segment, radius2, width, height, dist_coef, rej_coef):
-    """Step 3: a free UAV within D_dc of its target at the slot's end (or, ``segment``, anywhere on its path, where
-    it then stops) arrives, unless it ended the slot at speed 0 within ``base_r2`` of one of ``bases`` (none
-    without batteries): then it lands. Each free UAV's reward row gets ``-P`` and the distance and rejection
-    terms."""
-    for b in range(busy.shape[0]):
-        if not active[b]:
+def _check_mission(b, uf, ui, ub, rows, action, bases, c):
+    """Step 3 for mission b: a free UAV within D_dc of its target at the slot's end (or, ``segment``, anywhere on
+    its path, where it then stops) arrives, unless it ended the slot at speed 0 on a base (batteries): then it
+    lands. Each free UAV's reward row gets ``-P`` and the distance and rejection terms."""
+    for i in range(ub.shape[1]):
+        ub[b, i, _ARRIVED] = ub[b, i, _LANDING] = False
+        rows[b, i, 0] = rows[b, i, 1] = rows[b, i, 2] = rows[b, i, 3] = 0.0
+        if ub[b, i, _BUSY0]:
             continue
-        for i in range(busy.shape[1]):
-            arrived[b, i] = landing[b, i] = False
-            rows[b, i, 0] = rows[b, i, 1] = rows[b, i, 2] = rows[b, i, 3] = 0.0
-            if busy[b, i]:
-                continue
-            x, y = pos[b, i, 0], pos[b, i, 1]
-            tx, ty = target_xy[b, i, 0], target_xy[b, i, 1]
-            if segment:
-                x0, y0 = start[b, i, 0], start[b, i, 1]
-                px, py = x - x0, y - y0
-                length2 = px * px + py * py
-                frac = min(max(((tx - x0) * px + (ty - y0) * py) / length2, 0.0), 1.0) if length2 > 0 else 0.0
-                cx, cy = x0 + frac * px, y0 + frac * py
-                if (tx - cx) ** 2 + (ty - cy) ** 2 <= radius2:
-                    pos[b, i, 0], pos[b, i, 1] = cx, cy
-                    x, y = cx, cy
-            gx, gy = tx - x, ty - y
-            on_base = False
-            if speed[b, i] == 0.0:
-                for c in range(bases.shape[0]):
-                    bx, by = bases[c, 0] - x, bases[c, 1] - y
-                    if bx * bx + by * by <= base_r2:
-                        on_base = True
-            if on_base:
-                landing[b, i] = True
-            else:
-                arrived[b, i] = gx * gx + gy * gy <= radius2
-            rows[b, i, 2] = -power[b, i]
-            rows[b, i, 3] = -dist_coef * (abs(gx) / width + abs(gy) / height) - rej_coef * nrej[b, i]
+        x, y = uf[b, i, _X], uf[b, i, _Y]
+        tx, ty = uf[b, i, _TX], uf[b, i, _TY]
+        if c.segment:
+            x0, y0 = uf[b, i, _X0], uf[b, i, _Y0]
+            px, py = x - x0, y - y0
+            length2 = px * px + py * py
+            frac = min(max(((tx - x0) * px + (ty - y0) * py) / length2, 0.0), 1.0) if length2 > 0 else 0.0
+            cx, cy = x0 + frac * px, y0 + frac * py
+            if (tx - cx) ** 2 + (ty - cy) ** 2 <= c.dc_r2:
+                uf[b, i, _X], uf[b, i, _Y] = cx, cy
+                x, y = cx, cy
+        gx, gy = tx - x, ty - y
+        on_base = False
+        if action[b, i, 0] == 0.0:
+            for k in range(bases.shape[0]):
+                bx, by = bases[k, 0] - x, bases[k, 1] - y
+                if bx * bx + by * by <= c.base_r2:
+                    on_base = True
+        if on_base:
+            ub[b, i, _LANDING] = True
+        else:
+            ub[b, i, _ARRIVED] = gx * gx + gy * gy <= c.dc_r2
+        rows[b, i, 2] = -uf[b, i, _POWER]
+        rows[b, i, 3] = -c.dist_coef * (abs(gx) / c.width + abs(gy) / c.height) - c.rej_coef * ui[b, i, _NREJ]
 
 
 @_jit
-def _near_collisions(active, busy, grounded, pos, alt, three_d, rows, counts, totals, pairs, safety2, coef):
-    """Step 4: near collisions at the slot's end (3-D distance in 3-D) between UAVs not on the ground, counted for
-    both UAVs of a pair (the team counts pairs once), kept in ``counts`` and paid in r_aux by the UAVs that
+def _collide_mission(b, uf, ui, ub, mi, rows, totals, c):
+    """Step 4 for mission b: near collisions at the slot's end (3-D distance in 3-D) between UAVs not on the
+    ground, counted for both UAVs of a pair (the team counts pairs once) and paid in r_aux by the UAVs that
     acted."""
-    n = busy.shape[1]
-    for b in range(busy.shape[0]):
-        if not active[b]:
-            continue
-        total = 0
-        for i in range(n):
-            count = 0
-            for k in range(n):
-                if k != i and not grounded[b, i] and not grounded[b, k]:
-                    dx = pos[b, i, 0] - pos[b, k, 0]
-                    dy = pos[b, i, 1] - pos[b, k, 1]
-                    d2 = dx * dx + dy * dy
-                    if three_d:
-                        dz = alt[b, i] - alt[b, k]
-                        d2 = d2 + dz * dz
-                    if d2 < safety2:
-                        count += 1
-            counts[b, i] = count
-            total += count
-            if count:
-                totals[b, i, _CLOSE] += count
-                if not busy[b, i]:
-                    rows[b, i, 3] -= coef * count
-        pairs[b] += total // 2
+    n = ub.shape[1]
+    total = 0
+    for i in range(n):
+        count = 0
+        for k in range(n):
+            if k != i and not ub[b, i, _GROUNDED] and not ub[b, k, _GROUNDED]:
+                dx = uf[b, i, _X] - uf[b, k, _X]
+                dy = uf[b, i, _Y] - uf[b, k, _Y]
+                d2 = dx * dx + dy * dy
+                if c.three_d:
+                    dz = uf[b, i, _ALT] - uf[b, k, _ALT]
+                    d2 = d2 + dz * dz
+                if d2 < c.safety2:
+                    count += 1
+        ui[b, i, _NEAR] = count
+        total += count
+        if count:
+            totals[b, i, _CLOSE] += count
+            if not ub[b, i, _BUSY0]:
+                rows[b, i, 3] -= c.collision_coef * count
+    mi[b, _PAIRS] += total // 2
 
 
 @_jit
-def _observe(missions, pos, alt, target_xy, nrej, n_full, busy, channel, obs, sx, sy, width, height, num_devices,
-             three_d, high_m, channel_load, load_at, num_channels):
-    """The observations of ``missions`` (UAVNetworkEnv's layout, layouts.py): ``[dx/X, dy/Y, x/X, y/Y, N_f/400,
-    N_d/J]`` (and ``h / altitude_max_m`` in 3-D), each other UAV's offset over (X, Y) (and its height difference
-    over ``altitude_max_m``), and with learned channels each channel's hovering UAVs / N from ``load_at``; in
-    float32. The candidates' features ('learned' association) are written apart (:meth:`_candidate_features`)."""
-    n = pos.shape[1]
-    load = np.zeros(num_channels, dtype=np.int64)
-    for b in missions:
-        nd = n_full[b] / num_devices
-        if channel_load:
-            load[:] = 0
-            for k in range(n):
-                if busy[b, k]:
-                    load[channel[b, k]] += 1
+def _pay_mission(b, uf, ui, ub, mf, mi, rows, scalars, totals, paid, extra, has_extra, ahead, own_ahead, c):
+    """Step 7's reward for mission b, by its objective (rewards.py): under 'paper' the shared ``-5 N_d`` to the UAVs
+    that acted; under 'data' each UAV's Mbit sent, uJ harvested and kJ spent since the last step, less its near
+    collisions on a step it acted (``ahead``: the bits of a hover still to send, unless ``own_ahead``: its rate
+    times its time left). Then ``extra`` (a lost UAV's penalty, the age price) on r[3], the scalars ``w . r``, the
+    team's (with ``team_reward`` every UAV's row) and the returns."""
+    n = ub.shape[1]
+    t = mf[b, _T]
+    acted = 0
+    shared = -c.overflow_coef * mi[b, _NFULL]
+    for i in range(n):
+        if not ub[b, i, _BUSY0]:
+            acted += 1
+    if c.data:
         for i in range(n):
-            x, y = pos[b, i, 0], pos[b, i, 1]
-            obs[b, i, 0] = (target_xy[b, i, 0] - x) * sx
-            obs[b, i, 1] = (target_xy[b, i, 1] - y) * sy
-            obs[b, i, 2] = x * sx
-            obs[b, i, 3] = y * sy
-            obs[b, i, 4] = nrej[b, i] / REJECTED_MOVES_SCALE
-            obs[b, i, 5] = nd
-            c = 6
-            if three_d:
-                obs[b, i, 6] = alt[b, i] / high_m
-                c = 7
-            for k in range(n):
-                if k != i:
-                    obs[b, i, c] = (pos[b, k, 0] - x) / width
-                    obs[b, i, c + 1] = (pos[b, k, 1] - y) / height
-                    c += 2
-                    if three_d:
-                        obs[b, i, c] = (alt[b, k] - alt[b, i]) / high_m
-                        c += 1
-            if channel_load:
-                for ch in range(num_channels):
-                    obs[b, i, load_at + ch] = load[ch] / n
+            left_s = uf[b, i, _END] - t
+            going = left_s > 0.0 and left_s != np.inf
+            bits_ahead = 0.0
+            uj_ahead = 0.0
+            if going:
+                bits_ahead = uf[b, i, _RATE] * left_s if own_ahead else ahead[b, i]
+                uj_ahead = uf[b, i, _CHARGE] * left_s
+            bits = totals[b, i, _DATA_BITS] - bits_ahead
+            uj = totals[b, i, _HARVESTED] - uj_ahead
+            joules = totals[b, i, _FLIGHT_J] + totals[b, i, _HOVER_J]
+            collisions = ui[b, i, _NEAR] if n > 1 and not ub[b, i, _BUSY0] else 0
+            rows[b, i, 0] = (bits - paid[b, i, 0]) * 1e-6
+            rows[b, i, 1] = uj - paid[b, i, 1]
+            rows[b, i, 2] = (paid[b, i, 2] - joules) * 1e-3
+            rows[b, i, 3] = -float(collisions)
+            paid[b, i, 0], paid[b, i, 1], paid[b, i, 2] = bits, uj, joules
+    else:
+        for i in range(n):
+            if not ub[b, i, _BUSY0]:
+                rows[b, i, 3] += shared
+    if has_extra:
+        for i in range(n):
+            rows[b, i, 3] += extra[b, i]
+    team = 0.0
+    for i in range(n):
+        s = c.w0 * rows[b, i, 0] + c.w1 * rows[b, i, 1] + c.w2 * rows[b, i, 2] + c.w3 * rows[b, i, 3]
+        scalars[b, i] = s
+        team += s
+        totals[b, i, _RETURN] += s
+    if not c.data:
+        team = team - c.w3 * (max(acted, 1) - 1) * shared
+    mf[b, _TEAM_RETURN] += team
+    if c.team_reward:
+        for col in range(4):
+            total = 0.0
+            for i in range(n):
+                total += rows[b, i, col]
+            rows[b, 0, col] = total
+        if not c.data:
+            rows[b, 0, 3] -= (max(acted, 1) - 1) * shared
+        for i in range(n):
+            scalars[b, i] = team
+            for col in range(4):
+                rows[b, i, col] = rows[b, 0, col]
 
 
-def _ordered_sum(columns: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Sum over the last axis, left to right (Python's ``sum`` of a list: numpy's pairwise sum rounds otherwise)."""
-    total = np.add(0.0, columns[..., 0])  # 0 + x, as sum() starts: -0.0 becomes 0.0
-    for k in range(1, columns.shape[-1]):
-        total += columns[..., k]
-    return total
+@_jit
+def _observe_mission(b, uf, ui, ub, mi, obs, vectors, rows, c):
+    """Mission b's observations (UAVNetworkEnv's layout, layouts.py) in float32: ``[dx/X, dy/Y, x/X, y/Y, N_f/400,
+    N_d/J]`` (and ``h / altitude_max_m`` in 3-D), each other UAV's offset over (X, Y) (and its height difference
+    over ``altitude_max_m``), with learned channels each channel's hovering UAVs / N from ``load_at``; and its
+    reward rows as float32 ``vectors``. The candidates' and the batteries' parts are written by the class."""
+    n = ub.shape[1]
+    sx, sy = 1.0 / c.width, 1.0 / c.height
+    nd = mi[b, _NFULL] / c.num_devices
+    for i in range(n):
+        x, y = uf[b, i, _X], uf[b, i, _Y]
+        obs[b, i, 0] = (uf[b, i, _TX] - x) * sx
+        obs[b, i, 1] = (uf[b, i, _TY] - y) * sy
+        obs[b, i, 2] = x * sx
+        obs[b, i, 3] = y * sy
+        obs[b, i, 4] = ui[b, i, _NREJ] / REJECTED_MOVES_SCALE
+        obs[b, i, 5] = nd
+        at = 6
+        if c.three_d:
+            obs[b, i, 6] = uf[b, i, _ALT] / c.high_for_obs
+            at = 7
+        for k in range(n):
+            if k != i:
+                obs[b, i, at] = (uf[b, k, _X] - x) / c.width
+                obs[b, i, at + 1] = (uf[b, k, _Y] - y) / c.height
+                at += 2
+                if c.three_d:
+                    obs[b, i, at] = (uf[b, k, _ALT] - uf[b, i, _ALT]) / c.high_for_obs
+                    at += 1
+        if c.channel_load:
+            for ch in range(c.num_channels):
+                load = 0
+                for k in range(n):
+                    if ub[b, k, _BUSY] and ui[b, k, _CHANNEL] == ch:
+                        load += 1
+                obs[b, i, c.load_at + ch] = load / n
+        for col in range(4):
+            vectors[b, i, col] = rows[b, i, col]
+
+
+@_jit
+def _finish_mission(b, uf, ui, ub, mf, mi, rows, scalars, vectors, obs, totals, paid, extra, has_extra, ahead,
+                    own_ahead, slot_full, jumped_full, c):
+    """Step 7 for mission b: the overflow of the slot (and of a jump), the step count, truncation, the reward and the
+    observations."""
+    mf[b, _OVERFLOW] += slot_full + jumped_full
+    mi[b, _CYCLES] += 1
+    over = mf[b, _T] >= c.mission_s - _EPS_S or (c.max_cycles > 0 and mi[b, _CYCLES] >= c.max_cycles)
+    mi[b, _OVER] = over
+    if over:  # 'exact' release: time left unflown at the end was spent hovering
+        for i in range(ub.shape[1]):
+            carry = uf[b, i, _CARRY]
+            if carry:
+                totals[b, i, _HOVER_S] += carry
+                totals[b, i, _HOVER_J] += c.p_hov * carry
+                uf[b, i, _CARRY] = 0.0
+    _pay_mission(b, uf, ui, ub, mf, mi, rows, scalars, totals, paid, extra, has_extra, ahead, own_ahead, c)
+    _observe_mission(b, uf, ui, ub, mi, obs, vectors, rows, c)
+
+
+@_jit
+def _slot(missions, uf, ui, ub, mf, mi, totals, action, table_w, blocks, backlog, rows, scalars, vectors, obs, paid,
+          bases, c):
+    """A slot of ``missions`` (their ``_STAGE`` says where each starts): flight; the slot's traffic; the arrival
+    checks and near collisions; and, for a mission with no event to handle (no hover starting or ending, no
+    landing, loss or extra reward; ``c.finishable``), its overflow, truncation, reward and observations. A mission
+    stops where the step's Python must act: after the flight (co-channel uplinks or ages), where its mobile devices
+    step, or at its events. Returns how many stopped."""
+    stopped = 0
+    for b in missions:
+        stage = mi[b, _STAGE]
+        if stage == _TO_FLY:
+            _fly_mission(b, uf, ui, ub, totals, action, table_w, c)
+            if c.stop_after_fly:
+                mi[b, _STAGE] = _FLOWN
+                stopped += 1
+                continue
+            stage = _FLOWN
+        if stage == _FLOWN:
+            _arrivals_mission(b, mf, mi, blocks, backlog, c.dt, c.capacity)
+            if mf[b, _NEXT_MOVE] <= mf[b, _T] + _EPS_S:
+                mi[b, _STAGE] = _TO_MOVE
+                stopped += 1
+                continue
+        _check_mission(b, uf, ui, ub, rows, action, bases, c)
+        if ub.shape[1] > 1:
+            _collide_mission(b, uf, ui, ub, mi, rows, totals, c)
+        events = not c.finishable
+        for i in range(ub.shape[1]):
+            if ub[b, i, _ARRIVED] or ub[b, i, _LANDING] or (
+                    ub[b, i, _BUSY0] and uf[b, i, _END] <= mf[b, _T] + _EPS_S):
+                events = True
+        if events:
+            mi[b, _STAGE] = _EVENTS
+            stopped += 1
+            continue
+        _finish_mission(b, uf, ui, ub, mf, mi, rows, scalars, vectors, obs, totals, paid, paid[:, :, 0], False,
+                        paid[:, :, 0], True, float(mi[b, _NFULL]), 0.0, c)
+        mi[b, _STAGE] = _FINISHED
+    return stopped
+
+
+@_jit
+def _add_arrivals(missions, mf, mi, blocks, backlog, duration_s, capacity):
+    """A slot of traffic for each of ``missions`` (a jump of exactly one slot)."""
+    for b in missions:
+        _arrivals_mission(b, mf, mi, blocks, backlog, duration_s, capacity)
+
+
+@_jit
+def _finish(missions, uf, ui, ub, mf, mi, rows, scalars, vectors, obs, totals, paid, extra, has_extra, ahead,
+            own_ahead, slot_full, jumped_full, c):
+    """Step 7 for the ``missions`` whose events the step's Python handled."""
+    for b in missions:
+        _finish_mission(b, uf, ui, ub, mf, mi, rows, scalars, vectors, obs, totals, paid, extra, has_extra[b], ahead,
+                        own_ahead, slot_full[b], jumped_full[b], c)
+        mi[b, _STAGE] = _FINISHED
+
+
+@_jit
+def _observe(missions, uf, ui, ub, mi, obs, vectors, rows, c):
+    """Observations (and float32 reward rows) of ``missions``: after a reset."""
+    for b in missions:
+        _observe_mission(b, uf, ui, ub, mi, obs, vectors, rows, c)
 
 
 class _Totals:
@@ -342,47 +527,62 @@ class BatchedUAVNetwork:
         self._block_row = np.full(b, ARRIVAL_BLOCK, dtype=np.int64)
         self._moves = np.zeros((b, MOVE_BLOCK, m, 2))
         self._move_row = np.full(b, MOVE_BLOCK, dtype=np.int64)
-        self.pos = np.zeros((b, n, 2))
-        self.alt = np.full((b, n), cfg.altitude_m)
-        self.carry_s = np.zeros((b, n))  # 'exact' release: time since the upload ended, flown by the next move
-        self.channel = np.zeros((b, n), dtype=np.int64)
-        self.rate_bps = np.zeros((b, n))  # of each UAV's (last) hover, at its start
-        self.charge_uw = np.zeros((b, n))  # harvested power of each UAV's hover, summed over the devices it charges
+        # The UAVs' and the missions' state, packed for the kernels; each part is named by a view.
+        self._uf = uf = np.zeros((b, n, 14))
+        self._ui = ui = np.zeros((b, n, 7), dtype=np.int64)
+        self._ub = ub = np.zeros((b, n, 6), dtype=bool)
+        self._mf = mf = np.zeros((b, 4))
+        self._mi = mi = np.zeros((b, 6), dtype=np.int64)
+        self.pos, self.target_xy = uf[:, :, _X:_Y + 1], uf[:, :, _TX:_TY + 1]
+        self.alt = uf[:, :, _ALT]
+        self.end_s = uf[:, :, _END]  # when each busy UAV's upload (or stay on a base) ends
+        self.carry_s = uf[:, :, _CARRY]  # 'exact' release: time since the upload ended, flown by the next move
+        self.rate_bps = uf[:, :, _RATE]  # of each UAV's (last) hover, at its start
+        self.charge_uw = uf[:, :, _CHARGE]  # harvested power of each UAV's hover, summed over the devices it charges
+        self.nrej, self.target, self.channel = ui[:, :, _NREJ], ui[:, :, _TARGET], ui[:, :, _CHANNEL]
+        self.device = ui[:, :, _DEVICE]  # the device of each UAV's (last) hover
+        self._close = ui[:, :, _NEAR]
+        self.busy, self._busy0 = ub[:, :, _BUSY], ub[:, :, _BUSY0]
+        self.grounded = ub[:, :, _GROUNDED]  # on a base or lost (batteries): busy, drawing nothing
+        self._arrived, self._landing, self._lost_now = ub[:, :, _ARRIVED], ub[:, :, _LANDING], ub[:, :, _LOST]
+        self.t, self.next_move_s = mf[:, _T], mf[:, _NEXT_MOVE]
+        self.overflow, self.team_return = mf[:, _OVERFLOW], mf[:, _TEAM_RETURN]
+        self.n_full, self.cycles, self.pairs = mi[:, _NFULL], mi[:, _CYCLES], mi[:, _PAIRS]
+        self._block_row, self._stage, self._over = mi[:, _BLOCK_ROW], mi[:, _STAGE], mi[:, _OVER]
+        self._block_row[:] = ARRIVAL_BLOCK
+        self.target[:] = -1
         self.paid = np.zeros((b, n, 3))  # objective 'data': each UAV's [bits, uJ, J] paid so far
         k = cfg.candidates_k
         self.candidates = np.zeros((b, n, k), dtype=np.int64)  # 'learned': each UAV's K nearest devices, observed
         self.scores = np.zeros((b, n, k))  # 'learned': the scores each UAV last gave its candidates
-        self.nrej = np.zeros((b, n), dtype=np.int64)
-        self.target = np.full((b, n), -1, dtype=np.int64)
-        self.target_xy = np.zeros((b, n, 2))
-        self.busy = np.zeros((b, n), dtype=bool)
-        self.end_s = np.zeros((b, n))
-        self.t = np.zeros(b)
-        self.next_move_s = np.zeros(b)
-        self.n_full = np.zeros(b, dtype=np.int64)
-        self.cycles = np.zeros(b, dtype=np.int64)
         self.totals = np.zeros((b, n, len(PER_UAV_FIELDS)))
         self._views = [_Totals(self.totals[k]) for k in range(b)]
-        self.grounded = np.zeros((b, n), dtype=bool)  # on a base or lost (batteries): busy, drawing nothing
-        self.device = np.full((b, n), -1, dtype=np.int64)  # the device of each UAV's (last) hover
         self.device_bits = np.zeros((b, j))
-        self.overflow = np.zeros(b)
-        self.pairs = np.zeros(b, dtype=np.int64)
-        self.team_return = np.zeros(b)
         self.active = np.zeros(b, dtype=bool)  # the mission's episode is running
         self._ended = np.zeros(b, dtype=bool)  # it ended on the last step: reset on this one
         self._has_reset = False
-        # Per-step scratch.
-        self._power = np.zeros((b, n))
+        # Per-step outputs and scratch.
         self._rows = np.zeros((b, n, 4))
-        self._arrived = np.zeros((b, n), dtype=bool)
-        self._landing = np.zeros((b, n), dtype=bool)
-        self._lost_now = np.zeros((b, n), dtype=bool)
-        self._close = np.zeros((b, n), dtype=np.int64)
-        self._no_climb = np.zeros((b, n))
+        self._scalars = np.zeros((b, n))
+        self._vectors = np.zeros((b, n, 4), dtype=np.float32)
         self._obs = np.zeros((b, n) + self.single_observation_space.shape, dtype=np.float32)
-        self._hover = {"hover_device": np.full((b, n), -1, dtype=np.int64), "hover_rate_bps": np.zeros((b, n)),
-                       "hover_duration_s": np.zeros((b, n)), "hover_charged_devices": np.zeros((b, n), dtype=np.int64)}
+        self._hover = {"hover_device": ui[:, :, _HDEV], "hover_rate_bps": uf[:, :, _HRATE],
+                       "hover_duration_s": uf[:, :, _HDUR], "hover_charged_devices": ui[:, :, _HCHARGED]}
+        self._no_extra = np.zeros((b, n))
+        self._slot_consts = _Slot(
+            dt=cfg.slot_s, max_speed=cfg.max_speed_mps, width=cfg.area_width_m, height=cfg.area_height_m,
+            p_hov=cfg.hover_power_w, three_d=self._three_d, climb_mps=cfg.max_climb_mps, low_m=cfg.altitude_min_m,
+            high_m=cfg.altitude_max_m, weight_n=cfg.weight_n, segment=cfg.arrival_check == "segment",
+            dc_r2=cfg.dc_radius_m ** 2, base_r2=cfg.base_radius_m ** 2, dist_coef=cfg.aux_distance_coef,
+            rej_coef=cfg.aux_rejected_coef, safety2=cfg.safety_distance_m ** 2,
+            collision_coef=cfg.aux_collision_coef, capacity=cfg.buffer_capacity_packets,
+            interval_s=cfg.mobility_interval_s, mission_s=cfg.mission_s, max_cycles=cfg.max_cycles or 0,
+            overflow_coef=cfg.aux_overflow_coef, team_reward=cfg.team_reward, data=self._data,
+            w0=float(self.reward_weights[0]), w1=float(self.reward_weights[1]), w2=float(self.reward_weights[2]),
+            w3=float(self.reward_weights[3]), num_devices=cfg.num_devices, high_for_obs=cfg.altitude_max_m,
+            channel_load=self._channel_scores is not None, load_at=self._load_at, num_channels=cfg.num_channels,
+            stop_after_fly=self._co_channel or self._with_ages,
+            finishable=not (self._with_batteries or self._learned or cfg.age_price or (self._co_channel and self._data)))
 
     # ------------------------------------------------------------------ API
     def reset(self, seed: int | Sequence[int] | None = None, options: Mapping[str, Any] | None = None
@@ -414,47 +614,79 @@ class BatchedUAVNetwork:
             self._reset_mission(int(k), seeds[k])
         self._ended[missions] = False
         self._has_reset = True
-        self._rows[missions] = 0.0
         self._observe(missions)
-        self._clear_hovers()
         return self._obs.copy(), self._infos({})
 
     def step(self, actions: NDArray[np.floating]) -> tuple[Any, ...]:
         """One step of every mission; see the module docstring."""
         if not self._has_reset:
             raise ValueError("step() called before reset(); call reset() first")
+        over, episodes = self._step(self._parse(actions))
+        n = self.config.num_uavs
+        truncations = np.repeat(over[:, None], n, axis=1)
+        rewards = self._vectors.copy() if self.vector_reward else self._scalars.copy()
+        return (self._obs.copy(), rewards, np.zeros(truncations.shape, dtype=bool), truncations,
+                self._infos(episodes, self._vectors.copy()))
+
+    def _step(self, action: NDArray[np.float64]) -> tuple[NDArray[np.bool_], dict[int, dict]]:
+        """One step of every mission on checked actions (B, N, A), leaving its outputs in the step's buffers
+        (``_obs``, ``_scalars``, ``_vectors``, the hover infos). Returns which missions ended and their summaries."""
         cfg = self.config
-        b, n = self.num_envs, cfg.num_uavs
-        action = self._parse(actions)
-        restarting = np.flatnonzero(self._ended)
-        for k in restarting:
-            self._reset_mission(int(k), None)
-        self._ended[:] = False
-        stepping = self.active.copy()
-        stepping[restarting] = False
-        self._clear_hovers()
-        busy0 = self.busy.copy()
+        c = self._slot_consts
+        restarting = np.flatnonzero(self._ended) if self._ended.any() else None
+        if restarting is not None:
+            for k in restarting:
+                self._reset_mission(int(k), None)
+            self._ended[:] = False
+            stepping = self.active.copy()
+            stepping[restarting] = False
+        else:
+            stepping = self.active
+        missions = np.flatnonzero(stepping)
         if self._learned:
-            self._choose(stepping, busy0, action)
-        start = self.pos.copy()
-        dt = cfg.slot_s
-        # 1. Free UAVs fly one slot.
-        climb = action[:, :, self._climb.start] if self._three_d else self._no_climb
-        _fly(stepping, busy0, self.grounded, action[:, :, 0], action[:, :, 1], climb, self.carry_s, self.pos, self.alt, self.nrej,
-             self._power, self.totals, self._table_w, dt, cfg.max_speed_mps, cfg.area_width_m, cfg.area_height_m,
-             self._p_hov_w, self._three_d, cfg.max_climb_mps, cfg.altitude_min_m, cfg.altitude_max_m, cfg.weight_n)
-        # 2. The clock runs one slot: traffic and mobility.
-        self._advance_slot(np.flatnonzero(stepping))
-        # 3. Arrivals, and 4. near collisions.
-        _check_arrivals(stepping, busy0, start, self.pos, self.target_xy, self.nrej, self._power, self._rows,
-                        self._arrived, self._landing, action[:, :, 0], self._bases_m, cfg.base_radius_m ** 2,
-                        cfg.arrival_check == "segment", cfg.dc_radius_m ** 2, cfg.area_width_m,
-                        cfg.area_height_m, cfg.aux_distance_coef, cfg.aux_rejected_coef)
-        if n > 1:
-            _near_collisions(stepping, busy0, self.grounded, self.pos, self.alt, self._three_d, self._rows, self._close, self.totals,
-                             self.pairs, cfg.safety_distance_m ** 2, cfg.aux_collision_coef)
+            self._choose(stepping, self.busy, action)
+        spent = missions[self._block_row[missions] == ARRIVAL_BLOCK]
+        for k in spent:
+            self._refill(int(k))
+        self._stage[missions] = _TO_FLY
+        args = (self._uf, self._ui, self._ub, self._mf, self._mi, self.totals, action, self._table_w, self._blocks,
+                self.backlog, self._rows, self._scalars, self._vectors, self._obs, self.paid, self._bases_m, c)
+        if _slot(missions, *args):
+            stage = self._stage
+            flown = missions[stage[missions] == _FLOWN]
+            if len(flown):  # co-channel uplinks advance, and ages stamp the slot's first packets, before the traffic
+                for k in flown:
+                    if self._co_channel:
+                        self._revise(int(k), self._uplinks[k].advance(self.t[k] + cfg.slot_s))
+                    if self._with_ages and self._ages[k].awaiting:
+                        self._ages[k].arrived(float(self.t[k]), self._blocks[k, self._block_row[k]])
+                _slot(flown, *args)
+            moving = missions[stage[missions] == _TO_MOVE]
+            if len(moving):
+                self._move_devices(moving)
+                _slot(moving, *args)
+            rest = stage == _EVENTS
+            rest[~stepping] = False
+            if rest.any():
+                self._events(rest, action)
+        over = self._over.astype(bool) & stepping
+        if restarting is not None:
+            self._observe(restarting)
+            self._scalars[restarting] = 0.0
+            self._vectors[restarting] = 0.0
+        episodes = {int(k): self.episode_summary(int(k)) for k in np.flatnonzero(over)} if over.any() else {}
+        self.active[over] = False
+        self._ended[over] = True
+        return over, episodes
+
+    def _events(self, rest: NDArray[np.bool_], action: NDArray[np.float64]) -> None:
+        """Steps 5 to 7 of the ``rest`` (B,) missions, which the slot kernel stopped at their events: releases, landings
+        and losses, hovers, targets, jumps; then their overflow, truncation, reward and observations."""
+        cfg = self.config
+        b = self.num_envs
+        busy0 = self._busy0
         # 5. Uploads that ended within the slot free their UAVs at its end; hovers start; freed UAVs get targets.
-        released = busy0 & (self.end_s <= self.t[:, None] + _EPS_S) & stepping[:, None]
+        released = busy0 & (self.end_s <= self.t[:, None] + _EPS_S) & rest[:, None]
         on_base = self._release(released)
         if self._exact and released.any():  # its next move starts when its upload ended (a UAV off a base)
             idle_s = np.where(released & ~on_base, self.t[:, None] - self.end_s, 0.0)
@@ -462,10 +694,10 @@ class BatchedUAVNetwork:
             self.carry_s[waited] = idle_s[waited]
             self.totals[..., _HOVER_S][waited] += -idle_s[waited]
             self.totals[..., _HOVER_J][waited] += self._p_hov_w * -idle_s[waited]
-        arrived = self._arrived & stepping[:, None]
+        arrived = self._arrived & rest[:, None]
         self._lost_now[:] = False
         if self._with_batteries:  # landings, then the UAVs whose battery is empty at the slot's end are lost
-            for k in np.flatnonzero(stepping):
+            for k in np.flatnonzero(rest):
                 self._land_and_lose(int(k))
             arrived &= ~self._lost_now
             released &= ~self._lost_now
@@ -477,35 +709,25 @@ class BatchedUAVNetwork:
         #    until one is free, a battery empties or the mission ends).
         slot_full = self.n_full.astype(np.float64)
         jumped_full = np.zeros(b)
-        jumping = np.flatnonzero(stepping & self.busy.all(axis=1))
+        jumping = np.flatnonzero(rest & self.busy.all(axis=1))
         if len(jumping) and self._with_batteries:
             for k in jumping:
                 jumped_full[k] = self._jump(int(k))
         elif len(jumping):
             jumped_full[jumping] = self._jump_once(jumping)
-        self.overflow[stepping] += (slot_full + jumped_full)[stepping]
-        # 7. Truncation, rewards, observations and infos.
-        self.cycles[stepping] += 1
-        over = stepping & (self.t >= cfg.mission_s - _EPS_S)
-        if cfg.max_cycles is not None:
-            over |= stepping & (self.cycles >= cfg.max_cycles)
-        if self._exact and over.any():  # time left unflown at the end was spent hovering
-            left = over[:, None] & (self.carry_s != 0.0)
-            self.totals[..., _HOVER_S][left] += self.carry_s[left]
-            self.totals[..., _HOVER_J][left] += self._p_hov_w * self.carry_s[left]
-            self.carry_s[left] = 0.0
-        rows, scalars = self._finish(stepping, busy0, self._extra_r3(stepping))
-        self._observe(np.flatnonzero(stepping | np.isin(np.arange(b), restarting)))
-        rows[restarting] = 0.0
-        scalars[restarting] = 0.0
-        episodes = {int(k): self.episode_summary(int(k)) for k in np.flatnonzero(over)}
-        self.active[over] = False
-        self._ended[over] = True
-        truncations = np.repeat(over[:, None], n, axis=1)
-        vectors = rows.astype(np.float32)
-        rewards = vectors if self.vector_reward else scalars
-        infos = self._infos(episodes, vectors.copy())
-        return self._obs.copy(), rewards, np.zeros((b, n), dtype=bool), truncations, infos
+        # 7. Overflow, truncation, rewards and observations (the kernel's), with what this step adds to r[3].
+        missions = np.flatnonzero(rest)
+        extra, has_extra = self._extra_r3(rest)
+        ahead, own_ahead = self._no_extra, True
+        if self._co_channel and self._data:  # the bits a hover still has to send, at the rate of the moment
+            ahead, own_ahead = np.zeros(self.busy.shape), False
+            for k in missions:
+                for i in range(cfg.num_uavs):
+                    ahead[k, i] = self._ahead(int(k), i, float(self.t[k]))[0]
+        _finish(missions, self._uf, self._ui, self._ub, self._mf, self._mi, self._rows, self._scalars, self._vectors,
+                self._obs, self.totals, self.paid, extra, has_extra, ahead, own_ahead, slot_full, jumped_full,
+                self._slot_consts)
+        self._observe_apart(missions)
 
     def episode_summary(self, mission: int) -> dict[str, dict]:
         """Mission ``mission``'s SPEC section 4 metrics so far (UAVNetworkEnv.episode_summary's)."""
@@ -579,6 +801,8 @@ class BatchedUAVNetwork:
         self.t[b] = 0.0
         self.next_move_s[b] = cfg.mobility_interval_s
         self.busy[b] = False
+        for key, value in self._hover.items():  # no hover started (UAVNetworkEnv's _NO_HOVER)
+            value[b] = -1 if key == "hover_device" else 0
         self.end_s[b] = 0.0
         self.alt[b] = cfg.altitude_m
         self.carry_s[b] = 0.0
@@ -624,8 +848,7 @@ class BatchedUAVNetwork:
             for k in missions:
                 if self._ages[k].awaiting:
                     self._ages[k].arrived(float(self.t[k]), self._blocks[k, self._block_row[k]])
-        _add_arrivals(missions, self._block_row, self._blocks, self.backlog, self.n_full, self.t, cfg.slot_s,
-                      cfg.buffer_capacity_packets)
+        _add_arrivals(missions, self._mf, self._mi, self._blocks, self.backlog, cfg.slot_s, cfg.buffer_capacity_packets)
         self._move_devices(missions)
 
     def _refill(self, b: int) -> None:
@@ -964,102 +1187,36 @@ class BatchedUAVNetwork:
                 break
         return jumped_full
 
-    def _finish(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_], extra: NDArray[np.float64] | None
-                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        if self._data:
-            return self._finish_data(stepping, busy0, extra)
-        return self._finish_paper(stepping, busy0, extra)
-
-    def _extra_r3(self, stepping: NDArray[np.bool_]) -> tuple[NDArray[np.float64], NDArray[np.bool_]] | None:
+    def _extra_r3(self, rest: NDArray[np.bool_]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """What this step adds to each UAV's r[3] beyond its objective's terms (UAVNetworkEnv._extra_r3):
         ``-lost_uav_penalty`` for each UAV lost on it, and the age price's share; and the missions it is added in
         (those with a loss, or all with an age price)."""
         cfg = self.config
-        lost = self._lost_now & stepping[:, None]
+        lost = self._lost_now & rest[:, None]
         where = lost.any(axis=1)
-        if cfg.age_price:
-            where = stepping.copy()
-        if not where.any():
-            return None
+        if not (where.any() or cfg.age_price):
+            return self._no_extra, where
         extra = np.zeros(self.busy.shape)
         extra[lost] -= cfg.lost_uav_penalty
         if cfg.age_price:
-            for k in np.flatnonzero(stepping):
+            where = rest.copy()
+            for k in np.flatnonzero(rest):
                 integral = self._ages[k].integral_s2(float(self.t[k]))
                 share = cfg.age_price * (integral - self._age_integral_s2[k]) / cfg.num_devices / cfg.num_uavs
                 self._age_integral_s2[k] = integral
                 extra[k] = extra[k] - share
         return extra, where
 
-    def _finish_data(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_], extra: Any
-                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """DataReward.finish for every mission: each UAV is paid the bits its uploads sent, the uJ its hovers' devices
-        harvested and the J it spent since the last step, less its near collisions on a step it acted."""
-        cfg = self.config
-        n = cfg.num_uavs
-        totals = self.totals
-        left_s = self.end_s - self.t[:, None]  # of the hover in progress (Hovers.ahead): not sent, harvested yet
-        going = (left_s > 0.0) & (left_s != np.inf)
-        if self._co_channel:  # the bits still to send at the rate of the moment
-            ahead = np.zeros_like(left_s)
-            for b, i in zip(*np.nonzero(going & stepping[:, None])):
-                uplink = self._uplinks[b].active.get(int(i))
-                if uplink is not None:
-                    ahead[b, i] = max(uplink.bits_left - uplink.rate_bps * (self.t[b] - uplink.since_s), 0.0)
-        else:
-            ahead = np.multiply(self.rate_bps, left_s, out=np.zeros_like(left_s), where=going)
-        bits = totals[..., _F["data_bits"]] - ahead
-        uj = totals[..., _F["harvested_energy_uj"]] - np.multiply(self.charge_uw, left_s, out=np.zeros_like(left_s),
-                                                                  where=going)
-        joules = totals[..., _FLIGHT_J] + totals[..., _HOVER_J]
-        collisions = np.where(busy0, 0, self._close) if n > 1 else np.zeros_like(self._close)
-        rows = np.stack(((bits - self.paid[..., 0]) * 1e-6, uj - self.paid[..., 1], (self.paid[..., 2] - joules) * 1e-3,
-                         -collisions.astype(np.float64)), axis=-1)
-        if extra is not None:
-            values, where = extra
-            rows[where, :, 3] += values[where]
-        self.paid[stepping] = np.stack((bits, uj, joules), axis=-1)[stepping]
-        w_mbit, w_uj, w_kj, w_close = self.reward_weights
-        scalars = w_mbit * rows[..., 0] + w_uj * rows[..., 1] + w_kj * rows[..., 2] + w_close * rows[..., 3]
-        team_scalar = _ordered_sum(scalars)
-        self.totals[..., _F["return"]][stepping] += scalars[stepping]
-        self.team_return[stepping] += team_scalar[stepping]
-        if cfg.team_reward:
-            team_row = np.stack([_ordered_sum(rows[..., c]) for c in range(4)], axis=1)
-            return np.repeat(team_row[:, None, :], n, axis=1), np.repeat(team_scalar[:, None], n, axis=1)
-        return rows, scalars
-
-    def _finish_paper(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_], extra: Any
-                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """PaperReward.finish for every mission: the shared ``-5 N_d`` to the UAVs that acted, the scalars ``w . r``,
-        the team's (``team_reward``: every UAV's row), and the returns."""
-        cfg = self.config
-        n = cfg.num_uavs
-        rows = self._rows
-        shared = -cfg.aux_overflow_coef * self.n_full
-        acted = (~busy0).sum(axis=1)
-        free = ~busy0 & stepping[:, None]
-        rows[..., 3][free] += np.broadcast_to(shared[:, None], free.shape)[free]
-        if extra is not None:
-            values, where = extra
-            rows[where, :, 3] += values[where]
-        w_dc, w_eh, w_ec, w_aux = self.reward_weights
-        scalars = w_dc * rows[..., 0] + w_eh * rows[..., 1] + w_ec * rows[..., 2] + w_aux * rows[..., 3]
-        team_scalar = _ordered_sum(scalars) - w_aux * (np.maximum(acted, 1) - 1) * shared
-        self.totals[..., _F["return"]][stepping] += scalars[stepping]
-        self.team_return[stepping] += team_scalar[stepping]
-        if cfg.team_reward:
-            team_row = np.stack([_ordered_sum(rows[..., c]) for c in range(4)], axis=1)
-            team_row[:, 3] -= (np.maximum(acted, 1) - 1) * shared
-            return np.repeat(team_row[:, None, :], n, axis=1), np.repeat(team_scalar[:, None], n, axis=1)
-        return rows.copy(), scalars
-
     def _observe(self, missions: NDArray[np.int64]) -> None:
+        """The observations of freshly reset ``missions`` (zero reward rows)."""
+        self._rows[missions] = 0.0
+        _observe(missions, self._uf, self._ui, self._ub, self._mi, self._obs, self._vectors, self._rows,
+                 self._slot_consts)
+        self._observe_apart(missions)
+
+    def _observe_apart(self, missions: NDArray[np.int64]) -> None:
+        """The observations' parts the kernels leave out: the candidates ('learned' association) and the batteries."""
         cfg = self.config
-        _observe(missions, self.pos, self.alt, self.target_xy, self.nrej, self.n_full, self.busy, self.channel,
-                 self._obs, 1.0 / cfg.area_width_m, 1.0 / cfg.area_height_m, cfg.area_width_m, cfg.area_height_m,
-                 cfg.num_devices, self._three_d, cfg.altitude_max_m, self._channel_scores is not None, self._load_at,
-                 cfg.num_channels)
         if self._learned and len(missions):
             self._obs[missions, :, self._candidates_part] = self._candidate_features(missions)
         if self._with_batteries:  # [level / capacity, offset to the nearest base / (X, Y)] (batteries.py)
@@ -1131,11 +1288,6 @@ class BatchedUAVNetwork:
             self.target[who, i] = choice
             self.target_xy[who[moved], i] = self.dev_xy[who[moved], choice[moved]]
             taken[who, choice] = True
-
-    def _clear_hovers(self) -> None:
-        """The hover infos of a step on which no hover starts (UAVNetworkEnv's ``_NO_HOVER``)."""
-        for key, value in self._hover.items():
-            value.fill(-1 if key == "hover_device" else 0)
 
     def _infos(self, episodes: dict[int, dict], vectors: NDArray[np.float32] | None = None) -> dict[str, Any]:
         n = self.config.num_uavs
