@@ -84,9 +84,10 @@ _BUSY, _BUSY0, _GROUNDED, _ARRIVED, _LANDING, _LOST = range(6)
 # Columns of the packed per-mission arrays (B, .).
 _T, _NEXT_MOVE, _OVERFLOW, _TEAM_RETURN = range(4)
 _NFULL, _CYCLES, _PAIRS, _BLOCK_ROW, _STAGE, _OVER = range(6)
-#: What the slot kernel did with a mission (``_STAGE``): to be flown, flown (its clock not yet run), run to the
-#: point where its mobile devices step, checked with events left to the step's Python, or finished.
-_TO_FLY, _FLOWN, _TO_MOVE, _EVENTS, _FINISHED = range(5)
+#: Where a mission is in a step (``_STAGE``): to be flown; flown (its clock not yet run); its block of arrivals
+#: spent; run to the point where its mobile devices step; checked with events left to the step's Python;
+#: finished; or reset on this step (it starts on the next).
+_TO_FLY, _FLOWN, _TO_REFILL, _TO_MOVE, _EVENTS, _FINISHED, _FRESH = range(7)
 
 
 class _Slot(NamedTuple):
@@ -382,28 +383,43 @@ def _finish_mission(b, uf, ui, ub, mf, mi, rows, scalars, vectors, obs, totals, 
 
 @_jit
 def _slot(missions, uf, ui, ub, mf, mi, totals, action, table_w, blocks, backlog, rows, scalars, vectors, obs, paid,
-          bases, c):
-    """A slot of ``missions`` (their ``_STAGE`` says where each starts): flight; the slot's traffic; the arrival
-    checks and near collisions; and, for a mission with no event to handle (no hover starting or ending, no
-    landing, loss or extra reward; ``c.finishable``), its overflow, truncation, reward and observations. A mission
-    stops where the step's Python must act: after the flight (co-channel uplinks or ages), where its mobile devices
-    step, or at its events. Returns how many stopped."""
+          bases, active, ended, dev_xy, moves, move_row, c):
+    """A slot of ``missions`` (their ``_STAGE`` says where each starts; a finished one starts a new step, a fresh
+    one waits for the next): flight; the slot's traffic; the arrival checks and near collisions; and, for a
+    mission with no event to handle (no hover starting or ending, no landing, loss or extra reward;
+    ``c.finishable``), its overflow, truncation, reward and observations. A mission stops where the step's Python
+    must act: after the flight (co-channel uplinks or ages), where its block of arrivals or of its mobile devices'
+    steps is spent, or at its events. Returns how many stopped, and how many ended."""
     stopped = 0
+    finished = 0
     for b in missions:
+        if not active[b]:
+            continue
         stage = mi[b, _STAGE]
+        if stage == _FRESH:
+            mi[b, _STAGE] = _FINISHED
+            continue
+        if stage == _FINISHED:
+            stage = _TO_FLY
+            mi[b, _OVER] = 0
         if stage == _TO_FLY:
             _fly_mission(b, uf, ui, ub, totals, action, table_w, c)
+            stage = _FLOWN
             if c.stop_after_fly:
                 mi[b, _STAGE] = _FLOWN
                 stopped += 1
                 continue
-            stage = _FLOWN
-        if stage == _FLOWN:
+        if stage == _FLOWN and mi[b, _BLOCK_ROW] == blocks.shape[1]:
+            mi[b, _STAGE] = _TO_REFILL
+            stopped += 1
+            continue
+        if stage == _FLOWN or stage == _TO_REFILL:
             _arrivals_mission(b, mf, mi, blocks, backlog, c.dt, c.capacity)
-            if mf[b, _NEXT_MOVE] <= mf[b, _T] + _EPS_S:
-                mi[b, _STAGE] = _TO_MOVE
-                stopped += 1
-                continue
+            stage = _TO_MOVE
+        if stage == _TO_MOVE and not _move_mission(b, uf, ui, ub, mf, dev_xy, moves, move_row, c):
+            mi[b, _STAGE] = _TO_MOVE
+            stopped += 1
+            continue
         _check_mission(b, uf, ui, ub, rows, action, bases, c)
         if ub.shape[1] > 1:
             _collide_mission(b, uf, ui, ub, mi, rows, totals, c)
@@ -419,7 +435,11 @@ def _slot(missions, uf, ui, ub, mf, mi, totals, action, table_w, blocks, backlog
         _finish_mission(b, uf, ui, ub, mf, mi, rows, scalars, vectors, obs, totals, paid, paid[:, :, 0], False,
                         paid[:, :, 0], True, float(mi[b, _NFULL]), 0.0, c)
         mi[b, _STAGE] = _FINISHED
-    return stopped
+        if mi[b, _OVER]:
+            active[b] = False
+            ended[b] = True
+            finished += 1
+    return stopped, finished
 
 
 @_jit
@@ -431,12 +451,66 @@ def _add_arrivals(missions, mf, mi, blocks, backlog, duration_s, capacity):
 
 @_jit
 def _finish(missions, uf, ui, ub, mf, mi, rows, scalars, vectors, obs, totals, paid, extra, has_extra, ahead,
-            own_ahead, slot_full, jumped_full, c):
-    """Step 7 for the ``missions`` whose events the step's Python handled."""
+            own_ahead, slot_full, jumped_full, active, ended, c):
+    """Step 7 for the ``missions`` whose events the step's Python handled. Returns how many ended."""
+    finished = 0
     for b in missions:
         _finish_mission(b, uf, ui, ub, mf, mi, rows, scalars, vectors, obs, totals, paid, extra, has_extra[b], ahead,
                         own_ahead, slot_full[b], jumped_full[b], c)
         mi[b, _STAGE] = _FINISHED
+        if mi[b, _OVER]:
+            active[b] = False
+            ended[b] = True
+            finished += 1
+    return finished
+
+
+@_jit
+def _locate_mission(b, uf, ui, ub, dev_xy):
+    """Mission b's target positions; a grounded UAV (target -1) sees its own position as its target's."""
+    for i in range(ub.shape[1]):
+        if ub[b, i, _GROUNDED]:
+            uf[b, i, _TX], uf[b, i, _TY] = uf[b, i, _X], uf[b, i, _Y]
+        else:
+            target = ui[b, i, _TARGET]
+            uf[b, i, _TX], uf[b, i, _TY] = dev_xy[b, target, 0], dev_xy[b, target, 1]
+
+
+@_jit
+def _move_mission(b, uf, ui, ub, mf, dev_xy, moves, move_row, c):
+    """Mission b's mobile devices (the first ``moves.shape[2]``) take the steps due by its clock, each clipped to the
+    area (physics.mobility.walk_m), and targets follow their devices. False where its block of steps is spent
+    first: the step's Python draws the next, and this goes on from there."""
+    while mf[b, _NEXT_MOVE] <= mf[b, _T] + _EPS_S:
+        if moves.shape[2]:
+            r = move_row[b]
+            if r == moves.shape[1]:
+                return False
+            for d in range(moves.shape[2]):
+                dev_xy[b, d, 0] = min(max(dev_xy[b, d, 0] + moves[b, r, d, 0], 0.0), c.width)
+                dev_xy[b, d, 1] = min(max(dev_xy[b, d, 1] + moves[b, r, d, 1], 0.0), c.height)
+            move_row[b] = r + 1
+            _locate_mission(b, uf, ui, ub, dev_xy)
+        mf[b, _NEXT_MOVE] += c.interval_s
+    return True
+
+
+@_jit
+def _move(missions, uf, ui, ub, mf, dev_xy, moves, move_row, spent, c):
+    """The due steps of the mobile devices of ``missions``; ``spent[b]`` says where a block ran out first. Returns
+    how many ran out."""
+    out = 0
+    for b in missions:
+        spent[b] = not _move_mission(b, uf, ui, ub, mf, dev_xy, moves, move_row, c)
+        out += spent[b]
+    return out
+
+
+@_jit
+def _locate(missions, uf, ui, ub, dev_xy):
+    """Each UAV's target position in ``missions``."""
+    for b in missions:
+        _locate_mission(b, uf, ui, ub, dev_xy)
 
 
 @_jit
@@ -569,6 +643,11 @@ class BatchedUAVNetwork:
         self._hover = {"hover_device": ui[:, :, _HDEV], "hover_rate_bps": uf[:, :, _HRATE],
                        "hover_duration_s": uf[:, :, _HDUR], "hover_charged_devices": ui[:, :, _HCHARGED]}
         self._no_extra = np.zeros((b, n))
+        self._no_over = np.zeros(b, dtype=bool)
+        self._all = np.arange(b)
+        self._spent = np.zeros(b, dtype=bool)
+        self._to_restart = 0  # missions that ended on the last step, to reset on this one
+        self._action = np.zeros((b, n) + self.single_action_space.shape)  # the step's checked actions
         self._slot_consts = _Slot(
             dt=cfg.slot_s, max_speed=cfg.max_speed_mps, width=cfg.area_width_m, height=cfg.area_height_m,
             p_hov=cfg.hover_power_w, three_d=self._three_d, climb_mps=cfg.max_climb_mps, low_m=cfg.altitude_min_m,
@@ -583,6 +662,10 @@ class BatchedUAVNetwork:
             channel_load=self._channel_scores is not None, load_at=self._load_at, num_channels=cfg.num_channels,
             stop_after_fly=self._co_channel or self._with_ages,
             finishable=not (self._with_batteries or self._learned or cfg.age_price or (self._co_channel and self._data)))
+        self._args = (self._uf, self._ui, self._ub, self._mf, self._mi, self.totals, self._action, self._table_w,
+                      self._blocks, self.backlog, self._rows, self._scalars, self._vectors, self._obs, self.paid,
+                      self._bases_m, self.active, self._ended, self.dev_xy, self._moves, self._move_row,
+                      self._slot_consts)
 
     # ------------------------------------------------------------------ API
     def reset(self, seed: int | Sequence[int] | None = None, options: Mapping[str, Any] | None = None
@@ -613,6 +696,7 @@ class BatchedUAVNetwork:
         for k in missions:
             self._reset_mission(int(k), seeds[k])
         self._ended[missions] = False
+        self._to_restart = int(self._ended.sum())
         self._has_reset = True
         self._observe(missions)
         return self._obs.copy(), self._infos({})
@@ -632,54 +716,53 @@ class BatchedUAVNetwork:
         """One step of every mission on checked actions (B, N, A), leaving its outputs in the step's buffers
         (``_obs``, ``_scalars``, ``_vectors``, the hover infos). Returns which missions ended and their summaries."""
         cfg = self.config
-        c = self._slot_consts
-        restarting = np.flatnonzero(self._ended) if self._ended.any() else None
-        if restarting is not None:
+        restarting = None
+        if self._to_restart:  # next-step auto-reset: these start their next episode (and step on the next step)
+            self._to_restart = 0
+            restarting = np.flatnonzero(self._ended)
+            self._ended[:] = False
             for k in restarting:
                 self._reset_mission(int(k), None)
-            self._ended[:] = False
-            stepping = self.active.copy()
-            stepping[restarting] = False
-        else:
-            stepping = self.active
-        missions = np.flatnonzero(stepping)
-        if self._learned:
-            self._choose(stepping, self.busy, action)
-        spent = missions[self._block_row[missions] == ARRIVAL_BLOCK]
-        for k in spent:
-            self._refill(int(k))
-        self._stage[missions] = _TO_FLY
-        args = (self._uf, self._ui, self._ub, self._mf, self._mi, self.totals, action, self._table_w, self._blocks,
-                self.backlog, self._rows, self._scalars, self._vectors, self._obs, self.paid, self._bases_m, c)
-        if _slot(missions, *args):
-            stage = self._stage
-            flown = missions[stage[missions] == _FLOWN]
-            if len(flown):  # co-channel uplinks advance, and ages stamp the slot's first packets, before the traffic
-                for k in flown:
-                    if self._co_channel:
-                        self._revise(int(k), self._uplinks[k].advance(self.t[k] + cfg.slot_s))
-                    if self._with_ages and self._ages[k].awaiting:
-                        self._ages[k].arrived(float(self.t[k]), self._blocks[k, self._block_row[k]])
-                _slot(flown, *args)
-            moving = missions[stage[missions] == _TO_MOVE]
-            if len(moving):
-                self._move_devices(moving)
-                _slot(moving, *args)
-            rest = stage == _EVENTS
-            rest[~stepping] = False
-            if rest.any():
-                self._events(rest, action)
-        over = self._over.astype(bool) & stepping
-        if restarting is not None:
+                self._stage[k] = _FRESH
             self._observe(restarting)
             self._scalars[restarting] = 0.0
-            self._vectors[restarting] = 0.0
-        episodes = {int(k): self.episode_summary(int(k)) for k in np.flatnonzero(over)} if over.any() else {}
-        self.active[over] = False
-        self._ended[over] = True
-        return over, episodes
+        if self._learned:
+            self._choose(self.active & (self._stage != _FRESH), self.busy, action)
+        if action is not self._action:
+            np.copyto(self._action, action)
+        args = self._args
+        stopped, ended = _slot(self._all, *args)
+        if stopped:
+            stage = self._stage
+            flown = np.flatnonzero(stage == _FLOWN)
+            for k in flown:  # co-channel uplinks advance, and ages stamp the slot's first packets, before the traffic
+                if self._block_row[k] == ARRIVAL_BLOCK:
+                    self._refill(int(k))
+                if self._co_channel:
+                    self._revise(int(k), self._uplinks[k].advance(self.t[k] + cfg.slot_s))
+                if self._with_ages and self._ages[k].awaiting:
+                    self._ages[k].arrived(float(self.t[k]), self._blocks[k, self._block_row[k]])
+            spent = np.flatnonzero(stage == _TO_REFILL)
+            for k in spent:
+                self._refill(int(k))
+            again = np.concatenate((flown, spent))
+            if len(again):
+                ended += _slot(again, *args)[1]
+            moving = np.flatnonzero(stage == _TO_MOVE)
+            while len(moving):  # a block of the mobile devices' steps ran out
+                self._draw_moves(moving)
+                ended += _slot(moving, *args)[1]
+                moving = moving[stage[moving] == _TO_MOVE]
+            rest = stage == _EVENTS
+            if rest.any():
+                ended += self._events(rest, action)
+        self._to_restart = ended
+        if not ended:
+            return self._no_over, {}
+        over = self._ended.copy()
+        return over, {int(k): self.episode_summary(int(k)) for k in np.flatnonzero(over)}
 
-    def _events(self, rest: NDArray[np.bool_], action: NDArray[np.float64]) -> None:
+    def _events(self, rest: NDArray[np.bool_], action: NDArray[np.float64]) -> int:
         """Steps 5 to 7 of the ``rest`` (B,) missions, which the slot kernel stopped at their events: releases, landings
         and losses, hovers, targets, jumps; then their overflow, truncation, reward and observations."""
         cfg = self.config
@@ -724,10 +807,11 @@ class BatchedUAVNetwork:
             for k in missions:
                 for i in range(cfg.num_uavs):
                     ahead[k, i] = self._ahead(int(k), i, float(self.t[k]))[0]
-        _finish(missions, self._uf, self._ui, self._ub, self._mf, self._mi, self._rows, self._scalars, self._vectors,
-                self._obs, self.totals, self.paid, extra, has_extra, ahead, own_ahead, slot_full, jumped_full,
-                self._slot_consts)
+        ended = _finish(missions, self._uf, self._ui, self._ub, self._mf, self._mi, self._rows, self._scalars,
+                        self._vectors, self._obs, self.totals, self.paid, extra, has_extra, ahead, own_ahead, slot_full,
+                        jumped_full, self.active, self._ended, self._slot_consts)
         self._observe_apart(missions)
+        return ended
 
     def episode_summary(self, mission: int) -> dict[str, dict]:
         """Mission ``mission``'s SPEC section 4 metrics so far (UAVNetworkEnv.episode_summary's)."""
@@ -761,7 +845,7 @@ class BatchedUAVNetwork:
 
     # ------------------------------------------------------------------ internals
     def _parse(self, actions: Any) -> NDArray[np.float64]:
-        """The joint actions (B, N, A) as float64, checked and clipped to the box."""
+        """The joint actions (B, N, A) as float64, checked and clipped to the box, in the step's action buffer."""
         want = (self.num_envs, len(self.possible_agents)) + self.single_action_space.shape
         try:
             joint = np.asarray(actions, dtype=np.float64)
@@ -774,7 +858,7 @@ class BatchedUAVNetwork:
             b, i = np.argwhere(bad)[0]
             raise ValueError(f"action of mission {b}, {self.possible_agents[i]} is not finite: {joint[b, i]!r}")
         space = self.single_action_space
-        return np.minimum(np.maximum(joint, space.low), space.high)
+        return np.minimum(np.maximum(joint, space.low), space.high, out=self._action)
 
     def _reset_mission(self, b: int, seed: int | None) -> None:
         """Mission b's new episode, drawn as UAVNetworkEnv.reset draws it."""
@@ -834,6 +918,8 @@ class BatchedUAVNetwork:
         self._assign(mask)
         self.n_full[b] = np.count_nonzero(self.backlog[b] >= cfg.buffer_capacity_packets)
         self.active[b] = True
+        self._stage[b] = _FINISHED  # it starts a step on the next step()
+        self._over[b] = 0
 
     def _advance_slot(self, missions: NDArray[np.int64]) -> None:
         """Step 2 for ``missions``: one slot of traffic (a row of each one's block, drawn anew when spent), then
@@ -857,31 +943,21 @@ class BatchedUAVNetwork:
 
     def _move_devices(self, missions: NDArray[np.int64]) -> None:
         """The mobile devices of ``missions`` take the steps due by their clocks; targets follow their devices."""
+        while _move(missions, self._uf, self._ui, self._ub, self._mf, self.dev_xy, self._moves, self._move_row,
+                    self._spent, self._slot_consts):
+            self._draw_moves(np.flatnonzero(self._spent))
+
+    def _draw_moves(self, missions: NDArray[np.int64]) -> None:
+        """The next block of the mobile devices' steps of each of ``missions``."""
         cfg = self.config
-        m = cfg.mobile_devices
-        due = missions[self.next_move_s[missions] <= self.t[missions] + _EPS_S]
-        while len(due):
-            if m:
-                for k in due[self._move_row[due] == MOVE_BLOCK]:
-                    self._moves[k] = draw_steps_m(self._mobility[k], MOVE_BLOCK, m, step_x_m=cfg.mobility_step_x_m,
-                                                  step_y_m=cfg.mobility_step_y_m)
-                    self._move_row[k] = 0
-                steps = self._moves[due, self._move_row[due]]
-                self.dev_xy[due, :m] = np.minimum(np.maximum(self.dev_xy[due, :m] + steps, 0.0), self._area_m)
-                self._move_row[due] += 1
-                self._locate(due)
-            self.next_move_s[due] += cfg.mobility_interval_s
-            due = due[self.next_move_s[due] <= self.t[due] + _EPS_S]
+        for k in missions:
+            self._moves[k] = draw_steps_m(self._mobility[k], MOVE_BLOCK, cfg.mobile_devices,
+                                          step_x_m=cfg.mobility_step_x_m, step_y_m=cfg.mobility_step_y_m)
+            self._move_row[k] = 0
 
     def _locate(self, missions: NDArray[np.int64]) -> None:
-        """Each UAV's target position (UAVNetworkEnv._locate_targets); -1 reads the last device, as numpy does."""
-        self.target_xy[missions] = np.take_along_axis(self.dev_xy[missions], self.target[missions][:, :, None], axis=1)
-        if self._with_batteries:  # a grounded UAV holds no target and sees its own position as its target's
-            down = self.grounded[missions]
-            if down.any():
-                xy = self.target_xy[missions]
-                xy[down] = self.pos[missions][down]
-                self.target_xy[missions] = xy
+        """Each UAV's target position (UAVNetworkEnv._locate_targets); a grounded UAV sees its own as its target's."""
+        _locate(missions, self._uf, self._ui, self._ub, self.dev_xy)
 
     def _start_hovers(self, arrived: NDArray[np.bool_], action: NDArray[np.float64]) -> None:
         """Hovers.start for every arrived UAV of every mission at once: each uploads its target's buffer, charges the
