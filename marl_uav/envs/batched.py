@@ -57,7 +57,7 @@ from marl_uav.envs.uplinks import Uplink, Uplinks
 from marl_uav.metrics import PER_UAV_FIELDS, EpisodeStats
 from marl_uav.physics import (
     PowerCurve, SlotArrivals, buffer_packets, channel_gain, data_bits, draw_steps_m, harvested_power_w,
-    lost_packets, received_power_w, upload_priority, uplink_rate_bps,
+    lost_packets, received_power_w, uplink_rate_bps,
 )
 
 #: Slots of arrivals and moves of the mobile devices drawn at once: the PettingZoo env's blocks, so that each
@@ -72,6 +72,8 @@ _FLIGHT_S, _FLIGHT_J = _F["flight_time_s"], _F["flight_energy_j"]
 _HOVER_S, _HOVER_J = _F["hover_time_s"], _F["hover_energy_j"]
 _REJECTED, _CLOSE = _F["rejected_moves"], _F["near_collisions"]
 _DATA_BITS, _HARVESTED, _RETURN = _F["data_bits"], _F["harvested_energy_uj"], _F["return"]
+_SERVED, _SUM_RATE, _RATE_SUM = _F["served"], _F["sum_rate"], _F["rate_sum_bps"]
+_CHARGED, _PACKETS_LOST = _F["charged_devices"], _F["packets_lost"]
 
 
 _jit = partial(numba.njit, cache=True, nogil=True)
@@ -514,6 +516,164 @@ def _locate(missions, uf, ui, ub, dev_xy):
 
 
 @_jit
+def _release_mission(b, uf, ub, mf, released, exact, p_hov, totals):
+    """Mission b's releases (``released[b]``: who): a busy UAV whose upload (or stay on a base) has ended by now is
+    free (step 5: those busy at the slot's start, ``exact`` telling 'exact' release; a jump: any, without carry).
+    Under 'exact' release a UAV off a base flies its next move from its upload's end (the carry, counted as flight
+    rather than hover). A grounded UAV freed here was on a base (a lost one never ends); the step's Python takes it
+    off (batteries.py)."""
+    t = mf[b, _T]
+    column = _BUSY0 if exact >= 0 else _BUSY
+    for i in range(ub.shape[1]):
+        released[b, i] = ub[b, i, column] and uf[b, i, _END] <= t + _EPS_S
+        if not released[b, i]:
+            continue
+        ub[b, i, _BUSY] = False
+        idle_s = t - uf[b, i, _END]
+        if exact > 0 and idle_s > _EPS_S and not ub[b, i, _GROUNDED]:
+            uf[b, i, _CARRY] = idle_s
+            totals[b, i, _HOVER_S] += -idle_s
+            totals[b, i, _HOVER_J] += p_hov * -idle_s
+
+
+@_jit
+def _releases(missions, uf, ub, mf, released, exact, p_hov, totals):
+    for b in missions:
+        _release_mission(b, uf, ub, mf, released, exact, p_hov, totals)
+
+
+@_jit
+def _assign_mission(b, freed, uf, ui, ub, backlog, lam, dev_xy, served, rule, capacity):
+    """Give mission b's ``freed`` UAVs untargeted devices by the association's ``rule``, in agent order
+    (targets.py): 0 'priority', the untargeted device of highest lambda L / L_max; 1 'nearest', the nearest
+    untargeted device not served in the round (any untargeted one once all are); 2 'learned', the nearest
+    untargeted device, for a UAV that holds none (a released one keeps its served device)."""
+    n, j = ub.shape[1], backlog.shape[1]
+    picking = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        if freed[b, i] and (rule != 2 or ui[b, i, _TARGET] < 0):
+            picking[i] = True
+            ui[b, i, _TARGET] = -1
+    if not picking.any():
+        return
+    taken = np.zeros(j, dtype=np.bool_)
+    for i in range(n):
+        if ui[b, i, _TARGET] >= 0:
+            taken[ui[b, i, _TARGET]] = True
+    if rule == 0:
+        score = np.empty(j)
+        for d in range(j):
+            score[d] = -np.inf if taken[d] else lam[b, d] * min(backlog[b, d], capacity) / capacity
+        for i in range(n):
+            if picking[i]:
+                choice = np.argmax(score)
+                ui[b, i, _TARGET] = choice
+                score[choice] = -np.inf
+    else:
+        d2 = np.empty(j)
+        for i in range(n):
+            if not picking[i]:
+                continue
+            open_unserved = False
+            for d in range(j):
+                gx = dev_xy[b, d, 0] - uf[b, i, _X]
+                gy = dev_xy[b, d, 1] - uf[b, i, _Y]
+                d2[d] = np.inf if taken[d] else gx * gx + gy * gy
+                if rule == 1 and not taken[d] and not served[b, d]:
+                    open_unserved = True
+            if open_unserved:
+                for d in range(j):
+                    if served[b, d]:
+                        d2[d] = np.inf
+            choice = np.argmin(d2)
+            ui[b, i, _TARGET] = choice
+            taken[choice] = True
+    _locate_mission(b, uf, ui, ub, dev_xy)
+
+
+@_jit
+def _assign(missions, freed, uf, ui, ub, backlog, lam, dev_xy, served, rule, capacity):
+    for b in missions:
+        _assign_mission(b, freed, uf, ui, ub, backlog, lam, dev_xy, served, rule, capacity)
+
+
+@_jit
+def _hover_links(hb, hi, uf, ui, dev_xy, eh_r2, level_h2, three_d, dist, link_hover, link_device):
+    """The links of the hovers of UAVs ``hi`` in missions ``hb`` that start now (Hovers.start): ``dist[:k]`` the
+    3-D distance of each upload (to its target), then one entry per charging link (each hover's devices within
+    D_eh but its target, in device order) with its hover in ``link_hover`` and its device in ``link_device``.
+    Returns the number of charging links."""
+    k = len(hb)
+    m = 0
+    for a in range(k):
+        b, i = hb[a], hi[a]
+        ux, uy = uf[b, i, _X], uf[b, i, _Y]
+        h2 = uf[b, i, _ALT] * uf[b, i, _ALT] if three_d else level_h2
+        target = ui[b, i, _TARGET]
+        dx, dy = dev_xy[b, target, 0] - ux, dev_xy[b, target, 1] - uy
+        dist[a] = np.sqrt(dx * dx + dy * dy + h2)
+    for a in range(k):
+        b, i = hb[a], hi[a]
+        ux, uy = uf[b, i, _X], uf[b, i, _Y]
+        h2 = uf[b, i, _ALT] * uf[b, i, _ALT] if three_d else level_h2
+        target = ui[b, i, _TARGET]
+        for d in range(dev_xy.shape[1]):
+            dx, dy = dev_xy[b, d, 0] - ux, dev_xy[b, d, 1] - uy
+            d2 = dx * dx + dy * dy
+            if d != target and d2 <= eh_r2:
+                link_hover[m], link_device[m] = a, d
+                dist[k + m] = np.sqrt(d2 + h2)
+                m += 1
+    return m
+
+
+@_jit
+def _hover_book(hb, hi, uf, ui, ub, mf, mi, backlog, device_bits, totals, rows, bits, rate, p_h_uw, link_hover,
+                num_links, bandwidth_hz, p_hov, dt, hover_energy, bonus, capacity):
+    """The hovers of UAVs ``hi`` in missions ``hb`` start (Hovers.start, given each upload's ``bits`` and ``rate``
+    and each charging link's harvested power ``p_h_uw``): each empties its target's buffer, is busy until
+    ``t + bits / rate``, completes its reward row (r_dc, r_eh, the hover energy with ``hover_energy``, the bonus)
+    and its info, and is counted in the totals."""
+    k = len(hb)
+    n_eh = np.zeros(k, dtype=np.int64)
+    sum_p_uw = np.zeros(k)
+    for m in range(num_links):
+        n_eh[link_hover[m]] += 1
+        sum_p_uw[link_hover[m]] += p_h_uw[m]
+    for a in range(k):
+        b, i = hb[a], hi[a]
+        target = ui[b, i, _TARGET]
+        waiting = backlog[b, target]
+        r, q = rate[a], bits[a]
+        duration = q / r
+        backlog[b, target] = 0.0
+        device_bits[b, target] += q
+        ub[b, i, _BUSY] = True
+        uf[b, i, _END] = mf[b, _T] + duration
+        uf[b, i, _RATE] = r
+        uf[b, i, _CHARGE] = sum_p_uw[a]
+        ui[b, i, _DEVICE] = target
+        rows[b, i, 0] = r / bandwidth_hz
+        rows[b, i, 1] = n_eh[a] + sum_p_uw[a]
+        if hover_energy:
+            rows[b, i, 2] -= p_hov * duration / dt
+        rows[b, i, 3] += bonus
+        totals[b, i, _SERVED] += 1
+        totals[b, i, _SUM_RATE] += r / bandwidth_hz
+        totals[b, i, _RATE_SUM] += r
+        totals[b, i, _DATA_BITS] += q
+        totals[b, i, _HARVESTED] += sum_p_uw[a] * duration
+        totals[b, i, _CHARGED] += n_eh[a]
+        totals[b, i, _PACKETS_LOST] += max(waiting - capacity, 0.0)
+        if waiting >= capacity:
+            mi[b, _NFULL] -= 1
+        ui[b, i, _HDEV] = target
+        uf[b, i, _HRATE] = r
+        uf[b, i, _HDUR] = duration
+        ui[b, i, _HCHARGED] = n_eh[a]
+
+
+@_jit
 def _observe(missions, uf, ui, ub, mi, obs, vectors, rows, c):
     """Observations (and float32 reward rows) of ``missions``: after a reset."""
     for b in missions:
@@ -559,6 +719,7 @@ class BatchedUAVNetwork:
         self._area_m = np.array([cfg.area_width_m, cfg.area_height_m])
         self._nearest = cfg.association == "nearest"
         self._learned = cfg.association == "learned"
+        self._rule = {"priority": 0, "nearest": 1, "learned": 2}[cfg.association]  # the kernel's _assign_mission
         self._target_scores = action_layout(cfg).get("targets")
         self._k = cfg.candidates_k
         self._max_rate_pps = max(max(cfg.arrival_rates_pps), 1e-12)
@@ -646,6 +807,7 @@ class BatchedUAVNetwork:
         self._no_over = np.zeros(b, dtype=bool)
         self._all = np.arange(b)
         self._spent = np.zeros(b, dtype=bool)
+        self._released = np.zeros((b, n), dtype=bool)
         self._to_restart = 0  # missions that ended on the last step, to reset on this one
         self._action = np.zeros((b, n) + self.single_action_space.shape)  # the step's checked actions
         self._slot_consts = _Slot(
@@ -767,16 +929,10 @@ class BatchedUAVNetwork:
         and losses, hovers, targets, jumps; then their overflow, truncation, reward and observations."""
         cfg = self.config
         b = self.num_envs
-        busy0 = self._busy0
         # 5. Uploads that ended within the slot free their UAVs at its end; hovers start; freed UAVs get targets.
-        released = busy0 & (self.end_s <= self.t[:, None] + _EPS_S) & rest[:, None]
-        on_base = self._release(released)
-        if self._exact and released.any():  # its next move starts when its upload ended (a UAV off a base)
-            idle_s = np.where(released & ~on_base, self.t[:, None] - self.end_s, 0.0)
-            waited = idle_s > _EPS_S
-            self.carry_s[waited] = idle_s[waited]
-            self.totals[..., _HOVER_S][waited] += -idle_s[waited]
-            self.totals[..., _HOVER_J][waited] += self._p_hov_w * -idle_s[waited]
+        missions = np.flatnonzero(rest)
+        self._released[:] = False
+        released = self._release(missions)
         arrived = self._arrived & rest[:, None]
         self._lost_now[:] = False
         if self._with_batteries:  # landings, then the UAVs whose battery is empty at the slot's end are lost
@@ -799,7 +955,6 @@ class BatchedUAVNetwork:
         elif len(jumping):
             jumped_full[jumping] = self._jump_once(jumping)
         # 7. Overflow, truncation, rewards and observations (the kernel's), with what this step adds to r[3].
-        missions = np.flatnonzero(rest)
         extra, has_extra = self._extra_r3(rest)
         ahead, own_ahead = self._no_extra, True
         if self._co_channel and self._data:  # the bits a hover still has to send, at the rate of the moment
@@ -961,81 +1116,45 @@ class BatchedUAVNetwork:
 
     def _start_hovers(self, arrived: NDArray[np.bool_], action: NDArray[np.float64]) -> None:
         """Hovers.start for every arrived UAV of every mission at once: each uploads its target's buffer, charges the
-        devices within D_eh, completes its reward row, its info and the totals."""
+        devices within D_eh, completes its reward row, its info and the totals. The kernels find the links and book
+        the hovers; the channel, rate and harvesting formulas run here, through marl_uav.physics."""
         cfg = self.config
-        missions, uavs = np.nonzero(arrived)  # mission by mission, UAVs in agent order (as the env lists them)
+        hb, hi = np.nonzero(arrived)  # mission by mission, UAVs in agent order (as the env lists them)
         if self._nearest:
-            self._tour_served(missions, uavs)
-        k = len(uavs)
-        targets = self.target[missions, uavs]
+            self._tour_served(hb, hi)
+        k = len(hi)
+        targets = self.target[hb, hi]
         cap = cfg.buffer_capacity_packets
-        waiting = self.backlog[missions, targets]
-        bits = data_bits(buffer_packets(waiting, cap), cap, cfg.full_buffer_bits)
-        uav_xy = self.pos[missions, uavs]
-        d2 = self.dev_xy[missions, :, 0] - uav_xy[:, :1]
-        d2 *= d2
-        dy2 = self.dev_xy[missions, :, 1] - uav_xy[:, 1:]
-        dy2 *= dy2
-        d2 += dy2
-        charged = d2 <= cfg.eh_radius_m ** 2
-        charged[np.arange(k), targets] = False
-        hover_idx, devices = np.nonzero(charged)
-        links = np.concatenate((np.arange(k), hover_idx))
-        if self._three_d:  # each UAV's own altitude (flight.py: ClimbingFlight.heights, per_link)
-            h = self.alt[missions, uavs]
-            h2, h = (h * h)[links], h[links]
-        else:  # the config's constant, as LevelFlight gives it
-            h2, h = cfg.altitude_m ** 2, cfg.altitude_m
+        bits = data_bits(buffer_packets(self.backlog[hb, targets], cap), cap, cfg.full_buffer_bits)
+        dist = np.empty(k * (cfg.num_devices + 1))
+        link_hover = np.empty(k * cfg.num_devices, dtype=np.int64)
+        link_device = np.empty(k * cfg.num_devices, dtype=np.int64)
+        m = _hover_links(hb, hi, self._uf, self._ui, self.dev_xy, cfg.eh_radius_m ** 2, cfg.altitude_m ** 2,
+                         self._three_d, dist, link_hover, link_device)
+        # The altitude in each link's elevation: each UAV's own in 3-D (ClimbingFlight), else the config's constant.
+        h = self.alt[hb, hi][np.concatenate((np.arange(k), link_hover[:m]))] if self._three_d else cfg.altitude_m
         if self._channel_scores is not None:
-            self.channel[missions, uavs] = np.argmax(action[missions, uavs, self._channel_scores], axis=1)
-        gain = self._gain(np.sqrt(d2[links, np.concatenate((targets, devices))] + h2), altitude_m=h)
+            self.channel[hb, hi] = np.argmax(action[hb, hi, self._channel_scores], axis=1)
+        gain = self._gain(dist[:k + m], altitude_m=h)
         if self._co_channel:  # rated against the uplinks in progress on the same channel, mission by mission
             rate = np.empty(k)
-            for b in np.unique(missions):
-                mine = np.flatnonzero(missions == b)
-                who = uavs[mine].tolist()
+            for b in np.unique(hb):
+                mine = np.flatnonzero(hb == b)
+                who = hi[mine].tolist()
                 moves = self._uplinks[b].start(float(self.t[b]), who, targets[mine].tolist(),
                                                self.channel[b, who].tolist(), bits[mine].tolist())
-                self._revise(int(b), {m: v for m, v in moves.items() if m not in who})
+                self._revise(int(b), {u: v for u, v in moves.items() if u not in who})
                 rate[mine] = [self._uplinks[b].active[i].rate_bps for i in who]
         else:
             rate = self._rate_bps(gain[:k])
-        duration = bits / rate
-        lost = lost_packets(waiting, cap)
-        self.backlog[missions, targets] = 0.0
-        self.device_bits[missions, targets] += bits
         p_h_uw = 1e6 * self._harvest_w(received_power_w(gain[k:], cfg.downlink_power_w))
-        n_eh = np.bincount(hover_idx, minlength=k)
-        sum_p_h_uw = np.bincount(hover_idx, weights=p_h_uw, minlength=k)
-        self.busy[missions, uavs] = True
-        self.end_s[missions, uavs] = self.t[missions] + duration
-        self.rate_bps[missions, uavs] = rate
-        self.charge_uw[missions, uavs] = sum_p_h_uw
-        self.device[missions, uavs] = targets
-        rows = self._rows
-        rows[missions, uavs, 0] = rate / cfg.bandwidth_hz
-        rows[missions, uavs, 1] = n_eh + sum_p_h_uw
-        if cfg.include_hover_energy:
-            rows[missions, uavs, 2] -= self._p_hov_w * duration / cfg.slot_s
-        rows[missions, uavs, 3] += cfg.aux_hover_bonus
-        totals = self.totals
-        totals[missions, uavs, _F["served"]] += 1
-        totals[missions, uavs, _F["sum_rate"]] += rate / cfg.bandwidth_hz
-        totals[missions, uavs, _F["rate_sum_bps"]] += rate
-        totals[missions, uavs, _F["data_bits"]] += bits
-        totals[missions, uavs, _F["harvested_energy_uj"]] += sum_p_h_uw * duration
-        totals[missions, uavs, _F["charged_devices"]] += n_eh
-        totals[missions, uavs, _F["packets_lost"]] += lost
-        np.subtract.at(self.n_full, missions, (waiting >= cap).astype(np.int64))
-        hover = self._hover
-        hover["hover_device"][missions, uavs] = targets
-        hover["hover_rate_bps"][missions, uavs] = rate
-        hover["hover_duration_s"][missions, uavs] = duration
-        hover["hover_charged_devices"][missions, uavs] = n_eh
+        _hover_book(hb, hi, self._uf, self._ui, self._ub, self._mf, self._mi, self.backlog, self.device_bits,
+                    self.totals, self._rows, bits, rate, p_h_uw, link_hover, m, cfg.bandwidth_hz, self._p_hov_w,
+                    cfg.slot_s, cfg.include_hover_energy, cfg.aux_hover_bonus, cap)
         if self._with_ages:
-            for b in np.unique(missions):
-                mine = missions == b
-                self._ages[b].emptied(uavs[mine].tolist(), targets[mine].tolist(), float(self.t[b]))
+            for b in np.unique(hb):
+                mine = hb == b
+                self._ages[b].emptied(hi[mine].tolist(), targets[mine].tolist(), float(self.t[b]))
 
     def _gain_matrix(self, b: int, uavs: list[int], devices: list[int]) -> NDArray[np.float64]:
         """Mission b's [a, c]: gain from device ``devices[c]`` to UAV ``uavs[a]`` at the current positions (3-D
@@ -1072,63 +1191,32 @@ class BatchedUAVNetwork:
                 held = self.target[b][self.target[b] >= 0]
                 self.served[b, held] = True
 
-    def _assign(self, freed: NDArray[np.bool_]) -> None:
-        """Give the ``freed`` (B, N) UAVs untargeted devices by the association's rule, in agent order within each
-        mission (targets.py: PriorityTargets, NearestTour)."""
-        cfg = self.config
-        if self._learned:  # a UAV released from a hover keeps its served device until its next action chooses
-            freed = freed & (self.target < 0)
-        missions = np.flatnonzero(freed.any(axis=1))
-        if not len(missions):
-            return
-        self.target[freed] = -1
-        cap = cfg.buffer_capacity_packets
-        sub = self.target[missions]
-        if self._nearest or self._learned:
-            gap = self.dev_xy[missions][:, None, :, :] - self.pos[missions][:, :, None, :]
-            d2 = (gap * gap).sum(axis=3)  # (M, N, J)
-        else:
-            score = upload_priority(buffer_packets(self.backlog[missions], cap), self.lam_pps[missions], cap)
-        taken = np.zeros((len(missions), cfg.num_devices), dtype=bool)
-        rows = np.arange(len(missions))
-        held = sub >= 0
-        taken[np.nonzero(held)[0], sub[held]] = True
-        for i in range(cfg.num_uavs):
-            who = np.flatnonzero(freed[missions, i])
-            if not len(who):
-                continue
-            if self._nearest or self._learned:  # nearest_free: the tour also passes over the served devices
-                dist = d2[who, i].copy()
-                dist[taken[who]] = np.inf
-                if self._nearest:
-                    served = self.served[missions[who]]
-                    narrow = ~np.all(served | np.isinf(dist), axis=1)
-                    dist[narrow[:, None] & served] = np.inf
-                choice = np.argmin(dist, axis=1)
-            else:
-                pick = score[who].copy()
-                pick[taken[who]] = -np.inf
-                choice = np.argmax(pick, axis=1)
-            sub[who, i] = choice
-            taken[rows[who], choice] = True
-        self.target[missions] = sub
-        self._locate(missions)
+    def _assign(self, freed: NDArray[np.bool_], missions: NDArray[np.int64] | None = None) -> None:
+        """Give the ``freed`` (B, N) UAVs (of ``missions``, or of all) untargeted devices by the association's rule, in
+        agent order within each mission (targets.py: PriorityTargets, NearestTour, LearnedTargets before its first
+        choice)."""
+        if missions is None:
+            missions = np.flatnonzero(freed.any(axis=1))
+        if len(missions):
+            _assign(missions, freed, self._uf, self._ui, self._ub, self.backlog, self.lam_pps, self.dev_xy,
+                    self.served, self._rule, self.config.buffer_capacity_packets)
 
-    def _release(self, freed: NDArray[np.bool_]) -> NDArray[np.bool_]:
-        """The ``freed`` (B, N) UAVs' hovers, or stays on a base, are over: they are free. A UAV on a base takes off
-        full; an upload that ended updates its device's age. Returns which were on a base (UAVNetworkEnv._release)."""
-        self.busy[freed] = False
-        on_base = np.zeros(freed.shape, dtype=bool)
+    def _release(self, missions: NDArray[np.int64], *, jump: bool = False) -> NDArray[np.bool_]:
+        """The releases of ``missions`` in step 5 (with the carry of 'exact' release), or after a ``jump``; a UAV on a
+        base takes off full, and an upload that ended updates its device's age (UAVNetworkEnv._release). Returns
+        who was freed (the step's buffer, valid in ``missions``' rows)."""
+        released = self._released
+        exact = -1 if jump else int(self._exact)
+        _releases(missions, self._uf, self._ub, self._mf, released, exact, self._p_hov_w, self.totals)
         if self._with_batteries or self._with_ages:
-            for b, i in zip(*np.nonzero(freed)):
+            for b, i in ((b, i) for b in missions for i in np.flatnonzero(released[b])):
                 batteries = self._batteries[b]
                 if batteries is not None and batteries.landed[i]:
                     batteries.takeoff(int(i), self._views[b])
                     self.grounded[b, i] = False
-                    on_base[b, i] = True
                 elif self._ages[b] is not None:
                     self._ages[b].uploaded(int(i), float(self.end_s[b, i]))
-        return on_base
+        return released
 
     def _land_and_lose(self, b: int) -> None:
         """Batteries, step 5 of mission b: its landing UAVs go down on their bases, then those whose battery is empty
@@ -1214,10 +1302,7 @@ class BatchedUAVNetwork:
             self.n_full[some] = np.count_nonzero(backlog >= cfg.buffer_capacity_packets, axis=1)
             self.t[some] += spans
             self._move_devices(some)
-        done = np.zeros(self.busy.shape, dtype=bool)
-        done[missions] = self.end_s[missions] <= self.t[missions, None] + _EPS_S
-        self._release(done)
-        self._assign(done)
+        self._assign(self._release(missions, jump=True), missions)
         return self.n_full[missions] * jump / cfg.slot_s
 
     def _jump(self, b: int) -> float:
@@ -1251,10 +1336,8 @@ class BatchedUAVNetwork:
                 self.n_full[b] = np.count_nonzero(self.backlog[b] >= cfg.buffer_capacity_packets)
                 self.t[b] += jump
                 self._move_devices(np.array([b]))
-            done = np.zeros(self.busy.shape, dtype=bool)
-            done[b] = self.end_s[b] <= self.t[b] + _EPS_S
-            self._release(done)
-            self._assign(done)
+            one = np.array([b])
+            self._assign(self._release(one, jump=True), one)
             jumped_full += self.n_full[b] * jump / cfg.slot_s
             if batteries is None:
                 break
