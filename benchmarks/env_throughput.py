@@ -24,7 +24,8 @@ the default's; the issue asks for at most 2x at N = 4, J = 100.
 ``--batched`` times :class:`~marl_uav.envs.BatchedUAVNetwork` at B missions beside the PettingZoo env in the same
 process, in UAV-steps per second (steps x missions x N; a mission's auto-reset step is not counted) on one core,
 under random actions and the V_MR straight line (towards each UAV's target, from its observation). Each cell runs
-``--seconds`` of steps after a warm-up; its last columns are the batched env's UAV-steps/s as a multiple of the
+``--seconds`` of steps after a warm-up, and at least 256 steps (the missions draw their blocks of arrivals on the
+same step, once every 256); its last columns are the batched env's UAV-steps/s as a multiple of the
 PettingZoo env's at the same N, J and policy (issue 51 asks for 30x at B = 1024, N = 4, J = 100, and no loss at
 B = 1) and the memory of a mission's arrays.
 """
@@ -40,6 +41,7 @@ import numpy as np
 
 from marl_uav.baselines import baseline_speed_mps, make_baseline
 from marl_uav.envs import BatchedUAVNetwork, UAVNetworkEnv
+from marl_uav.envs.batched import ARRIVAL_BLOCK
 
 #: Each option as the config fields it sets; "channels" uses C = N channels.
 OPTIONS: dict[str, dict[str, Any]] = {
@@ -134,10 +136,11 @@ def heading(obs: np.ndarray, speed_fraction: float, area_m: tuple[float, float])
 
 def uav_steps_per_s(step: Any, first_obs: np.ndarray, policy: str, pool: np.ndarray, speed: float,
                     area_m: tuple[float, float], seconds: float, count: Any) -> float:
-    """UAV-steps per second of ``step`` (actions -> obs) over ``seconds`` of stepping after a warm-up; only the steps
-    are timed; ``count(k)`` is how many UAV-steps the k-th step made."""
+    """UAV-steps per second of ``step`` (actions -> obs) over ``seconds`` of stepping after a warm-up, and over at
+    least one block of arrivals (all missions draw theirs on the same step); only the steps are timed; ``count(k)``
+    is how many UAV-steps the k-th step made."""
     obs, stepping, done, k = first_obs, 0.0, 0, 0
-    while stepping < seconds or k < 10:
+    while stepping < seconds or k < 5 + ARRIVAL_BLOCK:  # whole blocks of arrivals: one draw per 256 slots
         actions = pool[k % len(pool)] if policy == "random" else heading(obs, speed, area_m)
         began = time.perf_counter()
         obs = step(actions)
