@@ -41,22 +41,28 @@ from __future__ import annotations
 from functools import partial
 from typing import Any, Mapping, NamedTuple, Sequence
 
+import warnings
+
 import numba
 import numpy as np
+from gymnasium import spaces
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from marl_uav.config import EnvConfig, resolve_env_config
-from marl_uav.envs.layouts import REJECTED_MOVES_SCALE, action_layout, observation_layout
+from marl_uav.envs.layouts import (
+    REJECTED_MOVES_SCALE, action_bounds, action_layout, observation_bounds, observation_layout, state_bounds,
+)
 from marl_uav.envs.targets import nearest_free
-from marl_uav.envs.uav_network import UAVNetworkEnv, draw_device_map
+from marl_uav.envs.flight import make_flight
 from marl_uav.envs.ages import Ages
 from marl_uav.envs.batteries import Batteries, base_positions_m
+from marl_uav.envs.hovers import HoverStart
 from marl_uav.envs.uplinks import Uplink, Uplinks
 from marl_uav.metrics import PER_UAV_FIELDS, EpisodeStats
 from marl_uav.physics import (
-    PowerCurve, SlotArrivals, buffer_packets, channel_gain, data_bits, draw_steps_m, harvested_power_w,
+    clustered_positions_m, uniform_positions_m, PowerCurve, SlotArrivals, buffer_packets, channel_gain, data_bits, draw_steps_m, harvested_power_w,
     lost_packets, received_power_w, uplink_rate_bps,
 )
 
@@ -67,13 +73,59 @@ MOVE_BLOCK = 16
 _EPS_S = 1e-9
 _EPS_M = 1e-9
 #: Columns of the per-UAV totals (B, N, F): :data:`marl_uav.metrics.PER_UAV_FIELDS` in order.
-_F = {name: k for k, name in enumerate(PER_UAV_FIELDS)}
+PER_UAV_COLUMNS = _F = {name: k for k, name in enumerate(PER_UAV_FIELDS)}
 _FLIGHT_S, _FLIGHT_J = _F["flight_time_s"], _F["flight_energy_j"]
 _HOVER_S, _HOVER_J = _F["hover_time_s"], _F["hover_energy_j"]
 _REJECTED, _CLOSE = _F["rejected_moves"], _F["near_collisions"]
 _DATA_BITS, _HARVESTED, _RETURN = _F["data_bits"], _F["harvested_energy_uj"], _F["return"]
 _SERVED, _SUM_RATE, _RATE_SUM = _F["served"], _F["sum_rate"], _F["rate_sum_bps"]
 _CHARGED, _PACKETS_LOST = _F["charged_devices"], _F["packets_lost"]
+
+
+SCENARIO_SHAPES = {"uav_positions_m": "N2", "device_positions_m": "J2", "buffers_packets": "J", "arrival_rates_pps": "J",
+                    "uav_altitudes_m": "N"}
+
+
+def draw_device_map(cfg: EnvConfig, rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Device positions (J, 2) in m and rate classes (J,) in packets/s (SPEC section 1), drawn from ``rng``.
+
+    Devices are i.i.d., so the first ``mobile_devices`` of them are a uniformly random subset
+    in distribution; taking them as the mobile ones lets mobility work on a contiguous slice.
+    """
+    m = cfg.device_margin_m
+    low, high = np.array([m, m]), np.array([cfg.area_width_m - m, cfg.area_height_m - m])
+    if cfg.device_layout == "clustered":
+        xy = clustered_positions_m(rng, cfg.num_devices, low, high, clusters=cfg.clusters,
+                                   spread_m=cfg.cluster_spread_m)
+    else:
+        xy = uniform_positions_m(rng, cfg.num_devices, low, high)
+    rates = rng.choice(np.array(cfg.arrival_rates_pps), size=cfg.num_devices)
+    return xy, rates
+
+
+def scenario_arrays(cfg: EnvConfig, options: Mapping[str, Any]) -> dict[str, NDArray[np.float64]]:
+    """The parts of an initial state that ``reset(options=...)`` pins (see the module docstring), checked: each a
+    float64 array of its shape, finite, >= 0, positions in the area and altitudes (3-D only) in their bounds. An
+    unknown key is ignored with a warning, as Gymnasium envs ignore them, since a typo should not pass silently."""
+    unknown = sorted(set(options) - set(SCENARIO_SHAPES))
+    if unknown:
+        warnings.warn(f"reset ignores unknown option(s) {unknown}; known: {list(SCENARIO_SHAPES)}", stacklevel=4)
+    sizes = {"N": cfg.num_uavs, "J": cfg.num_devices, "2": 2}
+    area = np.array([cfg.area_width_m, cfg.area_height_m])
+    pinned = {}
+    for key, value in options.items():
+        if key not in SCENARIO_SHAPES:
+            continue
+        shape = tuple(sizes[c] for c in SCENARIO_SHAPES[key])
+        arr = np.array(value, dtype=np.float64)
+        if arr.shape != shape or not np.isfinite(arr).all() or (arr < 0).any():
+            raise ValueError(f"reset option {key}: expected finite values >= 0 of shape {shape}, got {value!r}")
+        if key.endswith("positions_m") and (arr > area).any():
+            raise ValueError(f"reset option {key}: positions must lie in the area {area.tolist()} m")
+        if key == "uav_altitudes_m":
+            arr = np.array(make_flight(cfg).pinned(arr))
+        pinned[key] = arr
+    return pinned
 
 
 _jit = partial(numba.njit, cache=True, nogil=True)
@@ -700,15 +752,15 @@ class BatchedUAVNetwork:
         self.config = cfg = resolve_env_config(config, **overrides)
         self.num_envs = b = int(num_envs)
         self.vector_reward = vector_reward
-        face = UAVNetworkEnv(cfg)  # the spaces and constants, made once by the env they belong to
-        self.possible_agents = list(face.possible_agents)
-        agent = self.possible_agents[0]
-        self.single_observation_space = face.observation_space(agent)
-        self.single_action_space = face.action_space(agent)
-        self.state_space = face.state_space
+        self.possible_agents = [f"uav_{i}" for i in range(cfg.num_uavs)]
+        self.single_observation_space = spaces.Box(*observation_bounds(cfg), dtype=np.float32)
+        low, high = action_bounds(cfg)
+        self.single_action_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+        self.state_space = spaces.Box(*state_bounds(cfg), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, b)  # (B, N, D)
         self.action_space = batch_space(self.single_action_space, b)  # (B, N, A)
-        self.reward_weights = face.reward_weights
+        #: The weights w of the scalar reward w . r: ``weights`` (objective 'paper') or ``data_weights``.
+        self.reward_weights = cfg.data_weights if cfg.objective == "data" else cfg.weights
         n, j = cfg.num_uavs, cfg.num_devices
         self._table_w = np.array(PowerCurve(cfg.max_speed_mps, **cfg.rotor_kwargs())._table_w)
         self._gain = partial(channel_gain, **cfg.channel_kwargs())
@@ -749,9 +801,10 @@ class BatchedUAVNetwork:
         self._traffic: list[np.random.Generator | None] = [None] * b
         self._mobility: list[np.random.Generator | None] = [None] * b
         # One sampler for a fixed map (the same rates in every mission), else each mission's own.
-        shared = SlotArrivals(self._fixed_map[1] * cfg.slot_s) if self._fixed_map is not None else None
-        self._sampler: list[SlotArrivals | None] = [shared] * b
-        self._sampler_lam: list[NDArray[np.float64]] = [np.empty(0)] * b
+        self._shared_sampler = SlotArrivals(self._fixed_map[1] * cfg.slot_s) if self._fixed_map is not None else None
+        self._sampler: list[SlotArrivals | None] = [self._shared_sampler] * b
+        self._sampler_lam: list[NDArray[np.float64]] = [
+            self._fixed_map[1].copy() if self._fixed_map is not None else np.empty(0)] * b
         self.dev_xy = np.zeros((b, j, 2))
         self.lam_pps = np.zeros((b, j))
         self.backlog = np.zeros((b, j))
@@ -763,11 +816,62 @@ class BatchedUAVNetwork:
         self._moves = np.zeros((b, MOVE_BLOCK, m, 2))
         self._move_row = np.full(b, MOVE_BLOCK, dtype=np.int64)
         # The UAVs' and the missions' state, packed for the kernels; each part is named by a view.
-        self._uf = uf = np.zeros((b, n, 14))
-        self._ui = ui = np.zeros((b, n, 7), dtype=np.int64)
-        self._ub = ub = np.zeros((b, n, 6), dtype=bool)
-        self._mf = mf = np.zeros((b, 4))
-        self._mi = mi = np.zeros((b, 6), dtype=np.int64)
+        self._uf = np.zeros((b, n, 14))
+        self._ui = np.zeros((b, n, 7), dtype=np.int64)
+        self._ub = np.zeros((b, n, 6), dtype=bool)
+        self._mf = np.zeros((b, 4))
+        self._mi = np.zeros((b, 6), dtype=np.int64)
+        self._bind_views()
+        self._block_row[:] = ARRIVAL_BLOCK
+        self.target[:] = -1
+        self.paid = np.zeros((b, n, 3))  # objective 'data': each UAV's [bits, uJ, J] paid so far
+        k = cfg.candidates_k
+        self.candidates = np.zeros((b, n, k), dtype=np.int64)  # 'learned': each UAV's K nearest devices, observed
+        self.scores = np.zeros((b, n, k))  # 'learned': the scores each UAV last gave its candidates
+        self.totals = np.zeros((b, n, len(PER_UAV_FIELDS)))
+        self.device_bits = np.zeros((b, j))
+        self.active = np.zeros(b, dtype=bool)  # the mission's episode is running
+        self._ended = np.zeros(b, dtype=bool)  # it ended on the last step: reset on this one
+        self._has_reset = False
+        # Per-step outputs and scratch.
+        self._rows = np.zeros((b, n, 4))
+        self._scalars = np.zeros((b, n))
+        self._vectors = np.zeros((b, n, 4), dtype=np.float32)
+        self._obs = np.zeros((b, n) + self.single_observation_space.shape, dtype=np.float32)
+        self._no_extra = np.zeros((b, n))
+        self._no_over = np.zeros(b, dtype=bool)
+        self._all = np.arange(b)
+        self._spent = np.zeros(b, dtype=bool)
+        self._released = np.zeros((b, n), dtype=bool)
+        self._to_restart = 0  # missions that ended on the last step, to reset on this one
+        self.record_hovers = False  # keep each step's started hovers in hover_log (the PettingZoo face does)
+        self.hover_log: dict[tuple[int, int], HoverStart] = {}
+        self._action = np.zeros((b, n) + self.single_action_space.shape)  # the step's checked actions
+        self._slot_consts = _Slot(
+            dt=cfg.slot_s, max_speed=cfg.max_speed_mps, width=cfg.area_width_m, height=cfg.area_height_m,
+            p_hov=cfg.hover_power_w, three_d=self._three_d, climb_mps=cfg.max_climb_mps, low_m=cfg.altitude_min_m,
+            high_m=cfg.altitude_max_m, weight_n=cfg.weight_n, segment=cfg.arrival_check == "segment",
+            dc_r2=cfg.dc_radius_m ** 2, base_r2=cfg.base_radius_m ** 2, dist_coef=cfg.aux_distance_coef,
+            rej_coef=cfg.aux_rejected_coef, safety2=cfg.safety_distance_m ** 2,
+            collision_coef=cfg.aux_collision_coef, capacity=cfg.buffer_capacity_packets,
+            interval_s=cfg.mobility_interval_s, mission_s=cfg.mission_s, max_cycles=cfg.max_cycles or 0,
+            overflow_coef=cfg.aux_overflow_coef, team_reward=cfg.team_reward, data=self._data,
+            w0=float(self.reward_weights[0]), w1=float(self.reward_weights[1]), w2=float(self.reward_weights[2]),
+            w3=float(self.reward_weights[3]), num_devices=cfg.num_devices, high_for_obs=cfg.altitude_max_m,
+            channel_load=self._channel_scores is not None, load_at=self._load_at, num_channels=cfg.num_channels,
+            stop_after_fly=self._co_channel or self._with_ages,
+            finishable=not (self._with_batteries or self._learned or cfg.age_price or (self._co_channel and self._data)))
+        self._bind_args()
+
+    # ------------------------------------------------------------------ copies
+    _VIEWS = ("pos", "target_xy", "alt", "end_s", "carry_s", "rate_bps", "charge_uw", "nrej", "target", "channel",
+              "device", "_close", "busy", "_busy0", "grounded", "_arrived", "_landing", "_lost_now", "t", "next_move_s",
+              "overflow", "team_return", "n_full", "cycles", "pairs", "_block_row", "_stage", "_over", "_hover",
+              "_views", "_args")
+
+    def _bind_views(self) -> None:
+        """Name the parts of the packed state (views, so that the kernels and the numpy code share them)."""
+        uf, ui, ub, mf, mi = self._uf, self._ui, self._ub, self._mf, self._mi
         self.pos, self.target_xy = uf[:, :, _X:_Y + 1], uf[:, :, _TX:_TY + 1]
         self.alt = uf[:, :, _ALT]
         self.end_s = uf[:, :, _END]  # when each busy UAV's upload (or stay on a base) ends
@@ -784,50 +888,26 @@ class BatchedUAVNetwork:
         self.overflow, self.team_return = mf[:, _OVERFLOW], mf[:, _TEAM_RETURN]
         self.n_full, self.cycles, self.pairs = mi[:, _NFULL], mi[:, _CYCLES], mi[:, _PAIRS]
         self._block_row, self._stage, self._over = mi[:, _BLOCK_ROW], mi[:, _STAGE], mi[:, _OVER]
-        self._block_row[:] = ARRIVAL_BLOCK
-        self.target[:] = -1
-        self.paid = np.zeros((b, n, 3))  # objective 'data': each UAV's [bits, uJ, J] paid so far
-        k = cfg.candidates_k
-        self.candidates = np.zeros((b, n, k), dtype=np.int64)  # 'learned': each UAV's K nearest devices, observed
-        self.scores = np.zeros((b, n, k))  # 'learned': the scores each UAV last gave its candidates
-        self.totals = np.zeros((b, n, len(PER_UAV_FIELDS)))
-        self._views = [_Totals(self.totals[k]) for k in range(b)]
-        self.device_bits = np.zeros((b, j))
-        self.active = np.zeros(b, dtype=bool)  # the mission's episode is running
-        self._ended = np.zeros(b, dtype=bool)  # it ended on the last step: reset on this one
-        self._has_reset = False
-        # Per-step outputs and scratch.
-        self._rows = np.zeros((b, n, 4))
-        self._scalars = np.zeros((b, n))
-        self._vectors = np.zeros((b, n, 4), dtype=np.float32)
-        self._obs = np.zeros((b, n) + self.single_observation_space.shape, dtype=np.float32)
         self._hover = {"hover_device": ui[:, :, _HDEV], "hover_rate_bps": uf[:, :, _HRATE],
                        "hover_duration_s": uf[:, :, _HDUR], "hover_charged_devices": ui[:, :, _HCHARGED]}
-        self._no_extra = np.zeros((b, n))
-        self._no_over = np.zeros(b, dtype=bool)
-        self._all = np.arange(b)
-        self._spent = np.zeros(b, dtype=bool)
-        self._released = np.zeros((b, n), dtype=bool)
-        self._to_restart = 0  # missions that ended on the last step, to reset on this one
-        self._action = np.zeros((b, n) + self.single_action_space.shape)  # the step's checked actions
-        self._slot_consts = _Slot(
-            dt=cfg.slot_s, max_speed=cfg.max_speed_mps, width=cfg.area_width_m, height=cfg.area_height_m,
-            p_hov=cfg.hover_power_w, three_d=self._three_d, climb_mps=cfg.max_climb_mps, low_m=cfg.altitude_min_m,
-            high_m=cfg.altitude_max_m, weight_n=cfg.weight_n, segment=cfg.arrival_check == "segment",
-            dc_r2=cfg.dc_radius_m ** 2, base_r2=cfg.base_radius_m ** 2, dist_coef=cfg.aux_distance_coef,
-            rej_coef=cfg.aux_rejected_coef, safety2=cfg.safety_distance_m ** 2,
-            collision_coef=cfg.aux_collision_coef, capacity=cfg.buffer_capacity_packets,
-            interval_s=cfg.mobility_interval_s, mission_s=cfg.mission_s, max_cycles=cfg.max_cycles or 0,
-            overflow_coef=cfg.aux_overflow_coef, team_reward=cfg.team_reward, data=self._data,
-            w0=float(self.reward_weights[0]), w1=float(self.reward_weights[1]), w2=float(self.reward_weights[2]),
-            w3=float(self.reward_weights[3]), num_devices=cfg.num_devices, high_for_obs=cfg.altitude_max_m,
-            channel_load=self._channel_scores is not None, load_at=self._load_at, num_channels=cfg.num_channels,
-            stop_after_fly=self._co_channel or self._with_ages,
-            finishable=not (self._with_batteries or self._learned or cfg.age_price or (self._co_channel and self._data)))
+
+    def _bind_args(self) -> None:
+        """The per-mission views of the totals the batteries read, and the slot kernel's arguments."""
+        self._views = [_Totals(self.totals[k]) for k in range(self.num_envs)]
         self._args = (self._uf, self._ui, self._ub, self._mf, self._mi, self.totals, self._action, self._table_w,
                       self._blocks, self.backlog, self._rows, self._scalars, self._vectors, self._obs, self.paid,
                       self._bases_m, self.active, self._ended, self.dev_xy, self._moves, self._move_row,
                       self._slot_consts)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """A copy (deepcopy, pickle: SuperSuit's vector envs copy the env) holds the packed arrays, not their
+        views, which a copy would turn into arrays of their own."""
+        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._bind_views()
+        self._bind_args()
 
     # ------------------------------------------------------------------ API
     def reset(self, seed: int | Sequence[int] | None = None, options: Mapping[str, Any] | None = None
@@ -878,6 +958,8 @@ class BatchedUAVNetwork:
         """One step of every mission on checked actions (B, N, A), leaving its outputs in the step's buffers
         (``_obs``, ``_scalars``, ``_vectors``, the hover infos). Returns which missions ended and their summaries."""
         cfg = self.config
+        if self.hover_log:
+            self.hover_log = {}
         restarting = None
         if self._to_restart:  # next-step auto-reset: these start their next episode (and step on the next step)
             self._to_restart = 0
@@ -992,7 +1074,7 @@ class BatchedUAVNetwork:
     def memory_bytes(self) -> int:
         """Bytes held by the missions' arrays (the state, the blocks of draws ahead and the step's scratch), without
         what all missions share (the power table, a fixed map)."""
-        arrays = [v for v in (*vars(self).values(), *self._hover.values()) if isinstance(v, np.ndarray)]
+        arrays = [v for k, v in vars(self).items() if isinstance(v, np.ndarray) and k not in self._VIEWS]
         return sum(v.nbytes for v in arrays if v.shape[:1] == (self.num_envs,))
 
     def close(self) -> None:
@@ -1015,8 +1097,9 @@ class BatchedUAVNetwork:
         space = self.single_action_space
         return np.minimum(np.maximum(joint, space.low), space.high, out=self._action)
 
-    def _reset_mission(self, b: int, seed: int | None) -> None:
-        """Mission b's new episode, drawn as UAVNetworkEnv.reset draws it."""
+    def _reset_mission(self, b: int, seed: int | None, scenario: Mapping[str, NDArray[np.float64]] | None = None) -> None:
+        """Mission b's new episode, drawn as UAVNetworkEnv.reset draws it, with the parts ``scenario`` pins
+        (:func:`~marl_uav.envs.uav_network.scenario_arrays`)."""
         cfg = self.config
         n = cfg.num_uavs
         if seed is not None:
@@ -1030,10 +1113,17 @@ class BatchedUAVNetwork:
         self.backlog[b] = init_rng.integers(0, max(cfg.initial_buffer_max_packets, 1), size=cfg.num_devices)
         lo, hi = cfg.start_box_m
         self.pos[b] = init_rng.uniform(lo, hi, size=(n, 2))
+        self.alt[b] = cfg.altitude_m
+        pinned = {"uav_positions_m": self.pos, "device_positions_m": self.dev_xy, "buffers_packets": self.backlog,
+                  "arrival_rates_pps": self.lam_pps, "uav_altitudes_m": self.alt}
+        for key, value in (scenario or {}).items():
+            pinned[key][b] = value
         np.minimum(self.backlog[b], cfg.buffer_capacity_packets, out=self.backlog[b])
         self.served[b] = False
-        if self._fixed_map is None and not np.array_equal(self._sampler_lam[b], rates):
-            self._sampler[b] = SlotArrivals(self.lam_pps[b] * cfg.slot_s)  # its tables depend on the rates only
+        rates = self.lam_pps[b]
+        if not np.array_equal(self._sampler_lam[b], rates):  # the sampler's tables depend on the rates only
+            fixed = self._fixed_map is not None and np.array_equal(rates, self._fixed_map[1])
+            self._sampler[b] = self._shared_sampler if fixed else SlotArrivals(rates * cfg.slot_s)
             self._sampler_lam[b] = rates.copy()
         self._block_row[b] = ARRIVAL_BLOCK
         self._move_row[b] = MOVE_BLOCK
@@ -1043,7 +1133,6 @@ class BatchedUAVNetwork:
         for key, value in self._hover.items():  # no hover started (UAVNetworkEnv's _NO_HOVER)
             value[b] = -1 if key == "hover_device" else 0
         self.end_s[b] = 0.0
-        self.alt[b] = cfg.altitude_m
         self.carry_s[b] = 0.0
         self.channel[b] = np.arange(n) % cfg.num_channels
         self.rate_bps[b] = self.charge_uw[b] = 0.0
@@ -1155,6 +1244,11 @@ class BatchedUAVNetwork:
             for b in np.unique(hb):
                 mine = hb == b
                 self._ages[b].emptied(hi[mine].tolist(), targets[mine].tolist(), float(self.t[b]))
+        if self.record_hovers:  # what started, for the PettingZoo face's started_hovers
+            charged = np.split(link_device[:m], np.cumsum(np.bincount(link_hover[:m], minlength=k))[:-1])
+            for a, (b, i) in enumerate(zip(hb.tolist(), hi.tolist())):
+                self.hover_log[b, i] = HoverStart(int(targets[a]), float(rate[a]), float(self._uf[b, i, _HDUR]),
+                                                  charged[a], int(self.channel[b, i]))
 
     def _gain_matrix(self, b: int, uavs: list[int], devices: list[int]) -> NDArray[np.float64]:
         """Mission b's [a, c]: gain from device ``devices[c]`` to UAV ``uavs[a]`` at the current positions (3-D
@@ -1418,13 +1512,16 @@ class BatchedUAVNetwork:
         features[..., 4][own] = 0.0
         return features.reshape(len(missions), cfg.num_uavs, 5 * k)
 
-    def _choose(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_], action: NDArray[np.float64]) -> None:
-        """'learned': each free UAV, in agent order, takes the highest-scoring of the candidates it observed that no
-        other UAV targets (a hovering UAV's, or one taken earlier on this step); if all are taken, the nearest
-        untargeted device; a tie goes to the nearer candidate (LearnedTargets.choose)."""
+    def _choice(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_], action: NDArray[np.float64]
+                ) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+        """'learned': the targets the actions' scores choose, without choosing them, and which UAVs chose (the free
+        ones): each free UAV, in agent order, takes the highest-scoring of the candidates it observed that no other
+        UAV targets (a hovering UAV's, or one taken earlier on this step); if all are taken, the nearest untargeted
+        device; a tie goes to the nearer candidate (LearnedTargets.choice). Busy UAVs keep theirs."""
         free = ~busy0 & stepping[:, None]
+        chosen = self.target.copy()
         if not free.any():
-            return
+            return chosen, free
         taken = np.zeros(self.backlog.shape, dtype=bool)
         holding = busy0 & (self.target >= 0)
         rows, uavs = np.nonzero(holding)
@@ -1442,11 +1539,21 @@ class BatchedUAVNetwork:
                 open_ = ranked[~taken[b, ranked]]
                 choice[r] = open_[0] if len(open_) else nearest_free(self.pos[b, i], self.dev_xy[b],
                                                                      np.flatnonzero(taken[b]).tolist())
-            self.scores[who, i] = mine
-            moved = choice != self.target[who, i]
-            self.target[who, i] = choice
-            self.target_xy[who[moved], i] = self.dev_xy[who[moved], choice[moved]]
+            chosen[who, i] = choice
             taken[who, choice] = True
+        return chosen, free
+
+    def _choose(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_], action: NDArray[np.float64]) -> None:
+        """'learned': each free UAV takes the target its action's scores choose (:meth:`_choice`), on every step, so a
+        target is only committed to when the UAV arrives and hovers; the scores it gave are kept."""
+        chosen, free = self._choice(stepping, busy0, action)
+        if not free.any():
+            return
+        self.scores[free] = action[free][:, self._target_scores]
+        moved = free & (chosen != self.target)
+        self.target[moved] = chosen[moved]
+        rows, uavs = np.nonzero(moved)
+        self.target_xy[rows, uavs] = self.dev_xy[rows, chosen[rows, uavs]]
 
     def _infos(self, episodes: dict[int, dict], vectors: NDArray[np.float32] | None = None) -> dict[str, Any]:
         n = self.config.num_uavs
