@@ -1,19 +1,20 @@
 """Environments: the N-UAV PettingZoo ParallelEnv, and PettingZoo's ``parallel_env`` / ``env`` constructors.
 
-The env (uav_network.py) keeps the API, the spaces, reset and step; each subsystem beside it has a module of its
-own: layouts.py (where each part of an action and an observation sits), targets.py (the association's target
-rules), uplinks.py (co-channel uplinks over a hover), mo_gymnasium.py (the MO-Gymnasium adapter); wrappers.py holds
-the moves (:class:`Moves`), the wrapper that decides what an action means for every client; rewards.py the
-objectives; choices.py the wrapper in which each UAV chooses its next device (:class:`Choices`); batched.py runs B
-missions at once (:class:`BatchedUAVNetwork`).
+The step runs in the array core (batched.py: :class:`BatchedUAVNetwork`, B missions at once in numba kernels,
+which also holds the target rules, the hovers and the objectives); the PettingZoo env (uav_network.py) is its
+one-mission face, with the API, the spaces and the views; torchrl_batched.py is the core as a TorchRL env. Beside
+them: layouts.py (where each part of an action and an observation sits), uplinks.py (co-channel uplinks over a
+hover), batteries.py and ages.py (each mission's batteries and bases, and its devices' ages), mo_gymnasium.py (the
+MO-Gymnasium adapter), wrappers.py (the moves, :class:`Moves`: what an action means for every client) and
+choices.py (the wrapper in which each UAV chooses its next device, :class:`Choices`).
 """
 
 from marl_uav.envs.layouts import (
     REJECTED_MOVES_SCALE, action_bounds, action_layout, candidate_features, observation_bounds, observation_layout,
     position_m, state_bounds, target_offset_m,
 )
-from marl_uav.envs.uav_network import HoverStart, UAVNetworkEnv, env, parallel_env
-from marl_uav.envs.batched import BatchedUAVNetwork
+from marl_uav.envs.batched import BatchedUAVNetwork, HoverStart
+from marl_uav.envs.uav_network import UAVNetworkEnv, env, parallel_env
 from marl_uav.envs.wrappers import Moves, MovesConfig
 from marl_uav.envs.choices import Choices, ChoicesConfig
 

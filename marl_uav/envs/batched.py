@@ -42,6 +42,7 @@ from functools import partial
 from typing import Any, Mapping, NamedTuple, Sequence
 
 import warnings
+from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -54,11 +55,8 @@ from marl_uav.config import EnvConfig, resolve_env_config
 from marl_uav.envs.layouts import (
     REJECTED_MOVES_SCALE, action_bounds, action_layout, observation_bounds, observation_layout, state_bounds,
 )
-from marl_uav.envs.targets import nearest_free
-from marl_uav.envs.flight import make_flight
 from marl_uav.envs.ages import Ages
 from marl_uav.envs.batteries import Batteries, base_positions_m
-from marl_uav.envs.hovers import HoverStart
 from marl_uav.envs.uplinks import Uplink, Uplinks
 from marl_uav.metrics import PER_UAV_FIELDS, EpisodeStats
 from marl_uav.physics import (
@@ -122,8 +120,11 @@ def scenario_arrays(cfg: EnvConfig, options: Mapping[str, Any]) -> dict[str, NDA
             raise ValueError(f"reset option {key}: expected finite values >= 0 of shape {shape}, got {value!r}")
         if key.endswith("positions_m") and (arr > area).any():
             raise ValueError(f"reset option {key}: positions must lie in the area {area.tolist()} m")
-        if key == "uav_altitudes_m":
-            arr = np.array(make_flight(cfg).pinned(arr))
+        if key == "uav_altitudes_m" and cfg.flight != "3d":
+            raise ValueError("reset option uav_altitudes_m needs flight '3d' (in 2-D every UAV flies at altitude_m)")
+        if key == "uav_altitudes_m" and ((arr < cfg.altitude_min_m).any() or (arr > cfg.altitude_max_m).any()):
+            raise ValueError(f"reset option uav_altitudes_m: {arr.tolist()!r} must lie in "
+                             f"[{cfg.altitude_min_m}, {cfg.altitude_max_m}] m")
         pinned[key] = arr
     return pinned
 
@@ -189,7 +190,7 @@ def _fly_mission(b, uf, ui, ub, totals, action, table_w, c):
     """Step 1 for mission b: every free UAV flies ``speed * V_max`` along ``yaw * pi`` for ``dt`` (plus its carry,
     the time since its upload ended under 'exact' release), climbing in 3-D (action[2]), or stays at hover power if
     that would leave the area; busy UAVs hover the slot (grounded ones draw nothing). Writes the positions, N_f,
-    the power (W) and the flight and hover totals, as UAVNetworkEnv.step did UAV by UAV."""
+    the power (W) and the flight and hover totals."""
     intervals = len(table_w) - 1
     for i in range(ub.shape[1]):
         ub[b, i, _BUSY0] = ub[b, i, _BUSY]
@@ -220,7 +221,7 @@ def _fly_mission(b, uf, ui, ub, totals, action, table_w, c):
             k = min(int(at), intervals - 1)
             lo = table_w[k]
             p = lo + (at - k) * (table_w[k + 1] - lo)
-            if c.three_d:  # the climb, clipped to the bounds, costs W V_z going up (flight.py)
+            if c.three_d:  # the climb, clipped to the bounds, costs W V_z going up (Zeng et al. 2019)
                 h0 = uf[b, i, _ALT]
                 h = min(max(h0 + action[b, i, 2] * c.climb_mps * flown_s, c.low_m), c.high_m)
                 uf[b, i, _ALT] = h
@@ -315,7 +316,7 @@ def _collide_mission(b, uf, ui, ub, mi, rows, totals, c):
 
 @_jit
 def _pay_mission(b, uf, ui, ub, mf, mi, rows, scalars, totals, paid, extra, has_extra, ahead, own_ahead, c):
-    """Step 7's reward for mission b, by its objective (rewards.py): under 'paper' the shared ``-5 N_d`` to the UAVs
+    """Step 7's reward for mission b, by its objective (docs/model.md): under 'paper' the shared ``-5 N_d`` to the UAVs
     that acted; under 'data' each UAV's Mbit sent, uJ harvested and kJ spent since the last step, less its near
     collisions on a step it acted (``ahead``: the bits of a hover still to send, unless ``own_ahead``: its rate
     times its time left). Then ``extra`` (a lost UAV's penalty, the age price) on r[3], the scalars ``w . r``, the
@@ -597,7 +598,7 @@ def _releases(missions, uf, ub, mf, released, exact, p_hov, totals):
 @_jit
 def _assign_mission(b, freed, uf, ui, ub, backlog, lam, dev_xy, served, rule, capacity):
     """Give mission b's ``freed`` UAVs untargeted devices by the association's ``rule``, in agent order
-    (targets.py): 0 'priority', the untargeted device of highest lambda L / L_max; 1 'nearest', the nearest
+    (docs/model.md): 0 'priority', the untargeted device of highest lambda L / L_max; 1 'nearest', the nearest
     untargeted device not served in the round (any untargeted one once all are); 2 'learned', the nearest
     untargeted device, for a UAV that holds none (a released one keeps its served device)."""
     n, j = ub.shape[1], backlog.shape[1]
@@ -651,7 +652,7 @@ def _assign(missions, freed, uf, ui, ub, backlog, lam, dev_xy, served, rule, cap
 
 @_jit
 def _hover_links(hb, hi, uf, ui, dev_xy, eh_r2, level_h2, three_d, dist, link_hover, link_device):
-    """The links of the hovers of UAVs ``hi`` in missions ``hb`` that start now (Hovers.start): ``dist[:k]`` the
+    """The links of the hovers of UAVs ``hi`` in missions ``hb`` that start now: ``dist[:k]`` the
     3-D distance of each upload (to its target), then one entry per charging link (each hover's devices within
     D_eh but its target, in device order) with its hover in ``link_hover`` and its device in ``link_device``.
     Returns the number of charging links."""
@@ -682,7 +683,7 @@ def _hover_links(hb, hi, uf, ui, dev_xy, eh_r2, level_h2, three_d, dist, link_ho
 @_jit
 def _hover_book(hb, hi, uf, ui, ub, mf, mi, backlog, device_bits, totals, rows, bits, rate, p_h_uw, link_hover,
                 num_links, bandwidth_hz, p_hov, dt, hover_energy, bonus, capacity):
-    """The hovers of UAVs ``hi`` in missions ``hb`` start (Hovers.start, given each upload's ``bits`` and ``rate``
+    """The hovers of UAVs ``hi`` in missions ``hb`` start (given each upload's ``bits`` and ``rate``
     and each charging link's harvested power ``p_h_uw``): each empties its target's buffer, is busy until
     ``t + bits / rate``, completes its reward row (r_dc, r_eh, the hover energy with ``hover_energy``, the bonus)
     and its info, and is counted in the totals."""
@@ -730,6 +731,25 @@ def _observe(missions, uf, ui, ub, mi, obs, vectors, rows, c):
     """Observations (and float32 reward rows) of ``missions``: after a reset."""
     for b in missions:
         _observe_mission(b, uf, ui, ub, mi, obs, vectors, rows, c)
+
+
+@dataclass(frozen=True, eq=False)  # eq=False: it holds an array, whose == is elementwise
+class HoverStart:
+    """A hover that started on the last step: the device uploading, its rate, how long, whom it charges."""
+
+    device: int
+    rate_bps: float
+    duration_s: float
+    charged: NDArray[np.int64]  # indices of the devices this hover charges (the target excluded)
+    channel: int = 0  # the uplink's channel
+
+
+def nearest_free(uav_xy_m: NDArray[np.float64], device_xy_m: NDArray[np.float64], taken: list[int]) -> int:
+    """The device nearest to the UAV at ``uav_xy_m`` (horizontally) that is not in ``taken``."""
+    gap = device_xy_m - np.array(uav_xy_m)
+    d2 = (gap * gap).sum(axis=1)
+    d2[taken] = np.inf
+    return int(np.argmin(d2))
 
 
 class _Totals:
@@ -1051,7 +1071,7 @@ class BatchedUAVNetwork:
         return ended
 
     def episode_summary(self, mission: int) -> dict[str, dict]:
-        """Mission ``mission``'s SPEC section 4 metrics so far (UAVNetworkEnv.episode_summary's)."""
+        """Mission ``mission``'s SPEC section 4 metrics so far (``UAVNetworkEnv.episode_summary``'s keys)."""
         cfg = self.config
         stats = EpisodeStats(cfg.num_uavs, cfg.num_devices)
         stats.per_uav = {name: self.totals[mission, :, k].tolist() for name, k in _F.items()}
@@ -1098,7 +1118,7 @@ class BatchedUAVNetwork:
         return np.minimum(np.maximum(joint, space.low), space.high, out=self._action)
 
     def _reset_mission(self, b: int, seed: int | None, scenario: Mapping[str, NDArray[np.float64]] | None = None) -> None:
-        """Mission b's new episode, drawn as UAVNetworkEnv.reset draws it, with the parts ``scenario`` pins
+        """Mission b's new episode, drawn from its Generator (the PettingZoo env's order of draws), with the parts ``scenario`` pins
         (:func:`~marl_uav.envs.uav_network.scenario_arrays`)."""
         cfg = self.config
         n = cfg.num_uavs
@@ -1200,11 +1220,11 @@ class BatchedUAVNetwork:
             self._move_row[k] = 0
 
     def _locate(self, missions: NDArray[np.int64]) -> None:
-        """Each UAV's target position (UAVNetworkEnv._locate_targets); a grounded UAV sees its own as its target's."""
+        """Each UAV's target position; a grounded UAV sees its own as its target's."""
         _locate(missions, self._uf, self._ui, self._ub, self.dev_xy)
 
     def _start_hovers(self, arrived: NDArray[np.bool_], action: NDArray[np.float64]) -> None:
-        """Hovers.start for every arrived UAV of every mission at once: each uploads its target's buffer, charges the
+        """The hovers of every arrived UAV of every mission start at once: each uploads its target's buffer, charges the
         devices within D_eh, completes its reward row, its info and the totals. The kernels find the links and book
         the hovers; the channel, rate and harvesting formulas run here, through marl_uav.physics."""
         cfg = self.config
@@ -1220,7 +1240,7 @@ class BatchedUAVNetwork:
         link_device = np.empty(k * cfg.num_devices, dtype=np.int64)
         m = _hover_links(hb, hi, self._uf, self._ui, self.dev_xy, cfg.eh_radius_m ** 2, cfg.altitude_m ** 2,
                          self._three_d, dist, link_hover, link_device)
-        # The altitude in each link's elevation: each UAV's own in 3-D (ClimbingFlight), else the config's constant.
+        # The altitude in each link's elevation: each UAV's own in 3-D, else the config's constant.
         h = self.alt[hb, hi][np.concatenate((np.arange(k), link_hover[:m]))] if self._three_d else cfg.altitude_m
         if self._channel_scores is not None:
             self.channel[hb, hi] = np.argmax(action[hb, hi, self._channel_scores], axis=1)
@@ -1252,7 +1272,7 @@ class BatchedUAVNetwork:
 
     def _gain_matrix(self, b: int, uavs: list[int], devices: list[int]) -> NDArray[np.float64]:
         """Mission b's [a, c]: gain from device ``devices[c]`` to UAV ``uavs[a]`` at the current positions (3-D
-        distance; UAVNetworkEnv._gain_matrix)."""
+        distance)."""
         cfg = self.config
         if self._three_d:
             h = self.alt[b, uavs]
@@ -1263,8 +1283,8 @@ class BatchedUAVNetwork:
         return self._gain(np.sqrt((gap * gap).sum(axis=2) + h2), altitude_m=h)
 
     def _revise(self, b: int, moves: Mapping[int, tuple[Uplink, float]]) -> None:
-        """Co-channel: mission b's hovers whose end moved as other uplinks on their channel started or ended
-        (Hovers.revise): their charging lasts the new duration; their mean rate is Q / duration."""
+        """Co-channel: mission b's hovers whose end moved as other uplinks on their channel started or ended: their
+        charging lasts the new duration; their mean rate is Q / duration."""
         cfg = self.config
         for i, (uplink, old) in moves.items():
             new, q, began = uplink.end_s, uplink.bits, uplink.start_s
@@ -1277,7 +1297,7 @@ class BatchedUAVNetwork:
 
     def _tour_served(self, missions: NDArray[np.int64], uavs: NDArray[np.int64]) -> None:
         """'nearest': the devices whose hovers start are served in the round; a round complete starts the next one
-        with the devices the UAVs target (NearestTour.hovers_started)."""
+        with the devices the UAVs target."""
         self.served[missions, self.target[missions, uavs]] = True
         for b in np.unique(missions):
             if self.served[b].all():
@@ -1287,7 +1307,7 @@ class BatchedUAVNetwork:
 
     def _assign(self, freed: NDArray[np.bool_], missions: NDArray[np.int64] | None = None) -> None:
         """Give the ``freed`` (B, N) UAVs (of ``missions``, or of all) untargeted devices by the association's rule, in
-        agent order within each mission (targets.py: PriorityTargets, NearestTour, LearnedTargets before its first
+        agent order within each mission (the kernel's ``_assign_mission``: 'priority', 'nearest', 'learned' before its first
         choice)."""
         if missions is None:
             missions = np.flatnonzero(freed.any(axis=1))
@@ -1297,7 +1317,7 @@ class BatchedUAVNetwork:
 
     def _release(self, missions: NDArray[np.int64], *, jump: bool = False) -> NDArray[np.bool_]:
         """The releases of ``missions`` in step 5 (with the carry of 'exact' release), or after a ``jump``; a UAV on a
-        base takes off full, and an upload that ended updates its device's age (UAVNetworkEnv._release). Returns
+        base takes off full, and an upload that ended updates its device's age. Returns
         who was freed (the step's buffer, valid in ``missions``' rows)."""
         released = self._released
         exact = -1 if jump else int(self._exact)
@@ -1324,7 +1344,7 @@ class BatchedUAVNetwork:
         self._lose(b, batteries.emptied(self._views[b], t))
 
     def _ground(self, b: int, i: int, until_s: float) -> None:
-        """Mission b's UAV i is on the ground until ``until_s`` (inf: lost; Hovers.ground): busy, uploading and
+        """Mission b's UAV i is on the ground until ``until_s`` (inf: lost): busy, uploading and
         charging nothing; an uplink it had in progress stops (co-channel: its channel is re-rated)."""
         self.busy[b, i] = True
         self.end_s[b, i] = until_s
@@ -1340,7 +1360,7 @@ class BatchedUAVNetwork:
 
     def _lose(self, b: int, lost: list[int]) -> None:
         """Mission b's ``lost`` UAVs stop for good and give up their targets; a hover in progress is cut short: what
-        it had not sent or charged yet is taken off what it collected (UAVNetworkEnv._lose)."""
+        it had not sent or charged yet is taken off what it collected."""
         t = float(self.t[b])
         for i in lost:
             if self.busy[b, i]:
@@ -1356,8 +1376,7 @@ class BatchedUAVNetwork:
         self._drop_targets(b, lost)
 
     def _ahead(self, b: int, i: int, t_s: float) -> tuple[float, float]:
-        """Of mission b's UAV i's hover, the bits still to upload and the uJ still to harvest after ``t_s``
-        (Hovers.ahead)."""
+        """Of mission b's UAV i's hover, the bits still to upload and the uJ still to harvest after ``t_s``."""
         left_s = float(self.end_s[b, i]) - t_s
         if left_s <= 0.0 or left_s == np.inf:
             return 0.0, 0.0
@@ -1441,7 +1460,7 @@ class BatchedUAVNetwork:
         return jumped_full
 
     def _extra_r3(self, rest: NDArray[np.bool_]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        """What this step adds to each UAV's r[3] beyond its objective's terms (UAVNetworkEnv._extra_r3):
+        """What this step adds to each UAV's r[3] beyond its objective's terms:
         ``-lost_uav_penalty`` for each UAV lost on it, and the age price's share; and the missions it is added in
         (those with a loss, or all with an age price)."""
         cfg = self.config
@@ -1480,8 +1499,7 @@ class BatchedUAVNetwork:
 
     def _candidate_features(self, missions: NDArray[np.int64]) -> NDArray[np.float64]:
         """'learned': each UAV's K nearest devices (horizontally, nearest first), kept for the next step's choice, as
-        (M, N, 5 K) features [dx/X, dy/Y, L/L_max, lambda/lambda_max, targeted by another UAV]
-        (LearnedTargets.features, the same numpy operations mission by mission)."""
+        (M, N, 5 K) features [dx/X, dy/Y, L/L_max, lambda/lambda_max, targeted by another UAV]."""
         cfg, k = self.config, self._k
         cap = cfg.buffer_capacity_packets
         xy = self.pos[missions]
@@ -1517,7 +1535,7 @@ class BatchedUAVNetwork:
         """'learned': the targets the actions' scores choose, without choosing them, and which UAVs chose (the free
         ones): each free UAV, in agent order, takes the highest-scoring of the candidates it observed that no other
         UAV targets (a hovering UAV's, or one taken earlier on this step); if all are taken, the nearest untargeted
-        device; a tie goes to the nearer candidate (LearnedTargets.choice). Busy UAVs keep theirs."""
+        device; a tie goes to the nearer candidate. Busy UAVs keep theirs."""
         free = ~busy0 & stepping[:, None]
         chosen = self.target.copy()
         if not free.any():

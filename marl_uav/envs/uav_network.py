@@ -9,7 +9,8 @@ of it, it hovers until the target's buffer is uploaded (hover time ``Q_j / R``),
 hover it charges every other device within ``D_eh`` with RF power (non-linear harvesting). The
 UAVs trade collected data and harvested energy against their own propulsion energy. With
 ``num_uavs = 1`` and the default config this is exactly the MDP of the thesis (SPEC section 2);
-SPEC section 3 says how it generalises. The physics lives in :mod:`marl_uav.physics`.
+SPEC section 3 says how it generalises. The physics lives in :mod:`marl_uav.physics`; the step runs in the array
+core, :mod:`marl_uav.envs.batched`, of which this env is the one-mission face.
 
 Agents
     ``uav_0 ... uav_{N-1}``. All act on one shared clock with slot ``dt`` (``slot_s``).
@@ -62,7 +63,7 @@ Persistent missions (:mod:`.batteries`, :mod:`.ages`; off by default)
     ``battery_left_j`` and the team's sums (``uavs_lost``, ...) and ages (``mean_age_s``, ``peak_age_s``,
     ``age_fairness``, ``mean_buffer_age_s``, ``peak_buffer_age_s``).
 
-Reward (``objective``; :mod:`marl_uav.envs.rewards`)
+Reward (``objective``; ``_pay_mission`` in :mod:`marl_uav.envs.batched`)
     ``objective: paper`` (the default) is the thesis' reward below. ``objective: data`` pays each UAV, on every
     step, ``r = [Mbit uploaded in the step, uJ its hovers' devices harvested in it, -kJ it spent in it (flight and
     hover), -its near collisions]`` (the last only on a step it acted), scored with ``data_weights`` (default
@@ -142,8 +143,7 @@ from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from marl_uav.config import EnvConfig, resolve_env_config
-from marl_uav.envs.batched import BatchedUAVNetwork, PER_UAV_COLUMNS, scenario_arrays
-from marl_uav.envs.hovers import HoverStart
+from marl_uav.envs.batched import PER_UAV_COLUMNS, BatchedUAVNetwork, HoverStart, scenario_arrays
 from marl_uav.envs.layouts import REJECTED_MOVES_SCALE, action_layout, observation_layout
 from marl_uav.metrics import EpisodeStats
 from marl_uav.physics import buffer_packets
