@@ -727,6 +727,48 @@ def _hover_book(hb, hi, uf, ui, ub, mf, mi, backlog, device_bits, totals, rows, 
 
 
 @_jit
+def _choose_targets(missions, free, action, first, last, candidates, scores, uf, ui, dev_xy, chosen, taken, apply):
+    """'learned': each ``free`` UAV of ``missions``, in agent order, takes the highest-scoring (``action[..., first:
+    last]``) of the candidates it observed that no other UAV targets (a busy UAV's, or one taken earlier on this
+    step); if all are taken, the nearest untargeted device; a tie goes to the nearer candidate. ``chosen`` gets the
+    choices (the others keep their targets); with ``apply`` they are taken, with the scores the UAVs gave."""
+    n, k = chosen.shape[1], candidates.shape[2]
+    for b in missions:
+        taken[:] = False
+        for i in range(n):
+            chosen[b, i] = ui[b, i, _TARGET]
+            if not free[b, i] and ui[b, i, _TARGET] >= 0:
+                taken[ui[b, i, _TARGET]] = True
+        for i in range(n):
+            if not free[b, i]:
+                continue
+            mine = action[b, i, first:last]
+            choice = candidates[b, i, np.argmax(mine)]
+            if taken[choice]:  # rarely: rank them all, ties nearer first
+                choice = -1
+                for r in np.argsort(-mine, kind="mergesort"):
+                    if not taken[candidates[b, i, r]]:
+                        choice = candidates[b, i, r]
+                        break
+                if choice < 0:  # every candidate taken: the nearest untargeted device
+                    best = np.inf
+                    for d in range(dev_xy.shape[1]):
+                        if not taken[d]:
+                            gx, gy = dev_xy[b, d, 0] - uf[b, i, _X], dev_xy[b, d, 1] - uf[b, i, _Y]
+                            d2 = gx * gx + gy * gy
+                            if d2 < best:
+                                best, choice = d2, d
+            chosen[b, i] = choice
+            taken[choice] = True
+            if apply:
+                for r in range(k):
+                    scores[b, i, r] = mine[r]
+                if choice != ui[b, i, _TARGET]:
+                    ui[b, i, _TARGET] = choice
+                    uf[b, i, _TX], uf[b, i, _TY] = dev_xy[b, choice, 0], dev_xy[b, choice, 1]
+
+
+@_jit
 def _observe(missions, uf, ui, ub, mi, obs, vectors, rows, c):
     """Observations (and float32 reward rows) of ``missions``: after a reset."""
     for b in missions:
@@ -880,7 +922,7 @@ class BatchedUAVNetwork:
             w3=float(self.reward_weights[3]), num_devices=cfg.num_devices, high_for_obs=cfg.altitude_max_m,
             channel_load=self._channel_scores is not None, load_at=self._load_at, num_channels=cfg.num_channels,
             stop_after_fly=self._co_channel or self._with_ages,
-            finishable=not (self._with_batteries or self._learned or cfg.age_price or (self._co_channel and self._data)))
+            finishable=not (self._with_batteries or cfg.age_price or (self._co_channel and self._data)))
         self._bind_args()
 
     # ------------------------------------------------------------------ copies
@@ -990,8 +1032,9 @@ class BatchedUAVNetwork:
                 self._stage[k] = _FRESH
             self._observe(restarting)
             self._scalars[restarting] = 0.0
+        stepping = self.active & (self._stage != _FRESH)
         if self._learned:
-            self._choose(self.active & (self._stage != _FRESH), self.busy, action)
+            self._choice(stepping[:, None] & ~self.busy, action, apply=True)
         if action is not self._action:
             np.copyto(self._action, action)
         args = self._args
@@ -1020,6 +1063,8 @@ class BatchedUAVNetwork:
             rest = stage == _EVENTS
             if rest.any():
                 ended += self._events(rest, action)
+        if self._learned or self._with_batteries:
+            self._observe_apart(np.flatnonzero(stepping))
         self._to_restart = ended
         if not ended:
             return self._no_over, {}
@@ -1067,7 +1112,6 @@ class BatchedUAVNetwork:
         ended = _finish(missions, self._uf, self._ui, self._ub, self._mf, self._mi, self._rows, self._scalars,
                         self._vectors, self._obs, self.totals, self.paid, extra, has_extra, ahead, own_ahead, slot_full,
                         jumped_full, self.active, self._ended, self._slot_consts)
-        self._observe_apart(missions)
         return ended
 
     def episode_summary(self, mission: int) -> dict[str, dict]:
@@ -1530,48 +1574,16 @@ class BatchedUAVNetwork:
         features[..., 4][own] = 0.0
         return features.reshape(len(missions), cfg.num_uavs, 5 * k)
 
-    def _choice(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_], action: NDArray[np.float64]
-                ) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
-        """'learned': the targets the actions' scores choose, without choosing them, and which UAVs chose (the free
-        ones): each free UAV, in agent order, takes the highest-scoring of the candidates it observed that no other
-        UAV targets (a hovering UAV's, or one taken earlier on this step); if all are taken, the nearest untargeted
-        device; a tie goes to the nearer candidate. Busy UAVs keep theirs."""
-        free = ~busy0 & stepping[:, None]
-        chosen = self.target.copy()
-        if not free.any():
-            return chosen, free
-        taken = np.zeros(self.backlog.shape, dtype=bool)
-        holding = busy0 & (self.target >= 0)
-        rows, uavs = np.nonzero(holding)
-        taken[rows, self.target[rows, uavs]] = True
-        for i in range(self.config.num_uavs):
-            who = np.flatnonzero(free[:, i])
-            if not len(who):
-                continue
-            mine = action[who, i, self._target_scores]
-            near = self.candidates[who, i]
-            choice = near[np.arange(len(who)), np.argmax(mine, axis=1)]
-            for r in np.flatnonzero(taken[who, choice]):  # rarely: rank them all, ties nearer first
-                b = who[r]
-                ranked = near[r][np.argsort(-mine[r], kind="stable")]
-                open_ = ranked[~taken[b, ranked]]
-                choice[r] = open_[0] if len(open_) else nearest_free(self.pos[b, i], self.dev_xy[b],
-                                                                     np.flatnonzero(taken[b]).tolist())
-            chosen[who, i] = choice
-            taken[who, choice] = True
-        return chosen, free
-
-    def _choose(self, stepping: NDArray[np.bool_], busy0: NDArray[np.bool_], action: NDArray[np.float64]) -> None:
-        """'learned': each free UAV takes the target its action's scores choose (:meth:`_choice`), on every step, so a
-        target is only committed to when the UAV arrives and hovers; the scores it gave are kept."""
-        chosen, free = self._choice(stepping, busy0, action)
-        if not free.any():
-            return
-        self.scores[free] = action[free][:, self._target_scores]
-        moved = free & (chosen != self.target)
-        self.target[moved] = chosen[moved]
-        rows, uavs = np.nonzero(moved)
-        self.target_xy[rows, uavs] = self.dev_xy[rows, chosen[rows, uavs]]
+    def _choice(self, free: NDArray[np.bool_], action: NDArray[np.float64], *, apply: bool) -> NDArray[np.int64]:
+        """'learned': the targets the actions' scores choose for the ``free`` (B, N) UAVs (the kernel's
+        ``_choose_targets``); with ``apply`` they are taken, so that a target is only committed to when the UAV
+        arrives and hovers. Returns the (B, N) targets chosen (the others' as they are)."""
+        chosen = np.empty(self.target.shape, dtype=np.int64)
+        part = self._target_scores
+        _choose_targets(np.flatnonzero(free.any(axis=1)), free, action, part.start, part.stop, self.candidates,
+                        self.scores, self._uf, self._ui, self.dev_xy, chosen, np.zeros(self.config.num_devices, bool),
+                        apply)
+        return chosen
 
     def _infos(self, episodes: dict[int, dict], vectors: NDArray[np.float32] | None = None) -> dict[str, Any]:
         n = self.config.num_uavs

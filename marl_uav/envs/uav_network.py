@@ -369,7 +369,7 @@ class UAVNetworkEnv(ParallelEnv):
         core = self._core
         action = core._action.copy()
         action[0] = self._parse_actions(actions)
-        return core._choice(core.active, core.busy, action)[0][0].copy()
+        return core._choice(~core.busy, action, apply=False)[0]
 
     @property
     def stats(self) -> EpisodeStats:
