@@ -769,6 +769,32 @@ def _choose_targets(missions, free, action, first, last, candidates, scores, uf,
 
 
 @_jit
+def _write_candidates(missions, near, uf, ui, dev_xy, backlog, lam, max_rate, capacity, width, height, obs, at,
+                      candidates):
+    """'learned': each UAV's K candidates ``near`` (row m of ``near`` is mission ``missions[m]``), kept for the next
+    step's choice, and their features in its observation from ``at``: [dx/X, dy/Y, L/L_max, lambda/lambda_max,
+    targeted by another UAV] each (a UAV's own target is not "by another")."""
+    n, k = near.shape[1], near.shape[2]
+    for m in range(len(missions)):
+        b = missions[m]
+        for i in range(n):
+            for r in range(k):
+                d = near[m, i, r]
+                candidates[b, i, r] = d
+                at_r = at + 5 * r
+                obs[b, i, at_r] = (dev_xy[b, d, 0] - uf[b, i, _X]) / width
+                obs[b, i, at_r + 1] = (dev_xy[b, d, 1] - uf[b, i, _Y]) / height
+                obs[b, i, at_r + 2] = min(backlog[b, d], capacity) / capacity
+                obs[b, i, at_r + 3] = lam[b, d] / max_rate
+                targeted = 0.0
+                if d != ui[b, i, _TARGET]:
+                    for o in range(n):
+                        if ui[b, o, _TARGET] == d:
+                            targeted = 1.0
+                obs[b, i, at_r + 4] = targeted
+
+
+@_jit
 def _observe(missions, uf, ui, ub, mi, obs, vectors, rows, c):
     """Observations (and float32 reward rows) of ``missions``: after a reset."""
     for b in missions:
@@ -1534,18 +1560,18 @@ class BatchedUAVNetwork:
         """The observations' parts the kernels leave out: the candidates ('learned' association) and the batteries."""
         cfg = self.config
         if self._learned and len(missions):
-            self._obs[missions, :, self._candidates_part] = self._candidate_features(missions)
+            self._candidates(missions)
         if self._with_batteries:  # [level / capacity, offset to the nearest base / (X, Y)] (batteries.py)
             area = (cfg.area_width_m, cfg.area_height_m)
             for k in missions:
                 self._obs[k, :, self._battery_part] = self._batteries[k].columns(
                     self.pos[k].tolist(), area, self._views[k], float(self.t[k]))
 
-    def _candidate_features(self, missions: NDArray[np.int64]) -> NDArray[np.float64]:
-        """'learned': each UAV's K nearest devices (horizontally, nearest first), kept for the next step's choice, as
-        (M, N, 5 K) features [dx/X, dy/Y, L/L_max, lambda/lambda_max, targeted by another UAV]."""
+    def _candidates(self, missions: NDArray[np.int64]) -> None:
+        """'learned': each UAV's K nearest devices (horizontally, nearest first; numpy's distances and sort, whose
+        order the scalar rule's ties followed), kept for the next step's choice, and their features in its
+        observation (the kernel's ``_write_candidates``)."""
         cfg, k = self.config, self._k
-        cap = cfg.buffer_capacity_packets
         xy = self.pos[missions]
         device_z = self.dev_xy[missions].view(np.complex128)[..., 0]  # (M, J): x + iy
         distance_m = np.abs(device_z[:, None, :] - xy.view(np.complex128))  # (M, N, J)
@@ -1554,25 +1580,9 @@ class BatchedUAVNetwork:
         else:  # a partial sort, then the K in order
             near = np.argpartition(distance_m, k - 1, axis=2)[..., :k]
             near = np.take_along_axis(near, np.take_along_axis(distance_m, near, 2).argsort(axis=2), 2)
-        self.candidates[missions] = near
-        table = np.empty((len(missions), cfg.num_devices, 5))
-        table[..., :2] = self.dev_xy[missions]
-        fill = table[..., 2]
-        np.minimum(self.backlog[missions], cap, out=fill)
-        fill /= cap
-        table[..., 3] = self.lam_pps[missions] / self._max_rate_pps
-        targets = self.target[missions]
-        targeted = table[..., 4]
-        targeted.fill(0.0)
-        rows, uavs = np.nonzero(targets >= 0)  # a grounded UAV holds none (-1)
-        targeted[rows, targets[rows, uavs]] = 1.0
-        features = np.take_along_axis(table[:, None, :, :], near[..., None], axis=2)  # (M, N, K, 5)
-        relative = features[..., :2]
-        relative -= xy[:, :, None, :]
-        relative /= self._area_m
-        own = near == targets[:, :, None]  # a UAV's own target is not "targeted by another UAV"
-        features[..., 4][own] = 0.0
-        return features.reshape(len(missions), cfg.num_uavs, 5 * k)
+        _write_candidates(missions, np.ascontiguousarray(near), self._uf, self._ui, self.dev_xy, self.backlog,
+                          self.lam_pps, self._max_rate_pps, cfg.buffer_capacity_packets, cfg.area_width_m,
+                          cfg.area_height_m, self._obs, self._candidates_part.start, self.candidates)
 
     def _choice(self, free: NDArray[np.bool_], action: NDArray[np.float64], *, apply: bool) -> NDArray[np.int64]:
         """'learned': the targets the actions' scores choose for the ``free`` (B, N) UAVs (the kernel's
