@@ -795,6 +795,37 @@ def _write_candidates(missions, near, uf, ui, dev_xy, backlog, lam, max_rate, ca
 
 
 @_jit
+def _jump_begin(missions, uf, mf, totals, jumps, p_hov):
+    """Step 6 without batteries: each of ``missions`` (all its UAVs busy) jumps to its earliest hover end, hovering
+    all of its UAVs that long (``jumps``: the jumps, s)."""
+    for m in range(len(missions)):
+        b = missions[m]
+        until = np.inf
+        for i in range(uf.shape[1]):
+            until = min(until, uf[b, i, _END])
+        jump = until - mf[b, _T]
+        jumps[m] = jump
+        for i in range(uf.shape[1]):
+            totals[b, i, _HOVER_S] += jump
+            totals[b, i, _HOVER_J] += p_hov * jump
+
+
+@_jit
+def _jump_traffic(missions, arrivals, spans, backlog, mf, mi, capacity):
+    """The arrivals (drawn for the jump's length) of each of ``missions`` join its backlog; N_d is counted again
+    and the clock runs the jump."""
+    for m in range(len(missions)):
+        b = missions[m]
+        count = 0
+        for j in range(backlog.shape[1]):
+            backlog[b, j] = backlog[b, j] + arrivals[m, j]
+            if backlog[b, j] >= capacity:
+                count += 1
+        mi[b, _NFULL] = count
+        mf[b, _T] += spans[m]
+
+
+@_jit
 def _observe(missions, uf, ui, ub, mi, obs, vectors, rows, c):
     """Observations (and float32 reward rows) of ``missions``: after a reset."""
     for b in missions:
@@ -1058,7 +1089,7 @@ class BatchedUAVNetwork:
                 self._stage[k] = _FRESH
             self._observe(restarting)
             self._scalars[restarting] = 0.0
-        stepping = self.active & (self._stage != _FRESH)
+        stepping = self.active & (self._stage != _FRESH) if self._learned or self._with_batteries else None
         if self._learned:
             self._choice(stepping[:, None] & ~self.busy, action, apply=True)
         if action is not self._action:
@@ -1335,7 +1366,8 @@ class BatchedUAVNetwork:
                 mine = hb == b
                 self._ages[b].emptied(hi[mine].tolist(), targets[mine].tolist(), float(self.t[b]))
         if self.record_hovers:  # what started, for the PettingZoo face's started_hovers
-            charged = np.split(link_device[:m], np.cumsum(np.bincount(link_hover[:m], minlength=k))[:-1])
+            ends = np.searchsorted(link_hover[:m], np.arange(1, k + 1))  # the links are listed hover by hover
+            charged = [link_device[start:end] for start, end in zip([0, *ends[:-1].tolist()], ends.tolist())]
             for a, (b, i) in enumerate(zip(hb.tolist(), hi.tolist())):
                 self.hover_log[b, i] = HoverStart(int(targets[a]), float(rate[a]), float(self._uf[b, i, _HDUR]),
                                                   charged[a], int(self.channel[b, i]))
@@ -1462,10 +1494,8 @@ class BatchedUAVNetwork:
         hover end, which frees that UAV at once (one jump each: :meth:`_jump`'s first round, over the missions at
         once). Returns each jump's N_d in slots (N_d t / dt)."""
         cfg = self.config
-        t0 = self.t[missions]
-        jump = self.end_s[missions].min(axis=1) - t0
-        self.totals[missions, :, _HOVER_S] += jump[:, None]
-        self.totals[missions, :, _HOVER_J] += self._p_hov_w * jump[:, None]
+        jump = np.empty(len(missions))
+        _jump_begin(missions, self._uf, self._mf, self.totals, jump, self._p_hov_w)
         slot = jump == cfg.slot_s
         if slot.any():
             self._advance_slot(missions[slot])
@@ -1480,10 +1510,7 @@ class BatchedUAVNetwork:
                     self._ages[k].arrived(float(self.t[k]), arrivals[r])
                 if self._co_channel:
                     self._revise(int(k), self._uplinks[k].advance(self.t[k] + spans[r]))
-            backlog = self.backlog[some] + arrivals
-            self.backlog[some] = backlog
-            self.n_full[some] = np.count_nonzero(backlog >= cfg.buffer_capacity_packets, axis=1)
-            self.t[some] += spans
+            _jump_traffic(some, arrivals, spans, self.backlog, self._mf, self._mi, cfg.buffer_capacity_packets)
             self._move_devices(some)
         self._assign(self._release(missions, jump=True), missions)
         return self.n_full[missions] * jump / cfg.slot_s
