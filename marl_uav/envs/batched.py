@@ -181,7 +181,8 @@ class _Slot(NamedTuple):
     channel_load: bool
     load_at: int
     num_channels: int
-    stop_after_fly: bool  # co-channel uplinks or ages: the step's Python runs between the flight and the traffic
+    co_channel: bool  # uplinks in progress advance in the step's Python between the flight and the traffic
+    ages: bool  # ages stamp an empty buffer's first packet there too
     finishable: bool  # a mission without events may be paid and observed in the kernel
 
 
@@ -460,7 +461,17 @@ def _slot(missions, uf, ui, ub, mf, mi, totals, action, table_w, blocks, backlog
         if stage == _TO_FLY:
             _fly_mission(b, uf, ui, ub, totals, action, table_w, c)
             stage = _FLOWN
-            if c.stop_after_fly:
+            wait = False
+            if c.co_channel:  # a hovering UAV may have an uplink in progress
+                for i in range(ub.shape[1]):
+                    if ub[b, i, _BUSY] and not ub[b, i, _GROUNDED]:
+                        wait = True
+            if c.ages and not wait:  # an empty buffer awaits its first packet
+                for j in range(backlog.shape[1]):
+                    if backlog[b, j] == 0.0:
+                        wait = True
+                        break
+            if wait:
                 mi[b, _STAGE] = _FLOWN
                 stopped += 1
                 continue
@@ -978,7 +989,7 @@ class BatchedUAVNetwork:
             w0=float(self.reward_weights[0]), w1=float(self.reward_weights[1]), w2=float(self.reward_weights[2]),
             w3=float(self.reward_weights[3]), num_devices=cfg.num_devices, high_for_obs=cfg.altitude_max_m,
             channel_load=self._channel_scores is not None, load_at=self._load_at, num_channels=cfg.num_channels,
-            stop_after_fly=self._co_channel or self._with_ages,
+            co_channel=self._co_channel, ages=self._with_ages,
             finishable=not (self._with_batteries or cfg.age_price or (self._co_channel and self._data)))
         self._bind_args()
 
