@@ -50,6 +50,10 @@ MIXES: dict[str, dict[str, Any]] = {
     "max_cycles": {"max_cycles": 150},
     "future_work": {"flight": "3d", "association": "learned", "interference": "co_channel", "num_channels": 2,
                     "channel_choice": "learned", "device_layout": "clustered", "hover_release": "exact"},
+    "data": {"objective": "data"},
+    "batteries": {"battery_j": 20_000.0, "num_bases": 2, "base_radius_m": 60.0},
+    "batteries_ages_price": {"battery_j": 12_000.0, "recharge": "swap", "ages": True, "age_price": 1e-3,
+                             "objective": "data", "interference": "co_channel"},
 }
 SIZES = (1, 3, 8)
 #: Presets trained for a few episodes (config, --set items): the paper learner, the tuned ones at N = 1 and N = 3,
