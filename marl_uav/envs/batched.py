@@ -183,6 +183,8 @@ class _Slot(NamedTuple):
     num_channels: int
     co_channel: bool  # uplinks in progress advance in the step's Python between the flight and the traffic
     ages: bool  # ages stamp an empty buffer's first packet there too
+    batteries: bool  # a battery empty at the slot's end is an event (the UAV is lost)
+    capacity_j: float
     finishable: bool  # a mission without events may be paid and observed in the kernel
 
 
@@ -439,7 +441,7 @@ def _finish_mission(b, uf, ui, ub, mf, mi, rows, scalars, vectors, obs, totals, 
 
 @_jit
 def _slot(missions, uf, ui, ub, mf, mi, totals, action, table_w, blocks, backlog, rows, scalars, vectors, obs, paid,
-          bases, active, ended, dev_xy, moves, move_row, c):
+          bases, active, ended, dev_xy, moves, move_row, drawn_j, c):
     """A slot of ``missions`` (their ``_STAGE`` says where each starts; a finished one starts a new step, a fresh
     one waits for the next): flight; the slot's traffic; the arrival checks and near collisions; and, for a
     mission with no event to handle (no hover starting or ending, no landing, loss or extra reward;
@@ -494,6 +496,10 @@ def _slot(missions, uf, ui, ub, mf, mi, totals, action, table_w, blocks, backlog
             if ub[b, i, _ARRIVED] or ub[b, i, _LANDING] or (
                     ub[b, i, _BUSY0] and uf[b, i, _END] <= mf[b, _T] + _EPS_S):
                 events = True
+            if c.batteries and not ub[b, i, _GROUNDED]:  # batteries.py's level, empty within a microjoule
+                level = c.capacity_j - (totals[b, i, _FLIGHT_J] + totals[b, i, _HOVER_J] - drawn_j[b, i])
+                if level <= 1e-6:
+                    events = True
         if events:
             mi[b, _STAGE] = _EVENTS
             stopped += 1
@@ -972,6 +978,7 @@ class BatchedUAVNetwork:
         self._no_over = np.zeros(b, dtype=bool)
         self._all = np.arange(b)
         self._spent = np.zeros(b, dtype=bool)
+        self._drawn_j = np.zeros((b, n))  # batteries: each UAV's energy total when its battery was last full
         self._released = np.zeros((b, n), dtype=bool)
         self._to_restart = 0  # missions that ended on the last step, to reset on this one
         self.record_hovers = False  # keep each step's started hovers in hover_log (the PettingZoo face does)
@@ -989,8 +996,9 @@ class BatchedUAVNetwork:
             w0=float(self.reward_weights[0]), w1=float(self.reward_weights[1]), w2=float(self.reward_weights[2]),
             w3=float(self.reward_weights[3]), num_devices=cfg.num_devices, high_for_obs=cfg.altitude_max_m,
             channel_load=self._channel_scores is not None, load_at=self._load_at, num_channels=cfg.num_channels,
-            co_channel=self._co_channel, ages=self._with_ages,
-            finishable=not (self._with_batteries or cfg.age_price or (self._co_channel and self._data)))
+            co_channel=self._co_channel, ages=self._with_ages, batteries=self._with_batteries,
+            capacity_j=float(cfg.battery_j or 0.0),
+            finishable=not (cfg.age_price or (self._co_channel and self._data)))
         self._bind_args()
 
     # ------------------------------------------------------------------ copies
@@ -1027,7 +1035,7 @@ class BatchedUAVNetwork:
         self._args = (self._uf, self._ui, self._ub, self._mf, self._mi, self.totals, self._action, self._table_w,
                       self._blocks, self.backlog, self._rows, self._scalars, self._vectors, self._obs, self.paid,
                       self._bases_m, self.active, self._ended, self.dev_xy, self._moves, self._move_row,
-                      self._slot_consts)
+                      self._drawn_j, self._slot_consts)
 
     def __getstate__(self) -> dict[str, Any]:
         """A copy (deepcopy, pickle: SuperSuit's vector envs copy the env) holds the packed arrays, not their
@@ -1277,6 +1285,7 @@ class BatchedUAVNetwork:
         if self._with_batteries:
             self._batteries[b] = Batteries(cfg) if self._batteries[b] is None else self._batteries[b]
             self._batteries[b].reset(n)
+            self._drawn_j[b] = 0.0
         if self._with_ages:
             self._ages[b] = Ages()
             self._ages[b].reset(self.backlog[b], n)
@@ -1440,6 +1449,7 @@ class BatchedUAVNetwork:
                 batteries = self._batteries[b]
                 if batteries is not None and batteries.landed[i]:
                     batteries.takeoff(int(i), self._views[b])
+                    self._drawn_j[b, i] = batteries.drawn_at_takeoff_j[i]
                     self.grounded[b, i] = False
                 elif self._ages[b] is not None:
                     self._ages[b].uploaded(int(i), float(self.end_s[b, i]))

@@ -98,7 +98,7 @@ class Batteries(Unlimited):
         self.landed = [False] * n  # on a base, charging (or done charging and about to take off)
         self._landed_at_s = [0.0] * n
         self._level_at_landing_j = [0.0] * n
-        self._drawn_at_takeoff_j = [0.0] * n  # the UAV's energy total when its battery was last full
+        self.drawn_at_takeoff_j = [0.0] * n  # the UAV's energy total when its battery was last full
         self.recharges = [0] * n
         self.base_energy_j = [0.0] * n  # put into the UAV's batteries by the bases
 
@@ -109,7 +109,7 @@ class Batteries(Unlimited):
             charged = (self.config.charge_power_w * (t_s - self._landed_at_s[i])
                        if self.config.recharge == "charge" else 0.0)
             return min(self._level_at_landing_j[i] + charged, self.capacity_j)
-        drawn = stats.per_uav["flight_energy_j"][i] + stats.per_uav["hover_energy_j"][i] - self._drawn_at_takeoff_j[i]
+        drawn = stats.per_uav["flight_energy_j"][i] + stats.per_uav["hover_energy_j"][i] - self.drawn_at_takeoff_j[i]
         return max(self.capacity_j - drawn, 0.0)
 
     def levels_j(self, stats: EpisodeStats, t_s: float) -> list[float]:
@@ -117,7 +117,7 @@ class Batteries(Unlimited):
         totals = stats.per_uav
         capacity = self.capacity_j
         levels = [capacity - (f + h - at) for f, h, at in
-                  zip(totals["flight_energy_j"], totals["hover_energy_j"], self._drawn_at_takeoff_j)]
+                  zip(totals["flight_energy_j"], totals["hover_energy_j"], self.drawn_at_takeoff_j)]
         if self.any_grounded:
             for i, landed in enumerate(self.landed):
                 if landed:
@@ -163,7 +163,7 @@ class Batteries(Unlimited):
         self.recharges[i] += 1
         self.landed[i] = self.grounded[i] = False
         self.any_grounded = any(self.grounded)
-        self._drawn_at_takeoff_j[i] = stats.per_uav["flight_energy_j"][i] + stats.per_uav["hover_energy_j"][i]
+        self.drawn_at_takeoff_j[i] = stats.per_uav["flight_energy_j"][i] + stats.per_uav["hover_energy_j"][i]
 
     def hover_left_s(self, stats: EpisodeStats, t_s: float, hover_power_w: float) -> float:
         """How long the UAVs not grounded can all go on hovering at ``hover_power_w``: the least of their levels' times;
