@@ -1,22 +1,22 @@
-"""B missions of the UAV network stepped at once: the array core of issue 51, and its numpy vector face.
+"""B missions of the UAV network stepped at once: the array core of the env, and its numpy vector face.
 
 BatchedUAVNetwork
 =================
 
 ``BatchedUAVNetwork(config, num_envs=B)`` runs B independent missions of :class:`~marl_uav.envs.UAVNetworkEnv`'s
 MDP (its docstring is the manual: spaces, dynamics, rewards, metrics) as arrays with a leading mission axis:
-UAVs (B, N), devices (B, J). Mission b given seed s and the action stream a_0, a_1, ... is the mission the
-PettingZoo env runs after ``reset(seed=s)`` and ``step`` with the same actions: the same observations, rewards,
-truncations, infos and episode summary, bit for bit (tests/test_batched.py), because each mission keeps its own
-numpy Generators, spawned and drawn in the PettingZoo env's order, and every number is computed by the same
-arithmetic in the same order.
+UAVs (B, N), devices (B, J). The PettingZoo env is this core with B = 1 and a dict face, so every rule of a step
+exists once, here. Mission b given seed s and the action stream a_0, a_1, ... is the mission the PettingZoo env
+runs after ``reset(seed=s)`` and ``step`` with the same actions, bit for bit (tests/test_batched.py), because each
+mission keeps its own numpy Generators, spawned and drawn in one order, and its numbers do not depend on B.
 
-Where the time goes, and so how it is written: the slot (flight, traffic, arrival checks, rewards,
-observations) is plain arithmetic on every UAV and device of every mission, and runs in numba kernels, loops
-over missions and UAVs compiled once (their cache lives beside this file); the events (a hover starts, an upload
-ends, a target is chosen, the mobile devices step, the clock jumps) touch few missions a step and run as numpy
-over the missions that have them, through the physics functions of :mod:`marl_uav.physics` (so the channel,
-rate and harvesting formulas exist once, and their numpy rounding is the PettingZoo env's).
+How it is written, for speed at B = 1 and at B in the thousands: the slot (flight, traffic, mobile devices,
+arrival checks, near collisions, rewards, observations) is one fused numba kernel over missions and UAVs (cached
+beside this file); the events (a hover starts, an upload ends, a target is chosen, the clock jumps) are kernels
+over the missions that have them, and the channel, rate and harvesting formulas run as numpy calls through
+:mod:`marl_uav.physics` on the links the kernels list (so each formula exists once, with numpy's rounding). The
+state is a few packed arrays, each part named by a view (``pos``, ``busy``, ``t``, ...), so that a kernel call
+passes few arguments.
 
 API (Gymnasium's vector-env conventions, numpy arrays, agents in ``uav_0 ... uav_{N-1}`` order)
     ``reset(seed=None)`` -> ``obs (B, N, D) float32, infos``: ``seed`` an int (mission b gets ``seed + b``), a
