@@ -71,7 +71,7 @@ MOVE_BLOCK = 16
 _EPS_S = 1e-9
 _EPS_M = 1e-9
 #: Columns of the per-UAV totals (B, N, F): :data:`marl_uav.metrics.PER_UAV_FIELDS` in order.
-PER_UAV_COLUMNS = _F = {name: k for k, name in enumerate(PER_UAV_FIELDS)}
+_F = {name: k for k, name in enumerate(PER_UAV_FIELDS)}
 _FLIGHT_S, _FLIGHT_J = _F["flight_time_s"], _F["flight_energy_j"]
 _HOVER_S, _HOVER_J = _F["hover_time_s"], _F["hover_energy_j"]
 _REJECTED, _CLOSE = _F["rejected_moves"], _F["near_collisions"]
@@ -177,7 +177,6 @@ class _Slot(NamedTuple):
     w2: float
     w3: float
     num_devices: int
-    high_for_obs: float
     channel_load: bool
     load_at: int
     num_channels: int
@@ -398,7 +397,7 @@ def _observe_mission(b, uf, ui, ub, mi, obs, vectors, rows, c):
         obs[b, i, 5] = nd
         at = 6
         if c.three_d:
-            obs[b, i, 6] = uf[b, i, _ALT] / c.high_for_obs
+            obs[b, i, 6] = uf[b, i, _ALT] / c.high_m
             at = 7
         for k in range(n):
             if k != i:
@@ -406,7 +405,7 @@ def _observe_mission(b, uf, ui, ub, mi, obs, vectors, rows, c):
                 obs[b, i, at + 1] = (uf[b, k, _Y] - y) / c.height
                 at += 2
                 if c.three_d:
-                    obs[b, i, at] = (uf[b, k, _ALT] - uf[b, i, _ALT]) / c.high_for_obs
+                    obs[b, i, at] = (uf[b, k, _ALT] - uf[b, i, _ALT]) / c.high_m
                     at += 1
         if c.channel_load:
             for ch in range(c.num_channels):
@@ -860,14 +859,6 @@ class HoverStart:
     channel: int = 0  # the uplink's channel
 
 
-def nearest_free(uav_xy_m: NDArray[np.float64], device_xy_m: NDArray[np.float64], taken: list[int]) -> int:
-    """The device nearest to the UAV at ``uav_xy_m`` (horizontally) that is not in ``taken``."""
-    gap = device_xy_m - np.array(uav_xy_m)
-    d2 = (gap * gap).sum(axis=1)
-    d2[taken] = np.inf
-    return int(np.argmin(d2))
-
-
 class _Totals:
     """One mission's totals as :class:`~marl_uav.metrics.EpisodeStats` shows them (``per_uav[name][i]``): what the
     batteries read (views into the mission's rows of the core's array)."""
@@ -908,7 +899,8 @@ class BatchedUAVNetwork:
         self._nearest = cfg.association == "nearest"
         self._learned = cfg.association == "learned"
         self._rule = {"priority": 0, "nearest": 1, "learned": 2}[cfg.association]  # the kernel's _assign_mission
-        self._target_scores = action_layout(cfg).get("targets")
+        layout = action_layout(cfg)
+        self._target_scores = layout.get("targets")
         self._k = cfg.candidates_k
         self._max_rate_pps = max(max(cfg.arrival_rates_pps), 1e-12)
         obs_layout = observation_layout(cfg)
@@ -926,9 +918,8 @@ class BatchedUAVNetwork:
         self._batteries: list[Batteries | None] = [None] * b
         self._ages: list[Ages | None] = [None] * b
         self._age_integral_s2 = np.zeros(b)
-        self._battery_part = observation_layout(cfg).get("battery")
+        self._battery_part = obs_layout.get("battery")
         self._uplinks: list[Uplinks | None] = [None] * b  # co-channel: each mission's uplinks in progress (uplinks.py)
-        layout = action_layout(cfg)
         self._climb = layout.get("climb")
         self._channel_scores = layout.get("channels")
         m = cfg.mobile_devices
@@ -948,7 +939,6 @@ class BatchedUAVNetwork:
         top = int(max(cfg.arrival_rates_pps) * cfg.slot_s + 12 * np.sqrt(max(cfg.arrival_rates_pps) * cfg.slot_s) + 40)
         self._block_dtype = np.uint8 if top < 256 else np.uint16 if top < 65536 else np.float64
         self._blocks = np.zeros((b, ARRIVAL_BLOCK, j), dtype=self._block_dtype)
-        self._block_row = np.full(b, ARRIVAL_BLOCK, dtype=np.int64)
         self._moves = np.zeros((b, MOVE_BLOCK, m, 2))
         self._move_row = np.full(b, MOVE_BLOCK, dtype=np.int64)
         # The UAVs' and the missions' state, packed for the kernels; each part is named by a view.
@@ -994,7 +984,7 @@ class BatchedUAVNetwork:
             interval_s=cfg.mobility_interval_s, mission_s=cfg.mission_s, max_cycles=cfg.max_cycles or 0,
             overflow_coef=cfg.aux_overflow_coef, team_reward=cfg.team_reward, data=self._data,
             w0=float(self.reward_weights[0]), w1=float(self.reward_weights[1]), w2=float(self.reward_weights[2]),
-            w3=float(self.reward_weights[3]), num_devices=cfg.num_devices, high_for_obs=cfg.altitude_max_m,
+            w3=float(self.reward_weights[3]), num_devices=cfg.num_devices,
             channel_load=self._channel_scores is not None, load_at=self._load_at, num_channels=cfg.num_channels,
             co_channel=self._co_channel, ages=self._with_ages, batteries=self._with_batteries,
             capacity_j=float(cfg.battery_j or 0.0),
@@ -1073,13 +1063,20 @@ class BatchedUAVNetwork:
             if s is not None and (isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0):
                 raise ValueError(f"reset(seed=...): mission {k}'s seed {s!r} must be an integer >= 0 or None")
         missions = np.flatnonzero(mask)
-        for k in missions:
-            self._reset_mission(int(k), seeds[k])
+        self._restart(missions, [seeds[k] for k in missions])
+        return self._obs.copy(), self._infos({})
+
+    def _restart(self, missions: NDArray[np.int64], seeds: Sequence[int | None],
+                 scenario: Mapping[str, NDArray[np.float64]] | None = None) -> None:
+        """Start the episodes of ``missions`` (their seeds; ``scenario`` pins parts of their initial states) and
+        observe them; the others go on."""
+        for k, seed in zip(missions, seeds):
+            self._reset_mission(int(k), seed, scenario)
         self._ended[missions] = False
         self._to_restart = int(self._ended.sum())
         self._has_reset = True
+        self.hover_log = {}
         self._observe(missions)
-        return self._obs.copy(), self._infos({})
 
     def step(self, actions: NDArray[np.floating]) -> tuple[Any, ...]:
         """One step of every mission; see the module docstring."""
@@ -1095,18 +1092,12 @@ class BatchedUAVNetwork:
     def _step(self, action: NDArray[np.float64]) -> tuple[NDArray[np.bool_], dict[int, dict]]:
         """One step of every mission on checked actions (B, N, A), leaving its outputs in the step's buffers
         (``_obs``, ``_scalars``, ``_vectors``, the hover infos). Returns which missions ended and their summaries."""
-        cfg = self.config
         if self.hover_log:
             self.hover_log = {}
-        restarting = None
         if self._to_restart:  # next-step auto-reset: these start their next episode (and step on the next step)
-            self._to_restart = 0
             restarting = np.flatnonzero(self._ended)
-            self._ended[:] = False
-            for k in restarting:
-                self._reset_mission(int(k), None)
-                self._stage[k] = _FRESH
-            self._observe(restarting)
+            self._restart(restarting, [None] * len(restarting))
+            self._stage[restarting] = _FRESH
             self._scalars[restarting] = 0.0
         stepping = self.active & (self._stage != _FRESH) if self._learned or self._with_batteries else None
         if self._learned:
@@ -1118,13 +1109,7 @@ class BatchedUAVNetwork:
         if stopped:
             stage = self._stage
             flown = np.flatnonzero(stage == _FLOWN)
-            for k in flown:  # co-channel uplinks advance, and ages stamp the slot's first packets, before the traffic
-                if self._block_row[k] == ARRIVAL_BLOCK:
-                    self._refill(int(k))
-                if self._co_channel:
-                    self._revise(int(k), self._uplinks[k].advance(self.t[k] + cfg.slot_s))
-                if self._with_ages and self._ages[k].awaiting:
-                    self._ages[k].arrived(float(self.t[k]), self._blocks[k, self._block_row[k]])
+            self._before_traffic(flown)
             spent = np.flatnonzero(stage == _TO_REFILL)
             for k in spent:
                 self._refill(int(k))
@@ -1190,8 +1175,8 @@ class BatchedUAVNetwork:
                         jumped_full, self.active, self._ended, self._slot_consts)
         return ended
 
-    def episode_summary(self, mission: int) -> dict[str, dict]:
-        """Mission ``mission``'s SPEC section 4 metrics so far (``UAVNetworkEnv.episode_summary``'s keys)."""
+    def stats(self, mission: int) -> EpisodeStats:
+        """Mission ``mission``'s running totals as an :class:`~marl_uav.metrics.EpisodeStats` (a copy)."""
         cfg = self.config
         stats = EpisodeStats(cfg.num_uavs, cfg.num_devices)
         stats.per_uav = {name: self.totals[mission, :, k].tolist() for name, k in _F.items()}
@@ -1199,6 +1184,12 @@ class BatchedUAVNetwork:
         stats.overflow = float(self.overflow[mission])
         stats.near_collision_pairs = float(self.pairs[mission])
         stats.team_return = float(self.team_return[mission])
+        return stats
+
+    def episode_summary(self, mission: int) -> dict[str, dict]:
+        """Mission ``mission``'s SPEC section 4 metrics so far (``UAVNetworkEnv.episode_summary``'s keys)."""
+        cfg = self.config
+        stats = self.stats(mission)
         lost_now = float(lost_packets(self.backlog[mission], cfg.buffer_capacity_packets).sum())
         t = float(self.t[mission])
         summary = stats.summary(self.possible_agents, t, lost_now)
@@ -1306,21 +1297,47 @@ class BatchedUAVNetwork:
         self._stage[b] = _FINISHED  # it starts a step on the next step()
         self._over[b] = 0
 
-    def _advance_slot(self, missions: NDArray[np.int64]) -> None:
-        """Step 2 for ``missions``: one slot of traffic (a row of each one's block, drawn anew when spent), then
-        the mobile devices' steps that fall due."""
+    def _before_traffic(self, missions: NDArray[np.int64]) -> None:
+        """Before a slot's traffic in ``missions``: a spent block of arrivals is drawn anew, co-channel uplinks run to
+        the slot's end, and ages stamp an empty buffer's first packet with the slot's start."""
         cfg = self.config
+        for k in missions[self._block_row[missions] == ARRIVAL_BLOCK]:
+            self._refill(int(k))
         if self._co_channel:
             for k in missions:
                 self._revise(int(k), self._uplinks[k].advance(self.t[k] + cfg.slot_s))
-        for k in missions[self._block_row[missions] == ARRIVAL_BLOCK]:
-            self._refill(int(k))
-        if self._with_ages:  # an empty buffer's first packet is stamped with the slot's start
+        if self._with_ages:
             for k in missions:
                 if self._ages[k].awaiting:
                     self._ages[k].arrived(float(self.t[k]), self._blocks[k, self._block_row[k]])
+
+    def _advance_slot(self, missions: NDArray[np.int64]) -> None:
+        """One slot of traffic for ``missions`` (a jump of exactly one slot), then the mobile devices' steps due."""
+        cfg = self.config
+        self._before_traffic(missions)
         _add_arrivals(missions, self._mf, self._mi, self._blocks, self.backlog, cfg.slot_s, cfg.buffer_capacity_packets)
         self._move_devices(missions)
+
+    def _run_clock(self, missions: NDArray[np.int64], spans: NDArray[np.float64]) -> None:
+        """The clocks of ``missions`` run ``spans`` (s, a jump over hovers): a slot's length as a slot of traffic, any
+        other by each mission's Poisson draws for it; then the mobile devices' steps due."""
+        cfg = self.config
+        slot = spans == cfg.slot_s
+        if slot.any():
+            self._advance_slot(missions[slot])
+        drawn = ~slot & (spans > 0)
+        if drawn.any():
+            some, spans = missions[drawn], spans[drawn]
+            means = self.lam_pps[some] * spans[:, None]
+            arrivals = np.empty(means.shape)
+            for r, k in enumerate(some):
+                arrivals[r] = self._traffic[k].poisson(means[r])
+                if self._with_ages and self._ages[k].awaiting:
+                    self._ages[k].arrived(float(self.t[k]), arrivals[r])
+                if self._co_channel:
+                    self._revise(int(k), self._uplinks[k].advance(self.t[k] + spans[r]))
+            _jump_traffic(some, arrivals, spans, self.backlog, self._mf, self._mi, cfg.buffer_capacity_packets)
+            self._move_devices(some)
 
     def _refill(self, b: int) -> None:
         self._sampler[b].draw(self._traffic[b], ARRIVAL_BLOCK, out=self._blocks[b])
@@ -1517,61 +1534,32 @@ class BatchedUAVNetwork:
         cfg = self.config
         jump = np.empty(len(missions))
         _jump_begin(missions, self._uf, self._mf, self.totals, jump, self._p_hov_w)
-        slot = jump == cfg.slot_s
-        if slot.any():
-            self._advance_slot(missions[slot])
-        drawn = ~slot & (jump > 0)
-        if drawn.any():
-            some, spans = missions[drawn], jump[drawn]
-            means = self.lam_pps[some] * spans[:, None]
-            arrivals = np.empty(means.shape)
-            for r, k in enumerate(some):
-                arrivals[r] = self._traffic[k].poisson(means[r])
-                if self._with_ages and self._ages[k].awaiting:
-                    self._ages[k].arrived(float(self.t[k]), arrivals[r])
-                if self._co_channel:
-                    self._revise(int(k), self._uplinks[k].advance(self.t[k] + spans[r]))
-            _jump_traffic(some, arrivals, spans, self.backlog, self._mf, self._mi, cfg.buffer_capacity_packets)
-            self._move_devices(some)
+        self._run_clock(missions, jump)
         self._assign(self._release(missions, jump=True), missions)
         return self.n_full[missions] * jump / cfg.slot_s
 
     def _jump(self, b: int) -> float:
-        """Step 6 for mission b, whose UAVs are all busy: the clock jumps to the earliest hover end, which frees that
-        UAV at once; with batteries it stops where a hovering UAV's battery empties (lost there) and goes on, and with
+        """Step 6 with batteries for mission b, whose UAVs are all busy: the clock jumps to the earliest hover end, which
+        frees that UAV at once; it stops where a hovering UAV's battery empties (lost there) and goes on, and with
         every UAV grounded it runs to the end of the earliest charge or of the mission. Returns the jumps' N_d in
         slots (N_d t / dt)."""
         cfg = self.config
         batteries = self._batteries[b]
+        one = np.array([b])
         jumped_full = 0.0
         while self.busy[b].all():
             first_end = float(self.end_s[b].min())
             until = first_end if first_end != np.inf else cfg.mission_s
             t = float(self.t[b])
-            if batteries is not None:
-                until = min(until, t + batteries.hover_left_s(self._views[b], t, self._p_hov_w))
+            until = min(until, t + batteries.hover_left_s(self._views[b], t, self._p_hov_w))
             jump = until - t
             for i in range(cfg.num_uavs):
                 if not self.grounded[b, i]:
                     self.totals[b, i, _HOVER_S] += jump
                     self.totals[b, i, _HOVER_J] += self._p_hov_w * jump
-            if jump == cfg.slot_s:
-                self._advance_slot(np.array([b]))
-            elif jump > 0:
-                arrivals = self._traffic[b].poisson(self.lam_pps[b] * jump).astype(np.float64)
-                if self._ages[b] is not None and self._ages[b].awaiting:
-                    self._ages[b].arrived(t, arrivals)
-                if self._co_channel:
-                    self._revise(b, self._uplinks[b].advance(t + jump))
-                np.add(self.backlog[b], arrivals, out=self.backlog[b])
-                self.n_full[b] = np.count_nonzero(self.backlog[b] >= cfg.buffer_capacity_packets)
-                self.t[b] += jump
-                self._move_devices(np.array([b]))
-            one = np.array([b])
+            self._run_clock(one, np.array([jump]))
             self._assign(self._release(one, jump=True), one)
             jumped_full += self.n_full[b] * jump / cfg.slot_s
-            if batteries is None:
-                break
             self._lose(b, batteries.emptied(self._views[b], float(self.t[b])))
             if self.t[b] >= cfg.mission_s - _EPS_S:
                 break

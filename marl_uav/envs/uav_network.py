@@ -143,7 +143,7 @@ from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from marl_uav.config import EnvConfig, resolve_env_config
-from marl_uav.envs.batched import PER_UAV_COLUMNS, BatchedUAVNetwork, HoverStart, scenario_arrays
+from marl_uav.envs.batched import BatchedUAVNetwork, HoverStart, scenario_arrays
 from marl_uav.envs.layouts import REJECTED_MOVES_SCALE, action_layout, observation_layout
 from marl_uav.metrics import EpisodeStats
 from marl_uav.physics import buffer_packets
@@ -229,12 +229,7 @@ class UAVNetworkEnv(ParallelEnv):
             _check_seed(seed)
         scenario = scenario_arrays(self.config, options) if options else None
         core = self._core
-        core._reset_mission(0, seed, scenario)
-        core._ended[0] = False
-        core._to_restart = 0
-        core._has_reset = True
-        core._observe(self._mission)
-        core.hover_log = {}
+        core._restart(self._mission, [seed], scenario)
         self._started_hovers = {}
         self.agents = list(self.possible_agents)
         self._has_reset = True
@@ -374,14 +369,7 @@ class UAVNetworkEnv(ParallelEnv):
     @property
     def stats(self) -> EpisodeStats:
         """The episode's running totals (:class:`~marl_uav.metrics.EpisodeStats`, a copy)."""
-        cfg, core = self.config, self._core
-        stats = EpisodeStats(cfg.num_uavs, cfg.num_devices)
-        stats.per_uav = {name: core.totals[0, :, k].tolist() for name, k in PER_UAV_COLUMNS.items()}
-        stats.device_bits = core.device_bits[0].copy()
-        stats.overflow = float(core.overflow[0])
-        stats.near_collision_pairs = float(core.pairs[0])
-        stats.team_return = float(core.team_return[0])
-        return stats
+        return self._core.stats(0)
 
     @property
     def reward_weights(self) -> tuple[float, float, float, float]:
