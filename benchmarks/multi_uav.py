@@ -44,9 +44,9 @@ from typing import Any
 
 import numpy as np
 
-from marl_uav.baselines import AssignmentPolicy, Policy, StraightLinePolicy, play
+from marl_uav.baselines import AssignmentPolicy, Policy, StraightLinePolicy, play, play_batched
 from marl_uav.config import ConfigError, EnvConfig, env_config_from_dict
-from marl_uav.envs import UAVNetworkEnv
+from marl_uav.envs import BatchedUAVNetwork, UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED
 from marl_uav.experiment.sweep import Sweep, load_sweep
@@ -119,10 +119,11 @@ def heuristics(folder: Path, cell: Cell) -> dict[str, Any]:
         folder.mkdir(parents=True, exist_ok=True)
         speed = best_line(baselines_for(folder, cell.env, cell.episodes))[0]
         config = env_config_from_dict(cell.env, f"the records of {cell.label}")
-        env = UAVNetworkEnv(config)
-        planned = UAVNetworkEnv(replace(config, association="learned"))
-        runs = {"straight line": play(env, StraightLinePolicy(speed, config), cell.episodes, EVALUATION_SEED),
-                "assignment": play(planned, AssignmentPolicy(planned, speed), cell.episodes, EVALUATION_SEED)}
+        seeds = [EVALUATION_SEED + k for k in range(cell.episodes)]  # every episode a mission of one batched run
+        planned = BatchedUAVNetwork(replace(config, association="learned"), cell.episodes)
+        runs = {"straight line": play_batched(BatchedUAVNetwork(config, cell.episodes),
+                                              StraightLinePolicy(speed, config).act, seeds),
+                "assignment": play_batched(planned, AssignmentPolicy(planned, speed).act, seeds)}
         cache[key] = {"label": cell.label, "speed_mps": speed,
                       "offered_mbit": offered_mbit(config, cell.episodes),
                       **{name: [{m: s["team"][m] for m in METRICS} for s in summaries]

@@ -23,19 +23,19 @@ section 4 metrics (mean and standard deviation over episodes) beside the referen
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Mapping, Protocol
+from typing import Any, Callable, Mapping, Protocol, Sequence
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
 from marl_uav.config import ConfigError, EnvConfig
-from marl_uav.envs import UAVNetworkEnv, action_bounds, action_layout, candidate_features, target_offset_m
+from marl_uav.envs import BatchedUAVNetwork, UAVNetworkEnv, action_bounds, action_layout, observation_layout
 from marl_uav.envs.choices import bits_a_second, overhead_rate_bps
 from marl_uav.metrics import mean_std
-from marl_uav.envs import observation_layout
 from marl_uav.envs.batteries import RETURN_MARGIN_S, WayHome
-from marl_uav.physics import max_endurance_speed_mps, max_range_speed_mps
+from marl_uav.physics import buffer_packets, max_endurance_speed_mps, max_range_speed_mps
 
 Policy = Callable[[Mapping[str, NDArray[np.float32]]], dict[str, NDArray[np.float64]]]
 BASELINES = ("vmax", "vme", "vmr", "random", "assign", "greedy")
@@ -67,39 +67,88 @@ class StraightLinePolicy:
     It reads only each agent's observation. With 'learned' association its target is the candidate of
     highest upload priority lambda L / L_max that no other UAV targets (the paper's rule among the K nearest),
     which it scores highest; in 3-D it holds its altitude; with learned channels it scores channel i mod C.
+    Called with the PettingZoo env's observation dict it returns the action dict; :meth:`act` does the same for the
+    arrays (B, N, D) of :class:`~marl_uav.envs.BatchedUAVNetwork`'s B missions, one speed for all or ``speed_mps``
+    a sequence of one per mission (the speed sweep's), with the same numbers to the last bit.
     """
 
-    def __init__(self, speed_mps: float, config: EnvConfig) -> None:
-        if not 0 < speed_mps <= config.max_speed_mps:
-            raise ValueError(f"speed_mps = {speed_mps}: must be in (0, {config.max_speed_mps}]")
+    def __init__(self, speed_mps: float | Sequence[float], config: EnvConfig) -> None:
+        speeds = np.atleast_1d(np.asarray(speed_mps, dtype=np.float64))
+        bad = speeds[~((speeds > 0) & (speeds <= config.max_speed_mps))]
+        if speeds.ndim != 1 or not len(speeds) or len(bad):
+            raise ValueError(f"speed_mps = {speed_mps}: each speed must be in (0, {config.max_speed_mps}]")
         self.speed_mps = speed_mps
+        self._speeds_mps = speeds
         self._config = config
         self._actions = action_layout(config)
-        self._learned = config.association == "learned"
         self._dim = max(part.stop for part in self._actions.values())
-        self._area_m = (config.area_width_m, config.area_height_m)
+        self._candidates = observation_layout(config).get("candidates", slice(0, 0))
 
     def __call__(self, observations: Mapping[str, NDArray[np.float32]]) -> dict[str, NDArray[np.float64]]:
+        agents = list(observations)
+        obs = np.stack([observations[a] for a in agents])[None]
+        uavs = np.array([int(a.rsplit("_", 1)[1]) for a in agents])
+        return dict(zip(agents, self.act(obs, uavs)[0]))
+
+    def act(self, obs: NDArray[np.float32], uavs: NDArray[np.int64] | None = None) -> NDArray[np.float64]:
+        """Actions (B, N, A) for observations (B, N, D); ``uavs`` (N,) the UAVs' numbers (for the channel i mod C;
+        default 0 .. N-1)."""
         cfg = self._config
-        actions = {}
-        for agent, obs in observations.items():
-            dx, dy = target_offset_m(obs.astype(np.float64), self._area_m).tolist()
-            action = np.zeros(self._dim)
-            if self._learned:
-                features = candidate_features(obs, cfg).astype(np.float64)
-                priority = np.where(features[:, 4] > 0, -1.0, features[:, 2] * features[:, 3])
-                best = int(np.argmax(priority))
-                dx, dy = features[best, 0] * cfg.area_width_m, features[best, 1] * cfg.area_height_m
-                scores = np.full(len(features), -1.0)
-                scores[best] = 1.0
-                action[self._actions["targets"]] = scores
-            action[:2] = _towards(dx, dy, self.speed_mps, cfg)
-            if "channels" in self._actions:
-                channels = np.full(cfg.num_channels, -1.0)
-                channels[int(agent.rsplit("_", 1)[1]) % cfg.num_channels] = 1.0
-                action[self._actions["channels"]] = channels
-            actions[agent] = action
-        return actions
+        b, n = obs.shape[:2]
+        speeds = self._speeds_mps
+        if len(speeds) == 1 and b != 1:
+            speeds = np.full(b, speeds[0])
+        if len(speeds) != b:
+            raise ValueError(f"{len(speeds)} speeds for {b} missions")
+        uavs = np.arange(n) if uavs is None else uavs
+        out = np.zeros((b, n, self._dim))
+        offsets = np.empty((b, n, 2))
+        near = np.zeros((b, n), dtype=np.bool_)
+        targets = self._actions.get("targets", slice(0, 0))
+        channels = self._actions.get("channels", slice(0, 0))
+        _straight_lines(obs, speeds, cfg.area_width_m, cfg.area_height_m, cfg.slot_s, cfg.max_speed_mps,
+                        self._candidates.start, cfg.candidates_k if targets.stop else 0, targets.start,
+                        channels.start, cfg.num_channels if channels.stop else 0, uavs, _STOP_SHORT_M, out, offsets,
+                        near)
+        for k, i in zip(*np.nonzero(near)):  # within a slot of the target: Python's math.hypot, as _towards has it
+            dx, dy = offsets[k, i].tolist()
+            out[k, i, :2] = _towards(dx, dy, float(speeds[k]), cfg)
+        return out
+
+
+@numba.njit(cache=True)
+def _straight_lines(obs, speeds_mps, width_m, height_m, slot_s, max_speed_mps, cand_start, k, targets_start,
+                    channels_start, num_channels, uavs, stop_short_m, out, offsets, near):  # pragma: no cover
+    """The straight line's actions into ``out`` (B, N, A) (zeros on entry), each UAV's target offset (m) into
+    ``offsets`` (B, N, 2), and ``near`` (B, N) where the UAV is within about a slot's flight of its target, where
+    :func:`_towards` must set the speed with Python's ``math.hypot`` (libm's differs from it in the last bit for
+    about 0.6 % of arguments; ``atan2`` is libm's in both)."""
+    for b in range(obs.shape[0]):
+        v = speeds_mps[b]
+        reach_m = (v * slot_s + stop_short_m) * (1.0 + 1e-9)
+        for i in range(obs.shape[1]):
+            dx, dy = np.float64(obs[b, i, 0]) * width_m, np.float64(obs[b, i, 1]) * height_m
+            if k:
+                best, top = 0, -np.inf
+                for c in range(k):
+                    at = cand_start + 5 * c
+                    priority = -1.0 if obs[b, i, at + 4] > 0 else np.float64(obs[b, i, at + 2]) * np.float64(
+                        obs[b, i, at + 3])
+                    if priority > top:
+                        best, top = c, priority
+                    out[b, i, targets_start + c] = -1.0
+                out[b, i, targets_start + best] = 1.0
+                dx = np.float64(obs[b, i, cand_start + 5 * best]) * width_m
+                dy = np.float64(obs[b, i, cand_start + 5 * best + 1]) * height_m
+            offsets[b, i, 0], offsets[b, i, 1] = dx, dy
+            distance_m = math.hypot(dx, dy)
+            near[b, i] = distance_m < reach_m
+            out[b, i, 0] = v / max_speed_mps
+            out[b, i, 1] = math.atan2(dy, dx) / math.pi
+            if num_channels:
+                for c in range(num_channels):
+                    out[b, i, channels_start + c] = -1.0
+                out[b, i, channels_start + uavs[i] % num_channels] = 1.0
 
 
 def _towards(dx_m: float, dy_m: float, speed_mps: float, config: EnvConfig) -> tuple[float, float]:
@@ -119,10 +168,11 @@ class AssignmentPolicy:
     assigned candidate highest and flies straight at it at ``speed_mps``. Here the earning is the upload priority
     q_j = lambda_j L_j / L_max over the time d_ij / V + Q_j / R_top + dt (flight at the cruise speed, upload at the
     best rate R_top, directly overhead, and the slot in which the hover starts). A planner with the whole picture:
-    it reads the env's state, not the observations.
+    it reads the env's state, not the observations: ``env`` the PettingZoo env (called with its observation dict)
+    or a :class:`~marl_uav.envs.BatchedUAVNetwork` (:meth:`act` on its arrays, one matching per mission).
     """
 
-    def __init__(self, env: UAVNetworkEnv, speed_mps: float) -> None:
+    def __init__(self, env: UAVNetworkEnv | BatchedUAVNetwork, speed_mps: float) -> None:
         cfg = env.config
         if cfg.association != "learned":
             raise ConfigError(f"association = {cfg.association!r}: the planners need association 'learned' (the env "
@@ -130,45 +180,67 @@ class AssignmentPolicy:
         if not 0 < speed_mps <= cfg.max_speed_mps:
             raise ValueError(f"speed_mps = {speed_mps}: must be in (0, {cfg.max_speed_mps}]")
         self.env, self.speed_mps = env, speed_mps
+        self.core = env if isinstance(env, BatchedUAVNetwork) else env.core
         self._scores = action_layout(cfg)["targets"]
         self._top_rate_bps = overhead_rate_bps(cfg)
         self._straight = StraightLinePolicy(speed_mps, cfg)
 
-    def earned_per_s(self, distance_m: NDArray[np.float64], devices: NDArray[np.int64]) -> NDArray[np.float64]:
-        """[free UAV, device]: what the pair earns per second of the UAV's time (the upload priority here)."""
-        cfg, env = self.env.config, self.env
-        fill = env.buffers_packets[devices] / cfg.buffer_capacity_packets
-        priority = env.arrival_rates_pps[devices] * fill
+    def earned_per_s(self, mission: int, distance_m: NDArray[np.float64], devices: NDArray[np.int64]
+                     ) -> NDArray[np.float64]:
+        """[free UAV, device]: what the pair earns per second of the UAV's time in ``mission`` (the upload priority
+        here)."""
+        cfg, core = self.core.config, self.core
+        fill = buffer_packets(core.backlog[mission, devices], cfg.buffer_capacity_packets) / cfg.buffer_capacity_packets
+        priority = core.lam_pps[mission, devices] * fill
         seconds = distance_m / self.speed_mps + fill * cfg.full_buffer_bits / self._top_rate_bps + cfg.slot_s
         return priority[None, :] / seconds
 
     def __call__(self, observations: Mapping[str, NDArray[np.float32]]) -> dict[str, NDArray[np.float64]]:
-        env, cfg = self.env, self.env.config
         actions = self._straight(observations)  # channels and altitude as the straight line; targets below
-        busy = env.busy
-        free = [i for i, a in enumerate(env.possible_agents) if a in observations and not busy[i]]
+        agents = self.core.possible_agents
+        present = [i for i, a in enumerate(agents) if a in observations]
+        for i, scores, move in self._matches(0, present):
+            actions[agents[i]][self._scores] = scores
+            actions[agents[i]][:2] = move
+        return actions
+
+    def act(self, obs: NDArray[np.float32]) -> NDArray[np.float64]:
+        """Actions (B, N, A) for the core's missions' observations (B, N, D)."""
+        actions = self._straight.act(obs)
+        every = list(range(obs.shape[1]))
+        for mission in range(obs.shape[0]):
+            for i, scores, move in self._matches(mission, every):
+                actions[mission, i, self._scores] = scores
+                actions[mission, i, :2] = move
+        return actions
+
+    def _matches(self, mission: int, present: list[int]
+                 ) -> list[tuple[int, NDArray[np.float64], tuple[float, float]]]:
+        """Each matched free UAV of ``present`` in ``mission``: its number, its candidates' scores (K,) and its
+        [speed, yaw] towards its device."""
+        core = self.core
+        busy = core.busy[mission]
+        free = [i for i in present if not busy[i]]
         if not free:
-            return actions
-        candidates = env.candidates
-        devices = np.setdiff1d(candidates[free], env.targets[busy])  # sorted, each once
+            return []
+        candidates = core.candidates[mission]
+        devices = np.setdiff1d(candidates[free], core.target[mission][busy])  # sorted, each once
         if not len(devices):
-            return actions
-        uav_xy, dev_xy = env.uav_positions_m[free], env.device_positions_m[devices]
+            return []
+        uav_xy, dev_xy = core.pos[mission][free], core.dev_xy[mission][devices]
         distance_m = np.linalg.norm(dev_xy[None, :, :] - uav_xy[:, None, :], axis=2)
         allowed = (devices[None, :, None] == candidates[free][:, None, :]).any(axis=2)  # [free UAV, device]
-        cost = np.where(allowed, -self.earned_per_s(distance_m, devices), 1e9)
+        cost = np.where(allowed, -self.earned_per_s(mission, distance_m, devices), 1e9)
         rows, cols = linear_sum_assignment(cost)
+        matches = []
         for r, c in zip(rows.tolist(), cols.tolist()):
             if not allowed[r, c]:
                 continue
             i, device = free[r], devices[c]
-            agent = env.possible_agents[i]
-            scores = np.where(candidates[i] == device, 1.0, -1.0)
-            action = actions[agent]
-            action[self._scores] = scores
             dx, dy = dev_xy[c] - uav_xy[r]
-            action[:2] = _towards(float(dx), float(dy), self.speed_mps, cfg)
-        return actions
+            matches.append((i, np.where(candidates[i] == device, 1.0, -1.0),
+                            _towards(float(dx), float(dy), self.speed_mps, core.config)))
+        return matches
 
 
 class DataGreedyPolicy(AssignmentPolicy):
@@ -179,10 +251,12 @@ class DataGreedyPolicy(AssignmentPolicy):
     freed at the slot's end). It maximises the data collected with the time spent, not the priority rule's
     urgency."""
 
-    def earned_per_s(self, distance_m: NDArray[np.float64], devices: NDArray[np.int64]) -> NDArray[np.float64]:
-        cfg, env = self.env.config, self.env
-        fill = np.minimum(env.buffers_packets[devices], cfg.buffer_capacity_packets) / cfg.buffer_capacity_packets
-        earned, _ = bits_a_second(distance_m, fill[None, :], env.arrival_rates_pps[devices][None, :], self.speed_mps,
+    def earned_per_s(self, mission: int, distance_m: NDArray[np.float64], devices: NDArray[np.int64]
+                     ) -> NDArray[np.float64]:
+        cfg, core = self.core.config, self.core
+        buffers = buffer_packets(core.backlog[mission, devices], cfg.buffer_capacity_packets)
+        fill = np.minimum(buffers, cfg.buffer_capacity_packets) / cfg.buffer_capacity_packets
+        earned, _ = bits_a_second(distance_m, fill[None, :], core.lam_pps[mission, devices][None, :], self.speed_mps,
                                   cfg)
         return earned
 
@@ -307,12 +381,49 @@ def sweep_speeds_mps(config: EnvConfig, step_mps: float = 0.5) -> list[float]:
     return sorted({*grid, *named})
 
 
-def speed_sweep(env: UAVNetworkEnv, speeds_mps: list[float], episodes: int, seed: int = 0) -> list[dict]:
+def play_batched(env: BatchedUAVNetwork, policy: Callable[[NDArray[np.float32]], NDArray[np.float64]],
+                 seeds: Sequence[int], reward_totals: NDArray[np.float64] | None = None) -> list[dict]:
+    """The summaries of one episode of each of ``env``'s B missions, mission b on ``seeds[b]``, under ``policy``
+    (observations (B, N, D) -> actions (B, N, A)): :func:`play` on B PettingZoo envs, to the last bit, in one
+    batched run. ``reward_totals`` (B, 4), if given, gets each mission's summed team reward vector added (as
+    :class:`RewardTotals` keeps it)."""
+    if len(seeds) != env.num_envs:
+        raise ValueError(f"{len(seeds)} seeds for {env.num_envs} missions")
+    obs, _ = env.reset(seed=list(seeds))
+    summaries: dict[int, dict] = {}
+    running = np.ones(env.num_envs, dtype=bool)
+    while running.any():
+        obs, _, _, _, infos = env.step(policy(obs))
+        if reward_totals is not None:
+            vectors = infos["reward_vector"]  # (B, N, 4) float32, summed over the UAVs in their order as float32
+            team = vectors[:, 0].copy()
+            for i in range(1, vectors.shape[1]):
+                team += vectors[:, i]
+            reward_totals[running] += team[running]
+        for mission, summary in infos["episode"].items():
+            if running[mission]:
+                summaries[mission], running[mission] = summary, False
+    return [summaries[k] for k in range(env.num_envs)]
+
+
+def speed_sweep(env: UAVNetworkEnv, speeds_mps: list[float], episodes: int, seed: int = 0,
+                max_missions: int = 4096) -> list[dict]:
     """The straight line at each speed over the same seeds: per speed, ``speed_mps``, ``team`` (mean and std of
-    the team metrics, as :func:`evaluate`) and ``reward_vector`` (the mean summed reward vector, shape (4,))."""
+    the team metrics, as :func:`evaluate`) and ``reward_vector`` (the mean summed reward vector, shape (4,)). Every
+    (speed, episode) is a mission of one batched run (:func:`play_batched`), at most ``max_missions`` at once."""
+    if episodes < 1:
+        raise ValueError(f"episodes = {episodes}: must be >= 1")
+    pairs = [(speed, seed + k) for speed in speeds_mps for k in range(episodes)]
+    summaries: list[dict] = []
+    totals = np.zeros((len(pairs), 4))
+    for start in range(0, len(pairs), max_missions):
+        chunk = pairs[start:start + max_missions]
+        core = BatchedUAVNetwork(env.config, len(chunk))
+        line = StraightLinePolicy([speed for speed, _ in chunk], env.config)
+        summaries += play_batched(core, line.act, [s for _, s in chunk], totals[start:start + len(chunk)])
     points = []
-    for speed in speeds_mps:
-        totals = RewardTotals()
-        result = evaluate(env, StraightLinePolicy(speed, env.config), episodes, seed, totals)
-        points.append({"speed_mps": speed, "team": result["team"], "reward_vector": np.mean(totals.episodes, axis=0)})
+    for j, speed in enumerate(speeds_mps):
+        runs = slice(j * episodes, (j + 1) * episodes)
+        points.append({"speed_mps": speed, "team": mean_std([s["team"] for s in summaries[runs]]),
+                       "reward_vector": np.mean(totals[runs], axis=0)})
     return points

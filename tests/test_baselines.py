@@ -167,3 +167,50 @@ def test_the_data_greedy_planner_goes_where_the_bits_per_second_are_highest(far_
     planner = DataGreedyPolicy(env, speed)
     assert env.chosen_targets(planner(obs)).tolist() == [chosen]
     assert env.chosen_targets(make_baseline("greedy", env.config, env=env)(obs)).tolist() == [chosen]
+
+
+def test_straight_line_act_flies_each_mission_at_its_own_speed_and_stops_short_of_a_near_target():
+    # Mission 0's UAV is 3.125 m from its target (1 / 128 of 400 m, exact in float32): it flies 3.125 - 0.001 m in
+    # its 1-s slot. Mission 1's is 200 m off, straight down (-y): it flies its own 8 m/s, yaw -pi / 2.
+    cfg = EnvConfig()
+    obs = np.zeros((2, 1, 6), np.float32)
+    obs[0, 0, :2] = (1 / 128, 0.0)
+    obs[1, 0, :2] = (0.0, -0.5)
+    actions = StraightLinePolicy([20.0, 8.0], cfg).act(obs)
+    np.testing.assert_allclose(actions[:, 0, 0] * 20.0, [3.124, 8.0], rtol=1e-12)
+    np.testing.assert_allclose(actions[:, 0, 1], [0.0, -0.5], atol=1e-15)
+
+
+def test_straight_line_names_a_speed_out_of_range():
+    with pytest.raises(ValueError, match=r"\[10.0, 25.0\]"):
+        StraightLinePolicy([10.0, 25.0], EnvConfig())
+
+
+@pytest.mark.parametrize("planner", ["line", "assign", "greedy"])
+def test_batched_play_is_the_pettingzoo_envs_episodes_to_the_last_bit(planner):
+    # Candidates scored, channels chosen, co-channel interference: every part of the heuristics' actions is used.
+    from marl_uav.baselines import AssignmentPolicy, DataGreedyPolicy, play, play_batched
+    from marl_uav.envs import BatchedUAVNetwork
+
+    env = UAVNetworkEnv(num_uavs=3, mission_s=120.0, association="learned", channel_choice="learned",
+                        num_channels=2, interference="co_channel", device_layout="clustered")
+    core = BatchedUAVNetwork(env.config, 3)
+    if planner == "line":
+        one, many = StraightLinePolicy(14.0, env.config), StraightLinePolicy(14.0, env.config).act
+    else:
+        kind = AssignmentPolicy if planner == "assign" else DataGreedyPolicy
+        one, many = kind(env, 14.0), kind(core, 14.0).act
+    expected = play(env, one, 3, seed=7)
+    assert json.dumps(play_batched(core, many, [7, 8, 9])) == json.dumps(expected)
+
+
+def test_speed_sweep_in_batched_chunks_is_the_sweep_one_episode_at_a_time():
+    from marl_uav.baselines import RewardTotals
+
+    env = UAVNetworkEnv(num_uavs=2, mission_s=80.0)
+    points = speed_sweep(env, [6.0, 14.0], episodes=2, seed=5, max_missions=3)  # chunks of 3 and 1 missions
+    for point, speed in zip(points, [6.0, 14.0]):
+        totals = RewardTotals()
+        team = evaluate(env, StraightLinePolicy(speed, env.config), 2, 5, totals)["team"]
+        assert json.dumps(point["team"]) == json.dumps(team)
+        np.testing.assert_array_equal(point["reward_vector"], np.mean(totals.episodes, axis=0))

@@ -382,6 +382,12 @@ class UAVNetworkEnv(ParallelEnv):
         return float(self._core.t[0])
 
     @property
+    def core(self) -> BatchedUAVNetwork:
+        """The array core (one mission, B = 1) this env is the face of: what a planner that reads the state of
+        many missions at once (:class:`~marl_uav.baselines.AssignmentPolicy`) reads here too."""
+        return self._core
+
+    @property
     def uav_positions_m(self) -> NDArray[np.float64]:
         """(N, 2) horizontal UAV positions."""
         return self._core.pos[0].copy()
