@@ -97,19 +97,34 @@ def run_cell(cell: Any) -> dict[str, Any]:
     middle = time.perf_counter()
     fast = batched(config, speeds, cell.episodes)
     end = time.perf_counter()
-    key = cache_key(cell.env, cell.episodes)
-    recorded = json.loads((RECORDS / HEURISTICS / "heuristics.json").read_text()).get(key)
-    lines = json.loads((RECORDS / HEURISTICS / "baselines.json").read_text()).get(key)
-    means = {p["speed_mps"]: {k: m for k, (m, _) in p["team"].items()} for p in fast["sweep"]}
-    ours = report_figures(fast)
-    named = {name: means[float(name.rsplit("(", 1)[1].removesuffix(" m/s)"))] for name in lines or {}
-             if not name.startswith(("vme", "vmr"))}  # V_ME and V_MR are named to 0.1 m/s there
     return {"label": cell.label, "num_uavs": config.num_uavs, "speeds": len(speeds), "episodes": cell.episodes,
             "one_at_a_time_s": middle - start, "batched_s": end - middle,
-            "same": fingerprint(slow) == fingerprint(fast),
-            "recorded_difference": None if recorded is None or lines is None else max(
-                relative_difference(ours, {k: recorded[k] for k in ours}),
-                relative_difference(named, {name: lines[name] for name in named}))}
+            "same": fingerprint(slow) == fingerprint(fast), "recorded_difference": from_records(cell, fast)}
+
+
+def recorded_key(cell: Any) -> str | None:
+    """The key of the cell's heuristics in the records: its env's, or, for a slice recorded before the env config
+    gained fields (which changes the key), the entry of the same label."""
+    cache = json.loads((RECORDS / HEURISTICS / "heuristics.json").read_text())
+    key = cache_key(cell.env, cell.episodes)
+    if key in cache:
+        return key
+    return next((k for k, v in cache.items() if v["label"].endswith(f", {cell.label}")), None)
+
+
+def from_records(cell: Any, fast: dict[str, Any]) -> float | None:
+    """The largest relative difference of the batched run's figures from the recorded ones (None: no record)."""
+    key = recorded_key(cell)
+    recorded = json.loads((RECORDS / HEURISTICS / "heuristics.json").read_text()).get(key)
+    lines = json.loads((RECORDS / HEURISTICS / "baselines.json").read_text()).get(key)
+    if recorded is None or lines is None:
+        return None
+    means = {p["speed_mps"]: {k: m for k, (m, _) in p["team"].items()} for p in fast["sweep"]}
+    ours = report_figures(fast)
+    named = {name: means[float(name.rsplit("(", 1)[1].removesuffix(" m/s)"))] for name in lines
+             if not name.startswith(("vme", "vmr"))}  # V_ME and V_MR are named to 0.1 m/s there
+    return max(relative_difference(ours, {k: recorded[k] for k in ours}),
+               relative_difference(named, {name: lines[name] for name in named}))
 
 
 def relative_difference(ours: Any, theirs: Any) -> float:
@@ -173,12 +188,19 @@ def main() -> int:
         if key not in done:
             print(f"[{k}/{len(cells)}] {cell.label}: one at a time, then batched", flush=True)
             done[key] = run_cell(cell)
-            path.write_text(json.dumps(done, indent=1) + "\n")
+        elif done[key]["recorded_difference"] is None and recorded_key(cell) is not None:  # a record found since
+            config = env_config_from_dict(cell.env, cell.label)
+            done[key]["recorded_difference"] = from_records(cell, batched(config, sweep_speeds_mps(config),
+                                                                          cell.episodes))
+        path.write_text(json.dumps(done, indent=1) + "\n")
         c = done[key]
         print(f"[{k}/{len(cells)}] {c['label']}: {c['one_at_a_time_s']:.1f} s -> {c['batched_s']:.1f} s, same "
               f"{c['same']}, largest relative difference from the records {c['recorded_difference']}", flush=True)
     command = "python benchmarks/batched_heuristics.py --out DIR" + (f" --cells {args.cells}" if args.cells else "")
-    write_doc(args.doc, [done[cache_key(c.env, c.episodes)] for c in cells], command)
+    labels: dict[str, list[str]] = {}  # two slices may share an env: one row, both labels
+    for cell in cells:
+        labels.setdefault(cache_key(cell.env, cell.episodes), []).append(cell.label)
+    write_doc(args.doc, [{**done[key], "label": " / ".join(names)} for key, names in labels.items()], command)
     print(f"wrote {args.doc}")
     return 0 if all(c["same"] for c in done.values()) else 1
 

@@ -353,8 +353,21 @@ def evaluate(
 ) -> dict:
     """Mean and std over ``episodes`` episodes (seeds seed, seed+1, ...) of the team metrics,
     the per-UAV metrics and the weighted team return; ``observer`` sees every episode."""
-    summaries = play(env, policy, episodes, seed, observer)
-    per_uav = {a: mean_std([s["per_uav"][a] for s in summaries]) for a in env.possible_agents}
+    return _mean_std(play(env, policy, episodes, seed, observer), env.possible_agents)
+
+
+def evaluate_batched(env: BatchedUAVNetwork | Any, policy: Callable[[NDArray[np.float32]], NDArray[np.float64]],
+                     seed: int = 0) -> dict:
+    """:func:`evaluate` of one episode of each of ``env``'s B missions (a :class:`~marl_uav.envs.BatchedUAVNetwork`
+    or its :class:`~marl_uav.envs.BatchedMoves`; mission b on seed seed + b) under the batched ``policy``: the
+    figures of :func:`evaluate` over B episodes, to the last bit, where the policy acts on each mission as on
+    its own."""
+    summaries = play_batched(env, policy, [seed + k for k in range(env.num_envs)])
+    return _mean_std(summaries, env.possible_agents)
+
+
+def _mean_std(summaries: list[dict], agents: Sequence[str]) -> dict:
+    per_uav = {a: mean_std([s["per_uav"][a] for s in summaries]) for a in agents}
     return {"team": mean_std([s["team"] for s in summaries]), "per_uav": per_uav}
 
 

@@ -31,7 +31,7 @@ import torch
 from pettingzoo import ParallelEnv
 
 from marl_uav.algos.ddpg import DDPGConfig, DDPGCore, ExplorationNoise
-from marl_uav.algos.networks import ACTION_DIM
+from marl_uav.algos.networks import ACTION_DIM, AsEachAlone
 from marl_uav.algos.replay import ReplayBuffer
 from marl_uav.multi_objective import NUM_OBJECTIVES, preference_of, sample_preferences
 
@@ -188,6 +188,20 @@ class Learner:
         as :meth:`actions`."""
         return self.actions(self.command(np.stack([observations[a] for a in self.spec.agents]), explore))
 
+    def act_batched(self, observations: np.ndarray) -> np.ndarray:
+        """Deterministic actions (B, N, A) for B missions' observations (B, N, obs_dim) (a batched env's, through
+        :class:`~marl_uav.envs.BatchedMoves`): each mission's are those :meth:`act` gives it alone without
+        exploration, to the last bit: each UAV's own actor over the missions' rows as over one
+        (:class:`~marl_uav.algos.networks.AsEachAlone`); one actor shared by the N UAVs, mission by mission (its
+        N-row products depend on where the rows lie in memory, so each mission's are copied out as :meth:`act`
+        stacks them)."""
+        if self.shared:
+            commands = np.stack([self.command(mission.copy(), explore=False) for mission in observations])
+        else:
+            with AsEachAlone():
+                commands = self.command(observations, explore=False)
+        return np.delete(commands, 1, axis=-1) if self.spec.yaw_limit == 0 else commands
+
     def actions(self, commands: np.ndarray) -> dict[str, np.ndarray]:
         """Each agent's action of the actors' ``commands`` (N, A): less the yaw where the env's action has none (a
         heading limit of 0)."""
@@ -197,17 +211,17 @@ class Learner:
 
     @torch.inference_mode()
     def command(self, obs: np.ndarray, explore: bool) -> np.ndarray:
-        """The actors' actions (N, A) for the agents' observations (N, obs_dim), with exploration noise when
-        ``explore``: speed fraction, yaw fraction (in the moves' frame; 0 at a heading limit of 0), the env's
-        other parts."""
+        """The actors' actions (..., N, A) for the agents' observations (..., N, obs_dim) (one mission's, or a
+        batched env's (B, N, obs_dim)), with exploration noise when ``explore``: speed fraction, yaw fraction (in
+        the moves' frame; 0 at a heading limit of 0), the env's other parts."""
         observations = torch.from_numpy(self.condition(obs))
         if self.shared:
             core = self.cores[0]
             actions = core.env_action(core.actor(self.policy_input(observations, torch.arange(self.num_agents))))
             actions = actions.numpy()
         else:
-            actions = np.stack([core.env_action(core.actor(observations[i : i + 1]))[0].numpy()
-                                for i, core in enumerate(self.cores)])
+            actions = np.concatenate([core.env_action(core.actor(observations[..., i : i + 1, :])).numpy()
+                                      for i, core in enumerate(self.cores)], axis=-2)
         actions = actions.astype(np.float64)
         return self.noise.perturb(actions, self.rng) if explore else actions
 

@@ -26,6 +26,7 @@ from typing import Literal
 import torch
 from torch import nn
 from torch.nn import functional as F
+from torch.overrides import TorchFunctionMode
 
 YawEncoding = Literal["angle", "vector"]
 #: Width of the speed and yaw part of an action as the actor outputs it and the critic sees it, per yaw encoding
@@ -124,3 +125,42 @@ class Critic(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(x).squeeze(-1)
+
+
+class AsEachAlone(TorchFunctionMode):
+    """Within it, a network over a batch of rows gives each row the numbers it gives that row alone, to the last
+    bit: a policy evaluated on B missions at once acts on each as it does on it alone.
+
+    Torch computes a one-row batch as a matrix-vector product and a larger one as a matrix product, whose sums
+    run in another order, and its transcendental functions round otherwise on their vector path, taken from 32
+    elements on, than on their scalar one (each about 1 output in 100 differs in its last bit, measured). Here
+    every ``F.linear`` runs as one-row products (``baddbmm`` over the rows; ``addmv`` row by row for a one-unit
+    output, where ``baddbmm`` sums in another order again), and the transcendental functions run on chunks of
+    rows as short as one row's path (under 32 elements in all: the scalar one; a wider row, row by row). For
+    batches of one row each only: a matrix product of several rows also depends on where they lie in memory."""
+
+    VECTOR_PATH = 32  # elements from which torch's elementwise CPU kernels take their vector loop
+    TRANSCENDENTAL = frozenset({torch.sigmoid, torch.tanh, torch.atan2, torch.cos, torch.sin, torch.exp})
+
+    def __torch_function__(self, func, types, args=(), kwargs=None):  # noqa: ANN001 (torch's protocol)
+        kwargs = kwargs or {}
+        if func is F.linear:
+            return self._linear(*args, **kwargs)
+        if func in self.TRANSCENDENTAL and args and args[0].dim() >= 2:
+            width = args[0].shape[-1]
+            step = max(1, (self.VECTOR_PATH - 1) // width) if width < self.VECTOR_PATH else 1
+            flat = [a.reshape(-1, a.shape[-1]) for a in args]
+            chunks = [func(*(a[k:k + step] for a in flat), **kwargs) for k in range(0, flat[0].shape[0], step)]
+            return torch.cat(chunks).reshape(args[0].shape)
+        return func(*args, **kwargs)
+
+    @staticmethod
+    def _linear(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None = None) -> torch.Tensor:
+        rows = x.reshape(-1, x.shape[-1])
+        bias = torch.zeros(weight.shape[0], dtype=x.dtype) if bias is None else bias
+        if weight.shape[0] == 1:
+            out = torch.stack([torch.addmv(bias, weight, row) for row in rows])
+        else:
+            count = rows.shape[0]
+            out = torch.baddbmm(bias.expand(count, 1, -1), rows[:, None, :], weight.t().expand(count, -1, -1))[:, 0]
+        return out.reshape(*x.shape[:-1], weight.shape[0])

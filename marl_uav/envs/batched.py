@@ -1175,6 +1175,17 @@ class BatchedUAVNetwork:
                         jumped_full, self.active, self._ended, self._slot_consts)
         return ended
 
+    def chosen_targets(self, actions: NDArray[np.floating]) -> NDArray[np.int64]:
+        """(B, N) the target device each UAV flies this step's move to, were ``actions`` (B, N, A) stepped now:
+        under association 'learned' the candidate the scores choose (another UAV's target passed over), else its
+        current target. It changes nothing; what shapes a move (:class:`~marl_uav.envs.wrappers.BatchedMoves`)
+        reads it."""
+        if not self._has_reset:
+            raise ValueError("chosen_targets() called before reset(); call reset() first")
+        if not self._learned:
+            return self.target.copy()
+        return self._choice(~self.busy, self._parse(actions, out=np.empty_like(self._action)), apply=False)
+
     def stats(self, mission: int) -> EpisodeStats:
         """Mission ``mission``'s running totals as an :class:`~marl_uav.metrics.EpisodeStats` (a copy)."""
         cfg = self.config
@@ -1212,8 +1223,9 @@ class BatchedUAVNetwork:
         """Nothing to release (the PettingZoo env's signature)."""
 
     # ------------------------------------------------------------------ internals
-    def _parse(self, actions: Any) -> NDArray[np.float64]:
-        """The joint actions (B, N, A) as float64, checked and clipped to the box, in the step's action buffer."""
+    def _parse(self, actions: Any, out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        """The joint actions (B, N, A) as float64, checked and clipped to the box, in ``out`` (default the step's
+        action buffer)."""
         want = (self.num_envs, len(self.possible_agents)) + self.single_action_space.shape
         try:
             joint = np.asarray(actions, dtype=np.float64)
@@ -1226,7 +1238,7 @@ class BatchedUAVNetwork:
             b, i = np.argwhere(bad)[0]
             raise ValueError(f"action of mission {b}, {self.possible_agents[i]} is not finite: {joint[b, i]!r}")
         space = self.single_action_space
-        return np.minimum(np.maximum(joint, space.low), space.high, out=self._action)
+        return np.minimum(np.maximum(joint, space.low), space.high, out=self._action if out is None else out)
 
     def _reset_mission(self, b: int, seed: int | None, scenario: Mapping[str, NDArray[np.float64]] | None = None) -> None:
         """Mission b's new episode, drawn from its Generator (the PettingZoo env's order of draws), with the parts ``scenario`` pins

@@ -361,10 +361,7 @@ class UAVNetworkEnv(ParallelEnv):
             raise ValueError("chosen_targets() needs an episode in progress: call reset() first")
         if not self._learned_targets:
             return self.targets
-        core = self._core
-        action = core._action.copy()
-        action[0] = self._parse_actions(actions)
-        return core._choice(~core.busy, action, apply=False)[0]
+        return self._core.chosen_targets(np.array([self._parse_actions(actions)], dtype=np.float64))[0]
 
     @property
     def stats(self) -> EpisodeStats:

@@ -45,7 +45,7 @@ reading the same observation computes the same move. The moves are pure numpy fu
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Literal, Mapping
+from typing import Any, Literal, Mapping, Sequence
 
 import numpy as np
 from gymnasium import spaces
@@ -53,7 +53,8 @@ from numpy.typing import NDArray
 from pettingzoo.utils import BaseParallelWrapper
 
 from marl_uav.config import EnvConfig, Validated, param
-from marl_uav.envs.layouts import TARGET_OFFSET, candidate_features, position_m, target_offset_m
+from marl_uav.envs.batched import BatchedUAVNetwork
+from marl_uav.envs.layouts import TARGET_OFFSET, action_layout, candidate_features, position_m, target_offset_m
 from marl_uav.envs.uav_network import UAVNetworkEnv
 
 Frame = Literal["world", "target"]
@@ -201,28 +202,71 @@ def turn_yaw(actions: NDArray, by: NDArray) -> NDArray:
     return turned
 
 
+class _Shaper:
+    """What :class:`Moves` and :class:`BatchedMoves` share: the wrapper's action box and layout, and the shaping of
+    arrays of UAVs' actions."""
+
+    def __init__(self, env_config: EnvConfig, box: spaces.Box, layout: Mapping[str, slice], config: MovesConfig
+                 ) -> None:
+        self.config = config
+        self.area_m = (env_config.area_width_m, env_config.area_height_m)
+        self.slot_reach_m = env_config.max_speed_mps * env_config.slot_s
+        self.dc_radius_m = env_config.dc_radius_m
+        self.target_frame = config.frame == "target"
+        self.yaw_limit = config.yaw_limit
+        self.no_yaw = self.target_frame and config.heading_limit_deg == 0
+        self.learned = "targets" in layout
+        self.width = int(box.shape[0])
+        low, high = box.low.copy(), box.high.copy()
+        low[1], high[1] = -self.yaw_limit, self.yaw_limit
+        keep = np.arange(self.width) != 1 if self.no_yaw else np.ones(self.width, dtype=bool)
+        self.action_space = spaces.Box(low[keep], high[keep], dtype=np.float32)
+        self.action_layout = {name: _without_yaw(part) if self.no_yaw else part
+                              for name, part in layout.items() if not (self.no_yaw and name == "yaw")}
+        self.shapes = self.target_frame or config.fit_slots or config.stop_at_target or config.stay_in_area
+
+    def widen(self, actions: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Actions (..., A') in the wrapper's box as the env's width (..., A) (the yaw 0 inserted where the wrapper
+        has none), the yaw clipped to the heading limit."""
+        if self.no_yaw:
+            return np.insert(actions, 1, 0.0, axis=-1)
+        if self.yaw_limit < 1.0:
+            actions = actions.copy()
+            actions[..., 1] = np.clip(actions[..., 1], -self.yaw_limit, self.yaw_limit)
+        return actions
+
+    def shape(self, obs: NDArray, flown: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The moves flown (M, A) and their record in the wrapper's frame (infos' ``move``) for the widened actions
+        ``flown`` (M, A, changed in place) chosen on ``obs`` (M, D), each row's target offset that of the target
+        its move flies to."""
+        config, area, reach, dc = self.config, self.area_m, self.slot_reach_m, self.dc_radius_m
+        if config.fit_slots:
+            flown[:, 0] = fit_to_slots(flown[:, 0], obs, area, reach, dc)
+        elif config.stop_at_target:
+            np.minimum(flown[:, 0], target_reach(obs, area, reach), out=flown[:, 0])
+        bearing = target_bearing(obs, area) if self.target_frame else None
+        if bearing is not None:
+            flown = turn_yaw(flown, bearing)
+        if config.stay_in_area:
+            flown = project_into_area(obs, flown, area, reach)
+        moves = np.array(flown)
+        if config.fit_slots:
+            moves[:, 0] = slot_range_middle(moves[:, 0], obs, area, reach, dc)
+        if bearing is not None:
+            moves = turn_yaw(moves, -bearing)
+        return flown, moves
+
+
 class Moves(BaseParallelWrapper):
     """The env with its actions shaped by ``config`` (:class:`MovesConfig`); the module docstring is the manual."""
 
     def __init__(self, env: UAVNetworkEnv, config: MovesConfig | None = None) -> None:
         super().__init__(env)
         self.moves_config = config = config or MovesConfig()
-        cfg = env.config
-        self._area_m = (cfg.area_width_m, cfg.area_height_m)
-        self._slot_reach_m = cfg.max_speed_mps * cfg.slot_s
-        self._dc_radius_m = cfg.dc_radius_m
-        self._target_frame = config.frame == "target"
-        self._yaw_limit = config.yaw_limit
-        self._no_yaw = self._target_frame and config.heading_limit_deg == 0
-        self._learned = "targets" in env.action_layout
-        self._width = int(env.action_space(env.possible_agents[0]).shape[0])
-        low = env.action_space(env.possible_agents[0]).low.copy()
-        high = env.action_space(env.possible_agents[0]).high.copy()
-        low[1], high[1] = -self._yaw_limit, self._yaw_limit
-        keep = np.arange(self._width) != 1 if self._no_yaw else np.ones(self._width, dtype=bool)
-        self.action_spaces = {a: spaces.Box(low[keep], high[keep], dtype=np.float32) for a in env.possible_agents}
-        self.action_layout = {name: _without_yaw(part) if self._no_yaw else part
-                              for name, part in env.action_layout.items() if not (self._no_yaw and name == "yaw")}
+        agent = env.possible_agents[0]
+        self._shaper = shaper = _Shaper(env.config, env.action_space(agent), env.action_layout, config)
+        self.action_spaces = {a: shaper.action_space for a in env.possible_agents}
+        self.action_layout = shaper.action_layout
         self._obs: dict[str, NDArray[np.float32]] = {}
 
     def action_space(self, agent: str) -> spaces.Box:
@@ -233,7 +277,7 @@ class Moves(BaseParallelWrapper):
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
         observations, infos = self.env.reset(seed=seed, options=options)
         for info in infos.values():
-            info["move"] = np.zeros(self._width)  # none yet: every step's infos have the same keys as reset's
+            info["move"] = np.zeros(self._shaper.width)  # none yet: every step's infos have the same keys as reset's
         self._obs = observations
         return observations, infos
 
@@ -265,53 +309,80 @@ class Moves(BaseParallelWrapper):
         if unknown:
             raise ValueError(f"actions for unknown agent(s) {unknown}; agents are {self.possible_agents}")
         wide: dict[str, NDArray[np.float64]] = {}
-        expected = self._width - self._no_yaw
+        expected = self._shaper.action_space.shape
         for agent in self.env.agents:
             if agent not in actions:
                 raise ValueError(f"no action for {agent}: every live agent acts on each step")
             action = np.asarray(actions[agent], dtype=np.float64)
-            if action.shape != (expected,):
-                raise ValueError(f"action of {agent}: shape {action.shape}, expected ({expected},) "
+            if action.shape != expected:
+                raise ValueError(f"action of {agent}: shape {action.shape}, expected {expected} "
                                  "(this wrapper's action_space)")
-            if self._no_yaw:
-                action = np.insert(action, 1, 0.0)
-            elif self._yaw_limit < 1.0:
-                action = action.copy()
-                action[1] = np.clip(action[1], -self._yaw_limit, self._yaw_limit)
-            wide[agent] = action
+            wide[agent] = self._shaper.widen(action)
         return wide
-
-    def _aimed(self, obs: NDArray, wide: dict[str, NDArray[np.float64]]) -> NDArray:
-        """The observations (N, D) with each target offset that of the target the env flies this step's move to
-        (:func:`aim_at`)."""
-        if not self._learned:
-            return obs
-        return aim_at(obs, self.env.chosen_targets(wide), self.env.candidates, self.env.config)
 
     def _shape(self, actions: Mapping[str, Any]) -> tuple[dict[str, NDArray[np.float64]], dict[str, NDArray[np.float64]]]:
         wide = self._widen(actions)
         agents = list(wide)
-        config = self.moves_config
-        if agents and (self._target_frame or config.fit_slots or config.stop_at_target or config.stay_in_area):
-            obs = self._aimed(np.stack([self._obs[a] for a in agents]), wide)
-            flown = np.stack([wide[a] for a in agents])
-            area, reach, dc = self._area_m, self._slot_reach_m, self._dc_radius_m
-            if config.fit_slots:
-                flown[:, 0] = fit_to_slots(flown[:, 0], obs, area, reach, dc)
-            elif config.stop_at_target:
-                np.minimum(flown[:, 0], target_reach(obs, area, reach), out=flown[:, 0])
-            bearing = target_bearing(obs, area) if self._target_frame else None
-            if bearing is not None:
-                flown = turn_yaw(flown, bearing)
-            if config.stay_in_area:
-                flown = project_into_area(obs, flown, area, reach)
-            moves = np.array(flown)
-            if config.fit_slots:
-                moves[:, 0] = slot_range_middle(moves[:, 0], obs, area, reach, dc)
-            if bearing is not None:
-                moves = turn_yaw(moves, -bearing)
-            return dict(zip(agents, flown)), dict(zip(agents, moves))
-        return wide, {a: action.copy() for a, action in wide.items()}
+        if not (agents and self._shaper.shapes):
+            return wide, {a: action.copy() for a, action in wide.items()}
+        obs = np.stack([self._obs[a] for a in agents])
+        if self._shaper.learned:
+            obs = aim_at(obs, self.env.chosen_targets(wide), self.env.candidates, self.env.config)
+        flown, moves = self._shaper.shape(obs, np.stack([wide[a] for a in agents]))
+        return dict(zip(agents, flown)), dict(zip(agents, moves))
+
+
+class BatchedMoves:
+    """:class:`Moves` over the B missions of a :class:`~marl_uav.envs.BatchedUAVNetwork`: actions (B, N, A') in
+    the wrapper's box (``single_action_space``), each mission's moves those :class:`Moves` makes on the PettingZoo
+    env, to the last bit; ``infos["move"]`` (B, N, A). Every other attribute is the core's."""
+
+    def __init__(self, env: BatchedUAVNetwork, config: MovesConfig | None = None) -> None:
+        self.env = env
+        self.moves_config = config = config or MovesConfig()
+        self._shaper = shaper = _Shaper(env.config, env.single_action_space, action_layout(env.config), config)
+        self.single_action_space = shaper.action_space
+        self.action_layout = shaper.action_layout
+        self._obs = np.zeros((env.num_envs, env.config.num_uavs) + env.single_observation_space.shape, np.float32)
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("_"):
+            raise AttributeError(name)
+        return getattr(self.env, name)
+
+    def reset(self, seed: int | Sequence[int] | None = None, options: Mapping[str, Any] | None = None
+              ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        obs, infos = self.env.reset(seed=seed, options=options)
+        infos["move"] = np.zeros(self._obs.shape[:2] + (self._shaper.width,))
+        self._obs = obs
+        return obs, infos
+
+    def step(self, actions: NDArray[np.floating]) -> tuple[Any, ...]:
+        flown, moves = self._shape(actions)
+        obs, rewards, terminations, truncations, infos = self.env.step(flown)
+        infos["move"] = moves
+        self._obs = obs
+        return obs, rewards, terminations, truncations, infos
+
+    def env_actions(self, actions: NDArray[np.floating]) -> NDArray[np.float64]:
+        """The core's actions (B, N, A) that :meth:`step` would hand it for ``actions`` now; it changes nothing."""
+        return self._shape(actions)[0]
+
+    def _shape(self, actions: NDArray[np.floating]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        b, n = self._obs.shape[:2]
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != (b, n) + self._shaper.action_space.shape:
+            raise ValueError(f"actions must have shape {(b, n) + self._shaper.action_space.shape} (missions, UAVs, "
+                             f"this wrapper's action), got {actions.shape}")
+        wide = self._shaper.widen(actions)
+        if not self._shaper.shapes:
+            return wide, wide.copy()
+        obs = self._obs.reshape(b * n, -1)
+        if self._shaper.learned:
+            chosen = self.env.chosen_targets(wide).reshape(b * n)
+            obs = aim_at(obs, chosen, self.env.candidates.reshape(b * n, -1), self.env.config)
+        flown, moves = self._shaper.shape(obs, wide.reshape(b * n, -1).copy())
+        return flown.reshape(wide.shape), moves.reshape(wide.shape)
 
 
 def _without_yaw(part: slice) -> slice:

@@ -5,6 +5,10 @@
     python -m marl_uav.evaluate --baseline vmr --config configs/multi_uav.yaml --rerun save vmr.rrd
     python -m marl_uav.evaluate runs/conditioned --weights 300,0,0,1     # a preference-conditioned run, data only
 
+The episodes run at once, as the missions of one batched env (:class:`~marl_uav.envs.BatchedUAVNetwork`, through
+the run's :class:`~marl_uav.envs.BatchedMoves`), with the figures of one episode after another to the last bit;
+``--rerun``, ``--flight`` and the random baseline (whose one generator draws episode after episode) play them one
+after another on the PettingZoo env.
 A run is evaluated from ``checkpoints/latest.pt`` (or, with ``--checkpoint best``, the one that did
 best in the trainer's validation episodes) with deterministic actions (no exploration).
 Episodes use seeds ``--seed``, ``--seed + 1``, ... (default 10000, away from the training seeds'
@@ -25,11 +29,12 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+import torch
 
-from marl_uav.baselines import BASELINES, evaluate, make_baseline
+from marl_uav.baselines import BASELINES, evaluate, evaluate_batched, make_baseline
 from marl_uav.envs.choices import overhead_rate_bps
 from marl_uav.config import ConfigError, EnvConfig, resolve_env_config
-from marl_uav.envs import UAVNetworkEnv, target_offset_m
+from marl_uav.envs import BatchedMoves, BatchedUAVNetwork, UAVNetworkEnv, target_offset_m
 from marl_uav.envs.wrappers import Moves, aim_at
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.lifeline import exit_with_parent
@@ -177,13 +182,15 @@ def main(argv: list[str] | None = None) -> int:
         if args.baseline and args.checkpoint != "latest":
             raise ConfigError("--checkpoint picks a run's checkpoint; a baseline has none")
         weights = parse_weights(args.weights) if args.weights is not None else None
+        batched = not (args.rerun or args.flight or args.baseline == "random")
         if args.baseline:
             overrides = {"num_uavs": args.uavs} if args.uavs is not None else {}
             config = resolve_env_config(args.config, **overrides)
             if weights is not None:
                 config = config.with_reward_weights(weights)
-            env = UAVNetworkEnv(config)
+            env = BatchedUAVNetwork(config, args.episodes) if batched else UAVNetworkEnv(config)
             policy = make_baseline(args.baseline, config, args.seed, env)  # 'assign' plans on the env's state
+            batched_policy = getattr(policy, "act", None)
             title = f"baseline {args.baseline} on {args.config or 'paper defaults'}"
         else:
             if args.config or args.uavs is not None:
@@ -197,10 +204,13 @@ def main(argv: list[str] | None = None) -> int:
                 else:
                     print(f"note: {args.run_dir} learned the weights {list(experiment.env.weights)} (algo.preference "
                           "'fixed'); --weights scores its return, it does not change its policy", file=sys.stderr)
+            torch.set_num_threads(experiment.train.torch_threads)  # as the run trained: no threads oversubscribed
             policy = lambda obs: learner.act(obs, explore=False)  # noqa: E731
+            batched_policy = learner.act_batched
             title = (f"{experiment.algorithm} from {args.run_dir}, {args.checkpoint} checkpoint "
                      f"({checkpoint['episodes_done']} episodes trained)")
-            env = experiment.make_env(config)
+            env = (BatchedMoves(BatchedUAVNetwork(config, args.episodes), experiment.moves) if batched
+                   else experiment.make_env(config))
             if learner.conditioned:
                 title += f", acting for the preference {np.round(learner.preference, 4).tolist()}"
         if weights is not None:
@@ -208,7 +218,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.rerun:
             logger = make_logger(args.rerun, config, f"evaluate {args.run_dir or args.baseline}")
         recorder = FlightRecorder(policy, env) if args.flight else None
-        result = evaluate(env, recorder or policy, args.episodes, args.seed, observer=logger)
+        if batched:
+            result = evaluate_batched(env, batched_policy, args.seed)
+        else:
+            result = evaluate(env, recorder or policy, args.episodes, args.seed, observer=logger)
         _print_result(args, config, result, title, recorder)
         keep_serving(args.rerun, logger)  # --rerun serve: until Ctrl-C, so that the page can still be opened
     except (ConfigError, ValueError) as exc:
