@@ -1,7 +1,7 @@
 """Environments: the N-UAV PettingZoo ParallelEnv, and PettingZoo's ``parallel_env`` / ``env`` constructors.
 
-The step runs in the array core (batched.py: :class:`BatchedUAVNetwork`, B missions at once in numba kernels,
-which also holds the target rules, the hovers and the objectives); the PettingZoo env (uav_network.py) is its
+The step runs in the array core (batched.py: :class:`BatchedUAVNetwork`, B missions at once, with the target
+rules, the hovers and the objectives; its numba kernels in kernels.py); the PettingZoo env (uav_network.py) is its
 one-mission face, with the API, the spaces and the views; torchrl_batched.py is the core as a TorchRL env. Beside
 them: layouts.py (where each part of an action and an observation sits), uplinks.py (co-channel uplinks over a
 hover), batteries.py and ages.py (each mission's batteries and bases, and its devices' ages), mo_gymnasium.py (the
