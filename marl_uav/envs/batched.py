@@ -245,7 +245,7 @@ class BatchedUAVNetwork:
         self._no_over = np.zeros(b, dtype=bool)
         self._all = np.arange(b)
         self._spent = np.zeros(b, dtype=bool)
-        self._drawn_j = np.zeros((b, n))  # batteries: each UAV's energy total when its battery was last full
+        self._drawn_j = np.zeros((b, n))  # batteries: each UAV's energy total at its last full battery (theirs)
         self._released = np.zeros((b, n), dtype=bool)
         self._to_restart = 0  # missions that ended on the last step, to reset on this one
         self.record_hovers = False  # keep each step's started hovers in hover_log (the PettingZoo face does)
@@ -313,6 +313,9 @@ class BatchedUAVNetwork:
         self.__dict__.update(state)
         self._bind_views()
         self._bind_args()
+        for b, batteries in enumerate(self._batteries):  # a copy held their take-off totals apart from the core's
+            if batteries is not None:
+                batteries.drawn_at_takeoff_j = self._drawn_j[b]
 
     # ------------------------------------------------------------------ API
     def reset(self, seed: int | Sequence[int] | None = None, options: Mapping[str, Any] | None = None
@@ -564,8 +567,7 @@ class BatchedUAVNetwork:
         self.device[b] = -1
         if self._with_batteries:
             self._batteries[b] = Batteries(cfg) if self._batteries[b] is None else self._batteries[b]
-            self._batteries[b].reset(n)
-            self._drawn_j[b] = 0.0
+            self._batteries[b].reset(n, self._drawn_j[b])  # they keep each UAV's take-off total in the core's row
         if self._with_ages:
             self._ages[b] = Ages()
             self._ages[b].reset(self.backlog[b], n)
@@ -755,7 +757,6 @@ class BatchedUAVNetwork:
                 batteries = self._batteries[b]
                 if batteries is not None and batteries.landed[i]:
                     batteries.takeoff(int(i), self._views[b])
-                    self._drawn_j[b, i] = batteries.drawn_at_takeoff_j[i]
                     self.grounded[b, i] = False
                 elif self._ages[b] is not None:
                     self._ages[b].uploaded(int(i), float(self.end_s[b, i]))

@@ -1,8 +1,8 @@
 """The ``battery_j`` option: each UAV's battery, the charging bases, landing, recharging and losing a UAV.
 
-One object chosen at construction (:func:`make_batteries`). :class:`Unlimited` is the paper's (no battery: energy is
-a price in the objective, never a limit). :class:`Batteries` holds, per UAV, what its battery held when it last
-left a base and whether it is *grounded* (landed on a base, or lost); the env asks it:
+Without it (the paper's) energy is a price in the objective, never a limit. With it each mission of the array core
+has a :class:`Batteries`, which holds, per UAV, its energy total when its battery was last full (in the core's array,
+which the slot kernel reads too) and whether it is *grounded* (landed on a base, or lost); the core asks it:
 
 - :meth:`Batteries.level_j`: the energy left, the capacity less what the UAV has drawn since (the flight, hover and
   climb energy the env's metrics count, :class:`~marl_uav.metrics.EpisodeStats`), or, while it charges, what the
@@ -67,21 +67,8 @@ class WayHome:
 _EMPTY_J = 1e-6
 
 
-class Unlimited:
-    """No battery (the paper's): nothing is ever grounded, and the env's observations and metrics are unchanged."""
-
-    on = False
-
-    def reset(self, num_uavs: int) -> None:
-        """A new episode starts."""
-        self.grounded = [False] * num_uavs  # read by the env's hot loop: always False here
-        self.any_grounded = False
-
-
-class Batteries(Unlimited):
+class Batteries:
     """Batteries and bases of one episode; the module docstring is the manual."""
-
-    on = True
 
     def __init__(self, config: EnvConfig) -> None:
         self.config = config
@@ -90,7 +77,9 @@ class Batteries(Unlimited):
         self._bases = self.bases_m.tolist()
         self._radius2 = config.base_radius_m ** 2
 
-    def reset(self, num_uavs: int) -> None:
+    def reset(self, num_uavs: int, drawn_at_takeoff_j: NDArray[np.float64] | None = None) -> None:
+        """A new episode starts. ``drawn_at_takeoff_j`` (N,): where each UAV's energy total at its last full battery
+        is kept (the array core's row, which its slot kernel reads to find an empty battery); a new array if None."""
         n = num_uavs
         self.grounded = [False] * n
         self.any_grounded = False
@@ -98,7 +87,8 @@ class Batteries(Unlimited):
         self.landed = [False] * n  # on a base, charging (or done charging and about to take off)
         self._landed_at_s = [0.0] * n
         self._level_at_landing_j = [0.0] * n
-        self.drawn_at_takeoff_j = [0.0] * n  # the UAV's energy total when its battery was last full
+        self.drawn_at_takeoff_j = np.zeros(n) if drawn_at_takeoff_j is None else drawn_at_takeoff_j
+        self.drawn_at_takeoff_j[:] = 0.0
         self.recharges = [0] * n
         self.base_energy_j = [0.0] * n  # put into the UAV's batteries by the bases
 
@@ -198,9 +188,4 @@ class Batteries(Unlimited):
         if self.landed[i] and self.config.recharge == "charge":
             done += self.level_j(i, stats, t_s) - self._level_at_landing_j[i]
         return done
-
-
-def make_batteries(config: EnvConfig) -> Unlimited:
-    """The object of ``config.battery_j``."""
-    return Batteries(config) if config.batteries else Unlimited()
 
