@@ -30,7 +30,7 @@ _DATA_BITS, _HARVESTED, _RETURN = _F["data_bits"], _F["harvested_energy_uj"], _F
 _SERVED, _SUM_RATE, _RATE_SUM = _F["served"], _F["sum_rate"], _F["rate_sum_bps"]
 _CHARGED, _PACKETS_LOST = _F["charged_devices"], _F["packets_lost"]
 
-_jit = partial(numba.njit, cache=True, nogil=True)
+_jit = partial(numba.njit, cache=True, nogil=True, error_model="numpy")
 
 # Columns of the packed per-UAV arrays (B, N, .): the class names each as a view (``self.pos``, ``self.busy``, ...),
 # and the kernels take the packed arrays, so that a call passes a few arrays rather than dozens.
