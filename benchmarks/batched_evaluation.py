@@ -8,7 +8,14 @@ thread, each timed: on the PettingZoo env in the run's moves, one episode after 
 CLI did before the batched env, and as the 30 missions of one :class:`~marl_uav.envs.BatchedUAVNetwork` in
 :class:`~marl_uav.envs.BatchedMoves` with :meth:`~marl_uav.algos.base.Learner.act_batched`
 (``evaluate_batched``), as the CLI does now. It prints whether the two results (every team and per-UAV mean and
-std) are identical, and the times.
+std) are identical, and the times. ``--record FILE:TRIAL`` (once per run, in order) also holds the batched team
+means against a sweep trial's recorded evaluation (``benchmarks/results/<sweep>/trials.json``, its ``latest``), for a
+run trained again from that trial's config and seed:
+
+    python -m marl_uav.train --config configs/paper_tuned.yaml --out ~/b51/report_n1c_s1 --seed 1 \
+        --set 'device_layout="clustered"'
+    python benchmarks/batched_evaluation.py ~/b51/report_n1c_s1 \
+        --record "benchmarks/results/multi_uav_n1/trials.json:device_layout=clustered,seed=1"
 """
 
 from __future__ import annotations
@@ -31,12 +38,16 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", type=Path, help="run directories of marl_uav.train")
     parser.add_argument("--episodes", type=int, default=30, help="evaluation episodes (default 30)")
+    parser.add_argument("--record", action="append", default=[], metavar="FILE:TRIAL",
+                        help="a sweep trial's record to hold each run's batched figures against, in the runs' order")
     args = parser.parse_args()
+    if args.record and len(args.record) != len(args.runs):
+        parser.error(f"{len(args.record)} --record for {len(args.runs)} runs: give one per run, or none")
     torch.set_num_threads(1)
-    print("| run | algorithm | N | episodes | one at a time (s) | batched (s) | speed-up | identical |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| run | algorithm | N | episodes | one at a time (s) | batched (s) | speed-up | identical | as recorded |")
+    print("|---|---|---|---|---|---|---|---|---|")
     all_same = True
-    for run in args.runs:
+    for k, run in enumerate(args.runs):
         experiment, learner, _ = load_trained(run, "latest")
         start = time.perf_counter()
         one = evaluate(experiment.make_env(), lambda obs: learner.act(obs, explore=False), args.episodes,
@@ -47,9 +58,16 @@ def main() -> int:
         end = time.perf_counter()
         same = json.dumps(one) == json.dumps(many)
         all_same &= same
+        recorded = "-"
+        if args.record:
+            path, trial = args.record[k].split(":", 1)
+            figures = json.loads(Path(path).read_text())[trial]["results"]["latest"]
+            equal = sum(many["team"][m][0] == v for m, v in figures.items() if m in many["team"])
+            recorded = f"{equal} of {sum(m in many['team'] for m in figures)} metrics"
+            all_same &= equal == sum(m in many["team"] for m in figures)
         print(f"| {run.name} | {experiment.algorithm} | {experiment.env.num_uavs} | {args.episodes} | "
               f"{middle - start:.1f} | {end - middle:.1f} | {(middle - start) / (end - middle):.1f}x | "
-              f"{'yes' if same else 'NO'} |", flush=True)
+              f"{'yes' if same else 'NO'} | {recorded} |", flush=True)
     return 0 if all_same else 1
 
 

@@ -60,8 +60,9 @@ from marl_uav.envs.kernels import (  # the kernels, the packed state's columns a
     _ALT, _ARRIVED, _BLOCK_ROW, _BUSY, _BUSY0, _CARRY, _CHANNEL, _CHARGE, _CYCLES, _DEVICE, _END, _EPS_S, _EVENTS,
     _F, _FINISHED, _FLOWN, _FRESH, _GROUNDED, _HCHARGED, _HDEV, _HDUR, _HOVER_J, _HOVER_S, _HRATE, _LANDING, _LOST,
     _NEAR, _NEXT_MOVE, _NFULL, _NREJ, _OVER, _OVERFLOW, _PAIRS, _RATE, _STAGE, _Slot, _T, _TARGET, _TEAM_RETURN,
-    _TO_MOVE, _TO_REFILL, _TX, _TY, _X, _Y, _add_arrivals, _assign, _choose_targets, _finish, _hover_book,
-    _hover_links, _jump_begin, _jump_traffic, _locate, _move, _observe, _releases, _slot, _write_candidates,
+    _TO_MOVE, _TO_REFILL, _TX, _TY, _X, _Y, _add_arrivals, _clip_actions, _assign, _choose_targets, _finish,
+    _hover_book, _hover_links, _jump_begin, _jump_traffic, _locate, _move, _observe, _releases, _slot,
+    _write_candidates,
 )
 from marl_uav.envs.uplinks import Uplink, Uplinks
 from marl_uav.metrics import PER_UAV_FIELDS, EpisodeStats
@@ -251,6 +252,8 @@ class BatchedUAVNetwork:
         self.record_hovers = False  # keep each step's started hovers in hover_log (the PettingZoo face does)
         self.hover_log: dict[tuple[int, int], HoverStart] = {}
         self._action = np.zeros((b, n) + self.single_action_space.shape)  # the step's checked actions
+        self._action_low = self.single_action_space.low.astype(np.float64)
+        self._action_high = self.single_action_space.high.astype(np.float64)
         self._slot_consts = _Slot(
             dt=cfg.slot_s, max_speed=cfg.max_speed_mps, width=cfg.area_width_m, height=cfg.area_height_m,
             p_hov=cfg.hover_power_w, three_d=self._three_d, climb_mps=cfg.max_climb_mps, low_m=cfg.altitude_min_m,
@@ -513,12 +516,12 @@ class BatchedUAVNetwork:
             raise ValueError(f"actions must be an array of shape {want}, got {type(actions).__name__}") from None
         if joint.shape != want:
             raise ValueError(f"actions must have shape {want} (missions, UAVs, action), got {joint.shape}")
-        bad = ~np.isfinite(joint).all(axis=2)
-        if bad.any():
-            b, i = np.argwhere(bad)[0]
+        out = self._action if out is None else out
+        bad = _clip_actions(joint, self._action_low, self._action_high, out)
+        if bad >= 0:
+            b, i = divmod(bad, want[1])
             raise ValueError(f"action of mission {b}, {self.possible_agents[i]} is not finite: {joint[b, i]!r}")
-        space = self.single_action_space
-        return np.minimum(np.maximum(joint, space.low), space.high, out=self._action if out is None else out)
+        return out
 
     def _reset_mission(self, b: int, seed: int | None, scenario: Mapping[str, NDArray[np.float64]] | None = None) -> None:
         """Mission b's new episode, drawn from its Generator (the PettingZoo env's order of draws), with the parts ``scenario`` pins

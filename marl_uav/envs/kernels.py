@@ -89,6 +89,22 @@ class _Slot(NamedTuple):
 
 
 @_jit
+def _clip_actions(joint, low, high, out):
+    """``joint`` (B, N, A) clipped to the box [low, high] (A,) into ``out``, as ``np.minimum(np.maximum(joint, low),
+    high)`` does it; returns b * N + i of the first action with a value that is not finite (then ``out`` is
+    unfinished), or -1."""
+    for b in range(joint.shape[0]):
+        for i in range(joint.shape[1]):
+            for a in range(joint.shape[2]):
+                x = joint[b, i, a]
+                if not np.isfinite(x):
+                    return b * joint.shape[1] + i
+                x = x if x >= low[a] else low[a]
+                out[b, i, a] = x if x <= high[a] else high[a]
+    return -1
+
+
+@_jit
 def _fly_mission(b, uf, ui, ub, totals, action, table_w, c):
     """Step 1 for mission b: every free UAV flies ``speed * V_max`` along ``yaw * pi`` for ``dt`` (plus its carry,
     the time since its upload ended under 'exact' release), climbing in 3-D (action[2]), or stays at hover power if
