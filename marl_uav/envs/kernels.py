@@ -31,6 +31,9 @@ _SERVED, _SUM_RATE, _RATE_SUM = _F["served"], _F["sum_rate"], _F["rate_sum_bps"]
 _CHARGED, _PACKETS_LOST = _F["charged_devices"], _F["packets_lost"]
 
 _jit = partial(numba.njit, cache=True, nogil=True, error_model="numpy")
+#: The per-mission parts of the slot, inlined into the kernels that loop over missions: a call would pass a dozen
+#: arrays, each with a reference count to raise and drop, on every mission of every slot.
+_inline = partial(_jit, inline="always")
 
 # Columns of the packed per-UAV arrays (B, N, .): the class names each as a view (``self.pos``, ``self.busy``, ...),
 # and the kernels take the packed arrays, so that a call passes a few arrays rather than dozens.
@@ -104,7 +107,7 @@ def _clip_actions(joint, low, high, out):
     return -1
 
 
-@_jit
+@_inline
 def _fly_mission(b, uf, ui, ub, totals, action, table_w, c):
     """Step 1 for mission b: every free UAV flies ``speed * V_max`` along ``yaw * pi`` for ``dt`` (plus its carry,
     the time since its upload ended under 'exact' release), climbing in 3-D (action[2]), or stays at hover power if
@@ -154,7 +157,7 @@ def _fly_mission(b, uf, ui, ub, totals, action, table_w, c):
         totals[b, i, _FLIGHT_J] += p * flown_s
 
 
-@_jit
+@_inline
 def _arrivals_mission(b, mf, mi, blocks, backlog, duration_s, capacity):
     """Mission b's slot of traffic: the next row of its block of arrivals joins its backlog; N_d is counted again and
     the clock runs ``duration_s``."""
@@ -169,7 +172,7 @@ def _arrivals_mission(b, mf, mi, blocks, backlog, duration_s, capacity):
     mf[b, _T] += duration_s
 
 
-@_jit
+@_inline
 def _check_mission(b, uf, ui, ub, rows, action, bases, c):
     """Step 3 for mission b: a free UAV within D_dc of its target at the slot's end (or, ``segment``, anywhere on
     its path, where it then stops) arrives, unless it ended the slot at speed 0 on a base (batteries): then it
@@ -205,7 +208,7 @@ def _check_mission(b, uf, ui, ub, rows, action, bases, c):
         rows[b, i, 3] = -c.dist_coef * (abs(gx) / c.width + abs(gy) / c.height) - c.rej_coef * ui[b, i, _NREJ]
 
 
-@_jit
+@_inline
 def _collide_mission(b, uf, ui, ub, mi, rows, totals, c):
     """Step 4 for mission b: near collisions at the slot's end (3-D distance in 3-D) between UAVs not on the
     ground, counted for both UAVs of a pair (the team counts pairs once) and paid in r_aux by the UAVs that
@@ -233,7 +236,7 @@ def _collide_mission(b, uf, ui, ub, mi, rows, totals, c):
     mi[b, _PAIRS] += total // 2
 
 
-@_jit
+@_inline
 def _pay_mission(b, uf, ui, ub, mf, mi, rows, scalars, totals, paid, extra, has_extra, ahead, own_ahead, c):
     """Step 7's reward for mission b, by its objective (docs/model.md): under 'paper' the shared ``-5 N_d`` to the UAVs
     that acted; under 'data' each UAV's Mbit sent, uJ harvested and kJ spent since the last step, less its near
@@ -295,7 +298,7 @@ def _pay_mission(b, uf, ui, ub, mf, mi, rows, scalars, totals, paid, extra, has_
                 rows[b, i, col] = rows[b, 0, col]
 
 
-@_jit
+@_inline
 def _observe_mission(b, uf, ui, ub, mi, obs, vectors, rows, c):
     """Mission b's observations (UAVNetworkEnv's layout, layouts.py) in float32: ``[dx/X, dy/Y, x/X, y/Y, N_f/400,
     N_d/J]`` (and ``h / altitude_max_m`` in 3-D), each other UAV's offset over (X, Y) (and its height difference
@@ -335,7 +338,7 @@ def _observe_mission(b, uf, ui, ub, mi, obs, vectors, rows, c):
             vectors[b, i, col] = rows[b, i, col]
 
 
-@_jit
+@_inline
 def _finish_mission(b, uf, ui, ub, mf, mi, rows, scalars, vectors, obs, totals, paid, extra, has_extra, ahead,
                     own_ahead, slot_full, jumped_full, c):
     """Step 7 for mission b: the overflow of the slot (and of a jump), the step count, truncation, the reward and the
@@ -453,7 +456,7 @@ def _finish(missions, uf, ui, ub, mf, mi, rows, scalars, vectors, obs, totals, p
     return finished
 
 
-@_jit
+@_inline
 def _locate_mission(b, uf, ui, ub, dev_xy):
     """Mission b's target positions; a grounded UAV (target -1) sees its own position as its target's."""
     for i in range(ub.shape[1]):
@@ -464,7 +467,7 @@ def _locate_mission(b, uf, ui, ub, dev_xy):
             uf[b, i, _TX], uf[b, i, _TY] = dev_xy[b, target, 0], dev_xy[b, target, 1]
 
 
-@_jit
+@_inline
 def _move_mission(b, uf, ui, ub, mf, dev_xy, moves, move_row, c):
     """Mission b's mobile devices (the first ``moves.shape[2]``) take the steps due by its clock, each clipped to the
     area (physics.mobility.walk_m), and targets follow their devices. False where its block of steps is spent
