@@ -27,7 +27,8 @@ under random actions and the V_MR straight line (towards each UAV's target, from
 ``--seconds`` of steps after a warm-up, and at least 256 steps (the missions draw their blocks of arrivals on the
 same step, once every 256); its last columns are the batched env's UAV-steps/s as a multiple of the
 PettingZoo env's at the same N, J and policy (issue 51 asks for 30x at B = 1024, N = 4, J = 100, and no loss at
-B = 1) and the memory of a mission's arrays.
+B = 1) and the memory of a mission's arrays. The PettingZoo env is timed before and after the batched cells of its
+N, J and policy and keeps the faster: the machine's speed drifts over the seconds between them.
 """
 
 from __future__ import annotations
@@ -172,9 +173,13 @@ def batched_table(batches: list[int], uavs: list[int], devices: list[int], secon
                     obs = env.step(dict(zip(agents, actions)))[0]
                     return np.stack([obs[a] for a in agents]) if obs else np.zeros((num_uavs, 6 + 2 * (num_uavs - 1)))
 
-                obs, _ = env.reset(seed=0)
-                base = uav_steps_per_s(single, np.stack([obs[a] for a in agents]), policy, pool, speed, area,
-                                       seconds, lambda k: num_uavs)
+                def pettingzoo() -> float:
+                    obs, _ = env.reset(seed=0)
+                    return uav_steps_per_s(single, np.stack([obs[a] for a in agents]), policy, pool, speed, area,
+                                           seconds, lambda k: num_uavs)
+
+                base = pettingzoo()
+                rates = {}
                 for b in batches:
                     batched = BatchedUAVNetwork(cfg, num_envs=b)
                     wide = rng.uniform([0.0, -1.0], [1.0, 1.0], size=(7, b, num_uavs, 2))
@@ -188,8 +193,10 @@ def batched_table(batches: list[int], uavs: list[int], devices: list[int], secon
                         return obs
 
                     first, _ = batched.reset(seed=0)
-                    rate = uav_steps_per_s(many, first, policy, wide, speed, area, seconds, lambda k: counts[k])
-                    memory_kb = batched.memory_bytes() / b / 1024
+                    rates[b] = (uav_steps_per_s(many, first, policy, wide, speed, area, seconds, lambda k: counts[k]),
+                                batched.memory_bytes() / b / 1024)
+                base = max(base, pettingzoo())  # timed before and after the batched cells: the faster of the two
+                for b, (rate, memory_kb) in rates.items():
                     print(f"| {policy} | {num_uavs} | {num_devices} | {base:,.0f} | {b} | {rate:,.0f} | "
                           f"{rate / base:.1f} | {memory_kb:,.0f} KB |", flush=True)
 
