@@ -35,14 +35,14 @@ from typing import Any
 import numpy as np
 
 from marl_uav.baselines import (
-    AssignmentPolicy, RewardTotals, StraightLinePolicy, evaluate, play, play_batched, speed_sweep, sweep_speeds_mps,
+    AssignmentPolicy, RewardTotals, StraightLinePolicy, evaluate, play, speed_sweep, sweep_speeds_mps,
 )
 from marl_uav.config import env_config_from_dict
-from marl_uav.envs import BatchedUAVNetwork, UAVNetworkEnv
+from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.evaluate import EVALUATION_SEED
 from marl_uav.experiment.sweep import load_sweep
 from marl_uav.experiment.sweep_report import cache_key
-from multi_uav import HEURISTICS, METRICS, RECORDS, SWEEP_FILES, SWEEPS, main_cells, slice_cells
+from multi_uav import HEURISTICS, RECORDS, SWEEP_FILES, SWEEPS, main_cells, play_heuristics, reported, slice_cells
 
 ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "results" / "batched-heuristics.md"
@@ -64,15 +64,11 @@ def one_at_a_time(config: Any, speeds: list[float], episodes: int) -> dict[str, 
 
 
 def batched(config: Any, speeds: list[float], episodes: int) -> dict[str, Any]:
-    """The same as batched missions: the sweep in one run, the best line's and the planner's episodes in one each."""
-    sweep = speed_sweep(UAVNetworkEnv(config), speeds, episodes, EVALUATION_SEED)
+    """The same as batched missions, as ``benchmarks/multi_uav.py`` plays them: the sweep in one run, the best
+    line's and the planner's episodes in one each."""
+    sweep = speed_sweep(config, speeds, episodes, EVALUATION_SEED)
     best = max(sweep, key=lambda point: point["team"]["return"][0])["speed_mps"]
-    seeds = [EVALUATION_SEED + k for k in range(episodes)]
-    planned = BatchedUAVNetwork(replace(config, association="learned"), episodes)
-    return {"sweep": sweep, "best_mps": best,
-            "straight line": play_batched(BatchedUAVNetwork(config, episodes), StraightLinePolicy(best, config).act,
-                                          seeds),
-            "assignment": play_batched(planned, AssignmentPolicy(planned, best).act, seeds)}
+    return {"sweep": sweep, "best_mps": best, **play_heuristics(config, best, episodes)}
 
 
 def fingerprint(played: dict[str, Any]) -> str:
@@ -84,9 +80,8 @@ def fingerprint(played: dict[str, Any]) -> str:
 
 def report_figures(played: dict[str, Any]) -> dict[str, Any]:
     """What ``benchmarks/multi_uav.py`` keeps of a cell's heuristics: the best speed and each episode's metrics."""
-    return {"speed_mps": played["best_mps"],
-            **{name: [{m: s["team"][m] for m in METRICS} for s in played[name]]
-               for name in ("straight line", "assignment")}}
+    return {"speed_mps": played["best_mps"], "straight line": reported(played["straight line"]),
+            "assignment": reported(played["assignment"])}
 
 
 def run_cell(cell: Any) -> dict[str, Any]:

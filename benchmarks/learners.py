@@ -40,7 +40,6 @@ import numpy as np
 
 from marl_uav.baselines import speed_sweep, sweep_speeds_mps
 from marl_uav.config import ConfigError, env_config_from_dict
-from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.evaluate import FlightRecorder
 from marl_uav.experiment.sweep_report import (
     baselines_for, best_line, format_estimate, format_number, group_trials, interval_estimates, iqm_difference,
@@ -66,8 +65,8 @@ def validation_line(records: Path, env_dict: dict, episodes: int) -> tuple[float
     cache = json.loads(path.read_text()) if path.is_file() else {}
     key = json.dumps([env_dict, episodes], sort_keys=True)
     if key not in cache:
-        env = UAVNetworkEnv(env_config_from_dict(env_dict, "a trial's record"))
-        points = speed_sweep(env, sweep_speeds_mps(env.config), episodes, seed=VALIDATION_SEED)
+        config = env_config_from_dict(env_dict, "a trial's record")
+        points = speed_sweep(config, sweep_speeds_mps(config), episodes, seed=VALIDATION_SEED)
         best = max(points, key=lambda p: p["team"]["return"][0])
         cache[key] = [best["speed_mps"], best["team"]["return"][0]]
         path.write_text(json.dumps(cache, indent=1) + "\n")

@@ -106,6 +106,22 @@ def offered_mbit(config: EnvConfig, episodes: int) -> float:
     return float(np.mean(bits)) / 1e6
 
 
+def play_heuristics(config: EnvConfig, speed_mps: float, episodes: int) -> dict[str, list[dict]]:
+    """The straight line at ``speed_mps`` and the assignment baseline at that speed (on ``config`` with association
+    'learned'), each over the evaluation episodes as the missions of one batched run: their episode summaries."""
+    seeds = [EVALUATION_SEED + k for k in range(episodes)]
+    planned = BatchedUAVNetwork(replace(config, association="learned"), episodes)
+    runs = {"straight line": play_batched(BatchedUAVNetwork(config, episodes), StraightLinePolicy(speed_mps, config).act,
+                                          seeds),
+            "assignment": play_batched(planned, AssignmentPolicy(planned, speed_mps).act, seeds)}
+    return runs
+
+
+def reported(summaries: list[dict]) -> list[dict[str, float]]:
+    """The team metrics the report keeps of each episode's summary."""
+    return [{m: s["team"][m] for m in METRICS} for s in summaries]
+
+
 def heuristics(folder: Path, cell: Cell) -> dict[str, Any]:
     """The straight line at the best speed of the cell's speed sweep and the assignment baseline at that speed, each
     over the cell's evaluation episodes (per episode, the reported metrics), the data the devices offer, and the
@@ -119,15 +135,9 @@ def heuristics(folder: Path, cell: Cell) -> dict[str, Any]:
         folder.mkdir(parents=True, exist_ok=True)
         speed = best_line(baselines_for(folder, cell.env, cell.episodes))[0]
         config = env_config_from_dict(cell.env, f"the records of {cell.label}")
-        seeds = [EVALUATION_SEED + k for k in range(cell.episodes)]  # every episode a mission of one batched run
-        planned = BatchedUAVNetwork(replace(config, association="learned"), cell.episodes)
-        runs = {"straight line": play_batched(BatchedUAVNetwork(config, cell.episodes),
-                                              StraightLinePolicy(speed, config).act, seeds),
-                "assignment": play_batched(planned, AssignmentPolicy(planned, speed).act, seeds)}
         cache[key] = {"label": cell.label, "speed_mps": speed,
                       "offered_mbit": offered_mbit(config, cell.episodes),
-                      **{name: [{m: s["team"][m] for m in METRICS} for s in summaries]
-                         for name, summaries in runs.items()},
+                      **{name: reported(runs) for name, runs in play_heuristics(config, speed, cell.episodes).items()},
                       "minutes": (time.perf_counter() - start) / 60}
         path.write_text(json.dumps(cache, indent=1) + "\n")
     return cache[key]

@@ -38,7 +38,6 @@ import numpy as np
 
 from marl_uav.baselines import evaluate, speed_sweep, sweep_speeds_mps
 from marl_uav.config import ConfigError, EnvConfig, load_env_config, to_plain
-from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.checkpoint import load_trained
 from marl_uav.experiment.evaluate import EVALUATION_SEED
 from marl_uav.experiment.sweep import load_sweep
@@ -110,7 +109,7 @@ def lines(folder: Path, config: EnvConfig, episodes: int) -> list[dict[str, Any]
     cache = json.loads(path.read_text()) if path.is_file() else {}
     if key not in cache:
         print(f"straight lines at N = {config.num_uavs}: a speed sweep over {episodes} episodes", flush=True)
-        points = speed_sweep(UAVNetworkEnv(config), sweep_speeds_mps(config), episodes, seed=EVALUATION_SEED)
+        points = speed_sweep(config, sweep_speeds_mps(config), episodes, seed=EVALUATION_SEED)
         cache[key] = [{"speed_mps": p["speed_mps"], "team": {k: p["team"][k][0] for k in KEPT}} for p in points]
         folder.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(cache, indent=1) + "\n")

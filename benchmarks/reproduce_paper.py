@@ -142,7 +142,7 @@ def main() -> None:
         flights[key] = FlightRecorder(lambda obs, learner=learner: learner.act(obs, explore=False), moved)
         results[key] = evaluate(moved, flights[key], args.eval_episodes, seed=EVALUATION_SEED)
         trained_episodes[key] = checkpoint["episodes_done"]
-    sweep = {p["speed_mps"]: p for p in speed_sweep(env, sweep_speeds_mps(env.config), args.eval_episodes, EVALUATION_SEED)}
+    sweep = {p["speed_mps"]: p for p in speed_sweep(env.config, sweep_speeds_mps(env.config), args.eval_episodes, EVALUATION_SEED)}
     for name in ("vmax", "vme", "vmr"):
         results[name] = sweep[baseline_speed_mps(name, env.config)]
     best_speed = max(sweep, key=lambda v: sweep[v]["team"]["return"][0])

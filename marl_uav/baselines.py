@@ -31,7 +31,9 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
 from marl_uav.config import ConfigError, EnvConfig
-from marl_uav.envs import BatchedUAVNetwork, UAVNetworkEnv, action_bounds, action_layout, observation_layout
+from marl_uav.envs import (
+    BatchedMoves, BatchedUAVNetwork, UAVNetworkEnv, action_bounds, action_layout, observation_layout,
+)
 from marl_uav.envs.choices import bits_a_second, overhead_rate_bps
 from marl_uav.metrics import mean_std
 from marl_uav.envs.batteries import RETURN_MARGIN_S, WayHome
@@ -77,7 +79,6 @@ class StraightLinePolicy:
         bad = speeds[~((speeds > 0) & (speeds <= config.max_speed_mps))]
         if speeds.ndim != 1 or not len(speeds) or len(bad):
             raise ValueError(f"speed_mps = {speed_mps}: each speed must be in (0, {config.max_speed_mps}]")
-        self.speed_mps = speed_mps
         self._speeds_mps = speeds
         self._config = config
         self._actions = action_layout(config)
@@ -309,7 +310,8 @@ class RandomPolicy:
         return {agent: self._rng.uniform(self._low, 1.0) for agent in observations}
 
 
-def make_baseline(name: str, config: EnvConfig, seed: int = 0, env: UAVNetworkEnv | None = None) -> Policy:
+def make_baseline(name: str, config: EnvConfig, seed: int = 0,
+                  env: UAVNetworkEnv | BatchedUAVNetwork | None = None) -> Policy:
     """The baseline policy called ``name`` (one of :data:`BASELINES`); the planners 'assign' (the centralised
     assignment) and 'greedy' (the data-greedy planner), at V_MR with 'learned' association, plan on ``env``'s
     state."""
@@ -356,7 +358,7 @@ def evaluate(
     return _mean_std(play(env, policy, episodes, seed, observer), env.possible_agents)
 
 
-def evaluate_batched(env: BatchedUAVNetwork | Any, policy: Callable[[NDArray[np.float32]], NDArray[np.float64]],
+def evaluate_batched(env: BatchedUAVNetwork | BatchedMoves, policy: Callable[[NDArray[np.float32]], NDArray[np.float64]],
                      seed: int = 0) -> dict:
     """:func:`evaluate` of one episode of each of ``env``'s B missions (a :class:`~marl_uav.envs.BatchedUAVNetwork`
     or its :class:`~marl_uav.envs.BatchedMoves`; mission b on seed seed + b) under the batched ``policy``: the
@@ -394,7 +396,7 @@ def sweep_speeds_mps(config: EnvConfig, step_mps: float = 0.5) -> list[float]:
     return sorted({*grid, *named})
 
 
-def play_batched(env: BatchedUAVNetwork, policy: Callable[[NDArray[np.float32]], NDArray[np.float64]],
+def play_batched(env: BatchedUAVNetwork | BatchedMoves, policy: Callable[[NDArray[np.float32]], NDArray[np.float64]],
                  seeds: Sequence[int], reward_totals: NDArray[np.float64] | None = None) -> list[dict]:
     """The summaries of one episode of each of ``env``'s B missions, mission b on ``seeds[b]``, under ``policy``
     (observations (B, N, D) -> actions (B, N, A)): :func:`play` on B PettingZoo envs, to the last bit, in one
@@ -419,7 +421,7 @@ def play_batched(env: BatchedUAVNetwork, policy: Callable[[NDArray[np.float32]],
     return [summaries[k] for k in range(env.num_envs)]
 
 
-def speed_sweep(env: UAVNetworkEnv, speeds_mps: list[float], episodes: int, seed: int = 0,
+def speed_sweep(config: EnvConfig, speeds_mps: list[float], episodes: int, seed: int = 0,
                 max_missions: int = 4096) -> list[dict]:
     """The straight line at each speed over the same seeds: per speed, ``speed_mps``, ``team`` (mean and std of
     the team metrics, as :func:`evaluate`) and ``reward_vector`` (the mean summed reward vector, shape (4,)). Every
@@ -431,8 +433,8 @@ def speed_sweep(env: UAVNetworkEnv, speeds_mps: list[float], episodes: int, seed
     totals = np.zeros((len(pairs), 4))
     for start in range(0, len(pairs), max_missions):
         chunk = pairs[start:start + max_missions]
-        core = BatchedUAVNetwork(env.config, len(chunk))
-        line = StraightLinePolicy([speed for speed, _ in chunk], env.config)
+        core = BatchedUAVNetwork(config, len(chunk))
+        line = StraightLinePolicy([speed for speed, _ in chunk], config)
         summaries += play_batched(core, line.act, [s for _, s in chunk], totals[start:start + len(chunk)])
     points = []
     for j, speed in enumerate(speeds_mps):

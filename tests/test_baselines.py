@@ -72,7 +72,7 @@ def test_evaluate_rejects_zero_episodes():
 
 def test_speed_sweep_return_is_weights_dot_summed_reward_vector():
     env = UAVNetworkEnv("configs/paper_static.yaml", mission_s=120.0)
-    points = speed_sweep(env, [6.0, 14.0], episodes=2, seed=5)
+    points = speed_sweep(env.config, [6.0, 14.0], episodes=2, seed=5)
     for point in points:
         assert point["reward_vector"] @ np.array(env.config.weights) == pytest.approx(point["team"]["return"][0])
         # r_ec = -P(v) per 1-s slot and no move is rejected: its sum is minus the flight energy in J
@@ -208,9 +208,25 @@ def test_speed_sweep_in_batched_chunks_is_the_sweep_one_episode_at_a_time():
     from marl_uav.baselines import RewardTotals
 
     env = UAVNetworkEnv(num_uavs=2, mission_s=80.0)
-    points = speed_sweep(env, [6.0, 14.0], episodes=2, seed=5, max_missions=3)  # chunks of 3 and 1 missions
+    points = speed_sweep(env.config, [6.0, 14.0], episodes=2, seed=5, max_missions=3)  # chunks of 3 and 1 missions
     for point, speed in zip(points, [6.0, 14.0]):
         totals = RewardTotals()
         team = evaluate(env, StraightLinePolicy(speed, env.config), 2, 5, totals)["team"]
         assert json.dumps(point["team"]) == json.dumps(team)
         np.testing.assert_array_equal(point["reward_vector"], np.mean(totals.episodes, axis=0))
+
+
+def test_straight_line_act_flies_what_towards_gives_each_offset_to_the_last_bit():
+    # 4000 offsets, half within a slot of the target, where the stop-short speed is Python's math.hypot less 1 mm
+    # (libm's hypot, which the kernel takes elsewhere, differs from it in the last bit for some of them).
+    from marl_uav.baselines import _towards
+
+    cfg = EnvConfig()
+    rng = np.random.default_rng(0)
+    obs = np.zeros((2, 2000, 6), np.float32)
+    obs[0, :, :2] = rng.uniform(-18.0, 18.0, (2000, 2)) / 400 / np.sqrt(2)  # within 18 m: near
+    obs[1, :, :2] = rng.uniform(-0.5, 0.5, (2000, 2))
+    actions = StraightLinePolicy(18.0, cfg).act(obs)
+    offsets = obs[..., :2].astype(np.float64) * 400.0
+    expected = np.array([[_towards(dx, dy, 18.0, cfg) for dx, dy in row.tolist()] for row in offsets])
+    np.testing.assert_array_equal(actions[..., :2], expected)

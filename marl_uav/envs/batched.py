@@ -246,7 +246,7 @@ class BatchedUAVNetwork:
         self._no_over = np.zeros(b, dtype=bool)
         self._all = np.arange(b)
         self._spent = np.zeros(b, dtype=bool)
-        self._drawn_j = np.zeros((b, n))  # batteries: each UAV's energy total at its last full battery (theirs)
+        self._drawn_j = np.zeros((b, n))  # batteries: each UAV's energy total at its last full battery, kept by Batteries
         self._released = np.zeros((b, n), dtype=bool)
         self._to_restart = 0  # missions that ended on the last step, to reset on this one
         self.record_hovers = False  # keep each step's started hovers in hover_log (the PettingZoo face does)

@@ -77,9 +77,9 @@ class Batteries:
         self._bases = self.bases_m.tolist()
         self._radius2 = config.base_radius_m ** 2
 
-    def reset(self, num_uavs: int, drawn_at_takeoff_j: NDArray[np.float64] | None = None) -> None:
+    def reset(self, num_uavs: int, drawn_at_takeoff_j: NDArray[np.float64]) -> None:
         """A new episode starts. ``drawn_at_takeoff_j`` (N,): where each UAV's energy total at its last full battery
-        is kept (the array core's row, which its slot kernel reads to find an empty battery); a new array if None."""
+        is kept (the array core's row, which its slot kernel reads to find an empty battery)."""
         n = num_uavs
         self.grounded = [False] * n
         self.any_grounded = False
@@ -87,8 +87,8 @@ class Batteries:
         self.landed = [False] * n  # on a base, charging (or done charging and about to take off)
         self._landed_at_s = [0.0] * n
         self._level_at_landing_j = [0.0] * n
-        self.drawn_at_takeoff_j = np.zeros(n) if drawn_at_takeoff_j is None else drawn_at_takeoff_j
-        self.drawn_at_takeoff_j[:] = 0.0
+        self.drawn_at_takeoff_j = drawn_at_takeoff_j
+        drawn_at_takeoff_j[:] = 0.0
         self.recharges = [0] * n
         self.base_energy_j = [0.0] * n  # put into the UAV's batteries by the bases
 

@@ -35,7 +35,6 @@ import yaml
 
 from marl_uav.baselines import baseline_speed_mps, speed_sweep, sweep_speeds_mps
 from marl_uav.config import ConfigError, env_config_from_dict
-from marl_uav.envs import UAVNetworkEnv
 from marl_uav.experiment.evaluate import EVALUATION_SEED
 from marl_uav.metrics import TEAM_METRICS, defined
 
@@ -163,12 +162,12 @@ def baselines_for(out: Path, env_dict: dict[str, Any], episodes: int) -> dict[st
     path = out / BASELINES_FILE
     cache = json.loads(path.read_text()) if path.is_file() else {}
     if key not in cache:
-        env = UAVNetworkEnv(env_config_from_dict(env_dict, "a trial's config.yaml"))
-        points = speed_sweep(env, sweep_speeds_mps(env.config), episodes, seed=EVALUATION_SEED)
+        config = env_config_from_dict(env_dict, "a trial's config.yaml")
+        points = speed_sweep(config, sweep_speeds_mps(config), episodes, seed=EVALUATION_SEED)
         means = {p["speed_mps"]: {k: m for k, (m, _) in p["team"].items()} for p in points}
         best = max(means, key=lambda speed: means[speed]["return"])
-        lines = {f"{name} ({baseline_speed_mps(name, env.config):.1f} m/s)":
-                 means[baseline_speed_mps(name, env.config)] for name in ("vmax", "vme", "vmr")}
+        lines = {f"{name} ({baseline_speed_mps(name, config):.1f} m/s)":
+                 means[baseline_speed_mps(name, config)] for name in ("vmax", "vme", "vmr")}
         lines[f"{BEST_LINE} ({best:g} m/s)"] = means[best]
         cache[key] = lines
         path.write_text(json.dumps(cache, indent=1))
